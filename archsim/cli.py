@@ -1,0 +1,55 @@
+"""The ``archsim`` command: one subcommand per module in ``archsim/commands/``.
+
+Each command module defines ``NAME``, ``HELP``, ``add_arguments(parser)`` and
+``run(args) -> int``.  Bad input anywhere becomes one line on stderr and exit
+code 2 (:class:`archsim.errors.ConfigError`), with nothing half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from archsim import __version__
+from archsim.errors import ConfigError
+
+# Module names under archsim.commands, in the order --help lists them.
+COMMANDS = ("export_urdf",)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its usage errors are our one-line errors with exit code 2."""
+
+    def error(self, message: str):  # noqa: D102 - argparse API
+        sys.stderr.write(f"archsim: error: {message}\n")
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="archsim", description=__doc__.splitlines()[0].replace("``", ""))
+    parser.add_argument("--version", action="version", version=f"archsim {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        mod = importlib.import_module(f"archsim.commands.{name}")
+        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
+        mod.add_arguments(p)
+        p.set_defaults(_run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except ConfigError as exc:
+        sys.stderr.write(f"archsim: error: {exc}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""``archsim export-urdf``: write a robot as URDF so other tools load the same arm."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from archsim.robot import load_robot
+from archsim.urdf import write_urdf
+
+NAME = "export-urdf"
+HELP = "Write a robot of workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
+
+
+def add_arguments(p):
+    p.add_argument("--robot", default="puma600", help="shipped robot name or .toml path (default: puma600)")
+    p.add_argument("out", metavar="OUT.urdf", help="file to write")
+
+
+def run(args) -> int:
+    spec = load_robot(args.robot)
+    text = write_urdf(spec)
+    out = Path(args.out)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(out)
+    print(f"wrote {out} ({spec.name}, {spec.n} joints)")
+    return 0
