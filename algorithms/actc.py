@@ -1,0 +1,160 @@
+"""Adaptive computed-torque control: the model (4.13)-(4.21) and the control law of Sect. 5.2.
+
+Model (4.17): ``y(k) = y(k-1) + A' U(k-1) - B' - C' y_c(k-1)`` with
+``A' = T D^-1``, ``B' = T D^-1 G``, ``C' = T D^-1 H1`` (4.10)-(4.12), (4.16).
+Theta (p x n) stacks ``Theta^T = [I | A' | B' | C']`` (4.18), so that
+``y(k) = Theta^T psi(k)`` (4.20) with psi of (4.19).
+
+Control law (Sect. 5.2, (4.15) multiplied by T): solve
+``A' U(k) = T (qdd_d + K1 e' + K2 e) + B' + C' y_c(k)`` for U.  The scan of the
+thesis shows T on the acceleration term only; multiplying (4.15) by T puts it on
+the whole servo term, which is what is implemented (docs/algorithms.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from algorithms.regressor import n_params, product_pairs, products
+
+
+def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """H1(q) of (4.2): ``H(q, qd) = H1(q) y_c(qd)``, H the Coriolis/centrifugal torque.
+
+    Column of ``q_i'^2`` is ``H(q, e_i)``; column of ``q_i' q_j'`` is
+    ``H(q, e_i + e_j) - H(q, e_i) - H(q, e_j)`` (H is a quadratic form in qd).
+    """
+    n = model.nv
+    g = pin.computeGeneralizedGravity(model, data, q)
+    eye = np.eye(n)
+    single = [pin.nonLinearEffects(model, data, q, eye[i]) - g for i in range(n)]
+    cols = []
+    for i, j in product_pairs(n):
+        if i == j:
+            cols.append(single[i])
+        else:
+            both = pin.nonLinearEffects(model, data, q, eye[i] + eye[j]) - g
+            cols.append(both - single[i] - single[j])
+    return np.column_stack(cols)
+
+
+def nominal_blocks(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float):
+    """(A', B', C') of the nominal model at q (4.16)."""
+    mass = pin.crba(model, data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    dinv = np.linalg.inv(mass)
+    g = pin.computeGeneralizedGravity(model, data, q)
+    h1 = coriolis_columns(model, data, q)
+    return period_s * dinv, period_s * dinv @ g, period_s * dinv @ h1
+
+
+def theta_from_blocks(a_p: np.ndarray, b_p: np.ndarray, c_p: np.ndarray) -> np.ndarray:
+    """Theta (p x n) with ``Theta^T = [I | A' | B' | C']`` (4.18)."""
+    n = a_p.shape[0]
+    return np.vstack([np.eye(n), a_p.T, b_p[None, :], c_p.T])
+
+
+def nominal_theta(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float) -> np.ndarray:
+    """Theta of the nominal model at q: the thesis's initialisation "once the initial position is known" (4.1.3)."""
+    return theta_from_blocks(*nominal_blocks(model, data, q, period_s))
+
+
+@njit(cache=True)
+def model_terms(theta: np.ndarray, y: np.ndarray, a_out: np.ndarray, b_out: np.ndarray, yc_work: np.ndarray) -> None:
+    """From Theta (p x n) and y(k): ``A'`` and ``B' + C' y_c(k)`` of the control law."""
+    n = theta.shape[1]
+    products(y, yc_work)
+    m = yc_work.shape[0]
+    for i in range(n):
+        for j in range(n):
+            a_out[i, j] = theta[n + j, i]
+        acc = theta[2 * n, i]
+        for r in range(m):
+            acc += theta[2 * n + 1 + r, i] * yc_work[r]
+        b_out[i] = acc
+
+
+@njit(cache=True)
+def gauss_solve(a: np.ndarray, b: np.ndarray, x_out: np.ndarray, work: np.ndarray) -> float:
+    """Solve ``a x = b`` by Gaussian elimination with partial pivoting (Sect. 5.2).
+
+    ``work`` is an (n, n+1) scratch array.  Returns the smallest |pivot| relative
+    to the largest |entry| of ``a``: 0 (or tiny) means A' is singular, which the
+    loop reports as a failure instead of dividing by it.
+    """
+    n = a.shape[0]
+    scale = 0.0
+    for i in range(n):
+        for j in range(n):
+            work[i, j] = a[i, j]
+            if abs(a[i, j]) > scale:
+                scale = abs(a[i, j])
+        work[i, n] = b[i]
+    if not scale > 0.0:
+        return 0.0
+    min_pivot = np.inf
+    for c in range(n):
+        p = c
+        for r in range(c + 1, n):
+            if abs(work[r, c]) > abs(work[p, c]):
+                p = r
+        if p != c:
+            for j in range(c, n + 1):
+                tmp = work[c, j]
+                work[c, j] = work[p, j]
+                work[p, j] = tmp
+        piv = work[c, c]
+        if abs(piv) < min_pivot:
+            min_pivot = abs(piv)
+        if piv == 0.0:
+            return 0.0
+        for r in range(c + 1, n):
+            f = work[r, c] / piv
+            for j in range(c + 1, n + 1):
+                work[r, j] -= f * work[c, j]
+    for i in range(n - 1, -1, -1):
+        acc = work[i, n]
+        for j in range(i + 1, n):
+            acc -= work[i, j] * x_out[j]
+        x_out[i] = acc / work[i, i]
+    return min_pivot / scale
+
+
+@njit(cache=True)
+def servo_term(q, qd, q_d, qd_d, qdd_d, k1, k2, period_s, out):
+    """``T (qdd_d + K1 (qd_d - qd) + K2 (q_d - q))`` of the control law (K1, K2 diagonal)."""
+    for i in range(q.shape[0]):
+        out[i] = period_s * (qdd_d[i] + k1[i] * (qd_d[i] - qd[i]) + k2[i] * (q_d[i] - q[i]))
+
+
+def control_law_ref(theta, q, qd, q_d, qd_d, qdd_d, k1, k2, period_s):
+    """NumPy reference of the whole control law: U from Theta and the measured state."""
+    n = theta.shape[1]
+    a_p = theta[n : 2 * n].T
+    b_p = theta[2 * n]
+    c_p = theta[2 * n + 1 :].T
+    iu = np.triu_indices(n)
+    yc = np.outer(qd, qd)[iu]
+    rhs = period_s * (qdd_d + k1 * (qd_d - qd) + k2 * (q_d - q)) + b_p + c_p @ yc
+    return np.linalg.solve(a_p, rhs)
+
+
+def critically_damped_gains(n: int, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """K1 = 2 w, K2 = w^2 on every joint: error dynamics e'' + K1 e' + K2 e = 0 critically damped (Craig 9.4)."""
+    return np.full(n, 2.0 * omega_rad_s), np.full(n, omega_rad_s**2)
+
+
+__all__ = [
+    "coriolis_columns",
+    "nominal_blocks",
+    "nominal_theta",
+    "theta_from_blocks",
+    "model_terms",
+    "gauss_solve",
+    "servo_term",
+    "control_law_ref",
+    "critically_damped_gains",
+    "n_params",
+]

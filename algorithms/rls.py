@@ -1,0 +1,109 @@
+"""The thesis's identifier: multivariable RLS, steps 1-7 of Sect. 5.1, exactly as written.
+
+``e = y(k) - Theta^T psi``, ``PHI = P psi``, ``TEMP = lambda + psi^T PHI``,
+``L = PHI / TEMP``, ``Theta(k) = Theta(k-1) + L e^T``,
+``P(k) = (P(k-1) - L PHI^T) / lambda`` with only the upper triangle of the
+symmetric P computed (Sect. 5.1, "taking advantage of the fact that they are
+symmetrical").
+
+Pipelining (Sect. 5.3.2) changes steps 1-2 only: they use Theta(k-N) and
+P(k-N), while steps 6-7 still add to the newest Theta(k-1), P(k-1).  The
+caller passes both.  Nothing else is added: no bound, no reset.  What this
+literal RLS does on the PUMA 600 is a result archsim reports (docs/algorithms.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out, phi, err):
+    """One RLS recursion (steps 1-7) into ``theta_out``, ``p_out``.
+
+    Returns ``(temp, gain)``: TEMP of step 3 (<= 0 means P has lost positive
+    definiteness along psi) and the per-sample gain ``g = psi^T PHI / TEMP``,
+    whose delayed-innovation stability bound is ``2 sin(pi / (2 (2N - 1)))``.
+    """
+    npar, nout = theta_prev.shape
+    for j in range(nout):  # step 1
+        acc = y[j]
+        for i in range(npar):
+            acc -= theta_lag[i, j] * psi[i]
+        err[j] = acc
+    for i in range(npar):  # step 2
+        acc = 0.0
+        for c in range(npar):
+            acc += p_lag[i, c] * psi[c]
+        phi[i] = acc
+    r = 0.0  # step 3
+    for i in range(npar):
+        r += psi[i] * phi[i]
+    temp = lam + r
+    if not temp > 0.0:
+        for i in range(npar):
+            for j in range(nout):
+                theta_out[i, j] = theta_prev[i, j]
+            for c in range(npar):
+                p_out[i, c] = p_prev[i, c]
+        return temp, np.inf
+    for i in range(npar):  # steps 4-6
+        li = phi[i] / temp
+        for j in range(nout):
+            theta_out[i, j] = theta_prev[i, j] + li * err[j]
+    for i in range(npar):  # step 7, upper triangle then mirror
+        li = phi[i] / temp
+        for c in range(i, npar):
+            v = (p_prev[i, c] - li * phi[c]) / lam
+            p_out[i, c] = v
+            p_out[c, i] = v
+    return temp, r / temp
+
+
+def rls_step_ref(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam):
+    """NumPy reference of :func:`rls_step` (full matrices, then symmetrised from the upper triangle)."""
+    e = y - theta_lag.T @ psi
+    phi = p_lag @ psi
+    temp = lam + psi @ phi
+    gain_vec = phi / temp
+    theta = theta_prev + np.outer(gain_vec, e)
+    p_new = (p_prev - np.outer(gain_vec, phi)) / lam
+    p_new = np.triu(p_new) + np.triu(p_new, 1).T
+    return theta, p_new, temp, (psi @ phi) / temp
+
+
+@dataclass(frozen=True)
+class ThesisRLS:
+    """RLS of Sect. 5.1 with ``P(0) = alpha I`` and forgetting factor ``lam``.
+
+    Defaults (docs/algorithms.md): ``lam = 1`` and ``alpha = 4e-8``, the value at
+    which the design's prototype found the literal RLS stable on this plant
+    (alpha >= 1e-2 diverges; the stable window is about x1.3 wide).
+    """
+
+    alpha: float = 4e-8
+    lam: float = 1.0
+    name: str = "thesis"
+
+    def initial_state(self, theta0: np.ndarray):
+        p = theta0.shape[0]
+        return (theta0.copy(), self.alpha * np.eye(p))
+
+    def update(self, prev, lag, psi: np.ndarray, y: np.ndarray):
+        """(state, gain, ok): one recursion with steps 1-2 on ``lag`` and 6-7 on ``prev``."""
+        theta_prev, p_prev = prev
+        theta_lag, p_lag = lag
+        theta = np.empty_like(theta_prev)
+        p_new = np.empty_like(p_prev)
+        phi = np.empty(theta_prev.shape[0])
+        err = np.empty(theta_prev.shape[1])
+        temp, gain = rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, self.lam, theta, p_new, phi, err)
+        ok = temp > 0.0 and np.isfinite(gain)
+        return (theta, p_new), gain, ok, ("" if ok else "RLS covariance lost positive definiteness (TEMP <= 0)")
+
+    @staticmethod
+    def theta(state) -> np.ndarray:
+        return state[0]

@@ -1,0 +1,59 @@
+"""Metrics of one closed-loop run and its verdict, from thresholds fixed in one place.
+
+The verdict thresholds were fixed before any result was looked at
+(docs/verdicts.md): a run *tracks* if its max |e| over all joints and samples
+is at most 0.05 rad, *fails* if it exceeds 0.2 rad or the run diverged, and is
+*degraded* in between.  Errors form a continuum; divergence (|e| > 1 rad,
+non-finite state, torque beyond bound, lost covariance, singular A') is the
+only natural gap.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+VERDICTS = ("tracks", "degraded", "fails")
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    tracks_rad: float = 0.05
+    fails_rad: float = 0.2
+    divergence_error_rad: float = 1.0
+    divergence_torque_nm: float = 1e5
+
+
+THRESHOLDS = Thresholds()
+
+
+def verdict(max_abs_error_rad: float, diverged: bool, thresholds: Thresholds = THRESHOLDS) -> str:
+    if diverged or not np.isfinite(max_abs_error_rad) or max_abs_error_rad > thresholds.fails_rad:
+        return "fails"
+    if max_abs_error_rad <= thresholds.tracks_rad:
+        return "tracks"
+    return "degraded"
+
+
+def error_metrics(error_rad: np.ndarray, tau_nm: np.ndarray) -> dict:
+    """Per-joint max |e| and RMS e (rad), overall max |e|, per-joint peak |tau| (N m)."""
+    abs_e = np.abs(error_rad)
+    return {
+        "max_abs_error_rad": float(np.max(abs_e)) if abs_e.size else float("nan"),
+        "max_error_rad": np.max(abs_e, axis=0).tolist(),
+        "rms_error_rad": np.sqrt(np.mean(error_rad**2, axis=0)).tolist(),
+        "peak_torque_nm": np.max(np.abs(tau_nm), axis=0).tolist() if tau_nm.size else [],
+    }
+
+
+def lag_gain_bound(lag_samples: int) -> float:
+    """Largest stable per-sample gain g of an identifier whose innovation is N samples stale.
+
+    The lagged update ``d(k) = d(k-1) - g d(k-N)`` has characteristic polynomial
+    ``z^N - z^(N-1) + g``; its roots reach the unit circle at
+    ``g = 2 sin(pi / (2 (2N - 1)))`` (N = 1: 2; N = 2: 1; N = 3: 0.62; ...).
+    ``lag_samples`` is the identifier's lag N' = max(N, 1).
+    """
+    n_id = max(int(lag_samples), 1)
+    return 2.0 * np.sin(np.pi / (2.0 * (2 * n_id - 1)))

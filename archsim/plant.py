@@ -1,0 +1,52 @@
+"""The plant: the true arm, integrated with fixed-step RK4 under a zero-order hold of the torque.
+
+Two backends compute the same thing (``tests/test_dynamics.py`` holds them to
+1e-9): ``numba`` (:mod:`archsim.fastdyn`, CRBA + Cholesky in one compiled call
+per held-torque interval, the default because sweeps run thousands of loops)
+and ``pinocchio`` (``pin.aba`` per RK4 stage, the reference).  The true arm may
+carry a payload at the tool and viscous friction, neither known to the
+controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from archsim import fastdyn
+from archsim.errors import ConfigError
+from archsim.robot import RobotSpec, build_model
+
+BACKENDS = ("numba", "pinocchio")
+
+
+@dataclass
+class Plant:
+    """The true arm; :meth:`advance` integrates it over one held-torque interval."""
+
+    spec: RobotSpec
+    payload_kg: float = 0.0
+    viscous_nms_rad: float = 0.0
+    backend: str = "numba"
+
+    def __post_init__(self):
+        if self.backend not in BACKENDS:
+            raise ConfigError("--plant", self.backend, "one of " + ", ".join(BACKENDS))
+        if not self.payload_kg >= 0:
+            raise ConfigError("--payload-kg", self.payload_kg, "a mass >= 0 kg")
+        if not self.viscous_nms_rad >= 0:
+            raise ConfigError("--friction", self.viscous_nms_rad, "a viscous coefficient >= 0 N m s/rad")
+        self._arm = fastdyn.pack(self.spec, self.payload_kg, 1.0, self.viscous_nms_rad)
+        if self.backend == "pinocchio":
+            self._model = build_model(self.spec, payload_kg=self.payload_kg)
+            self._data = self._model.createData()
+            self._viscous = np.full(self.spec.n, float(self.viscous_nms_rad))
+
+    def advance(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt_s: float, n_sub: int):
+        """State after ``n_sub`` RK4 steps of ``dt_s`` with ``tau`` held constant."""
+        if n_sub <= 0:
+            return q, qd
+        if self.backend == "numba":
+            return fastdyn.rk4_zoh(self._arm, q, qd, tau, dt_s, n_sub)
+        return fastdyn.rk4_zoh_pin(self._model, self._data, q, qd, tau, dt_s, n_sub, self._viscous)

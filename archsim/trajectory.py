@@ -1,0 +1,185 @@
+"""Coordinated joint-space moves (Paul 1981) and their speed in metres per second.
+
+A move from ``q_start`` to ``q_end`` with per-joint velocity limits ``v_max``
+is coordinated so that every joint finishes together (Paul 1981; thesis
+Sect. 3.10): the cruise time is ``T_c = max_i |dq_i| / v_max_i`` and joint i
+cruises at ``dq_i / T_c``.  Full velocity is reached in ``t_accel_s`` through
+Paul's quartic transition, i.e. a velocity ramp ``3 h^2 - 2 h^3`` (position,
+velocity and acceleration continuous).  The move lasts ``T_c + t_accel_s``.
+
+Speed is the peak linear speed of the tool point (thesis 4.1.3, 5.3.2 state
+speeds that way), found by forward kinematics.  A target speed is reached by
+scaling ``v_max`` by one factor with ``t_accel_s`` kept at the thesis's 0.1 s
+(see docs/trajectory.md).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from archsim.errors import ConfigError, check_keys
+from archsim.robot import RobotSpec, build_model
+from workloads import ROOT as WORKLOADS
+
+TRAJ_DIR = WORKLOADS / "trajectories"
+_KEYS = frozenset({"name", "source", "q_start_deg", "q_end_deg", "v_max_deg_s", "t_accel_s", "hold_s"})
+
+
+@dataclass(frozen=True)
+class Move:
+    """A coordinated point-to-point joint move (angles in rad)."""
+
+    name: str
+    q_start_rad: np.ndarray
+    q_end_rad: np.ndarray
+    v_max_rad_s: np.ndarray
+    t_accel_s: float = 0.1
+    hold_s: float = 0.25
+
+    @property
+    def n(self) -> int:
+        return len(self.q_start_rad)
+
+    @property
+    def cruise_s(self) -> float:
+        """T_c: time from the start of the ramp up to the start of the ramp down."""
+        dq = np.abs(self.q_end_rad - self.q_start_rad)
+        return float(np.max(dq / self.v_max_rad_s))
+
+    @property
+    def move_s(self) -> float:
+        return self.cruise_s + self.t_accel_s
+
+    @property
+    def duration_s(self) -> float:
+        return self.move_s + self.hold_s
+
+    def scaled(self, factor: float) -> "Move":
+        """The same path with every velocity limit multiplied by ``factor``."""
+        return replace(self, v_max_rad_s=self.v_max_rad_s * factor)
+
+    def sample(self, t_s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired (q, qd, qdd) at time(s) ``t_s``; arrays of shape (len(t), n)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))[:, None]
+        tc, ta = self.cruise_s, self.t_accel_s
+        vel = (self.q_end_rad - self.q_start_rad) / tc
+        pos_up, vel_up, acc_up = _ramp(t, ta)
+        pos_dn, vel_dn, acc_dn = _ramp(t - tc, ta)
+        q = self.q_start_rad + vel * (pos_up - pos_dn)
+        qd = vel * (vel_up - vel_dn)
+        qdd = vel * (acc_up - acc_dn)
+        return q, qd, qdd
+
+
+def _ramp(t: np.ndarray, ta: float):
+    """Integral, value and slope of the smooth unit step ``s(t) = 3 h^2 - 2 h^3``, h = t / ta."""
+    h = np.clip(t / ta, 0.0, 1.0)
+    s = 3 * h**2 - 2 * h**3
+    ds = np.where((t > 0) & (t < ta), (6 * h - 6 * h**2) / ta, 0.0)
+    integral = np.where(t < ta, ta * (h**3 - 0.5 * h**4), ta * 0.5 + (t - ta))
+    integral = np.where(t <= 0, 0.0, integral)
+    return integral, s, ds
+
+
+def available_trajectories() -> list[str]:
+    return sorted(p.stem for p in TRAJ_DIR.glob("*.toml"))
+
+
+def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
+    """Load a move by shipped name (``thesis``) or TOML path, checked against ``robot``'s joints and limits."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = TRAJ_DIR / f"{name_or_path}.toml"
+        if not path.exists():
+            raise ConfigError("--trajectory", name_or_path, "one of " + ", ".join(available_trajectories()) + " or a .toml file")
+    if not path.exists():
+        raise ConfigError("--trajectory", name_or_path, "an existing trajectory .toml file")
+    where = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("toml", str(exc).splitlines()[0], "valid TOML", where) from None
+    check_keys(data, _KEYS, "", where)
+    arrays = {}
+    for key in ("q_start_deg", "q_end_deg", "v_max_deg_s"):
+        try:
+            arrays[key] = np.asarray(data[key], dtype=float)
+        except KeyError:
+            raise ConfigError(key, None, "a list of joint values (required)", where) from None
+        except (TypeError, ValueError):
+            raise ConfigError(key, data[key], "a list of numbers", where) from None
+    n = len(arrays["q_start_deg"])
+    for key, arr in arrays.items():
+        if arr.shape != (n,) or (robot is not None and n != robot.n):
+            want = robot.n if robot is not None else n
+            raise ConfigError(key, data[key], f"{want} joint values (one per joint of the robot)", where)
+    if np.any(arrays["v_max_deg_s"] <= 0):
+        raise ConfigError("v_max_deg_s", data["v_max_deg_s"], "velocities > 0", where)
+    if np.all(arrays["q_start_deg"] == arrays["q_end_deg"]):
+        raise ConfigError("q_end_deg", data["q_end_deg"], "a target different from q_start_deg", where)
+    t_accel = data.get("t_accel_s", 0.1)
+    hold = data.get("hold_s", 0.25)
+    if not isinstance(t_accel, (int, float)) or not t_accel > 0:
+        raise ConfigError("t_accel_s", t_accel, "a time > 0 s", where)
+    if not isinstance(hold, (int, float)) or not hold >= 0:
+        raise ConfigError("hold_s", hold, "a time >= 0 s", where)
+    move = Move(
+        name=str(data.get("name", path.stem)),
+        q_start_rad=np.deg2rad(arrays["q_start_deg"]),
+        q_end_rad=np.deg2rad(arrays["q_end_deg"]),
+        v_max_rad_s=np.deg2rad(arrays["v_max_deg_s"]),
+        t_accel_s=float(t_accel),
+        hold_s=float(hold),
+    )
+    if robot is not None:
+        for key, q in (("q_start_deg", move.q_start_rad), ("q_end_deg", move.q_end_rad)):
+            bad = np.flatnonzero((q < robot.q_min_rad - 1e-12) | (q > robot.q_max_rad + 1e-12))
+            if bad.size:
+                i = int(bad[0])
+                raise ConfigError(
+                    f"{key}[{i}]",
+                    float(np.rad2deg(q[i])),
+                    f"within joint {i + 1}'s limits [{np.rad2deg(robot.q_min_rad[i]):g}, {np.rad2deg(robot.q_max_rad[i]):g}] deg",
+                    where,
+                )
+    return move
+
+
+def peak_tool_speed_m_s(move: Move, robot: RobotSpec, dt_s: float = 1e-3) -> float:
+    """Peak linear speed of the tool point over the move, from forward kinematics (J(q) qd)."""
+    model = build_model(robot)
+    data = model.createData()
+    fid = model.getFrameId("tool")
+    t = np.arange(0.0, move.move_s + dt_s, dt_s)
+    q, qd, _ = move.sample(t)
+    peak = 0.0
+    for qk, vk in zip(q, qd):
+        pin.forwardKinematics(model, data, qk, vk)
+        v = pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        peak = max(peak, float(np.linalg.norm(v)))
+    return peak
+
+
+def move_at_speed(move: Move, robot: RobotSpec, speed_m_s: float, tol: float = 1e-6) -> tuple[Move, float]:
+    """Scale ``move``'s velocity limits until its peak tool speed equals ``speed_m_s``.
+
+    Returns the scaled move and the factor.  The peak speed is close to
+    proportional to the factor (exactly so but for the fixed 0.1 s ramps), so a
+    fixed-point iteration on the ratio converges in a few steps.
+    """
+    if not (isinstance(speed_m_s, (int, float)) and np.isfinite(speed_m_s) and speed_m_s > 0):
+        raise ConfigError("--speed", speed_m_s, "a peak tool speed > 0 m/s")
+    factor = 1.0
+    for _ in range(50):
+        peak = peak_tool_speed_m_s(move.scaled(factor), robot)
+        if peak <= 0:
+            raise ConfigError("--speed", speed_m_s, "a trajectory whose tool point moves (this one does not)")
+        if abs(peak - speed_m_s) <= tol * speed_m_s:
+            return move.scaled(factor), factor
+        factor *= speed_m_s / peak
+    raise ConfigError("--speed", speed_m_s, "a speed this trajectory can reach (the scaling did not converge)")
