@@ -1,0 +1,565 @@
+"""Fast rigid-body dynamics of a serial revolute DH arm (numba, nopython).
+
+Why this exists: the closed loop integrates the plant with fixed-step RK4
+(4 forward-dynamics calls per sub-step, 8-16 sub-steps per 16 ms sample), and
+the sweeps run thousands of closed loops.  ``pin.aba`` called from Python costs
+~3.6 us per call plus the Python overhead of every RK4 stage; these kernels do
+a whole sample in one compiled call.  Pinocchio stays the reference:
+:func:`rk4_zoh_pin` is the same integrator on ``pin.aba``, and
+``tests/test_dynamics.py`` checks every kernel here against Pinocchio (and
+Pinocchio against an independent Newton-Euler written from the DH table).
+
+The arm is the one :func:`archsim.robot.build_model` builds (DESIGN.md, "The
+plant"): standard DH ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, link
+i's CoM and inertia given in DH frame i, optional payload = point mass at the
+tool point (origin of DH frame n), ``mass_scale`` on every link mass and
+inertia.  Nothing assumes six joints.
+
+Internally the kernels work, as Pinocchio does, in *joint frames*: joint
+frame i is DH frame i-1 turned by ``Rz(q_i)``, so every joint axis is the
+local z, and joint frame i+1 sits at ``(a_i, 0, d_i)`` rotated by
+``Rx(alpha_i) Rz(q_{i+1})`` in joint frame i.  Link i's mass properties are
+precomputed in joint frame i by :func:`pack`.
+
+Friction: :func:`rnea`, :func:`bias` and :func:`mass_matrix` are rigid body
+only.  :func:`forward_dynamics` and :func:`rk4_zoh` add viscous friction
+``tau_f = b * qd`` opposing motion: they solve
+``M(q) qdd = tau - b qd - h(q, qd)``, so ``rnea(q, qd, qdd) + b qd = tau``.
+
+Forward dynamics is RNEA (bias) + composite-rigid-body mass matrix +
+Cholesky rather than the articulated-body algorithm: for n near 6 the
+operation counts of the two are comparable (Featherstone, *Rigid Body
+Dynamics Algorithms*, 2008, on efficiency), and this way reuses the two
+kernels that are checked against Pinocchio anyway.  ABA was not written here,
+so no measured comparison with it exists; the measured cost of this one is in
+``docs/plant.md`` (``bench/dynamics.py``).
+
+Costs (see ``docs/plant.md``): ~0.9 us per forward-dynamics evaluation inside
+compiled code for n = 6, but ~5 us when called from Python, almost all of it
+numba typing the :class:`Arm` argument.  Hot loops should therefore call
+:func:`rk4_zoh` once per control sample (or call the kernels from their own
+numba code).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from archsim.robot import RobotSpec
+
+__all__ = [
+    "Arm",
+    "pack",
+    "rnea",
+    "bias",
+    "mass_matrix",
+    "forward_dynamics",
+    "rk4_zoh",
+    "rk4_zoh_pin",
+]
+
+
+# Columns of Arm.table (row k describes joint frame k and link k).
+_CA, _SA, _PX, _PZ = 0, 1, 2, 3  # cos, sin alpha_{k-1}; (a_{k-1}, 0, d_{k-1}): joint frame k in k-1
+_M = 4  # mass
+_H = 5  # 5..7: first moment m c in joint frame k
+_IO = 8  # 8..16: inertia about the joint-frame origin, row-major
+_B = 17  # viscous friction
+_NCOL = 18
+
+# Columns of the work array (row k: joint k).
+_WC, _WS = 0, 1  # cos q, sin q
+_WV = 2  # 2..7: omega, omegadot
+_WA = 8  # 8..10: origin acceleration (gravity folded in)
+_WF = 11  # 11..16: force, moment about the origin
+_WHC = 17  # 17..19: composite first moment
+_WIC = 20  # 20..28: composite origin inertia, row-major
+_NWORK = 29
+
+
+class Arm(NamedTuple):
+    """A serial revolute DH arm as plain float64 arrays (n links), for the kernels.
+
+    The first eight fields describe the arm; ``table`` is derived from them by
+    :func:`pack` and is all the kernels read besides ``gravity``.  Treat an
+    ``Arm`` as constant; make a new one with :func:`pack` to change it.
+
+    Attributes
+    ----------
+    alpha : (n,) DH twist alpha_i (rad).
+    a : (n,) DH length a_i (m).
+    d : (n,) DH offset d_i (m).
+    mass : (n,) link masses (kg), mass_scale and payload included.
+    com : (n, 3) CoM of link i in DH frame i (m), payload included.
+    inertia : (n, 3, 3) inertia of link i about its CoM in DH frame i (kg m^2),
+        mass_scale and payload included (a full matrix: a payload off the CoM
+        axes makes it non-diagonal).
+    gravity : (3,) gravity in the base frame (m/s^2).
+    viscous : (n,) viscous friction coefficients b_i (N m s/rad).
+    table : (n, 18) row k = joint frame k (DH frame k-1 turned by q_k) and link k:
+        ``cos alpha_{k-1}, sin alpha_{k-1}, a_{k-1}, d_{k-1}`` (its placement in
+        joint frame k-1; ``1, 0, 0, 0`` for k = 0), mass, first moment
+        ``m c`` (3) and inertia about the origin (9, row-major) in joint frame
+        k, viscous b_k.  One array rather than many, because numba reference-
+        counts every array argument of every call.
+    """
+
+    alpha: np.ndarray
+    a: np.ndarray
+    d: np.ndarray
+    mass: np.ndarray
+    com: np.ndarray
+    inertia: np.ndarray
+    gravity: np.ndarray
+    viscous: np.ndarray
+    table: np.ndarray
+
+
+def _point_inertia(c: np.ndarray) -> np.ndarray:
+    """``|c|^2 E - c c^T``: the inertia of a unit point mass at ``c`` about the origin."""
+    return float(c @ c) * np.eye(3) - np.outer(c, c)
+
+
+def pack(
+    spec: RobotSpec,
+    payload_kg: float = 0.0,
+    mass_scale: float = 1.0,
+    viscous_nms_rad: float | np.ndarray | None = None,
+) -> Arm:
+    """The kernels' arrays for ``spec`` (same arm as ``build_model(spec, payload_kg, mass_scale)``).
+
+    Parameters
+    ----------
+    spec : RobotSpec
+    payload_kg : float
+        Point mass at the tool point (origin of DH frame n), merged into link n.
+        Not scaled by ``mass_scale`` (as in :func:`archsim.robot.build_model`).
+    mass_scale : float
+        Multiplies every link's mass and inertia.
+    viscous_nms_rad : float or array of n floats, optional
+        Viscous friction b_i (N m s/rad); a scalar applies to every joint.  Default 0.
+
+    Returns
+    -------
+    Arm
+    """
+    n = spec.n
+    if payload_kg < 0:
+        raise ValueError(f"payload_kg = {payload_kg!r}: expected a mass >= 0 kg")
+    mass = mass_scale * np.asarray(spec.mass_kg, dtype=float)
+    com = np.array(spec.com_m, dtype=float).reshape(n, 3)
+    inertia = np.array([mass_scale * np.diag(spec.inertia_kg_m2[i]) for i in range(n)], dtype=float).reshape(n, 3, 3)
+    if payload_kg > 0:
+        # Merge the point mass at the origin of DH frame n into link n (parallel-axis theorem).
+        m, s = mass[-1], com[-1].copy()
+        total = m + payload_kg
+        c = m * s / total
+        inertia[-1] = inertia[-1] + m * _point_inertia(s - c) + payload_kg * _point_inertia(c)
+        mass[-1], com[-1] = total, c
+    if viscous_nms_rad is None:
+        viscous = np.zeros(n)
+    else:
+        viscous = np.broadcast_to(np.asarray(viscous_nms_rad, dtype=float), (n,)).copy()
+    alpha = np.asarray(spec.alpha_rad, dtype=float).copy()
+    a = np.asarray(spec.a_m, dtype=float).copy()
+    d = np.asarray(spec.d_m, dtype=float).copy()
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    table = np.zeros((n, _NCOL))
+    table[0, _CA] = 1.0
+    table[1:, _CA], table[1:, _SA], table[1:, _PX], table[1:, _PZ] = ca[:-1], sa[:-1], a[:-1], d[:-1]
+    for i in range(n):
+        # DH frame i seen from joint frame i: C_i = Tz(d_i) Tx(a_i) Rx(alpha_i).
+        rx = np.array([[1.0, 0.0, 0.0], [0.0, ca[i], -sa[i]], [0.0, sa[i], ca[i]]])
+        c_j = np.array([a[i], 0.0, d[i]]) + rx @ com[i]
+        table[i, _M] = mass[i]
+        table[i, _H:_H + 3] = mass[i] * c_j
+        table[i, _IO:_IO + 9] = (rx @ inertia[i] @ rx.T + mass[i] * _point_inertia(c_j)).ravel()
+    table[:, _B] = viscous
+    return Arm(
+        alpha=alpha,
+        a=a,
+        d=d,
+        mass=mass,
+        com=com,
+        inertia=inertia,
+        gravity=np.asarray(spec.gravity_m_s2, dtype=float).copy(),
+        viscous=viscous,
+        table=table,
+    )
+
+# --- frame changes --------------------------------------------------------------------------
+# R = Rx(alpha) Rz(q) maps child joint-frame coordinates to the parent's.
+
+
+@njit(cache=True)
+def _rot(ca, sa, cq, sq, v0, v1, v2):
+    """``R v`` (child -> parent)."""
+    u1 = sq * v0 + cq * v1
+    return cq * v0 - sq * v1, ca * u1 - sa * v2, sa * u1 + ca * v2
+
+
+@njit(cache=True)
+def _rot_t(ca, sa, cq, sq, v0, v1, v2):
+    """``R^T v`` (parent -> child)."""
+    u1 = ca * v1 + sa * v2
+    return cq * v0 + sq * u1, -sq * v0 + cq * u1, -sa * v1 + ca * v2
+
+
+@njit(cache=True)
+def _cross(x0, x1, x2, y0, y1, y2):
+    return x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+
+
+@njit(cache=True)
+def _trig(q, work):
+    for k in range(q.shape[0]):
+        work[k, _WC] = np.cos(q[k])
+        work[k, _WS] = np.sin(q[k])
+
+
+@njit(cache=True)
+def _rnea_into(tab, gravity, qd, qdd, with_qdd, work, tau):
+    """Rigid-body inverse dynamics (recursive Newton-Euler) in joint frames, into ``tau``.
+
+    Needs ``cos q, sin q`` in ``work`` (:func:`_trig`).  ``qdd`` is read only
+    if ``with_qdd`` (else taken as 0).  Gravity enters as a base acceleration ``-g``.
+    """
+    n = qd.shape[0]
+    w0 = w1 = w2 = 0.0
+    wd0 = wd1 = wd2 = 0.0
+    a0, a1, a2 = -gravity[0], -gravity[1], -gravity[2]
+    for k in range(n):
+        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        cq, sq = work[k, _WC], work[k, _WS]
+        # Acceleration of this joint frame's origin, in the parent frame, then rotated in.
+        t0, t1, t2 = _cross(w0, w1, w2, px, 0.0, pz)
+        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+        s0, s1, s2 = _cross(wd0, wd1, wd2, px, 0.0, pz)
+        a0, a1, a2 = _rot_t(ca, sa, cq, sq, a0 + s0 + u0, a1 + s1 + u1, a2 + s2 + u2)
+        r0, r1, r2 = _rot_t(ca, sa, cq, sq, w0, w1, w2)
+        wd0, wd1, wd2 = _rot_t(ca, sa, cq, sq, wd0, wd1, wd2)
+        qdk = qd[k]
+        # omegadot = R^T omegadot_p + (R^T omega_p) x (qd e_z) + qdd e_z
+        wd0 += r1 * qdk
+        wd1 -= r0 * qdk
+        if with_qdd:
+            wd2 += qdd[k]
+        w0, w1, w2 = r0, r1, r2 + qdk
+        m = tab[k, _M]
+        h0, h1, h2 = tab[k, _H], tab[k, _H + 1], tab[k, _H + 2]
+        i00, i01, i02 = tab[k, _IO], tab[k, _IO + 1], tab[k, _IO + 2]
+        i10, i11, i12 = tab[k, _IO + 3], tab[k, _IO + 4], tab[k, _IO + 5]
+        i20, i21, i22 = tab[k, _IO + 6], tab[k, _IO + 7], tab[k, _IO + 8]
+        # f = m a + omegadot x h + omega x (omega x h)
+        t0, t1, t2 = _cross(w0, w1, w2, h0, h1, h2)
+        u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
+        s0, s1, s2 = _cross(wd0, wd1, wd2, h0, h1, h2)
+        work[k, _WF] = m * a0 + s0 + u0
+        work[k, _WF + 1] = m * a1 + s1 + u1
+        work[k, _WF + 2] = m * a2 + s2 + u2
+        # n = I_o omegadot + omega x (I_o omega) + h x a
+        l0 = i00 * w0 + i01 * w1 + i02 * w2
+        l1 = i10 * w0 + i11 * w1 + i12 * w2
+        l2 = i20 * w0 + i21 * w1 + i22 * w2
+        t0, t1, t2 = _cross(w0, w1, w2, l0, l1, l2)
+        s0, s1, s2 = _cross(h0, h1, h2, a0, a1, a2)
+        work[k, _WF + 3] = i00 * wd0 + i01 * wd1 + i02 * wd2 + t0 + s0
+        work[k, _WF + 4] = i10 * wd0 + i11 * wd1 + i12 * wd2 + t1 + s1
+        work[k, _WF + 5] = i20 * wd0 + i21 * wd1 + i22 * wd2 + t2 + s2
+    # Backward pass: add each link's force, moved into its parent's frame.
+    for k in range(n - 1, 0, -1):
+        tau[k] = work[k, _WF + 5]
+        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        cq, sq = work[k, _WC], work[k, _WS]
+        f0, f1, f2 = _rot(ca, sa, cq, sq, work[k, _WF], work[k, _WF + 1], work[k, _WF + 2])
+        n0, n1, n2 = _rot(ca, sa, cq, sq, work[k, _WF + 3], work[k, _WF + 4], work[k, _WF + 5])
+        t0, t1, t2 = _cross(px, 0.0, pz, f0, f1, f2)
+        work[k - 1, _WF] += f0
+        work[k - 1, _WF + 1] += f1
+        work[k - 1, _WF + 2] += f2
+        work[k - 1, _WF + 3] += n0 + t0
+        work[k - 1, _WF + 4] += n1 + t1
+        work[k - 1, _WF + 5] += n2 + t2
+    tau[0] = work[0, _WF + 5]
+
+
+@njit(cache=True)
+def _crba_into(tab, work, mm):
+    """Joint-space mass matrix (composite rigid body algorithm) into the lower triangle of ``mm``.
+
+    Needs ``cos q, sin q`` in ``work``.  The composite first moment and origin
+    inertia of the subtree k..n-1 (joint frame k) are built in ``work``; its
+    mass is a running sum.
+    """
+    n = work.shape[0]
+    for k in range(n):
+        for i in range(3):
+            work[k, _WHC + i] = tab[k, _H + i]
+        for i in range(9):
+            work[k, _WIC + i] = tab[k, _IO + i]
+    mc = 0.0
+    for k in range(n - 1, 0, -1):
+        mc += tab[k, _M]
+        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        c, s = work[k, _WC], work[k, _WS]
+        # h_r = R h; I_r = R I R^T (rotate the columns, then the rows; I is symmetric).
+        r0, r1, r2 = _rot(ca, sa, c, s, work[k, _WHC], work[k, _WHC + 1], work[k, _WHC + 2])
+        b00, b10, b20 = _rot(ca, sa, c, s, work[k, _WIC], work[k, _WIC + 3], work[k, _WIC + 6])
+        b01, b11, b21 = _rot(ca, sa, c, s, work[k, _WIC + 1], work[k, _WIC + 4], work[k, _WIC + 7])
+        b02, b12, b22 = _rot(ca, sa, c, s, work[k, _WIC + 2], work[k, _WIC + 5], work[k, _WIC + 8])
+        i00, i01, i02 = _rot(ca, sa, c, s, b00, b01, b02)
+        i10, i11, i12 = _rot(ca, sa, c, s, b10, b11, b12)
+        i20, i21, i22 = _rot(ca, sa, c, s, b20, b21, b22)
+        # Move the origin by p = (px, 0, pz): + m (|p|^2 E - p p^T) + 2 (p.h_r) E - p h_r^T - h_r p^T.
+        pp = px * px + pz * pz
+        ph = px * r0 + pz * r2
+        i00 += mc * (pp - px * px) + 2.0 * ph - 2.0 * px * r0
+        i11 += mc * pp + 2.0 * ph
+        i22 += mc * (pp - pz * pz) + 2.0 * ph - 2.0 * pz * r2
+        x01 = -px * r1
+        x02 = -mc * px * pz - px * r2 - r0 * pz
+        x12 = -pz * r1
+        j = k - 1
+        work[j, _WHC] += r0 + mc * px
+        work[j, _WHC + 1] += r1
+        work[j, _WHC + 2] += r2 + mc * pz
+        work[j, _WIC] += i00
+        work[j, _WIC + 1] += i01 + x01
+        work[j, _WIC + 2] += i02 + x02
+        work[j, _WIC + 3] += i10 + x01
+        work[j, _WIC + 4] += i11
+        work[j, _WIC + 5] += i12 + x12
+        work[j, _WIC + 6] += i20 + x02
+        work[j, _WIC + 7] += i21 + x12
+        work[j, _WIC + 8] += i22
+    for k in range(n):
+        # Spatial force of subtree k for a unit qdd_k: f = e_z x h, n = I e_z; carried to the root.
+        f0, f1, f2 = -work[k, _WHC + 1], work[k, _WHC], 0.0
+        n0, n1, n2 = work[k, _WIC + 2], work[k, _WIC + 5], work[k, _WIC + 8]
+        mm[k, k] = n2
+        for j in range(k, 0, -1):
+            ca, sa, px, pz = tab[j, _CA], tab[j, _SA], tab[j, _PX], tab[j, _PZ]
+            f0, f1, f2 = _rot(ca, sa, work[j, _WC], work[j, _WS], f0, f1, f2)
+            n0, n1, n2 = _rot(ca, sa, work[j, _WC], work[j, _WS], n0, n1, n2)
+            t0, t1, t2 = _cross(px, 0.0, pz, f0, f1, f2)
+            n0 += t0
+            n1 += t1
+            n2 += t2
+            mm[k, j - 1] = n2
+
+
+@njit(cache=True)
+def _cholesky_solve(mm, x):
+    """Solve ``mm x = b`` in place (``x`` holds b); only the lower triangle of ``mm`` is read, and it is overwritten by L."""
+    n = x.shape[0]
+    for j in range(n):
+        s = mm[j, j]
+        for k in range(j):
+            s -= mm[j, k] * mm[j, k]
+        ljj = np.sqrt(s)
+        mm[j, j] = ljj
+        for i in range(j + 1, n):
+            s = mm[i, j]
+            for k in range(j):
+                s -= mm[i, k] * mm[j, k]
+            mm[i, j] = s / ljj
+    for i in range(n):
+        s = x[i]
+        for k in range(i):
+            s -= mm[i, k] * x[k]
+        x[i] = s / mm[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= mm[k, i] * x[k]
+        x[i] = s / mm[i, i]
+
+
+@njit(cache=True)
+def _fd_into(tab, gravity, q, qd, tau, work, mm, qdd):
+    """``qdd = M^-1 (tau - b qd - h)`` with the work arrays ``work`` (n, 29) and ``mm`` (n, n)."""
+    _trig(q, work)
+    _rnea_into(tab, gravity, qd, qd, False, work, qdd)
+    for k in range(q.shape[0]):
+        qdd[k] = tau[k] - tab[k, _B] * qd[k] - qdd[k]
+    _crba_into(tab, work, mm)
+    _cholesky_solve(mm, qdd)
+
+
+
+# --- public kernels -------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def rnea(arm, q, qd, qdd):
+    """Rigid-body inverse dynamics ``tau = M(q) qdd + h(q, qd)`` (recursive Newton-Euler).
+
+    Parameters
+    ----------
+    arm : Arm
+        From :func:`pack`.
+    q, qd, qdd : (n,) float64 arrays
+        Joint positions (rad), velocities (rad/s), accelerations (rad/s^2).
+
+    Returns
+    -------
+    tau : (n,) float64 array
+        Joint torques (N m), gravity included, friction *not* included.
+    """
+    n = q.shape[0]
+    work = np.empty((n, _NWORK))
+    tau = np.empty(n)
+    _trig(q, work)
+    _rnea_into(arm.table, arm.gravity, qd, qdd, True, work, tau)
+    return tau
+
+
+@njit(cache=True)
+def bias(arm, q, qd):
+    """``h(q, qd)`` = gravity + Coriolis/centrifugal torques (N m), i.e. ``rnea(q, qd, 0)``; no friction."""
+    n = q.shape[0]
+    work = np.empty((n, _NWORK))
+    tau = np.empty(n)
+    _trig(q, work)
+    _rnea_into(arm.table, arm.gravity, qd, qd, False, work, tau)
+    return tau
+
+
+@njit(cache=True)
+def mass_matrix(arm, q):
+    """Joint-space inertia matrix ``M(q)`` (n, n), symmetric (composite rigid body algorithm)."""
+    n = q.shape[0]
+    work = np.empty((n, _NWORK))
+    mm = np.empty((n, n))
+    _trig(q, work)
+    _crba_into(arm.table, work, mm)
+    for i in range(n):
+        for j in range(i + 1, n):
+            mm[i, j] = mm[j, i]
+    return mm
+
+
+@njit(cache=True)
+def forward_dynamics(arm, q, qd, tau):
+    """Joint accelerations ``qdd`` solving ``M(q) qdd = tau - b qd - h(q, qd)``.
+
+    RNEA for ``h``, composite-rigid-body mass matrix, Cholesky solve (see the
+    module docstring).  Viscous friction ``b`` is ``arm.viscous``.
+
+    Parameters
+    ----------
+    arm : Arm
+    q, qd, tau : (n,) float64 arrays
+        rad, rad/s, N m.
+
+    Returns
+    -------
+    qdd : (n,) float64 array (rad/s^2)
+    """
+    n = q.shape[0]
+    qdd = np.empty(n)
+    _fd_into(arm.table, arm.gravity, q, qd, tau, np.empty((n, _NWORK)), np.empty((n, n)), qdd)
+    return qdd
+
+
+@njit(cache=True)
+def rk4_zoh(arm, q, qd, tau, dt_s, n_sub):
+    """Integrate ``n_sub`` classical RK4 steps of ``dt_s`` under a constant torque (zero-order hold).
+
+    One call advances the plant by one control sample, so the Python-to-numba
+    call overhead is paid once per sample, not once per RK4 stage.
+
+    Parameters
+    ----------
+    arm : Arm
+    q, qd : (n,) float64 arrays
+        State at the start (not modified).
+    tau : (n,) float64 array
+        Torque held over the whole interval ``n_sub * dt_s`` (N m).
+    dt_s : float
+        RK4 sub-step (s).
+    n_sub : int
+        Number of sub-steps.
+
+    Returns
+    -------
+    q, qd : (n,) float64 arrays
+        State after ``n_sub * dt_s`` seconds.
+    """
+    n = q.shape[0]
+    tab, gravity = arm.table, arm.gravity
+    work = np.empty((n, _NWORK))
+    mm = np.empty((n, n))
+    # One buffer for the state and the stages: rows qn, vn, qs, vs, k1..k4.
+    buf = np.empty((8, n))
+    qn, vn, qs, vs, k1, k2, k3, k4 = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], buf[6], buf[7]
+    qn[:] = q
+    vn[:] = qd
+    half = 0.5 * dt_s
+    sixth = dt_s / 6.0
+    for _ in range(n_sub):
+        # The position slopes are the stage velocities v1 = vn, v2 = vn + h/2 k1, v3 = vn + h/2 k2, v4 = vn + h k3.
+        _fd_into(tab, gravity, qn, vn, tau, work, mm, k1)
+        for i in range(n):
+            qs[i] = qn[i] + half * vn[i]
+            vs[i] = vn[i] + half * k1[i]
+        _fd_into(tab, gravity, qs, vs, tau, work, mm, k2)
+        for i in range(n):
+            qs[i] = qn[i] + half * (vn[i] + half * k1[i])
+            vs[i] = vn[i] + half * k2[i]
+        _fd_into(tab, gravity, qs, vs, tau, work, mm, k3)
+        for i in range(n):
+            qs[i] = qn[i] + dt_s * (vn[i] + half * k2[i])
+            vs[i] = vn[i] + dt_s * k3[i]
+        _fd_into(tab, gravity, qs, vs, tau, work, mm, k4)
+        for i in range(n):
+            v2 = vn[i] + half * k1[i]
+            v3 = vn[i] + half * k2[i]
+            v4 = vn[i] + dt_s * k3[i]
+            qn[i] += sixth * (vn[i] + 2.0 * v2 + 2.0 * v3 + v4)
+            vn[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return qn.copy(), vn.copy()
+
+
+def rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=None):
+    """Reference for :func:`rk4_zoh`: the same RK4 in plain Python on ``pin.aba``.
+
+    Parameters
+    ----------
+    model, data : pin.Model, pin.Data
+        E.g. ``build_model(spec, payload_kg, mass_scale)`` and its ``createData()``.
+    q, qd, tau : (n,) arrays
+    dt_s : float
+    n_sub : int
+    viscous : float or (n,) array, optional
+        Viscous friction b (N m s/rad); the torque is ``tau - b qd``.
+
+    Returns
+    -------
+    q, qd : (n,) arrays after ``n_sub * dt_s`` seconds.
+    """
+    import pinocchio as pin
+
+    b = np.zeros(len(q)) if viscous is None else np.broadcast_to(np.asarray(viscous, dtype=float), (len(q),))
+    tau = np.asarray(tau, dtype=float)
+
+    def accel(qq, vv):
+        return pin.aba(model, data, qq, vv, tau - b * vv).copy()
+
+    qn = np.array(q, dtype=float)
+    vn = np.array(qd, dtype=float)
+    h = dt_s
+    for _ in range(n_sub):
+        k1 = accel(qn, vn)
+        v2 = vn + 0.5 * h * k1
+        k2 = accel(qn + 0.5 * h * vn, v2)
+        v3 = vn + 0.5 * h * k2
+        k3 = accel(qn + 0.5 * h * v2, v3)
+        v4 = vn + h * k3
+        k4 = accel(qn + h * v3, v4)
+        qn = qn + h / 6.0 * (vn + 2.0 * v2 + 2.0 * v3 + v4)
+        vn = vn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return qn, vn
