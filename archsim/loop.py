@@ -61,7 +61,7 @@ class LoopConfig:
     plant: str = "numba"
     thesis_alpha: float = 4e-8
     thesis_lambda: float = 1.0
-    kalman_q_factor: float = 1.0
+    kalman_q_factor: float = 100.0
     rated_payload_kg: float = 5.0
 
     def validate(self) -> None:

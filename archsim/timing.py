@@ -62,17 +62,17 @@ class Timing:
 
     def __post_init__(self):
         if not (self.period_s > 0):
-            raise ConfigError("period_s", self.period_s, "a period > 0 s")
+            raise ConfigError("--period-s", self.period_s, "a period > 0 s")
         if isinstance(self.lag_samples, bool) or not isinstance(self.lag_samples, int) or self.lag_samples < 0:
-            raise ConfigError("lag", self.lag_samples, "an integer >= 0")
+            raise ConfigError("--lag", self.lag_samples, "an integer >= 0")
         if any((not isinstance(n, int)) or n < 0 for n in self.lag_per_sample):
             raise ConfigError("lag_per_sample", self.lag_per_sample, "integers >= 0")
         if isinstance(self.id_every, bool) or not isinstance(self.id_every, int) or self.id_every < 1:
-            raise ConfigError("id-every", self.id_every, "an integer >= 1")
+            raise ConfigError("--id-every", self.id_every, "an integer >= 1")
         if self.id_mode not in ID_MODES:
-            raise ConfigError("id-mode", self.id_mode, "one of " + ", ".join(ID_MODES))
+            raise ConfigError("--id-mode", self.id_mode, "one of " + ", ".join(ID_MODES))
         if not (self.control_delay_s >= 0):
-            raise ConfigError("delay-s", self.control_delay_s, "a delay >= 0 s")
+            raise ConfigError("--delay-s", self.control_delay_s, "a delay >= 0 s")
         if isinstance(self.model_every, bool) or not isinstance(self.model_every, int) or self.model_every < 1:
             raise ConfigError("model_every", self.model_every, "an integer >= 1")
 
