@@ -1,0 +1,75 @@
+"""Architecture models: SimPy schedules of the identifier and controller, and the Timing they produce.
+
+>>> timing, result = timing_for("workloads/architectures/array_thesis.toml")   # doctest: +SKIP
+
+``load_config`` reads a TOML file of ``workloads/architectures/``;
+``build_plan`` compiles it into resources and per-sample tasks;
+``schedule`` runs the DES and returns a :class:`ScheduleResult`.
+"""
+
+from __future__ import annotations
+
+import time
+
+from archsim.arch.config import ArchConfig, load_config
+from archsim.arch.des import Engine, Plan
+from archsim.arch.schedule import ScheduleResult
+from archsim.errors import ConfigError
+from archsim.timing import Timing
+
+__all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "load_config", "schedule", "timing_for"]
+
+
+def build_plan(cfg: ArchConfig) -> Plan:
+    """Compile a config into a :class:`Plan` (resources + stages of tasks)."""
+    if cfg.arch == "uniprocessor":
+        from archsim.arch import uniprocessor as mod
+    elif cfg.arch == "array":
+        from archsim.arch import array as mod
+    elif cfg.arch == "pipeline":
+        from archsim.arch import pipeline as mod
+    elif cfg.arch == "dual-rate":
+        from archsim.arch import dual_rate as mod
+    elif cfg.arch == "hierarchy":
+        from archsim.arch import hierarchy as mod
+    else:  # load_config rejects it first
+        raise ConfigError("arch", cfg.arch, "a known architecture", cfg.where)
+    return mod.build(cfg)
+
+
+def run_plan(plan: Plan, cfg: ArchConfig, samples: int) -> ScheduleResult:
+    """Run the DES of a compiled plan."""
+    t0 = time.perf_counter()
+    raw = Engine(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
+    source = f"{cfg.where} ({plan.name}, unit {cfg.ops.t_mul_us + cfg.ops.t_add_us:g} us)"
+    res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), source)
+    res.wall_s = time.perf_counter() - t0
+    return res
+
+
+def schedule(cfg: ArchConfig | str, samples: int | None = None, unit_us: float | None = None) -> ScheduleResult:
+    """Schedule ``samples`` samples (default: the config's ``samples``, 100) of an architecture."""
+    if isinstance(cfg, str):
+        cfg = load_config(cfg)
+    if unit_us is not None:
+        cfg = cfg.with_unit(unit_us)
+    k = cfg.samples if samples is None else samples
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ConfigError("--samples", k, "an integer >= 1")
+    return run_plan(build_plan(cfg), cfg, k)
+
+
+def timing_for(config_path: str, samples: int = 100, unit_us: float | None = None) -> tuple[Timing, ScheduleResult]:
+    """The Timing an architecture config produces, and the schedule it came from.
+
+    Parameters
+    ----------
+    config_path : str
+        A TOML file (or the stem of one in ``workloads/architectures/``).
+    samples : int
+        Samples to schedule (K).
+    unit_us : float, optional
+        Override every processor's op times with one unit of computation.
+    """
+    result = schedule(config_path, samples, unit_us)
+    return result.timing(), result

@@ -1,0 +1,39 @@
+"""The PUMA 560 controller of Craig Sect. 9.10 (Fig. 9.14): a master over one processor per joint.
+
+``hierarchy.master`` (an LSI-11) computes set-points every ``master_period_s``
+(28 ms: VAL interpretation, inverse kinematics, trajectory via points; its
+cost is the config's ``master_work_us``, Craig gives no figure) and sends
+them over ``hierarchy.bus``; each ``hierarchy.joint<i>`` (a 6503) runs the
+PID cycle of :func:`algorithms.pid_graph.pid_graph` every ``period_s``
+(0.875 ms), with the newest set-point it has.  The Timing's ``period_s`` is
+the joint servo period and ``model_every`` the set-point refresh ratio
+(28 / 0.875 = 32).
+"""
+
+from __future__ import annotations
+
+from algorithms.pid_graph import pid_graph
+from archsim.arch.config import ArchConfig
+from archsim.arch.des import Plan, Stage, Task
+
+SETPOINT = "setpoint"
+
+
+def build(cfg: ArchConfig) -> Plan:
+    n, T = cfg.n, cfg.period_s
+    every = int(round(cfg.opts["master_period_s"] / T))
+    joints = [f"hierarchy.joint{i + 1}" for i in range(n)]
+    resources = {"hierarchy.master": "cpu", **{j: "cpu" for j in joints}, "hierarchy.bus": "bus"}
+    master = (
+        Task("setpoints", ("hierarchy.master",), float(cfg.opts["master_work_us"]), step="master"),
+        Task("setpoints.send", ("hierarchy.master", "hierarchy.bus"),
+             cfg.link.transfer_us(n * cfg.opts["setpoint_words"]), kind="transfer", after=("setpoints",),
+             provides=(SETPOINT,), step="setpoint"),
+    )
+    pid_us = cfg.ops.cost_us(pid_graph().total)
+    servo = tuple(Task(f"pid.j{i + 1}", (j,), pid_us, latches=(SETPOINT,), step="pid") for i, j in enumerate(joints))
+    stages = (Stage("master", master, every=every), Stage("joints", servo, skippable=False))
+    return Plan("hierarchy", T, resources, stages, output_stage="joints", output_tasks=tuple(t.name for t in servo),
+                id_lag=(("joints", SETPOINT),), counted=cfg.count,
+                meta={"model_every": every, "model_every_means": "set-point refresh, in servo periods",
+                      "master_period_s": cfg.opts["master_period_s"]})

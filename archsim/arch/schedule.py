@@ -1,0 +1,218 @@
+"""The result of scheduling an architecture: trace, latencies, lags, misses, and the Timing.
+
+One :class:`ScheduleResult` per run.  Its :meth:`~ScheduleResult.timing` is
+the :class:`archsim.timing.Timing` the closed loop takes, derived from the
+schedule, never from the config: the lag N_k is the version of Theta the
+controller latched at sample k, the control delay the largest time from a
+sample instant to its torque output.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import pandas as pd
+
+from archsim.arch.des import Plan, RawSchedule
+from archsim.timing import Timing
+
+_EPS = 1e-12
+
+
+def steady_pattern(values: list[int]) -> tuple[int, tuple[int, ...]]:
+    """(max, cycle) of a per-sample sequence once it has settled.
+
+    The cycle c is the shortest period of the second half of ``values``; the
+    pattern is returned indexed by ``k % c`` (as :meth:`Timing.lag_at` reads
+    it), or empty when c = 1 (a constant).  A sequence with no period (a lag
+    that keeps growing) gives its maximum and an empty pattern.
+    """
+    if not values:
+        return 0, ()
+    n = len(values)
+    tail_start = n // 2
+    tail = values[tail_start:]
+    for c in range(1, min(64, max(len(tail) // 2, 1)) + 1):
+        if all(tail[i] == tail[i + c] for i in range(len(tail) - c)):
+            if c == 1:
+                return int(tail[-1]), ()
+            pattern = [0] * c
+            for k in range(n - c, n):
+                pattern[k % c] = int(values[k])
+            return int(max(pattern)), tuple(pattern)
+    return int(max(values)), ()
+
+
+@dataclass
+class ScheduleResult:
+    """Everything one schedule produced.
+
+    Attributes
+    ----------
+    trace : pandas.DataFrame
+        One row per (task, resource): sample, stage, task, step, kind,
+        resource, ready_s, start_s, finish_s (seconds from t = 0; sample k
+        starts at k * period_s).
+    jobs : pandas.DataFrame
+        One row per stage job: stage, sample, release_s, ready_s, finish_s,
+        skipped, missed, reason.
+    latency_s : list of float
+        Per sample: torque output time minus the sample instant.
+    lag : list of int
+        Per sample: N_k, the controller's parameter lag (0 if it waits for Theta(k)).
+    id_lag : dict
+        Per identifier latch (stage/datum): its per-sample lag.
+    """
+
+    plan: Plan
+    samples: int
+    overrun: str
+    config: dict
+    trace: pd.DataFrame
+    jobs: pd.DataFrame
+    latency_s: list[float]
+    lag: list[int]
+    id_lag: dict[str, list[int]]
+    utilization: dict[str, float]
+    n_events: int
+    end_s: float
+    wall_s: float = 0.0
+    source: str = ""
+    actions: list[dict] = field(default_factory=list)
+
+    @classmethod
+    def from_raw(cls, plan: Plan, raw: RawSchedule, samples: int, overrun: str, config: dict, source: str):
+        T = plan.period_s
+        trace = pd.DataFrame(raw.trace, columns=["sample", "stage", "task", "step", "kind", "resource",
+                                                 "ready_s", "start_s", "finish_s"])
+        trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
+        # latency: torque out
+        out = trace[(trace.stage == plan.output_stage) & trace.task.isin(plan.output_tasks)]
+        fin = out.groupby("sample").finish_s.max()
+        latency = [float(fin.get(k, math.nan)) - k * T for k in range(samples)]
+        # lags
+        lat = pd.DataFrame(raw.latches, columns=["stage", "sample", "task", "datum", "version", "time_s"])
+
+        def lag_of(stage: str | None, datum: str | None) -> list[int]:
+            if stage is None:
+                return [0] * samples
+            sel = lat[(lat.stage == stage) & (lat.datum == datum)]
+            if sel.empty:  # the consumer waited for the fresh version (hard dependency)
+                return [0] * samples
+            first = sel.sort_values("time_s").groupby("sample").version.first()
+            return [int(k - first[k]) if k in first.index else 0 for k in range(samples)]
+
+        lag = lag_of(plan.lag_stage, plan.lag_datum)
+        id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
+        # jobs, misses, actions
+        rows, actions = [], []
+        stage_of = {st.name: st for st in plan.stages}
+        by_stage: dict[str, list] = {}
+        for j in raw.jobs:
+            by_stage.setdefault(j.stage, []).append(j)
+        for name, js in by_stage.items():
+            st = stage_of[name]
+            js.sort(key=lambda j: j.sample)
+            for i, j in enumerate(js):
+                missed = False
+                if not j.skipped and st.deadline:
+                    nxt = js[i + 1].ready_s if i + 1 < len(js) else j.ready_s + st.every * T  # last: same offset
+                    missed = j.finish_s > nxt + _EPS
+                    if missed and overrun == "late" and i + 1 < len(js):
+                        actions.append({"stage": name, "sample": js[i + 1].sample, "action": "started late",
+                                        "by_s": float(j.finish_s - nxt)})
+                if j.skipped:
+                    actions.append({"stage": name, "sample": j.sample, "action": "skipped", "reason": j.reason})
+                rows.append({"stage": name, "sample": j.sample, "release_s": j.release_s, "ready_s": j.ready_s,
+                             "finish_s": j.finish_s, "skipped": j.skipped, "missed": missed, "reason": j.reason})
+        jobs = pd.DataFrame(rows, columns=["stage", "sample", "release_s", "ready_s", "finish_s",
+                                           "skipped", "missed", "reason"])
+        horizon = max(samples * T, raw.end_s)
+        busy = (trace.finish_s - trace.start_s).groupby(trace.resource).sum()
+        util = {r: float(busy.get(r, 0.0)) / horizon for r in plan.resources}
+        return cls(plan, samples, overrun, config, trace, jobs, latency, lag, id_lag, util,
+                   raw.n_events, raw.end_s, source=source, actions=actions)
+
+    # -- summaries ---------------------------------------------------------
+    @property
+    def period_s(self) -> float:
+        return self.plan.period_s
+
+    @property
+    def processors(self) -> list[str]:
+        """Resources counted as processors (config ``count``, default: CPUs and PEs)."""
+        if self.plan.counted:
+            return [r for r in self.plan.resources if any(r == c or r.startswith(c + ".") or
+                                                          (c.endswith("*") and r.startswith(c[:-1]))
+                                                          for c in self.plan.counted)]
+        return [r for r, kind in self.plan.resources.items() if kind in ("cpu", "pe")]
+
+    @property
+    def misses(self) -> int:
+        return int(self.jobs.missed.sum()) if len(self.jobs) else 0
+
+    @property
+    def deadline_met(self) -> bool:
+        return self.misses == 0 and not bool(self.jobs.skipped.any())
+
+    def stage_latency_s(self, stage: str) -> float:
+        """Largest finish minus release of a stage's executed jobs."""
+        js = self.jobs[(self.jobs.stage == stage) & ~self.jobs.skipped]
+        return float((js.finish_s - js.release_s).max())
+
+    def timing(self) -> Timing:
+        """The :class:`Timing` this schedule hands the closed loop."""
+        lag_max, pattern = steady_pattern(self.lag)
+        meta = self.plan.meta
+        delay = max((x for x in self.latency_s if not math.isnan(x)), default=0.0)
+        return Timing(
+            period_s=float(self.plan.period_s),
+            lag_samples=int(lag_max),
+            lag_per_sample=tuple(int(x) for x in pattern),
+            id_every=int(meta.get("id_every", 1)),
+            id_mode=str(meta.get("id_mode", "skip")),
+            control_delay_s=float(max(delay, 0.0)),
+            model_every=int(meta.get("model_every", 1)),
+            source=self.source,
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the ``archsim schedule --json`` output)."""
+        tim = self.timing()
+        lat = [x for x in self.latency_s if not math.isnan(x)]
+        stages = {}
+        for st in self.plan.stages:
+            js = self.jobs[self.jobs.stage == st.name]
+            ex = js[~js.skipped]
+            stages[st.name] = {
+                "jobs": int(len(js)), "skipped": int(js.skipped.sum()), "missed": int(js.missed.sum()),
+                "max_span_s": float((ex.finish_s - ex.release_s).max()) if len(ex) else None,
+                "every": st.every,
+            }
+        return {
+            "architecture": self.plan.name,
+            "source": self.source,
+            "samples": self.samples,
+            "period_s": float(self.period_s),
+            "latency_s": float(max(lat)) if lat else None,
+            "latency_mean_s": float(sum(lat) / len(lat)) if lat else None,
+            "lag_samples": int(tim.lag_samples),
+            "lag_per_sample": [int(x) for x in self.lag],
+            "identifier_lag_samples": {k: int(max(v)) if v else 0 for k, v in self.id_lag.items()},
+            "control_delay_s": float(tim.control_delay_s),
+            "deadline_met": bool(self.deadline_met),
+            "misses": self.misses,
+            "overrun": self.overrun,
+            "actions": self.actions[:50],
+            "actions_total": len(self.actions),
+            "processors": len(self.processors),
+            "processor_names": self.processors,
+            "utilization": {k: round(v, 6) for k, v in self.utilization.items()},
+            "stages": stages,
+            "timing": tim.to_dict(),
+            "events": int(self.n_events),
+            "wall_s": float(self.wall_s),
+            "meta": {k: v for k, v in self.plan.meta.items()},
+            "config": self.config,
+        }
