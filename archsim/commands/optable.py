@@ -1,0 +1,69 @@
+"""``archsim optable``: the operation counts of the identifier and control task graphs (Table 5.1)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+from algorithms.control_graph import control_graph
+from algorithms.rls_graph import n_params, rls_graph
+from archsim.errors import ConfigError
+
+NAME = "optable"
+HELP = "Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints."
+
+#: Our derived counts against the thesis's, where they differ (shown in the output's notes).
+THESIS_NOTES = (
+    "Table 5.1 lists steps 4 (PHI/TEMP) and 7iii (P/lambda) under multiplications; they are divisions here.",
+    "Table 5.1's multiplication total (2882, n = 6) is not the sum of its column (2822 = mult + div here).",
+    "Sect. 5.2 says 'approximately 500 multiplications and 500 additions' for the control; "
+    "the derived count for n = 6 is 436 mult + 51 div and 421 add (inversion on [A'|I], see docs/architectures.md).",
+)
+
+
+def add_arguments(p):
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--robot", default=None, help="robot name or .toml (n from its links; default puma600)")
+    g.add_argument("--joints", type=int, default=None, metavar="N", help="number of joints n")
+    p.add_argument("--format", default="table", choices=("table", "csv", "json"))
+
+
+def _n(args) -> int:
+    if args.joints is not None:
+        if args.joints < 1:
+            raise ConfigError("--joints", args.joints, "an integer >= 1")
+        return args.joints
+    from archsim.robot import load_robot
+
+    return load_robot(args.robot or "puma600").n
+
+
+def run(args) -> int:
+    n = _n(args)
+    graphs = (rls_graph(n), control_graph(n))
+    rows = [r for g in graphs for r in g.rows()]
+    totals = {g.name: dict(g.total._asdict()) for g in graphs}
+    notes = list(THESIS_NOTES)
+    if args.format == "json":
+        print(json.dumps({"n": n, "p": n_params(n), "rows": rows, "totals": totals, "notes": notes}, indent=2))
+        return 0
+    if args.format == "csv":
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+        print(buf.getvalue(), end="")
+        return 0
+    print(f"n = {n} joints, p = {n_params(n)} parameters")
+    for g in graphs:
+        print(f"\n{g.name}: {g.source}")
+        print(f"  {'step':<8}{'mult':>7}{'add':>7}{'div':>7}  {'split':<6} computation")
+        for r in g.rows():
+            print(f"  {r['step']:<8}{r['mult']:>7}{r['add']:>7}{r['div']:>7}  {r['split']:<6} {r['title']}")
+        t = g.total
+        print(f"  {'total':<8}{t.mult:>7}{t.add:>7}{t.div:>7}   (mult + div = {t.mult + t.div})")
+    print("\nnotes:")
+    for note in notes:
+        print(f"  - {note}")
+    return 0

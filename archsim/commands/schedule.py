@@ -1,0 +1,58 @@
+"""``archsim schedule``: run an architecture's DES and print its timing (and a Gantt chart)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from archsim.arch import schedule
+from archsim.errors import ConfigError
+
+NAME = "schedule"
+HELP = "Schedule K samples of an architecture (workloads/architectures/*.toml) and report its Timing."
+
+
+def add_arguments(p):
+    p.add_argument("config", metavar="CONFIG.toml", help="architecture config (path or shipped name)")
+    p.add_argument("--samples", type=int, default=None, metavar="K", help="samples to schedule (default: config, 100)")
+    p.add_argument("--unit-us", type=float, default=None, metavar="U",
+                   help="one unit of computation (1 mult + 1 add) in us, for every processor")
+    p.add_argument("--gantt", metavar="PNG", default=None, help="draw the first samples as a Gantt chart")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def run(args) -> int:
+    if args.samples is not None and args.samples < 1:
+        raise ConfigError("--samples", args.samples, "an integer >= 1")
+    if args.unit_us is not None and not (math.isfinite(args.unit_us) and args.unit_us > 0):
+        raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
+    if args.gantt is not None and not Path(args.gantt).parent.exists():
+        raise ConfigError("--gantt", args.gantt, "a path in an existing directory")
+    res = schedule(args.config, args.samples, args.unit_us)
+    if args.gantt:
+        from archsim.gantt import plot_gantt
+
+        plot_gantt(res, args.gantt)
+    d = res.to_dict()
+    if args.json:
+        print(json.dumps(d, indent=2, default=str))
+        return 0
+    tim = res.timing()
+    print(f"{d['architecture']}  ({d['source']})")
+    print(f"  period            {d['period_s'] * 1e3:.3f} ms, {d['samples']} samples, overrun policy '{d['overrun']}'")
+    print(f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)")
+    print(f"  lag N             {d['lag_samples']}" + (f"  per sample {list(tim.lag_per_sample)}" if tim.lag_per_sample else ""))
+    print(f"  control delay     {d['control_delay_s'] * 1e3:.3f} ms")
+    print(f"  id_every          {tim.id_every}   model_every {tim.model_every}")
+    print(f"  deadline met      {d['deadline_met']}  ({d['misses']} misses, {d['actions_total']} policy actions)")
+    print(f"  processors        {d['processors']}  ({', '.join(d['processor_names'])})")
+    for name, st in d["stages"].items():
+        span = st["max_span_s"]
+        print(f"  stage {name:<22} every {st['every']:<3} max span {span * 1e3 if span is not None else float('nan'):8.3f} ms"
+              f"  missed {st['missed']}  skipped {st['skipped']}")
+    for name, u in d["utilization"].items():
+        print(f"  util {name:<24} {u * 100:6.1f} %")
+    if args.gantt:
+        print(f"wrote {args.gantt}")
+    return 0
