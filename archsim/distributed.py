@@ -1,0 +1,235 @@
+"""Running many independent simulations: serially here, or on Dask (dask.distributed).
+
+:func:`run_jobs` is the one entry point (sweeps, ``archsim compare``, the
+thesis reproduction): it skips the jobs whose key the store already holds,
+runs the rest in batches, writes each finished batch as one store part at once
+(so an interrupted run loses at most the batches in flight), and returns the
+table of all requested jobs in the order given.
+
+Results do not depend on the number of workers: a job is a pure function of
+its config (seed included), the batch it lands in does not enter its row, and
+the table is put in job order at the end.  Only ``wall_s`` differs.
+
+Engines (:class:`Engine`):
+
+- ``workers=0``: in this process, no Dask (tests, tiny runs);
+- ``workers=None``/``N``: a ``LocalCluster`` of one single-threaded worker
+  process per core (or N);
+- ``scheduler="tcp://HOST:PORT"``: an existing cluster (``dask scheduler`` +
+  ``dask worker tcp://HOST:PORT``; docs/sweeps.md).  The workers need the same
+  archsim installed; the store is written by this process only.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import pandas as pd
+
+from archsim.errors import ConfigError
+from archsim.jobs import ArchSpec, Job, check_lags, make_job, run_batch
+from archsim.loop import LoopConfig
+from archsim.store import ResultStore
+
+#: Largest batch (one Parquet part); ~50 ms per simulation makes it a part every second or so.
+MAX_BATCH = 16
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Where the simulations run (module docstring).
+
+    Attributes
+    ----------
+    workers : int, optional
+        0 = in this process; N = a local cluster of N worker processes;
+        None = one per core (``os.cpu_count()``).  Ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of an existing Dask scheduler, ``tcp://HOST:PORT``.
+    batch_size : int, optional
+        Simulations per batch (= per part); None chooses about four batches per
+        worker, at most :data:`MAX_BATCH`.
+    progress : bool
+        Show done / total and the rate on stderr.
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None
+    batch_size: int | None = None
+    progress: bool = True
+
+    def __post_init__(self):
+        if self.workers is not None and (isinstance(self.workers, bool) or not isinstance(self.workers, int)
+                                         or self.workers < 0):
+            raise ConfigError("--workers", self.workers, "an integer >= 0 (0 = no Dask, in this process)")
+        if self.batch_size is not None and (isinstance(self.batch_size, bool) or not isinstance(self.batch_size, int)
+                                            or self.batch_size < 1):
+            raise ConfigError("--batch", self.batch_size, "an integer >= 1")
+        if self.scheduler is not None and not (isinstance(self.scheduler, str) and "://" in self.scheduler):
+            raise ConfigError("--scheduler", self.scheduler, "an address like tcp://HOST:PORT")
+
+    @property
+    def serial(self) -> bool:
+        return self.scheduler is None and self.workers == 0
+
+    def n_workers(self) -> int:
+        return self.workers if self.workers else (os.cpu_count() or 1)
+
+
+class Progress:
+    """``sweep: 12/40 done (30%), 3.1 sim/s, eta 9 s`` on one line of stderr.
+
+    On a terminal the line is redrawn in place; otherwise a line is printed at
+    most every 10 s and at the end, so logs stay short.
+    """
+
+    def __init__(self, total: int, label: str = "simulations", stream=None, enabled: bool = True):
+        self.total = total
+        self.done = 0
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = enabled and total > 0
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.t0 = time.perf_counter()
+        self._last = -math.inf
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.nan
+        pct = 100.0 * self.done / self.total if self.total else 100.0
+        eta_s = f", eta {eta:.0f} s" if self.done < self.total and math.isfinite(eta) else f", {elapsed:.1f} s"
+        return f"{self.label}: {self.done}/{self.total} done ({pct:.0f}%), {rate:.2f} sim/s{eta_s}"
+
+    def update(self, n: int) -> None:
+        self.done += n
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        final = self.done >= self.total
+        if self.tty:
+            self.stream.write("\r" + self.line() + ("\n" if final else ""))
+            self.stream.flush()
+        elif final or now - self._last >= 10.0:
+            self.stream.write(self.line() + "\n")
+            self.stream.flush()
+            self._last = now
+
+
+def batches(jobs: Sequence[Job], size: int) -> list[list[Job]]:
+    return [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
+
+
+def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine: Engine = Engine(),
+             label: str = "simulations") -> pd.DataFrame:
+    """Run what the store lacks of ``jobs`` and return the rows of all of them, in job order.
+
+    Parameters
+    ----------
+    jobs : sequence of Job
+        From :func:`archsim.jobs.make_job` (or :func:`jobs_for`).
+    store : ResultStore or path
+        Where finished rows go (one part per batch) and are looked up by key.
+    engine : Engine
+        Serial, local cluster or an existing scheduler.
+    label : str
+        Name on the progress line.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per job (a job listed twice appears twice), the job's labels
+        first, then the stored columns (archsim.store.COLUMNS).  ``attrs``
+        holds ``computed`` and ``reused`` (distinct simulations run now / found
+        in the store) and ``store_report`` (files of the store that were skipped).
+    """
+    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    jobs = list(jobs)
+    check_lags(jobs)
+    have = store.keys()
+    todo: dict[str, Job] = {}
+    for job in jobs:
+        if job.key not in have and job.key not in todo:
+            todo[job.key] = job
+    missing = list(todo.values())
+    if missing:
+        n_workers = 1 if engine.serial else engine.n_workers()
+        size = engine.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
+        progress = Progress(len(missing), label, enabled=engine.progress)
+        if engine.serial:
+            for batch in batches(missing, size):
+                store.write_part(run_batch(batch))
+                progress.update(len(batch))
+        else:
+            _run_dask(batches(missing, size), store, engine, progress)
+    table = table_of(jobs, store)
+    distinct = len({j.key for j in jobs})
+    table.attrs.update(computed=len(missing), reused=distinct - len(missing), store_report=store.last_report.lines())
+    return table
+
+
+def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
+    """The stored rows of ``jobs``, in job order, with each job's labels prepended."""
+    rows = store.read({j.key for j in jobs}).set_index("key", drop=False)
+    absent = [j.key for j in jobs if j.key not in rows.index]
+    if absent:
+        raise RuntimeError(f"{len(absent)} rows missing from {store.path} after the run (first key {absent[0][:12]})")
+    out = rows.loc[[j.key for j in jobs]].reset_index(drop=True)
+    label_names = list(dict.fromkeys(name for j in jobs for name in j.labels))
+    for pos, name in enumerate(label_names):
+        out.insert(pos, name, [j.labels.get(name) for j in jobs])
+    return out
+
+
+def _run_dask(work: list[list[Job]], store: ResultStore, engine: Engine, progress: Progress) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if engine.scheduler:
+        try:
+            client = Client(engine.scheduler, timeout="10s")
+        except OSError as exc:
+            raise ConfigError("--scheduler", engine.scheduler, f"a reachable Dask scheduler ({exc})") from None
+    else:
+        cluster = LocalCluster(n_workers=engine.n_workers(), threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(run_batch, batch, pure=False) for batch in work]
+        try:
+            for fut in as_completed(futures):
+                rows = fut.result()
+                store.write_part(rows)
+                progress.update(len(rows))
+                fut.release()
+        except BaseException:
+            client.cancel(futures)
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def jobs_for(configs: Sequence[LoopConfig], arch: ArchSpec | Sequence[ArchSpec | None] | None = None,
+             labels: Sequence[dict] | None = None) -> list[Job]:
+    """Jobs for a list of configs: one architecture for all, one per config, or none."""
+    n = len(configs)
+    archs = list(arch) if isinstance(arch, (list, tuple)) else [arch] * n
+    labs = list(labels) if labels is not None else [{}] * n
+    if len(archs) != n or len(labs) != n:
+        raise ValueError("arch and labels need one entry per config")
+    return [make_job(c, a, lab) for c, a, lab in zip(configs, archs, labs)]
+
+
+def run_configs(configs: Sequence[LoopConfig], store: ResultStore | str | os.PathLike, engine: Engine = Engine(),
+                arch: ArchSpec | Sequence[ArchSpec | None] | None = None, labels: Sequence[dict] | None = None,
+                label: str = "simulations") -> pd.DataFrame:
+    """``run_jobs(jobs_for(configs, arch, labels), store, engine)``: the call for ``archsim reproduce``."""
+    return run_jobs(jobs_for(configs, arch, labels), store, engine, label)
