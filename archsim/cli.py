@@ -15,7 +15,7 @@ from archsim import __version__
 from archsim.errors import ConfigError
 
 # Module names under archsim.commands, in the order --help lists them.
-COMMANDS = ("run", "export_urdf", "schedule", "optable")
+COMMANDS = ("run", "export_urdf", "schedule", "optable", "compare", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,68 @@
+"""``archsim compare``: architectures side by side, each at several speeds."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+
+from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store
+from archsim.commands.run import number
+from archsim.errors import ConfigError
+from archsim.loop import CONTROLLERS, LoopConfig
+from archsim.identifiers import IDENTIFIERS
+from archsim.sweep import DIMENSIONS, parse_values
+
+NAME = "compare"
+HELP = "Schedule each architecture config, run its closed loop at each speed, and tabulate timing against tracking."
+FORMATS = ("table", "csv", "md", "json")
+
+
+def add_arguments(p):
+    p.add_argument("configs", nargs="+", metavar="CONFIG.toml",
+                   help="architecture configs (files, or names in workloads/architectures/)")
+    p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
+                   help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
+    p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
+    p.add_argument("--out", default=None, metavar="DIR", help="also write compare.csv, .md, .parquet and plots here")
+    p.add_argument("--controller", default="actc", help="one of " + ", ".join(CONTROLLERS) + " (default actc)")
+    p.add_argument("--identifier", default="kalman", help="one of " + ", ".join(IDENTIFIERS) + " (default kalman)")
+    p.add_argument("--payload-kg", default="0", metavar="KG", help="point mass at the tool, unknown to the controller")
+    p.add_argument("--noise-rad", default="0", metavar="S", help="encoder noise standard deviation")
+    p.add_argument("--seed", default="0", metavar="S", help="seed of every random number (default 0)")
+    p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
+    add_engine_arguments(p)
+
+
+def run(args) -> int:
+    from archsim.compare import COLUMNS, TERMINAL_COLUMNS, compare, verdict_grid
+    from archsim.tables import render, text_table, use_colour, write_tables
+
+    if args.format not in FORMATS:
+        raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    speeds = parse_values(args.speeds, replace(DIMENSIONS["speed"], flag="--speeds"))
+    base = LoopConfig(
+        controller=args.controller,
+        identifier=args.identifier,
+        payload_kg=number(args.payload_kg, "--payload-kg", allowed="a mass >= 0 kg"),
+        noise_rad=number(args.noise_rad, "--noise-rad", allowed="a standard deviation >= 0 rad"),
+        seed=number(args.seed, "--seed", int, "an integer >= 0"),
+    )
+    samples = number(args.samples, "--samples", int, "an integer >= 1")
+    engine = engine_from_args(args)
+    # compare() resolves and checks every job before it runs any (bad input: nothing written).
+    df = compare(args.configs, args.store, speeds, base, engine, samples)
+    report_store(df)
+    if args.format == "table":
+        print(text_table(df, TERMINAL_COLUMNS, colour=use_colour(sys.stdout)))
+        print()
+        grid = verdict_grid(df)
+        print(text_table(grid, list(grid.columns)))
+    else:
+        sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
+    if args.out:
+        from archsim.sweep_plots import plot_all
+
+        files = write_tables(df, args.out, "compare", COLUMNS)
+        plots = plot_all(df, args.out, series="config")
+        sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
+    return 0

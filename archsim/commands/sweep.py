@@ -1,0 +1,80 @@
+"""``archsim sweep``: a grid over lag, identifier rate, speed, processors, unit time, payload, noise, seed."""
+
+from __future__ import annotations
+
+import hashlib
+import sys
+from pathlib import Path
+
+from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store
+from archsim.commands.run import number
+from archsim.errors import ConfigError
+from archsim.loop import LoopConfig
+from archsim.sweep import DIMENSIONS, parse_grid, sweep_jobs, varied
+from archsim.timing import Timing
+
+NAME = "sweep"
+HELP = "Run a grid of closed loops (e.g. --lag 0:8 --speed 0.5:4.5:0.5) on Dask into the result store; table and plots."
+FORMATS = ("table", "csv", "md", "json", "none")
+
+#: Metric columns of the printed table (after the swept dimensions' columns).
+METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict")
+ARCH_COLUMNS = ("processors", "unit_us", "latency_s", "lag_samples", "deadline_met")
+
+
+def add_arguments(p):
+    g = p.add_argument_group("dimensions (values: a:b, a:b:step, or a comma list; ranges include b)")
+    for dim in DIMENSIONS.values():
+        g.add_argument(dim.flag, dest=f"dim_{dim.name}", default=None, metavar="VALUES",
+                       help=f"{dim.allowed}" + (" (needs --arch)" if dim.name in ("processors", "unit_us") else ""))
+    p.add_argument("--arch", default=None, metavar="CONFIG.toml",
+                   help="take each point's Timing from this architecture's schedule (needed by --processors, --unit-us)")
+    p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
+    p.add_argument("--omega", default="10", metavar="W", help="servo bandwidth (default 10 rad/s)")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="where the table (table.csv/.md/.parquet) and plots go (default: results/sweeps/<sweep id>)")
+    p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
+    p.add_argument("--no-plots", action="store_true", help="write the table only")
+    add_engine_arguments(p)
+
+
+def run(args) -> int:
+    from archsim.distributed import run_jobs
+    from archsim.store import ResultStore
+    from archsim.tables import render, use_colour, write_tables
+
+    if args.format not in FORMATS:
+        raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    grid = parse_grid({name: getattr(args, f"dim_{name}") for name in DIMENSIONS})
+    base = LoopConfig(timing=Timing(), omega_rad_s=number(args.omega, "--omega", allowed="a bandwidth > 0 rad/s"))
+    samples = number(args.samples, "--samples", int, "an integer >= 1")
+    engine = engine_from_args(args)
+    jobs = sweep_jobs(grid, base, args.arch, samples)  # every point checked before anything runs
+    sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
+    df = run_jobs(jobs, ResultStore(args.store), engine, label="sweep")
+    report_store(df)
+
+    shown = [DIMENSIONS[n].column for n in DIMENSIONS if n in grid] + ["speed_m_s", "lag_samples"]
+    if args.arch:
+        shown += list(ARCH_COLUMNS)
+    shown = list(dict.fromkeys(shown + list(METRICS)))
+    files = write_tables(df, out, "table", shown)
+    series = "lag_samples" if "lag" in grid or not args.arch else (
+        "unit_us" if "unit_us" in varied(grid) else "arch_width")
+    plots = [] if args.no_plots else plot(df, out, series)
+    if args.format != "none":
+        text = render(df, shown, args.format, colour=use_colour(sys.stdout) and args.format == "table")
+        sys.stdout.write(text.rstrip("\n") + "\n")
+    counts = df["verdict"].value_counts()
+    tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ("tracks", "degraded", "fails"))
+    sys.stderr.write(f"archsim: sweep {sweep_id}: {len(df)} runs ({df.attrs['computed']} computed, "
+                     f"{df.attrs['reused']} from {args.store}): {tally}\n")
+    sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
+    return 0
+
+
+def plot(df, out: Path, series: str) -> list[str]:
+    from archsim.sweep_plots import plot_all
+
+    return plot_all(df, str(out), series=series)

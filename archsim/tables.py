@@ -1,0 +1,114 @@
+"""Result tables as text: an aligned terminal table, Markdown, CSV, JSON, and the files of ``--out``.
+
+The terminal table marks verdicts so they stand out: ``FAILS`` in capitals,
+and on a colour terminal green / yellow / red (``NO_COLOR`` turns colour off).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+_COLOUR = {"tracks": "\033[32m", "degraded": "\033[33m", "fails": "\033[1;31m"}
+_RESET = "\033[0m"
+
+
+def use_colour(stream) -> bool:
+    return bool(getattr(stream, "isatty", lambda: False)()) and "NO_COLOR" not in os.environ
+
+
+def cell(value, column: str = "") -> str:
+    """One value as table text: 4 significant digits, '-' for missing, verdicts marked."""
+    if value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if column == "verdict":
+        return "FAILS" if value == "fails" else str(value)
+    if column.endswith("_json") or column in ("max_error_rad", "rms_error_rad", "peak_torque_nm"):
+        try:
+            return " ".join(f"{v:.3g}" for v in json.loads(value))
+        except (TypeError, ValueError):
+            return str(value)
+    if isinstance(value, bool) or type(value).__name__ == "bool_":
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        if value == 0:
+            return "0"
+        return f"{value:.4g}"
+    return str(value)
+
+
+def text_table(df: pd.DataFrame, columns: Sequence[str], colour: bool = False) -> str:
+    """Aligned columns with a header rule; numbers right-aligned."""
+    cols = [c for c in columns if c in df.columns]
+    body = [[cell(v, c) for c, v in zip(cols, row)] for row in df[cols].itertuples(index=False)]
+    widths = [max([len(c)] + [len(r[i]) for r in body]) for i, c in enumerate(cols)]
+    numeric = [pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]) for c in cols]
+
+    def fmt(cells, paint):
+        out = []
+        for i, (text, w) in enumerate(zip(cells, widths)):
+            padded = text.rjust(w) if numeric[i] else text.ljust(w)
+            if paint and cols[i] == "verdict":
+                key = "fails" if text == "FAILS" else text
+                if key in _COLOUR:
+                    padded = _COLOUR[key] + padded + _RESET
+            out.append(padded)
+        return "  ".join(out).rstrip()
+
+    lines = [fmt(cols, False), "  ".join("-" * w for w in widths)]
+    lines += [fmt(r, colour) for r in body]
+    return "\n".join(lines)
+
+
+def markdown_table(df: pd.DataFrame, columns: Sequence[str]) -> str:
+    """A GitHub Markdown table; verdicts in bold when the run fails."""
+    cols = [c for c in columns if c in df.columns]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for row in df[cols].itertuples(index=False):
+        cells = []
+        for c, v in zip(cols, row):
+            text = cell(v, c)
+            cells.append(f"**{text}**" if c == "verdict" and text == "FAILS" else text)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def json_records(df: pd.DataFrame, columns: Sequence[str] | None = None) -> str:
+    cols = [c for c in (columns or df.columns) if c in df.columns]
+    return df[cols].to_json(orient="records", indent=2)
+
+
+def render(df: pd.DataFrame, columns: Sequence[str], fmt: str, colour: bool = False) -> str:
+    """The table in ``fmt``: table, csv, md or json."""
+    if fmt == "table":
+        return text_table(df, columns, colour)
+    if fmt == "md":
+        return markdown_table(df, columns)
+    if fmt == "csv":
+        cols = [c for c in columns if c in df.columns]
+        return df[cols].to_csv(index=False)
+    if fmt == "json":
+        return json_records(df, columns)
+    raise ValueError(fmt)
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".tmp-{path.name}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_tables(df: pd.DataFrame, out_dir: str | os.PathLike, stem: str, md_columns: Sequence[str]) -> list[Path]:
+    """``stem.csv`` and ``stem.parquet`` with every column, ``stem.md`` with ``md_columns``; atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{stem}.csv", out / f"{stem}.md", out / f"{stem}.parquet"]
+    _atomic_write(paths[0], lambda p: df.to_csv(p, index=False))
+    _atomic_write(paths[1], lambda p: p.write_text(markdown_table(df, md_columns)))
+    _atomic_write(paths[2], lambda p: df.to_parquet(p, index=False, engine="pyarrow"))
+    return paths
