@@ -251,7 +251,7 @@ class Engine:
     def newest_ready(self, datum: str, now: float) -> int:
         best = _INITIAL
         for v, t in self.ready[datum].items():
-            if t <= now + 1e-15 and v > best:
+            if t <= now + 1e-12 and v > best:
                 best = v
         return best
 
@@ -378,10 +378,6 @@ class Engine:
             yield req
             reqs.append((r, req))
         start = env.now
-        for d in t.latches:
-            v = self.newest_ready(d, start)
-            self.latches.append({"stage": st.name, "sample": k, "task": t.name, "datum": d,
-                                 "version": v, "time_s": start})
         dur_s = t.duration_us * 1e-6
         if self.jitter_frac > 0 and t.kind == "compute":
             dur_s *= 1.0 + self.jitter_frac * float(self.rng.random())
@@ -390,6 +386,10 @@ class Engine:
         for r, req in reqs:
             self.res[r].release(req)
         finish = env.now
+        for d in t.latches:  # read at the start; looked up now so ties at the start instant count as ready
+            v = self.newest_ready(d, start)
+            self.latches.append({"stage": st.name, "sample": k, "task": t.name, "datum": d,
+                                 "version": v, "time_s": start})
         for r, _ in reqs:
             self.trace.append({"sample": k, "stage": st.name, "task": t.name, "step": t.step,
                                "kind": t.kind, "resource": r, "ready_s": ready,

@@ -23,7 +23,7 @@ from algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
 from archsim.arch.array import array_identifier
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Engine, Plan, Stage, Task
-from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, theta_transfer
+from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
 
 MODEL_DATUM = "model->servo"
 
@@ -42,7 +42,7 @@ def _identifier_plan(cfg: ArchConfig, every: int) -> Plan:
     if q == 1:
         resources = {"identifier.cpu": "cpu", "bus": "bus", "control.cpu": "cpu"}
         ident = identifier_on_cpu(n, "identifier.cpu", ops, tag="id", every=every)
-        ident.append(theta_transfer(n, "identifier.cpu", "bus", cfg.link, after="step6"))
+        ident = insert_after(ident, "step6", theta_transfer(n, "identifier.cpu", "bus", cfg.link, after="step6"))
     else:
         resources, ident = array_identifier(n, q, ops, cfg.link, prefix="identifier", every=every)
         resources["control.cpu"] = "cpu"

@@ -36,6 +36,12 @@ def identifier_on_cpu(n: int, cpu: str, ops: OpTimes, *, tag: str, every: int = 
     return tasks
 
 
+def insert_after(tasks: list[Task], name: str, task: Task) -> list[Task]:
+    """``tasks`` with ``task`` placed right after ``name`` in program order."""
+    i = next(i for i, t in enumerate(tasks) if t.name == name)
+    return tasks[: i + 1] + [task] + tasks[i + 1:]
+
+
 def theta_transfer(n: int, sender: str, bus: str, link: Link, *, after: str, name: str = "theta.send",
                    words: int | None = None) -> Task:
     """Theta (the rows the controller needs: A', B', C') sent to the control processor."""

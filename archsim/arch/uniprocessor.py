@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
-from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, theta_transfer
+from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
 
 
 def build(cfg: ArchConfig) -> Plan:
@@ -29,7 +29,7 @@ def build(cfg: ArchConfig) -> Plan:
     else:
         resources = {"identifier.cpu": "cpu", "control.cpu": "cpu", "bus": "bus"}
         ident = identifier_on_cpu(n, "identifier.cpu", ops, tag="id")
-        ident.append(theta_transfer(n, "identifier.cpu", "bus", cfg.link, after="step6"))
+        ident = insert_after(ident, "step6", theta_transfer(n, "identifier.cpu", "bus", cfg.link, after="step6"))
         ctl = control_tasks(n, "control.cpu", ops, mode=mode)
     stages = (
         Stage("identifier", tuple(ident)),
