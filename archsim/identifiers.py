@@ -70,8 +70,11 @@ def kalman_settings(robot, trajectory, speed_m_s, period_s, model_scale, rated_p
     # Residual of the exact model in a nominal closed-loop run: computed torque on the
     # unscaled arm with its own model (the residual is the discretisation error of
     # (4.13); a model scale error changes it little, so it is not re-run per scale).
+    # The reference engine, on Pinocchio's model as before the compiled loop existed: the
+    # compiled ct uses fastdyn's (~1e-13 apart), and the Kalman-identified loop amplifies a
+    # 1e-15 relative change of R to ~1e-3 rad (docs/plant.md), so the engine must not move R.
     base = LoopConfig(
-        robot=robot, trajectory=trajectory, speed_m_s=speed_m_s, controller="ct",
+        robot=robot, trajectory=trajectory, speed_m_s=speed_m_s, controller="ct", engine="python",
         omega_rad_s=omega_rad_s, substep_s=substep_s,
     )
     run = simulate(replace(base, timing=replace(base.timing, period_s=period_s)))

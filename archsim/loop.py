@@ -15,6 +15,13 @@ Per sample k (t = kT):
 A run that diverges (|e| > 1 rad, non-finite state, |U| > 1e5 N m, an
 identifier covariance that loses positive definiteness, a singular A') stops
 there and is a result: ``verdict = fails`` with ``diverged_at_s`` and ``failure``.
+
+Two engines run these steps (``LoopConfig.engine``): ``numba`` (default), the
+whole run in one compiled call (:mod:`archsim.loop_kernel`), and ``python``,
+the per-sample loop :func:`_loop_reference`, which is the specification
+(``tests/test_loop_kernel.py`` holds them equal; the ``pinocchio`` plant
+always runs the Python loop).  Both start from the same set-up (:func:`_setup`),
+encoder noise included: it is drawn before the loop, one (K, n) array.
 """
 
 from __future__ import annotations
@@ -28,8 +35,8 @@ import pinocchio as pin
 
 from algorithms.actc import critically_damped_gains, gauss_solve, model_terms, nominal_theta, servo_term
 from algorithms.baselines import pid_gains, pid_torque
-from algorithms.regressor import n_params, products, regressor
-from archsim import __version__
+from algorithms.regressor import n_params, regressor
+from archsim import __version__, fastdyn, loop_kernel
 from archsim.errors import ConfigError
 from archsim.identifiers import IDENTIFIERS, make_identifier
 from archsim.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
@@ -39,6 +46,7 @@ from archsim.timing import Timing
 from archsim.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
 
 CONTROLLERS = ("actc", "ct", "pid", "pid-gravity")
+ENGINES = ("numba", "python")
 
 
 @dataclass(frozen=True)
@@ -59,6 +67,7 @@ class LoopConfig:
     omega_rad_s: float = 10.0
     substep_s: float = 0.002
     plant: str = "numba"
+    engine: str = "numba"
     thesis_alpha: float = 4e-8
     thesis_lambda: float = 1.0
     kalman_q_factor: float = 100.0
@@ -71,6 +80,8 @@ class LoopConfig:
             raise ConfigError("--identifier", self.identifier, "one of " + ", ".join(IDENTIFIERS))
         if self.plant not in BACKENDS:
             raise ConfigError("--plant", self.plant, "one of " + ", ".join(BACKENDS))
+        if self.engine not in ENGINES:
+            raise ConfigError("--engine", self.engine, "one of " + ", ".join(ENGINES))
         checks = (
             ("--payload-kg", self.payload_kg, self.payload_kg >= 0, "a mass >= 0 kg"),
             ("--model-scale", self.model_scale, self.model_scale > 0, "a factor > 0"),
@@ -169,9 +180,69 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
 
 
 def simulate(cfg: LoopConfig) -> RunResult:
-    """Run one closed loop (module docstring) and return its :class:`RunResult`."""
+    """Run one closed loop (module docstring) and return its :class:`RunResult`.
+
+    Python builds the run (:func:`_setup`), one of two engines runs the
+    samples (``cfg.engine``: the compiled :func:`archsim.loop_kernel.run_loop`,
+    or the reference :func:`_loop_reference`; the ``pinocchio`` plant always
+    uses the reference), and Python assembles the result.
+    """
     cfg.validate()
     wall0 = time.perf_counter()
+    run = _setup(cfg)
+    out = _loop_reference(run) if cfg.engine == "python" or cfg.plant == "pinocchio" else _loop_numba(run)
+    ctx = run.ctx
+    result = RunResult(
+        config=cfg,
+        t_s=ctx.t_s[: out.n_states],
+        q_rad=out.q_log[: out.n_states],
+        qd_rad_s=out.qd_log[: out.n_states],
+        q_des_rad=ctx.q_des[: out.n_states],
+        tau_nm=out.tau[: out.n_tau],
+        gain=out.gain[: out.n_tau],
+        speed_m_s=ctx.speed_m_s,
+        diverged_at_s=None if out.stop < 0 else float(ctx.t_s[out.stop]),
+        failure=out.failure,
+        wall_s=0.0,
+    )
+    result.wall_s = time.perf_counter() - wall0
+    return result
+
+
+@dataclass
+class _Run:
+    """What both engines start from, built in Python once per run."""
+
+    cfg: LoopConfig
+    ctx: Context
+    plant: Plant
+    nominal: object        # pin.Model of the controller (mass_scale, no payload, no friction)
+    n_sub: int             # RK4 sub-steps per sample
+    h_s: float             # RK4 sub-step
+    delay_sub: int         # control delay in sub-steps
+    noise: np.ndarray | None  # (K, n) encoder noise of each sample, drawn up front
+    hold: np.ndarray       # nominal gravity torque at q_0, held before the first torque acts
+    k1: np.ndarray
+    k2: np.ndarray
+    pid: tuple | None      # (Kp, Kd, Ki)
+    unit: int              # the identifier's model is discretised at unit * T
+    ident: object          # from archsim.identifiers.make_identifier (actc only)
+    state0: tuple          # its initial state
+
+
+@dataclass
+class _LoopOutput:
+    q_log: np.ndarray      # (K+1, n)
+    qd_log: np.ndarray
+    tau: np.ndarray        # (K, n)
+    gain: np.ndarray       # (K,)
+    n_states: int          # rows of q_log that hold data
+    n_tau: int             # rows of tau and gain that hold data
+    stop: int              # sample index of diverged_at_s, -1 if the run completed
+    failure: str
+
+
+def _setup(cfg: LoopConfig) -> _Run:
     timing = cfg.timing
     period = timing.period_s
     ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, period)
@@ -186,13 +257,40 @@ def simulate(cfg: LoopConfig) -> RunResult:
     n_sub = max(1, int(round(period / cfg.substep_s)))
     h = period / n_sub
     delay_sub = int(round(timing.control_delay_s / h))
+    # All of a run's random numbers, drawn before the loop so both engines consume the generator alike.
     rng = np.random.default_rng(cfg.seed)
+    noise = rng.normal(0.0, cfg.noise_rad, (n_samples, n)) if cfg.noise_rad > 0 else None
+
+    q0 = ctx.q_des[0]
+    hold = pin.computeGeneralizedGravity(nominal, ndata, q0).copy()
+    k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
+    pid = None
+    if cfg.controller in ("pid", "pid-gravity"):
+        pid = pid_gains(np.diag(pin.crba(nominal, ndata, q0)), cfg.omega_rad_s)
+    period_mode = timing.id_mode == "period" and timing.id_every > 1
+    unit = timing.id_every if period_mode else 1
+    ident, state0 = None, ()
+    if cfg.controller == "actc":
+        theta0 = nominal_theta(nominal, ndata, q0, period)
+        ident = make_identifier(cfg, ctx, unit)
+        state0 = ident.initial_state(_to_unit(theta0, n, unit))
+    return _Run(cfg, ctx, plant, nominal, n_sub, h, delay_sub, noise, hold, k1, k2, pid, unit, ident, state0)
+
+
+def _loop_reference(run: _Run) -> _LoopOutput:
+    """The per-sample loop in Python: the specification the compiled loop is tested against."""
+    cfg, ctx, plant = run.cfg, run.ctx, run.plant
+    timing = cfg.timing
+    period = timing.period_s
+    n = ctx.spec.n
+    n_samples = len(ctx.t_s) - 1
+    nominal = run.nominal
+    ndata = nominal.createData()
+    n_sub, h, delay_sub, hold = run.n_sub, run.h_s, run.delay_sub, run.hold
+    k1, k2 = run.k1, run.k2
 
     q = ctx.q_des[0].copy()
     qd = np.zeros(n)
-    hold = pin.computeGeneralizedGravity(nominal, ndata, q).copy()
-    k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
-
     q_log = np.zeros((n_samples + 1, n))
     qd_log = np.zeros((n_samples + 1, n))
     tau = np.zeros((n_samples, n))
@@ -202,36 +300,27 @@ def simulate(cfg: LoopConfig) -> RunResult:
 
     # Controller state.
     m_rate = timing.id_every
-    period_mode = timing.id_mode == "period" and m_rate > 1
-    unit = m_rate if period_mode else 1  # the identifier's model is discretised at unit * T
-    ident = None
-    hist: list = []
-    if cfg.controller == "actc":
-        theta0 = nominal_theta(nominal, ndata, q, period)
-        ident = make_identifier(cfg, ctx, unit)
-        hist = [ident.initial_state(_to_unit(theta0, n, unit))]
+    unit = run.unit
+    ident = run.ident
+    hist: list = [run.state0] if cfg.controller == "actc" else []
     a_mat = np.zeros((n, n))
     b_vec = np.zeros(n)
     yc_work = np.zeros(n * (n + 1) // 2)
     servo = np.zeros(n)
     gauss_work = np.zeros((n, n + 1))
     psi = np.zeros(n_params(n))
-    kp = kd = ki = None
-    if cfg.controller in ("pid", "pid-gravity"):
-        mass0 = pin.crba(nominal, ndata, q)
-        kp, kd, ki = pid_gains(np.diag(mass0), cfg.omega_rad_s)
+    kp, kd, ki = run.pid if run.pid is not None else (None, None, None)
     e_int = np.zeros(n)
     ct_mass = np.zeros((n, n))
     ct_bias = np.zeros(n)
 
     noise_prev = np.zeros(n)
-    diverged_at = None
+    stop = -1
     failure = ""
     n_states, n_tau = n_samples + 1, n_samples  # rows of q_log and tau that hold data
     for k in range(n_samples):
-        t_k = ctx.t_s[k]
-        if cfg.noise_rad > 0:
-            noise = rng.normal(0.0, cfg.noise_rad, n)
+        if run.noise is not None:
+            noise = run.noise[k]
             qm = q + noise
             qdm = qd + (noise - noise_prev) / period
             noise_prev = noise
@@ -250,7 +339,7 @@ def simulate(cfg: LoopConfig) -> RunResult:
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm)
                 gain[k] = g
                 if not ok:
-                    diverged_at, failure, n_states, n_tau = t_k, why, k + 1, k
+                    stop, failure, n_states, n_tau = k, why, k + 1, k
                     break
             if k > 0:
                 hist.append(state)
@@ -261,7 +350,7 @@ def simulate(cfg: LoopConfig) -> RunResult:
             u = np.zeros(n)
             rel_pivot = gauss_solve(a_mat, servo + b_vec, u, gauss_work)
             if not rel_pivot > 1e-14:
-                diverged_at, failure, n_states, n_tau = t_k, "singular A' in the control solve", k + 1, k
+                stop, failure, n_states, n_tau = k, FAILURES[loop_kernel.FAIL_SINGULAR], k + 1, k
                 break
         elif cfg.controller == "ct":
             if k % timing.model_every == 0:
@@ -276,7 +365,7 @@ def simulate(cfg: LoopConfig) -> RunResult:
                 u = u + pin.computeGeneralizedGravity(nominal, ndata, qm)
         tau[k] = u
         if not np.all(np.isfinite(u)) or np.max(np.abs(u)) > THRESHOLDS.divergence_torque_nm:
-            diverged_at, failure, n_states, n_tau = t_k, "torque beyond 1e5 N m", k + 1, k + 1
+            stop, failure, n_states, n_tau = k, FAILURES[loop_kernel.FAIL_TORQUE], k + 1, k + 1
             break
 
         # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
@@ -291,27 +380,95 @@ def simulate(cfg: LoopConfig) -> RunResult:
             i += steps
         q_log[k + 1], qd_log[k + 1] = q, qd
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            diverged_at, failure, n_states, n_tau = ctx.t_s[k + 1], "non-finite plant state", k + 1, k + 1
+            stop, failure, n_states, n_tau = k + 1, FAILURES[loop_kernel.FAIL_STATE], k + 1, k + 1
             break
         if np.max(np.abs(ctx.q_des[k + 1] - q)) > THRESHOLDS.divergence_error_rad:
-            diverged_at, failure, n_states, n_tau = ctx.t_s[k + 1], "tracking error beyond 1 rad", k + 2, k + 1
+            stop, failure, n_states, n_tau = k + 1, FAILURES[loop_kernel.FAIL_ERROR], k + 2, k + 1
             break
+    return _LoopOutput(q_log, qd_log, tau, gain, n_states, n_tau, stop, failure)
 
-    result = RunResult(
-        config=cfg,
-        t_s=ctx.t_s[:n_states],
-        q_rad=q_log[:n_states],
-        qd_rad_s=qd_log[:n_states],
-        q_des_rad=ctx.q_des[:n_states],
-        tau_nm=tau[:n_tau],
-        gain=gain[:n_tau],
-        speed_m_s=ctx.speed_m_s,
-        diverged_at_s=None if diverged_at is None else float(diverged_at),
-        failure=failure,
-        wall_s=0.0,
+
+_CONTROLLER_CODES = {
+    "actc": loop_kernel.CTRL_ACTC,
+    "ct": loop_kernel.CTRL_CT,
+    "pid": loop_kernel.CTRL_PID,
+    "pid-gravity": loop_kernel.CTRL_PID_GRAVITY,
+}
+_IDENTIFIER_CODES = {"frozen": loop_kernel.ID_FROZEN, "thesis": loop_kernel.ID_THESIS, "kalman": loop_kernel.ID_KALMAN}
+
+
+@lru_cache(maxsize=64)
+def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
+    """The controller's nominal model for the kernels (as ``build_model(spec, mass_scale=...)``)."""
+    return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
+
+
+def _loop_numba(run: _Run) -> _LoopOutput:
+    """The same loop as :func:`_loop_reference`, in one call of :func:`archsim.loop_kernel.run_loop`."""
+    cfg, ctx = run.cfg, run.ctx
+    timing = cfg.timing
+    n = ctx.spec.n
+    n_samples = len(ctx.t_s) - 1
+    lags = np.asarray(timing.lag_per_sample or (timing.lag_samples,), dtype=np.int64)
+    ring = max(int(lags.max()), timing.lag_samples, 1) + 2
+    kind = _IDENTIFIER_CODES[cfg.identifier] if cfg.controller == "actc" else loop_kernel.ID_FROZEN
+    m = n_params(n) - n
+    phi_scale, q_diag, r_var, lam = np.ones(m), np.zeros((n, m)), np.ones(n), 1.0
+    if cfg.controller != "actc":
+        th_hist, p_hist = np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1))
+    else:
+        theta0 = run.state0[0]
+        th_hist = np.empty((ring,) + theta0.shape)
+        th_hist[0] = theta0
+        if kind == loop_kernel.ID_THESIS:
+            p_hist = np.empty((ring, 1) + run.state0[1].shape)
+            p_hist[0, 0] = run.state0[1]
+            lam = float(run.ident.lam)
+        elif kind == loop_kernel.ID_KALMAN:
+            p_hist = np.empty((ring,) + run.state0[1].shape)
+            p_hist[0] = run.state0[1]
+            settings = run.ident.settings
+            phi_scale = run.ident._phi_scale()  # the identifier's own scaling, so both engines use the same numbers
+            q_diag, r_var = np.ascontiguousarray(settings.q_diag, dtype=float), np.ascontiguousarray(settings.r_var, dtype=float)
+        else:
+            p_hist = np.zeros((ring, 1, 1, 1))
+    kp, kd, ki = run.pid if run.pid is not None else (np.zeros(n), np.zeros(n), np.zeros(n))
+    noise = run.noise if run.noise is not None else np.zeros((1, n))
+
+    q_log = np.zeros((n_samples + 1, n))
+    qd_log = np.zeros((n_samples + 1, n))
+    tau = np.zeros((n_samples, n))
+    gain = np.full(n_samples, np.nan)
+    n_states, n_tau, code, stop = loop_kernel.run_loop(
+        run.plant.arm, _nominal_arm(cfg.robot, float(cfg.model_scale)),
+        _CONTROLLER_CODES[cfg.controller], kind,
+        ctx.q_des, ctx.qd_des, ctx.qdd_des, noise, run.noise is not None, run.hold,
+        float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub,
+        run.k1, run.k2, kp, kd, ki,
+        th_hist, p_hist, lags, timing.id_every, run.unit, timing.model_every,
+        lam, phi_scale, q_diag, r_var,
+        float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
+        q_log, qd_log, tau, gain,
     )
-    result.wall_s = time.perf_counter() - wall0
-    return result
+    if code == loop_kernel.FAIL_COVARIANCE:
+        failure = _COVARIANCE_FAILURES[cfg.identifier]
+    else:
+        failure = FAILURES[code]
+    return _LoopOutput(q_log, qd_log, tau, gain, n_states, n_tau, stop, failure)
+
+
+#: Why a run stopped, by the kernel's code (the identifiers' own reasons for a lost covariance).
+FAILURES = {
+    loop_kernel.OK: "",
+    loop_kernel.FAIL_SINGULAR: "singular A' in the control solve",
+    loop_kernel.FAIL_TORQUE: "torque beyond 1e5 N m",
+    loop_kernel.FAIL_STATE: "non-finite plant state",
+    loop_kernel.FAIL_ERROR: "tracking error beyond 1 rad",
+}
+_COVARIANCE_FAILURES = {
+    "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # algorithms.rls.ThesisRLS.update
+    "kalman": "Kalman covariance lost positive definiteness",  # algorithms.kalman.KalmanIdentifier.update
+}
 
 
 def _to_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:

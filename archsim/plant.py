@@ -43,6 +43,11 @@ class Plant:
             self._data = self._model.createData()
             self._viscous = np.full(self.spec.n, float(self.viscous_nms_rad))
 
+    @property
+    def arm(self) -> fastdyn.Arm:
+        """The true arm (payload and friction included) as :func:`archsim.fastdyn.pack` arrays, for compiled loops."""
+        return self._arm
+
     def advance(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt_s: float, n_sub: int):
         """State after ``n_sub`` RK4 steps of ``dt_s`` with ``tau`` held constant."""
         if n_sub <= 0:
