@@ -1,0 +1,155 @@
+"""Oracle tests: the compiled closed loop (archsim/loop_kernel.py) against the Python reference loop.
+
+Every controller, identifier and Timing feature, and every failure reason, run
+through both engines from the same set-up.  ACTC runs must agree bit for bit:
+the kernel calls the same numba building blocks in the same order, and the
+Kalman-identified loop amplifies a 1e-15 relative perturbation to ~1e-3 rad
+(docs/plant.md, "Closed-loop kernel"), so anything short of bitwise would
+not meet 1e-9 either.  The baselines use fastdyn's mass matrix and bias where
+the reference calls Pinocchio: 1e-9 relative.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from algorithms.kalman import KalmanIdentifier, KalmanSettings
+from archsim.errors import ConfigError
+from archsim.loop import LoopConfig, simulate
+from archsim.loop_kernel import kalman_theta
+from archsim.robot import ROBOT_DIR
+from archsim.timing import Timing
+
+P3 = {"robot": "puma560", "trajectory": "puma560"}
+
+
+def run_both(cfg: LoopConfig):
+    return simulate(cfg), simulate(replace(cfg, engine="python"))
+
+
+def assert_same_run(fast, ref, bitwise: bool):
+    assert fast.failure == ref.failure
+    assert fast.diverged_at_s == ref.diverged_at_s
+    for name in ("t_s", "q_rad", "qd_rad_s", "tau_nm", "gain"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert a.shape == b.shape, name
+        if bitwise:
+            np.testing.assert_array_equal(a, b, err_msg=name)
+        else:
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+CASES = {
+    # controllers and identifiers
+    "actc-kalman": LoopConfig(**P3),
+    "actc-thesis": LoopConfig(**P3, identifier="thesis"),
+    "actc-frozen": LoopConfig(**P3, identifier="frozen"),
+    "ct": LoopConfig(**P3, controller="ct"),
+    "ct-scaled-model": LoopConfig(**P3, controller="ct", model_scale=1.2),
+    "pid": LoopConfig(**P3, controller="pid"),
+    "pid-gravity": LoopConfig(**P3, controller="pid-gravity", model_scale=0.8),
+    # lag
+    "kalman-lag1": LoopConfig(**P3, timing=Timing(lag_samples=1)),
+    "kalman-lag3": LoopConfig(**P3, timing=Timing(lag_samples=3)),
+    "thesis-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(lag_samples=1)),
+    "thesis-lag3": LoopConfig(**P3, identifier="thesis", timing=Timing(lag_samples=3)),
+    "thesis-lag-pattern": LoopConfig(**P3, identifier="thesis", timing=Timing(lag_samples=3, lag_per_sample=(0, 1, 3, 2))),
+    "kalman-lag-pattern": LoopConfig(**P3, timing=Timing(lag_samples=1, lag_per_sample=(0, 1, 1, 0))),
+    "frozen-lag-pattern-beyond-lag-samples": LoopConfig(**P3, identifier="frozen", timing=Timing(lag_per_sample=(0, 4, 2))),
+    # reduced-rate identifier, both readings
+    "kalman-every3-skip": LoopConfig(**P3, timing=Timing(id_every=3, id_mode="skip")),
+    "kalman-every3-period": LoopConfig(**P3, timing=Timing(id_every=3, id_mode="period")),
+    "thesis-every3-skip": LoopConfig(**P3, identifier="thesis", timing=Timing(id_every=3, id_mode="skip")),
+    "thesis-every3-period": LoopConfig(**P3, identifier="thesis", timing=Timing(id_every=3, id_mode="period", lag_samples=2)),
+    "frozen-every3-period": LoopConfig(**P3, identifier="frozen", timing=Timing(id_every=3, id_mode="period")),
+    # control delay on the sub-step grid, dual rate
+    "kalman-delay": LoopConfig(**P3, timing=Timing(control_delay_s=0.005)),
+    "thesis-delay-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(control_delay_s=0.005, lag_samples=1)),
+    "ct-delay-beyond-a-sample": LoopConfig(**P3, controller="ct", timing=Timing(control_delay_s=0.02)),
+    "kalman-model-every4": LoopConfig(**P3, timing=Timing(model_every=4)),
+    "thesis-model-every4-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(model_every=4, lag_samples=1)),
+    "ct-model-every4": LoopConfig(**P3, controller="ct", timing=Timing(model_every=4)),
+    # unknown payload, friction, encoder noise
+    "kalman-payload-friction-noise": LoopConfig(**P3, payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=3),
+    "thesis-payload-friction-noise": LoopConfig(**P3, identifier="thesis", payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=4),
+    "ct-payload-friction-noise": LoopConfig(**P3, controller="ct", payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=5),
+    "pid-gravity-noise": LoopConfig(**P3, controller="pid-gravity", noise_rad=0.001, seed=6),
+    "kalman-1ms-substep": LoopConfig(**P3, substep_s=0.001, timing=Timing(control_delay_s=0.003)),
+    # the six-joint arm
+    "puma600-kalman": LoopConfig(),
+    "puma600-thesis": LoopConfig(identifier="thesis", timing=Timing(lag_samples=3)),
+    "puma600-ct": LoopConfig(controller="ct", speed_m_s=3.5),
+    "puma600-kalman-period-noise": LoopConfig(noise_rad=0.001, seed=1, timing=Timing(id_every=2, id_mode="period")),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_compiled_loop_equals_the_reference(name):
+    cfg = CASES[name]
+    fast, ref = run_both(cfg)
+    assert_same_run(fast, ref, bitwise=cfg.controller in ("actc", "pid"))
+
+
+# One configuration per failure reason, with the reason it must stop for.
+FAILING = {
+    "tracking error beyond 1 rad": LoopConfig(identifier="thesis", thesis_alpha=1.0),
+    "torque beyond 1e5 N m": LoopConfig(controller="pid"),
+    "Kalman covariance lost positive definiteness": LoopConfig(timing=Timing(lag_samples=10)),
+    "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", thesis_alpha=1e-6, timing=Timing(lag_samples=2)),
+    # Stiff viscous friction (h b / D_ii >> 1) makes RK4 overflow within one sample; it would also
+    # amplify the ~1e-13 difference between fastdyn's and Pinocchio's gravity, hence pid, not ct.
+    "non-finite plant state": LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),
+}
+
+
+@pytest.mark.parametrize("reason", list(FAILING))
+def test_each_failure_stops_at_the_same_sample_for_the_same_reason(reason):
+    cfg = FAILING[reason]
+    fast, ref = run_both(cfg)
+    assert ref.failure == reason
+    assert ref.diverged_at_s is not None
+    # pid touches no dynamics model, so it too is bitwise.
+    assert_same_run(fast, ref, bitwise=cfg.controller in ("actc", "pid"))
+
+
+def test_singular_a_prime_stops_both_engines(tmp_path):
+    # Link 1's inertia about joint 1's axis (its DH frame's y) made enormous: A' = T D^-1
+    # then has a pivot ~1e-18 of its largest entry, below the 1e-14 threshold.
+    shipped = (ROBOT_DIR / "puma560.toml").read_text()
+    text = shipped.replace("inertia_kg_m2 = [0.0071, 0.0267, 0.0267]", "inertia_kg_m2 = [0.0071, 1e16, 0.0267]")
+    assert text != shipped
+    path = tmp_path / "heavy560.toml"
+    path.write_text(text)
+    for identifier in ("thesis", "frozen"):
+        fast, ref = run_both(LoopConfig(robot=str(path), trajectory="puma560", identifier=identifier))
+        assert ref.failure == "singular A' in the control solve"
+        assert_same_run(fast, ref, bitwise=True)
+
+
+def test_kalman_theta_helper_equals_the_identifiers_theta():
+    rng = np.random.default_rng(0)
+    n, m = 3, 3 + 1 + 6
+    settings = KalmanSettings(
+        u_scale=rng.uniform(1, 100, n), yc_scale=rng.uniform(0.1, 10, 6),
+        p0_diag=np.ones((n, m)), q_diag=np.ones((n, m)), r_var=np.ones(n),
+    )
+    ident = KalmanIdentifier(settings)
+    rows = rng.normal(size=(n, m))
+    out = np.full((n + m, n), np.nan)
+    kalman_theta(rows, ident._phi_scale(), out)
+    np.testing.assert_array_equal(out, ident.theta((rows, None)))
+
+
+def test_the_pinocchio_plant_runs_the_reference_loop_whatever_the_engine():
+    a = simulate(LoopConfig(**P3, controller="ct", plant="pinocchio", engine="numba"))
+    b = simulate(LoopConfig(**P3, controller="ct", plant="pinocchio", engine="python"))
+    np.testing.assert_array_equal(a.q_rad, b.q_rad)
+    np.testing.assert_array_equal(a.tau_nm, b.tau_nm)
+
+
+def test_engine_is_part_of_the_config_and_checked():
+    assert LoopConfig().engine == "numba"
+    assert LoopConfig().to_dict()["engine"] == "numba"
+    with pytest.raises(ConfigError, match="--engine"):
+        simulate(LoopConfig(engine="fortran"))
