@@ -198,7 +198,7 @@ def _run_dask(work: list[list[Job]], store: ResultStore, engine: Engine, progres
             raise ConfigError("--scheduler", engine.scheduler, f"a reachable Dask scheduler ({exc})") from None
     else:
         cluster = LocalCluster(n_workers=engine.n_workers(), threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
         futures = [client.submit(run_batch, batch, pure=False) for batch in work]

@@ -1,0 +1,110 @@
+"""The result store: keys, atomic parts, dedupe, and what a reader does with damaged or foreign files."""
+
+from dataclasses import replace
+
+import pandas as pd
+import pytest
+
+from archsim.jobs import ArchSpec, make_job
+from archsim.loop import LoopConfig
+from archsim.store import COLUMNS, ResultStore, canonical_json, key_of
+from archsim.timing import Timing
+
+
+def _row(key, err=0.01, wall=0.1, **extra):
+    row = {"key": key, "verdict": "tracks", "max_abs_error_rad": err, "max_error_rad": "[0.01]", "rms_error_rad": "[0.005]",
+           "peak_torque_nm": "[10.0]", "rms_worst_rad": 0.005, "lag_samples": 0, "speed_m_s": 1.5, "duration_s": 2.0,
+           "diverged_at_s": None, "failure": None, "gain_median": 0.5, "gain_max": 0.9, "gain_bound": 2.0,
+           "controller": "actc", "identifier": "kalman", "robot": "puma600", "trajectory": "thesis", "payload_kg": 0.0,
+           "noise_rad": 0.0, "period_s": 0.016, "id_every": 1, "id_mode": "skip", "control_delay_s": 0.0,
+           "model_every": 1, "timing_source": "by hand", "seed": 0, "archsim_version": "0.1.0", "config_json": "{}",
+           "wall_s": wall, "max_error_j1": err}
+    row.update(extra)
+    return row
+
+
+def test_canonical_json_and_key_are_order_independent():
+    assert canonical_json({"b": 1, "a": [1.5, None]}) == '{"a":[1.5,null],"b":1}'
+    assert key_of({"x": 1, "y": 2}) == key_of({"y": 2, "x": 1})
+    assert key_of({"x": 1}) != key_of({"x": 1}, {"sha256": "abc"})
+
+
+def test_key_covers_every_input_that_changes_the_run():
+    base = make_job(LoopConfig(speed_m_s=1.5))
+    assert make_job(LoopConfig(speed_m_s=1.5)).key == base.key
+    for cfg in (LoopConfig(speed_m_s=1.5, seed=1), LoopConfig(speed_m_s=2.5), LoopConfig(speed_m_s=1.5, payload_kg=5.0),
+                LoopConfig(speed_m_s=1.5, timing=Timing(lag_samples=2)), LoopConfig(speed_m_s=1.5, identifier="thesis")):
+        assert make_job(cfg).key != base.key
+    # The labels are not part of the key: the same simulation under two names is stored once.
+    assert make_job(LoopConfig(speed_m_s=1.5), labels={"config": "x"}).key == base.key
+
+
+def test_architecture_key_does_not_depend_on_how_the_file_is_named(tmp_path):
+    from archsim.arch.config import ARCH_DIR
+
+    by_name = make_job(LoopConfig(speed_m_s=1.5), ArchSpec("array_thesis"))
+    by_path = make_job(LoopConfig(speed_m_s=1.5), ArchSpec(str(ARCH_DIR / "array_thesis.toml")))
+    copy = tmp_path / "array_thesis.toml"
+    copy.write_bytes((ARCH_DIR / "array_thesis.toml").read_bytes())
+    by_copy = make_job(LoopConfig(speed_m_s=1.5), ArchSpec(str(copy)))
+    assert by_name.key == by_path.key == by_copy.key
+    faster = make_job(LoopConfig(speed_m_s=1.5), ArchSpec("array_thesis", unit_us=10.0))
+    assert faster.key != by_name.key and faster.arch_columns["unit_us"] == 10.0
+    assert by_name.arch_columns["processors"] >= 1 and by_name.loop.timing.source.startswith("array_thesis.toml")
+
+
+def test_parts_round_trip_with_fixed_dtypes(tmp_path):
+    store = ResultStore(tmp_path)
+    store.write_part([_row("a"), _row("b", diverged_at_s=0.5, failure="x")])
+    store.write_part([_row("c")])  # a part whose nullable columns are all null
+    df = store.read()
+    assert list(df["key"]) == ["a", "b", "c"]
+    for name, dtype in COLUMNS.items():
+        assert str(df[name].dtype) == dtype, name
+    assert df["diverged_at_s"].isna().tolist() == [True, False, True]
+    assert store.keys() == {"a", "b", "c"}
+    assert not any(p.name.startswith(".tmp") for p in tmp_path.iterdir())
+
+
+def test_duplicate_keys_collapse_to_the_first_part(tmp_path):
+    store = ResultStore(tmp_path)
+    store.write_part([_row("a", wall=1.0), _row("b")])
+    store.write_part([_row("a", wall=2.0)])  # the same simulation again (a redone batch, a racing sweep)
+    df = store.read()
+    assert sorted(df["key"]) == ["a", "b"] and df["key"].is_unique
+    assert store.last_report.duplicates == 1
+    assert set(store.read({"a"})["key"]) == {"a"}
+
+
+def test_truncated_tmp_and_foreign_files_are_skipped_and_reported(tmp_path):
+    store = ResultStore(tmp_path)
+    good = store.write_part([_row("a")])
+    data = good.read_bytes()
+    (tmp_path / "part-99999999T000000-1-deadbeef.parquet").write_bytes(data[: len(data) // 2])  # killed mid-copy
+    (tmp_path / ".tmp-part-x.parquet").write_bytes(data[:100])                                # killed mid-write
+    (tmp_path / "notes.txt").write_text("hello")
+    pd.DataFrame({"a": [1]}).to_parquet(tmp_path / "part-00000000T000000-1-foreign.parquet")
+    df = store.read()
+    assert list(df["key"]) == ["a"]
+    reasons = dict(store.last_report.skipped)
+    assert set(reasons) == {"part-99999999T000000-1-deadbeef.parquet", ".tmp-part-x.parquet", "notes.txt",
+                            "part-00000000T000000-1-foreign.parquet"}
+    assert "unreadable" in reasons["part-99999999T000000-1-deadbeef.parquet"]
+    assert "foreign" in reasons["part-00000000T000000-1-foreign.parquet"]
+    assert store.keys() == {"a"}
+
+
+def test_an_empty_or_missing_store_reads_as_no_rows(tmp_path):
+    df = ResultStore(tmp_path / "nothing").read()
+    assert len(df) == 0 and "key" in df.columns
+    assert ResultStore(tmp_path / "nothing").keys() == set()
+    assert ResultStore(tmp_path).write_part([]) is None
+
+
+def test_make_job_rejects_bad_configs_before_running():
+    from archsim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="--payload-kg"):
+        make_job(replace(LoopConfig(), payload_kg=-1.0))
+    with pytest.raises(ConfigError, match="--processors"):
+        make_job(LoopConfig(), ArchSpec("pipeline_thesis", processors=3))
