@@ -37,6 +37,7 @@ task start.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 
@@ -226,6 +227,7 @@ class Engine:
                     if d not in self.producer and d not in {x for s in plan.stages for y in s.tasks for x in y.provides}:
                         raise ValueError(f"task {st.name}.{t.name} waits for {d}, which nothing provides")
         self.events: dict[tuple[str, int], simpy.Event] = {}
+        self._log: dict[str, tuple[list[float], list[int]]] = {}
         self.skipped_versions: set[tuple[str, int]] = set()
         self.last_job: dict[str, _Job] = {}
         self.stage_index = {st.name: i for i, st in enumerate(plan.stages)}
@@ -249,11 +251,16 @@ class Engine:
         return self.events[key]
 
     def newest_ready(self, datum: str, now: float) -> int:
-        best = _INITIAL
-        for v, t in self.ready[datum].items():
-            if t <= now + 1e-12 and v > best:
-                best = v
-        return best
+        """Newest version ready at time ``now`` (ties count as ready)."""
+        times, best = self._log.get(datum, ([], []))
+        i = bisect.bisect_right(times, now + 1e-12)
+        return best[i - 1] if i else _INITIAL
+
+    def _record_ready(self, datum: str, v: int):
+        self.ready[datum][v] = self.env.now
+        times, best = self._log.setdefault(datum, ([], []))
+        times.append(self.env.now)  # appended in time order: prefix maxima answer newest_ready
+        best.append(max(v, best[-1]) if best else v)
 
     # -- processes ---------------------------------------------------------
     def run(self) -> RawSchedule:
@@ -345,7 +352,7 @@ class Engine:
             if not older.triggered:
                 yield older
         else:
-            self.ready[datum][k] = self.env.now
+            self._record_ready(datum, k)
         if not ev.triggered:
             ev.succeed()
 
