@@ -157,14 +157,12 @@ def _modules(value, where) -> tuple:
     missing = [s for s in known if s not in seen]
     if missing:
         raise ConfigError("module", "steps " + ", ".join(missing) + " unassigned", "every RLS step in one group", where)
-    order = {s: i for i, s in enumerate(known)}
     mod_of = {s: mi for mi, (_, groups) in enumerate(out) for steps, _ in groups for s in steps}
     graph = rls_graph(1)
     for s in known:
         for a in graph.step(s).after:
             if mod_of[a] > mod_of[s]:
                 raise ConfigError("module", f"step {s} before step {a}", "modules in data-flow order", where)
-    del order
     return tuple(out)
 
 
