@@ -26,8 +26,11 @@ DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
 COLUMNS = ("config", "architecture", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met",
            "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict")
 
+#: Shown with them in the Markdown table: a diverged run's max error is only that of its last samples.
+SHOWN = COLUMNS + ("diverged_at_s",)
+
 #: The terminal table: the per-joint RMS list is replaced by its largest entry to keep lines short.
-TERMINAL_COLUMNS = tuple("rms_worst_rad" if c == "rms_error_rad" else c for c in COLUMNS)
+TERMINAL_COLUMNS = tuple("rms_worst_rad" if c == "rms_error_rad" else c for c in SHOWN)
 
 
 def labels_for(configs: Sequence[str]) -> list[str]:
@@ -56,8 +59,8 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
 
 
 def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
-    """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict``."""
-    cells = df.assign(cell=[("diverged" if pd.notna(d) else f"{e:.3f}") + f" {'FAILS' if v == 'fails' else v}"
+    """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or when it diverged)."""
+    cells = df.assign(cell=[(f"div {d:.2f} s" if pd.notna(d) else f"{e:.3f}") + f" {'FAILS' if v == 'fails' else v}"
                             for e, v, d in zip(df["max_abs_error_rad"], df["verdict"], df["diverged_at_s"])])
     order = list(dict.fromkeys(df["config"]))
     wide = cells.pivot_table(index="config", columns="speed_m_s", values="cell", aggfunc="first")

@@ -34,7 +34,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.compare import COLUMNS, TERMINAL_COLUMNS, compare, verdict_grid
+    from archsim.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
     from archsim.tables import render, text_table, use_colour, write_tables
 
     if args.format not in FORMATS:
@@ -62,7 +62,7 @@ def run(args) -> int:
     if args.out:
         from archsim.sweep_plots import plot_all
 
-        files = write_tables(df, args.out, "compare", COLUMNS)
+        files = write_tables(df, args.out, "compare", SHOWN)
         plots = plot_all(df, args.out, series="config")
         sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
     return 0
