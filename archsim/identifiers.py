@@ -39,6 +39,9 @@ def make_identifier(cfg, ctx, unit: int = 1):
         cfg.robot, cfg.trajectory, cfg.speed_m_s, cfg.timing.period_s, cfg.model_scale,
         cfg.rated_payload_kg, cfg.omega_rad_s, cfg.substep_s, cfg.kalman_q_factor,
     )
+    if cfg.kalman_r_factor != 1.0:
+        # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
+        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag, settings.r_var * cfg.kalman_r_factor)
     if cfg.noise_rad > 0:
         # A known encoder noise sigma enters dy = y(k) - y(k-1) through the
         # differenced velocity (n_k - 2 n_(k-1) + n_(k-2)) / T: variance 6 sigma^2 / T^2.

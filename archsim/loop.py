@@ -26,6 +26,7 @@ encoder noise included: it is drawn before the loop, one (K, n) array.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import asdict, dataclass, field, replace
 from functools import lru_cache
@@ -71,6 +72,7 @@ class LoopConfig:
     thesis_alpha: float = 4e-8
     thesis_lambda: float = 1.0
     kalman_q_factor: float = 100.0
+    kalman_r_factor: float = 1.0
     rated_payload_kg: float = 5.0
 
     def validate(self) -> None:
@@ -92,6 +94,7 @@ class LoopConfig:
             ("--alpha", self.thesis_alpha, self.thesis_alpha > 0, "P(0) scale > 0"),
             ("--lambda", self.thesis_lambda, 0 < self.thesis_lambda <= 1, "a forgetting factor in (0, 1]"),
             ("--q-factor", self.kalman_q_factor, self.kalman_q_factor >= 0, "a factor >= 0"),
+            ("--r-factor", self.kalman_r_factor, self.kalman_r_factor > 0, "a factor > 0"),
             ("--seed", self.seed, isinstance(self.seed, int) and self.seed >= 0, "an integer >= 0"),
         )
         for key, value, ok, allowed in checks:
@@ -254,12 +257,14 @@ def _setup(cfg: LoopConfig) -> _Run:
     plant = Plant(spec, cfg.payload_kg, cfg.friction_nms_rad, cfg.plant)
     nominal = build_model(spec, mass_scale=cfg.model_scale)
     ndata = nominal.createData()
-    n_sub = max(1, int(round(period / cfg.substep_s)))
+    n_sub = max(1, int(math.floor(period / cfg.substep_s + 0.5)))
     h = period / n_sub
-    delay_sub = int(round(timing.control_delay_s / h))
+    # Nearest sub-step, halves up (Python's round() would send 0.005 s to 4 ms and 0.003 s to 4 ms alike).
+    delay_sub = int(math.floor(timing.control_delay_s / h + 0.5 + 1e-9))
     # All of a run's random numbers, drawn before the loop so both engines consume the generator alike.
     rng = np.random.default_rng(cfg.seed)
-    noise = rng.normal(0.0, cfg.noise_rad, (n_samples, n)) if cfg.noise_rad > 0 else None
+    # Row 0 is the reading before t = 0, row k+1 that of sample k.
+    noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
 
     q0 = ctx.q_des[0]
     hold = pin.computeGeneralizedGravity(nominal, ndata, q0).copy()
@@ -314,13 +319,13 @@ def _loop_reference(run: _Run) -> _LoopOutput:
     ct_mass = np.zeros((n, n))
     ct_bias = np.zeros(n)
 
-    noise_prev = np.zeros(n)
+    noise_prev = run.noise[0] if run.noise is not None else np.zeros(n)
     stop = -1
     failure = ""
     n_states, n_tau = n_samples + 1, n_samples  # rows of q_log and tau that hold data
     for k in range(n_samples):
         if run.noise is not None:
-            noise = run.noise[k]
+            noise = run.noise[k + 1]
             qm = q + noise
             qdm = qd + (noise - noise_prev) / period
             noise_prev = noise
@@ -461,9 +466,9 @@ def _loop_numba(run: _Run) -> _LoopOutput:
 FAILURES = {
     loop_kernel.OK: "",
     loop_kernel.FAIL_SINGULAR: "singular A' in the control solve",
-    loop_kernel.FAIL_TORQUE: "torque beyond 1e5 N m",
+    loop_kernel.FAIL_TORQUE: f"torque beyond {THRESHOLDS.divergence_torque_nm:.0e} N m".replace("e+0", "e"),
     loop_kernel.FAIL_STATE: "non-finite plant state",
-    loop_kernel.FAIL_ERROR: "tracking error beyond 1 rad",
+    loop_kernel.FAIL_ERROR: f"tracking error beyond {THRESHOLDS.divergence_error_rad:g} rad",
 }
 _COVARIANCE_FAILURES = {
     "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # algorithms.rls.ThesisRLS.update

@@ -84,8 +84,10 @@ def run_loop(
         ``CTRL_*`` and ``ID_*`` codes.
     q_des, qd_des, qdd_des : (K+1, n)
         Commanded path at the sample instants.
-    noise : (K, n)
-        Encoder noise of each sample, pre-drawn; read only if ``has_noise``.
+    noise : (K+1, n)
+        Encoder noise, pre-drawn: row 0 is the reading before t = 0 (so the
+        first differenced velocity is as noisy as the rest), row k+1 sample k's;
+        read only if ``has_noise``.
     hold : (n,)
         Torque before the first computed one takes effect.
     period_s, h_s, n_sub, delay_sub
@@ -128,7 +130,7 @@ def run_loop(
     y_meas = np.zeros((n_samples + 1, n))
     qm = np.empty(n)
     qdm = np.empty(n)
-    noise_prev = np.zeros(n)
+    noise_prev = noise[0].copy()
     e = np.empty(n)
     e_dot = np.empty(n)
     u = np.zeros(n)
@@ -156,9 +158,9 @@ def run_loop(
     for k in range(n_samples):
         if has_noise:
             for i in range(n):
-                qm[i] = q[i] + noise[k, i]
-                qdm[i] = qd[i] + (noise[k, i] - noise_prev[i]) / period_s
-                noise_prev[i] = noise[k, i]
+                qm[i] = q[i] + noise[k + 1, i]
+                qdm[i] = qd[i] + (noise[k + 1, i] - noise_prev[i]) / period_s
+                noise_prev[i] = noise[k + 1, i]
         else:
             qm[:] = q
             qdm[:] = qd

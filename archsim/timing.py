@@ -67,6 +67,9 @@ class Timing:
             raise ConfigError("--lag", self.lag_samples, "an integer >= 0")
         if any((not isinstance(n, int)) or n < 0 for n in self.lag_per_sample):
             raise ConfigError("lag_per_sample", self.lag_per_sample, "integers >= 0")
+        if self.lag_per_sample and self.lag_samples != max(self.lag_per_sample):
+            # lag_samples is the maximum of the pattern: it sizes the history and names the bound.
+            object.__setattr__(self, "lag_samples", max(self.lag_per_sample))
         if isinstance(self.id_every, bool) or not isinstance(self.id_every, int) or self.id_every < 1:
             raise ConfigError("--id-every", self.id_every, "an integer >= 1")
         if self.id_mode not in ID_MODES:
