@@ -47,6 +47,10 @@ from archsim.timing import Timing
 from archsim.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
 
 CONTROLLERS = ("actc", "ct", "pid", "pid-gravity")
+#: What U(k-1) in the identifier's regressor means: the torque that actually acted
+#: over sample interval k-1 (its time average, which differs from the computed one
+#: under a control delay), or the torque computed at sample k-1.
+ID_INPUTS = ("applied", "computed")
 ENGINES = ("numba", "python")
 
 
@@ -73,6 +77,7 @@ class LoopConfig:
     thesis_lambda: float = 1.0
     kalman_q_factor: float = 100.0
     kalman_r_factor: float = 1.0
+    id_input: str = "applied"
     rated_payload_kg: float = 5.0
 
     def validate(self) -> None:
@@ -82,6 +87,8 @@ class LoopConfig:
             raise ConfigError("--identifier", self.identifier, "one of " + ", ".join(IDENTIFIERS))
         if self.plant not in BACKENDS:
             raise ConfigError("--plant", self.plant, "one of " + ", ".join(BACKENDS))
+        if self.id_input not in ID_INPUTS:
+            raise ConfigError("--id-input", self.id_input, "one of " + ", ".join(ID_INPUTS))
         if self.engine not in ENGINES:
             raise ConfigError("--engine", self.engine, "one of " + ", ".join(ENGINES))
         checks = (
@@ -122,6 +129,7 @@ class RunResult:
     diverged_at_s: float | None
     failure: str
     wall_s: float
+    theta: np.ndarray | None = None  # (K', p, n) newest identified Theta per sample, if recorded
 
     @property
     def error_rad(self) -> np.ndarray:
@@ -182,18 +190,24 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
     return Context(spec, move, speed, t, q, qd, qdd)
 
 
-def simulate(cfg: LoopConfig) -> RunResult:
+def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
     Python builds the run (:func:`_setup`), one of two engines runs the
     samples (``cfg.engine``: the compiled :func:`archsim.loop_kernel.run_loop`,
     or the reference :func:`_loop_reference`; the ``pinocchio`` plant always
-    uses the reference), and Python assembles the result.
+    uses the reference), and Python assembles the result.  ``record_theta``
+    keeps the identifier's newest Theta (per-T units) of every sample in
+    ``RunResult.theta`` and runs the reference engine (ACTC only).
     """
     cfg.validate()
     wall0 = time.perf_counter()
     run = _setup(cfg)
-    out = _loop_reference(run) if cfg.engine == "python" or cfg.plant == "pinocchio" else _loop_numba(run)
+    theta_log: list | None = [] if record_theta and cfg.controller == "actc" else None
+    if theta_log is not None or cfg.engine == "python" or cfg.plant == "pinocchio":
+        out = _loop_reference(run, theta_log)
+    else:
+        out = _loop_numba(run)
     ctx = run.ctx
     result = RunResult(
         config=cfg,
@@ -207,6 +221,7 @@ def simulate(cfg: LoopConfig) -> RunResult:
         diverged_at_s=None if out.stop < 0 else float(ctx.t_s[out.stop]),
         failure=out.failure,
         wall_s=0.0,
+        theta=None if theta_log is None else np.array(theta_log),
     )
     result.wall_s = time.perf_counter() - wall0
     return result
@@ -282,7 +297,7 @@ def _setup(cfg: LoopConfig) -> _Run:
     return _Run(cfg, ctx, plant, nominal, n_sub, h, delay_sub, noise, hold, k1, k2, pid, unit, ident, state0)
 
 
-def _loop_reference(run: _Run) -> _LoopOutput:
+def _loop_reference(run: _Run, theta_log: list | None = None) -> _LoopOutput:
     """The per-sample loop in Python: the specification the compiled loop is tested against."""
     cfg, ctx, plant = run.cfg, run.ctx, run.plant
     timing = cfg.timing
@@ -299,6 +314,7 @@ def _loop_reference(run: _Run) -> _LoopOutput:
     q_log = np.zeros((n_samples + 1, n))
     qd_log = np.zeros((n_samples + 1, n))
     tau = np.zeros((n_samples, n))
+    u_id = np.zeros((n_samples, n))  # the torque the identifier is told acted over sample interval k
     y_meas = np.zeros((n_samples + 1, n))
     gain = np.full(n_samples, np.nan)
     q_log[0], qd_log[0] = q, qd
@@ -338,7 +354,7 @@ def _loop_reference(run: _Run) -> _LoopOutput:
         if cfg.controller == "actc":
             state = hist[-1]
             if k >= unit and k % m_rate == 0:
-                regressor(y_meas[k - unit], tau[k - unit], psi)
+                regressor(y_meas[k - unit], u_id[k - unit], psi)
                 n_id = max(timing.lag_at(k), 1)
                 lag_state = hist[max(k - n_id, 0)]
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm)
@@ -348,6 +364,8 @@ def _loop_reference(run: _Run) -> _LoopOutput:
                     break
             if k > 0:
                 hist.append(state)
+            if theta_log is not None:
+                theta_log.append(_from_unit(ident.theta(state), n, unit).copy())
             if k % timing.model_every == 0:
                 theta_c = _from_unit(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, unit)
                 model_terms(theta_c, qdm, a_mat, b_vec, yc_work)
@@ -376,12 +394,15 @@ def _loop_reference(run: _Run) -> _LoopOutput:
         # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
         i0 = k * n_sub
         i = i0
+        u_id[k] = 0.0 if cfg.id_input == "applied" else u
         while i < i0 + n_sub:
             j = (i - delay_sub) // n_sub
             switch = (j + 1) * n_sub + delay_sub
             steps = min(switch, i0 + n_sub) - i
             applied = tau[j] if j >= 0 else hold
             q, qd = plant.advance(q, qd, applied, h, steps)
+            if cfg.id_input == "applied":
+                u_id[k] += applied * (steps / n_sub)
             i += steps
         q_log[k + 1], qd_log[k + 1] = q, qd
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
@@ -453,7 +474,7 @@ def _loop_numba(run: _Run) -> _LoopOutput:
         th_hist, p_hist, lags, timing.id_every, run.unit, timing.model_every,
         lam, phi_scale, q_diag, r_var,
         float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
-        q_log, qd_log, tau, gain,
+        q_log, qd_log, tau, gain, np.zeros_like(tau), cfg.id_input == "applied",
     )
     if code == loop_kernel.FAIL_COVARIANCE:
         failure = _COVARIANCE_FAILURES[cfg.identifier]

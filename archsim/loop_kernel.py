@@ -71,7 +71,7 @@ def run_loop(
     th_hist, p_hist, lags, id_every, unit, model_every,
     lam, phi_scale, q_diag, r_var,
     torque_limit_nm, error_limit_rad,
-    q_log, qd_log, tau, gain,
+    q_log, qd_log, tau, gain, u_id, id_applied,
 ):
     """One closed-loop run (``archsim.loop`` module docstring), written into the logs.
 
@@ -173,7 +173,7 @@ def run_loop(
             slot = k % ring
             prev = (k - 1) % ring
             if k >= unit and k % id_every == 0:
-                regressor(y_meas[k - unit], tau[k - unit], psi)
+                regressor(y_meas[k - unit], u_id[k - unit], psi)
                 n_id = max(lags[k % n_lags], 1)
                 lag = max(k - n_id, 0) % ring
                 if ident_kind == ID_THESIS:
@@ -248,14 +248,26 @@ def run_loop(
         # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
         i0 = k * n_sub
         i = i0
+        if id_applied:
+            for c in range(n):
+                u_id[k, c] = 0.0
+        else:
+            for c in range(n):
+                u_id[k, c] = u[c]
         while i < i0 + n_sub:
             j = (i - delay_sub) // n_sub
             switch = (j + 1) * n_sub + delay_sub
             steps = min(switch, i0 + n_sub) - i
             if j >= 0:
                 q, qd = rk4_zoh(plant_arm, q, qd, tau[j], h_s, steps)
+                if id_applied:
+                    for c in range(n):
+                        u_id[k, c] += tau[j, c] * (steps / n_sub)
             else:
                 q, qd = rk4_zoh(plant_arm, q, qd, hold, h_s, steps)
+                if id_applied:
+                    for c in range(n):
+                        u_id[k, c] += hold[c] * (steps / n_sub)
             i += steps
         q_log[k + 1] = q
         qd_log[k + 1] = qd

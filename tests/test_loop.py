@@ -110,3 +110,15 @@ def test_three_joint_puma560_runs():
 def test_bad_config_names_the_key(kwargs, key):
     with pytest.raises(ConfigError, match=key):
         simulate(LoopConfig(**kwargs))
+
+
+def test_identifier_input_is_the_applied_torque_under_delay():
+    """With no delay the applied and computed torques are the same; with one, the identifier told
+    the torque that actually acted tracks better than one told the computed torque."""
+    a = simulate(LoopConfig(id_input="applied"))
+    b = simulate(LoopConfig(id_input="computed"))
+    np.testing.assert_array_equal(a.q_rad, b.q_rad)
+    delayed = Timing(control_delay_s=0.01135)
+    applied = simulate(LoopConfig(speed_m_s=3.5, timing=delayed)).summary()
+    computed = simulate(LoopConfig(speed_m_s=3.5, timing=delayed, id_input="computed")).summary()
+    assert applied["max_abs_error_rad"] < computed["max_abs_error_rad"]

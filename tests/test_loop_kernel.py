@@ -67,6 +67,8 @@ CASES = {
     "kalman-delay": LoopConfig(**P3, timing=Timing(control_delay_s=0.005)),
     "thesis-delay-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(control_delay_s=0.005, lag_samples=1)),
     "ct-delay-beyond-a-sample": LoopConfig(**P3, controller="ct", timing=Timing(control_delay_s=0.02)),
+    "kalman-delay-computed-input": LoopConfig(**P3, id_input="computed", timing=Timing(control_delay_s=0.005)),
+    "thesis-delay-beyond-a-sample": LoopConfig(**P3, identifier="thesis", timing=Timing(control_delay_s=0.0186)),
     "kalman-model-every4": LoopConfig(**P3, timing=Timing(model_every=4)),
     "thesis-model-every4-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(model_every=4, lag_samples=1)),
     "ct-model-every4": LoopConfig(**P3, controller="ct", timing=Timing(model_every=4)),

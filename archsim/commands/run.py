@@ -37,6 +37,7 @@ def add_arguments(p):
     p.add_argument("--alpha", type=str, default="4e-8", help="thesis RLS: P(0) = alpha I (default 4e-8)")
     p.add_argument("--q-factor", type=str, default="100", help="default identifier: Q = factor x the rule's random-walk variance (default 100, docs/parameters.md)")
     p.add_argument("--r-factor", type=str, default="1", help="default identifier: R (measurement-noise variance) times this factor (default 1)")
+    p.add_argument("--id-input", default="applied", help="U(k-1) the identifier sees: applied (time average of the torque that acted; default) | computed")
     p.add_argument("--engine", default="numba", help="loop engine: numba (compiled) | python (the reference); default numba")
     p.add_argument("--plant", default="numba", help="plant backend: " + " | ".join(BACKENDS) + " (default numba)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the per-joint tracking error over time (like thesis Fig. 4.1)")
@@ -88,6 +89,7 @@ def config_from_args(args) -> LoopConfig:
         kalman_q_factor=number(args.q_factor, "--q-factor", allowed="a factor >= 0"),
         kalman_r_factor=number(args.r_factor, "--r-factor", allowed="a factor > 0"),
         engine=args.engine,
+        id_input=args.id_input,
         plant=args.plant,
     )
 
