@@ -47,3 +47,44 @@ def plot_tracking_error(result, path: str, title: str | None = None) -> None:
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
+
+
+VERDICT_COLOURS = {"tracks": "#2ca02c", "degraded": "#ff7f0e", "fails": "#d62728"}
+
+
+def plot_gain_sweep(sweep, path: str) -> None:
+    """Measured identifier gain g (unlagged run) against lag N, verdict of each lagged run as colour, bound drawn over.
+
+    ``sweep``: one row per run with identifier, param, value, speed_m_s, lag, verdict, gain_max.
+    """
+    from archsim.metrics import lag_gain_bound
+
+    plt = _pyplot()
+    panels = sorted({(r.identifier, r.speed_m_s) for r in sweep.itertuples()})
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.2), squeeze=False)
+    lags = np.arange(1, int(sweep["lag"].max()) + 1)
+    fine = np.linspace(1, lags[-1], 200)
+    for ax, (ident, speed) in zip(axes[0], panels):
+        sub = sweep[(sweep["identifier"] == ident) & (sweep["speed_m_s"] == speed)]
+        for value, grp in sub.groupby("value"):
+            first = grp[grp["lag"] == grp["lag"].min()]
+            g = float(first["gain_max"].iloc[0]) if first["gain_max"].notna().any() else np.nan
+            for r in grp.itertuples():
+                diverged = "diverged_at_s" in grp and np.isfinite(float(r.diverged_at_s)) if r.diverged_at_s is not None else False
+                ax.scatter(r.lag, g, color=VERDICT_COLOURS[r.verdict], s=44 if diverged else 36,
+                           marker="x" if diverged else "o", zorder=3)
+            ax.annotate(f"{grp['param'].iloc[0]}={value:g}", (lags[-1] + 0.15, g), fontsize=7, va="center")
+        ax.plot(fine, [lag_gain_bound(x) for x in fine], color="k", lw=1.2, label="bound 2 sin(pi/(2(2N-1)))")
+        ax.set_yscale("log")
+        ax.set_xlabel("lag N (samples)")
+        ax.set_ylabel("measured gain g (max, unlagged run)")
+        ax.set_title(f"{ident}, {speed:g} m/s", fontsize=10)
+        ax.set_xlim(0.5, lags[-1] + 2.2)
+        ax.grid(alpha=0.3, which="both")
+    for verdict, colour in VERDICT_COLOURS.items():
+        axes[0, 0].scatter([], [], color=colour, label=verdict)
+    axes[0, 0].scatter([], [], color=VERDICT_COLOURS["fails"], marker="x", label="diverged")
+    axes[0, 0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)

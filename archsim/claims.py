@@ -1,0 +1,298 @@
+"""The thesis's claims T1-T9 (DESIGN.md), the runs that test them, and how each is judged.
+
+Every judgement uses the one set of verdict thresholds of :mod:`archsim.metrics`
+(tracks <= 0.05 rad, fails > 0.2 rad or diverged), fixed before any result was
+seen; the reading of each claim's words as a condition on verdicts is written
+down here and in docs/reproduction.md, once, for both identifiers.  A claim
+that archsim does not reproduce gets an ``explanation`` built from the
+measured numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from archsim.loop import LoopConfig
+from archsim.metrics import lag_gain_bound
+from archsim.timing import Timing
+
+IDENTIFIERS = ("thesis", "kalman")
+PIPELINE_LAGS = (3, 4, 5, 6, 7)
+REDUCED_RATES = (2, 3, 5)
+
+
+@dataclass(frozen=True)
+class Claim:
+    id: str
+    section: str
+    thesis: str
+    reading: str  # the condition archsim checks, in words
+
+
+CLAIMS = (
+    Claim("T1", "4.1.3, Fig. 4.1", "ACTC tracks the six-joint PUMA 600 at 1.5 m/s maximum linear speed",
+          "verdict at 1.5 m/s, no lag, is tracks"),
+    Claim("T2", "4.1.3, Fig. 4.2", "ACTC still tracks at 4.25 m/s",
+          "verdict at 4.25 m/s, no lag, is tracks"),
+    Claim("T3", "5.3.2, Fig. 5.4", "pipelining with N = 3, 4, 5 tracks satisfactorily up to 1.25 m/s; N = 6 and 7 fail to track",
+          "at 1.25 m/s: N = 3, 4, 5 track and N = 6, 7 fail"),
+    Claim("T4", "5.3.2", "above 3.5 m/s tracking degrades even with N = 2",
+          "with N = 2 the verdict at 3.5 and 4.25 m/s is degraded or fails, and the error exceeds that at 1.25 m/s"),
+    Claim("T5", "5.3.2", "identifier updated every N samples, controller every sample at 60 Hz: unsuccessful",
+          "with the identifier every M = 2, 3, 5 samples at the nominal speed, every run fails"),
+    Claim("T6", "5.1, 5.2, Table 5.1", "Table 5.1 operation counts; control ~500 multiplications + ~500 additions",
+          "the task graph's per-step counts for n = 6 equal Table 5.1's rows; the control law's counts are within 20% of 500"),
+    Claim("T7", "5.3.1", "array: 5-8 processors needed; with 6 PEs + 1 control processor a unit of computation must take 25-30 us to fit 16 ms",
+          "the largest unit time at which 6 PEs + 1 control processor meet 16 ms lies in 25-30 us (+-20%); at 25-30 us the fewest PEs that meet 16 ms lies in 5-8"),
+    Claim("T8", "4.3", "with encoder noise sigma = 0.001 rad the RLS estimates do not track the true parameters",
+          "with sigma = 0.001 rad the median relative error of the identified A' against the true A'(q) is at least twice the noise-free one"),
+    Claim("T9", "5.3.3", "the array processor tracks better than the pipeline at high speed",
+          "at 3.5 and 4.25 m/s the array's max |e| is below the pipeline's (both under the Timing their DES produces)"),
+)
+
+CLAIM_BY_ID = {c.id: c for c in CLAIMS}
+
+
+def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, LoopConfig]:
+    """The closed-loop runs of claims T1-T5 for one identifier, keyed by a label."""
+    base = base or LoopConfig()
+    cfg = replace(base, controller="actc", identifier=identifier)
+    runs = {
+        "T1": replace(cfg, speed_m_s=1.5),
+        "T2": replace(cfg, speed_m_s=4.25),
+        "T3.N0": replace(cfg, speed_m_s=1.25),
+    }
+    for n in PIPELINE_LAGS:
+        runs[f"T3.N{n}"] = replace(cfg, speed_m_s=1.25, timing=Timing(lag_samples=n))
+    for speed in (1.25, 3.5, 4.25):
+        runs[f"T4.v{speed}"] = replace(cfg, speed_m_s=speed, timing=Timing(lag_samples=2))
+    runs["T5.base"] = cfg
+    for mode in ("skip", "period"):
+        for m in REDUCED_RATES:
+            runs[f"T5.{mode}.M{m}"] = replace(cfg, timing=Timing(id_every=m, id_mode=mode))
+    return runs
+
+
+def _fmt(s: dict) -> str:
+    return f"{s['max_abs_error_rad']:.3f} rad {s['verdict']}"
+
+
+def judge_t1_t2(claim: str, s: dict) -> tuple[str, bool, str]:
+    agrees = s["verdict"] == "tracks"
+    measured = f"max |e| {_fmt(s)} at {s['speed_m_s']:.2f} m/s"
+    why = "" if agrees else _why_not_tracking(s)
+    return measured, agrees, why
+
+
+def judge_t3(runs: dict[str, dict]) -> tuple[str, bool, str]:
+    verdicts = {n: runs[f"T3.N{n}"]["verdict"] for n in PIPELINE_LAGS}
+    errors = {n: runs[f"T3.N{n}"]["max_abs_error_rad"] for n in PIPELINE_LAGS}
+    base = runs["T3.N0"]
+    measured = "; ".join(f"N={n}: {errors[n]:.3f} {verdicts[n]}" for n in PIPELINE_LAGS) + f" (no lag: {_fmt(base)})"
+    agrees = all(verdicts[n] == "tracks" for n in (3, 4, 5)) and all(verdicts[n] == "fails" for n in (6, 7))
+    if agrees:
+        return measured, True, ""
+    reasons = []
+    if base["verdict"] != "tracks":
+        reasons.append(f"this identifier does not track even without lag ({_fmt(base)}), so no lag can 'track satisfactorily'")
+    tolerated = [n for n in PIPELINE_LAGS if verdicts[n] != "fails"]
+    if tolerated:
+        reasons.append(f"lags that do not fail: N = {', '.join(map(str, tolerated))}")
+    failing = [n for n in (3, 4, 5) if verdicts[n] == "fails"]
+    g = runs["T3.N0"].get("gain_max")
+    for n in failing:
+        s = runs[f"T3.N{n}"]
+        how = _why_not_tracking(s) if s.get("diverged_at_s") is not None else f"max |e| {s['max_abs_error_rad']:.3f} rad > 0.2 rad"
+        side = "above" if g is not None and g >= lag_gain_bound(n) else "below"
+        gtxt = f"; the unlagged run's gain g = {g:.2f} is {side} the lag bound {lag_gain_bound(n):.2f}" if g is not None else ""
+        reasons.append(f"N = {n} fails ({how}){gtxt}")
+    diverged = [n for n in PIPELINE_LAGS if runs[f"T3.N{n}"].get("diverged_at_s") is not None]
+    if diverged == [6, 7]:
+        reasons.append("in terms of stability the thesis's pattern holds: N = 3, 4, 5 do not diverge, N = 6, 7 do")
+    survivors = [n for n in (6, 7) if verdicts[n] != "fails"]
+    if survivors:
+        reasons.append(f"N = {', '.join(map(str, survivors))} do not fail")
+    return measured, False, "; ".join(reasons)
+
+
+def judge_t4(runs: dict[str, dict]) -> tuple[str, bool, str]:
+    low = runs["T4.v1.25"]
+    high = [runs["T4.v3.5"], runs["T4.v4.25"]]
+    measured = "N=2: " + "; ".join(f"{s['speed_m_s']:.2f} m/s {_fmt(s)}" for s in [low, *high])
+    agrees = all(s["verdict"] in ("degraded", "fails") for s in high) and all(
+        s["max_abs_error_rad"] > low["max_abs_error_rad"] or s["verdict"] == "fails" for s in high
+    )
+    if agrees:
+        return measured, True, ""
+    if low["verdict"] == "fails":
+        return measured, False, "N = 2 already fails at 1.25 m/s: " + _why_not_tracking(low)
+    return measured, False, "with N = 2 the high-speed runs still track: " + measured
+
+
+def judge_t5(runs: dict[str, dict], mode: str) -> tuple[str, bool, str]:
+    picked = {m: runs[f"T5.{mode}.M{m}"] for m in REDUCED_RATES}
+    measured = f"{mode} reading: " + "; ".join(f"M={m}: {_fmt(s)}" for m, s in picked.items())
+    agrees = all(s["verdict"] == "fails" for s in picked.values())
+    if agrees:
+        return measured, True, ""
+    base = runs["T5.base"]
+    ok = [m for m, s in picked.items() if s["verdict"] != "fails"]
+    why = f"M = {', '.join(map(str, ok))} do not fail in the '{mode}' reading"
+    worst = max(picked[m]["max_abs_error_rad"] for m in ok)
+    if worst <= 1.2 * base["max_abs_error_rad"]:
+        why += (f": updating every sample errs {base['max_abs_error_rad']:.3f} rad and every M samples at most "
+                f"{worst:.3f} rad, so this identifier's adaptation contributes little to the loop either way")
+    elif mode == "skip":
+        why += f": the model stays discretised at T, so skipped updates only slow the identifier (at most {worst:.3f} rad against {base['max_abs_error_rad']:.3f})"
+    return measured, False, why
+
+
+def _rank(s: dict) -> tuple[int, float]:
+    """Order runs by verdict, then by error; two failed runs rank equal (neither tracks)."""
+    order = ("tracks", "degraded", "fails").index(s["verdict"])
+    return order, (0.0 if s["verdict"] == "fails" else s["max_abs_error_rad"])
+
+
+def _why_not_tracking(s: dict) -> str:
+    if s.get("diverged_at_s") is not None:
+        return f"diverged at {s['diverged_at_s']:.2f} s ({s['failure']})"
+    return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the 0.05 rad 'tracks' threshold"
+
+
+def parameter_error(result) -> float:
+    """Median over samples of ||A'_id - A'_true(q)||_F / ||A'_true(q)||_F (claim T8).
+
+    A'_true is T D(q)^-1 of the true arm (the plant, payload included) at the
+    true q of each sample; A'_id the identifier's newest estimate then.
+    """
+    import numpy as np
+
+    from algorithms.actc import nominal_blocks
+    from archsim.robot import build_model, load_robot
+
+    cfg = result.config
+    model = build_model(load_robot(cfg.robot), payload_kg=cfg.payload_kg)
+    data = model.createData()
+    n = result.q_rad.shape[1]
+    errs = []
+    for k in range(len(result.theta)):
+        a_true = nominal_blocks(model, data, result.q_rad[k], cfg.timing.period_s)[0]
+        a_id = result.theta[k][n : 2 * n].T
+        errs.append(np.linalg.norm(a_id - a_true) / np.linalg.norm(a_true))
+    return float(np.median(errs))
+
+
+def thesis_numbers() -> dict:
+    """The thesis's own numbers (workloads/experiments/thesis.toml)."""
+    import tomllib
+
+    from workloads import ROOT
+
+    return tomllib.loads((ROOT / "experiments" / "thesis.toml").read_text())
+
+
+def judge_t6(n: int = 6) -> tuple[str, bool, str]:
+    """Table 5.1 and the control count against the task graphs (counts derived from n and p)."""
+    from algorithms.control_graph import control_graph
+    from algorithms.rls_graph import rls_graph
+
+    ref = thesis_numbers()
+    table = {k: v for k, v in ref["table_5_1"].items() if k not in ("source", "total")}
+    graph = rls_graph(n)
+    mismatched = []
+    for step, (mult, add) in table.items():
+        ops = graph.step(step).ops
+        if (ops.mult + ops.div, ops.add) != (mult, add):
+            mismatched.append(f"step {step}: {ops.mult + ops.div}/{ops.add} vs {mult}/{add}")
+    tot = graph.total
+    ctl = control_graph(n).total
+    c = ref["control"]
+    ctl_ok = abs(ctl.mult + ctl.div - c["mult"]) <= c["tolerance"] * c["mult"] and abs(ctl.add - c["add"]) <= c["tolerance"] * c["add"]
+    measured = (f"RLS {tot.mult + tot.div} mult (incl. {tot.div} div) + {tot.add} add, every row "
+                f"{'equal' if not mismatched else 'NOT equal'}; control {ctl.mult + ctl.div} mult (incl. {ctl.div} div) + {ctl.add} add")
+    notes = []
+    t_mult, t_add = ref["table_5_1"]["total"]
+    row_sum = sum(m for m, _ in table.values())
+    if t_mult != row_sum:
+        notes.append(f"Table 5.1's printed multiplication total {t_mult} is not the sum of its rows ({row_sum})")
+    agrees = not mismatched and ctl_ok
+    why = "; ".join(mismatched + ([] if ctl_ok else [f"control count outside {c['tolerance']:.0%} of {c['mult']}+{c['add']}"]))
+    if notes:
+        measured += " (" + "; ".join(notes) + ")"
+    return measured, agrees, why
+
+
+def _array_meets(path: str, pes: int, unit_us: float, samples: int = 4) -> tuple[bool, float]:
+    """Does the array with ``pes`` PEs meet its period at ``unit_us``?  (deadline_met, latency_s)"""
+    from dataclasses import replace as _replace
+
+    from archsim.arch import build_plan, load_config, run_plan
+
+    cfg = load_config(path).with_unit(unit_us)
+    cfg = _replace(cfg, opts={**cfg.opts, "pes": pes})
+    res = run_plan(build_plan(cfg), cfg, samples)
+    return bool(res.deadline_met), float(res.to_dict()["latency_s"])
+
+
+def judge_t7() -> tuple[str, bool, str]:
+    """The largest unit time for 6 PEs + 1 control processor, and the fewest PEs at 25-30 us."""
+    ref = thesis_numbers()["array"]
+    path, pes = ref["config"], ref["pes"]
+    lo, hi = 1.0, 200.0
+    if not _array_meets(path, pes, lo)[0]:
+        return f"{pes} PEs miss 16 ms even at {lo} us", False, "the array cannot meet its period at any unit time tried"
+    while hi - lo > 0.05:  # bisection on the unit time (deadline_met is monotone in it)
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _array_meets(path, pes, mid)[0] else (lo, mid)
+    fewest = {}
+    for unit in ref["unit_us"]:
+        fewest[unit] = next((k for k in range(1, 35) if _array_meets(path, k, unit)[0]), None)
+    u_lo, u_hi = ref["unit_us"]
+    tol = ref["unit_tolerance"]
+    p_lo, p_hi = ref["processors"]
+    unit_ok = (1 - tol) * u_lo <= lo <= (1 + tol) * u_hi
+    count_ok = all(v is not None and p_lo <= v <= p_hi for v in fewest.values())
+    measured = (f"{pes} PEs + 1 control processor meet 16 ms up to a unit of {lo:.1f} us; fewest PEs that meet it: "
+                + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
+    reasons = []
+    if not unit_ok:
+        reasons.append(f"the break-even unit {lo:.1f} us is outside {u_lo:g}-{u_hi:g} us +-{tol:.0%}: archsim's derived op counts "
+                       "(2822 mult incl. div + 2159 add) and bus costs are its own, the thesis's timing assumptions are not given")
+    if not count_ok:
+        reasons.append(f"fewest PEs {fewest} outside {p_lo}-{p_hi}")
+    return measured, unit_ok and count_ok, "; ".join(reasons)
+
+
+def judge_t8(err_clean: float, err_noisy: float, gain_clean: float | None) -> tuple[str, bool, str]:
+    measured = f"median relative error of A': {err_clean:.3f} noise-free, {err_noisy:.3f} with sigma = 0.001 rad"
+    agrees = err_noisy >= 2.0 * err_clean
+    if agrees:
+        return measured, True, ""
+    why = f"the noisy estimate is not twice as far off ({err_noisy / err_clean:.2f}x)"
+    if gain_clean is not None and gain_clean < 0.1:
+        why += f": this identifier's per-sample gain is ~{gain_clean:.2f}, so it hardly moves from its initial Theta with or without noise"
+    return measured, False, why
+
+
+def judge_t9(array_runs: list[dict], pipeline_runs: list[dict]) -> tuple[str, bool, str]:
+    parts, better = [], []
+    for a, p in zip(array_runs, pipeline_runs):
+        parts.append(f"{a['speed_m_s']:.2f} m/s: array {_fmt(a)}, pipeline {_fmt(p)}")
+        better.append(_rank(a) < _rank(p))
+    a0, p0 = array_runs[0], pipeline_runs[0]
+    timing = (f" (array: lag {a0['lag_samples']}, torque {a0['control_delay_s'] * 1e3:.1f} ms after its sample; "
+              f"pipeline: lag {p0['lag_samples']}, {p0['control_delay_s'] * 1e3:.1f} ms)")
+    measured = "; ".join(parts) + timing
+    agrees = all(better)
+    if agrees:
+        return measured, True, ""
+    worse = [f"{a['speed_m_s']:.2f} m/s" for a, b in zip(array_runs, better) if not b]
+    if all(a["verdict"] == "fails" and p["verdict"] == "fails" for a, p in zip(array_runs, pipeline_runs)):
+        why = "both fail at " + ", ".join(worse) + ": " + "; ".join(
+            f"array {_why_not_tracking(a)}, pipeline {_why_not_tracking(p)}" for a, p in zip(array_runs, pipeline_runs))
+    else:
+        why = "the array does not do better at " + ", ".join(worse)
+    if a0["control_delay_s"] > 0.5 * a0.get("period_s", 0.016):
+        why += (f"; the array's controller waits for Theta(k), so its torque comes {a0['control_delay_s'] * 1e3:.1f} ms after the sample, "
+                "a delay the thesis's simulation (which gave the array no lag and no delay) did not include")
+    return measured, False, why

@@ -1,0 +1,56 @@
+"""``archsim reproduce thesis``: the thesis's claims T1-T9, thesis vs archsim, with both identifiers."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from archsim.distributed import Engine
+from archsim.errors import ConfigError
+
+NAME = "reproduce"
+HELP = ("Reproduce the claims of Waknis 1988 (T1-T9): one table of thesis / archsim / agrees, "
+        "figures like Fig. 4.1, 4.2, 5.4, the gain-vs-lag sweep and a report.")
+
+
+def add_arguments(p):
+    p.add_argument("target", metavar="thesis", help="what to reproduce (only 'thesis')")
+    p.add_argument("--out", default="results/thesis", metavar="DIR", help="where claims.json, report.md and figures go (default results/thesis)")
+    p.add_argument("--store", default=None, metavar="DIR", help="result store (default DIR/store); a re-run computes only what is missing")
+    p.add_argument("--workers", type=str, default=None, metavar="N", help="Dask workers on this machine (default one per core; 0 = no Dask)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
+    p.add_argument("--no-gain-sweep", action="store_true", help="skip the gain-vs-lag sweep")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--json", action="store_true", help="print the JSON document instead of the table")
+
+
+def run(args) -> int:
+    if args.target != "thesis":
+        raise ConfigError("target", args.target, "'thesis'")
+    workers = None
+    if args.workers is not None:
+        try:
+            workers = int(args.workers)
+        except ValueError:
+            raise ConfigError("--workers", args.workers, "an integer >= 0") from None
+    engine = Engine(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
+    from archsim.reproduce import run_thesis
+
+    doc = run_thesis(args.out, engine=engine, store=args.store, gain_sweep=not args.no_gain_sweep)
+    if args.json:
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(format_table(doc))
+    print(f"\nwrote {args.out}/claims.json, report.md, {len(doc['figures'])} figures ({doc['wall_s']} s)")
+    return 0
+
+
+def format_table(doc: dict) -> str:
+    rows = [("claim", "identifier", "agrees", "archsim")]
+    for e in doc["claims"]:
+        rows.append((e["claim"], e["identifier"], "yes" if e["agrees"] else "NO", e["archsim"]))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    lines = [f"{r[0]:<{w0}}  {r[1]:<{w1}}  {r[2]:<6}  {r[3]}" for r in rows]
+    return "\n".join(lines)

@@ -1,0 +1,182 @@
+"""``archsim reproduce thesis``: run claims T1-T9 with both identifiers, the gain sweep, and write the report.
+
+The closed-loop runs go through the sweep engine (:func:`archsim.distributed.run_configs`:
+Dask, result store, resume); the few runs whose time series are drawn or whose
+Theta is compared with the truth run in this process.  Judgements:
+:mod:`archsim.claims`; the gain sweep: :mod:`archsim.gainsweep`.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pandas as pd
+
+from archsim import __version__, claims, gainsweep
+from archsim.distributed import Engine, run_configs
+from archsim.jobs import ArchSpec
+from archsim.loop import LoopConfig, simulate
+from archsim.timing import Timing
+
+FIGURES = {  # thesis figure -> (run label, caption)
+    "fig4_1": ("T1", "Tracking error at 1.5 m/s (thesis Fig. 4.1)"),
+    "fig4_2": ("T2", "Tracking error at 4.25 m/s (thesis Fig. 4.2)"),
+    "fig5_4": ("T3.N3", "Tracking error with pipelining, N = 3, 1.25 m/s (thesis Fig. 5.4)"),
+}
+_ROW_KEYS = ("verdict", "max_abs_error_rad", "speed_m_s", "diverged_at_s", "failure", "gain_max", "gain_median", "lag_samples",
+             "control_delay_s", "latency_s")
+
+
+def _summaries(df: pd.DataFrame) -> dict[str, dict]:
+    out = {}
+    for _, r in df.iterrows():
+        d = {k: (None if pd.isna(r[k]) else r[k]) if k in r else None for k in _ROW_KEYS}
+        d["max_abs_error_rad"] = float(d["max_abs_error_rad"])
+        out[r["label"]] = d
+    return out
+
+
+def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path | None = None,
+               identifiers=claims.IDENTIFIERS, gain_sweep: bool = True, base: LoopConfig | None = None) -> dict:
+    """Run the reproduction and write its files into ``out_dir``; return the JSON document."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    store = Path(store) if store is not None else out / "store"
+    base = base or LoopConfig()
+    ref = claims.thesis_numbers()
+
+    # 1. Every closed loop of T1-T5, T9 and the gain sweep, on the engine.
+    configs, archs, labels = [], [], []
+    for ident in identifiers:
+        for label, cfg in claims.loop_runs(ident, base).items():
+            configs.append(cfg), archs.append(None), labels.append({"label": f"{ident}:{label}"})
+        for speed in ref["pipeline"]["high_speeds_m_s"]:
+            for kind in ("array", "pipeline"):
+                cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
+                configs.append(cfg), archs.append(ArchSpec(ref[kind]["config"]))
+                labels.append({"label": f"{ident}:T9.{kind}.v{speed}"})
+        if gain_sweep:
+            for meta, cfg in gainsweep.sweep_configs(ident, base=base):
+                configs.append(cfg), archs.append(None)
+                labels.append({"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
+                               **{f"g_{k}": v for k, v in meta.items()}})
+    table = run_configs(configs, store, engine, arch=archs, labels=labels, label="reproduce")
+    runs = _summaries(table)
+
+    # 2. Judge each claim, per identifier.
+    entries = []
+    t6 = claims.judge_t6()
+    t7 = claims.judge_t7()
+    for ident in identifiers:
+        r = {k.split(":", 1)[1]: v for k, v in runs.items() if k.startswith(ident + ":")}
+        results = {
+            "T1": claims.judge_t1_t2("T1", r["T1"]),
+            "T2": claims.judge_t1_t2("T2", r["T2"]),
+            "T3": claims.judge_t3(r),
+            "T4": claims.judge_t4(r),
+            "T5 (skip)": claims.judge_t5(r, "skip"),
+            "T5 (period)": claims.judge_t5(r, "period"),
+            "T6": t6,
+            "T7": t7,
+            "T8": _judge_t8(ident, base),
+            "T9": claims.judge_t9(
+                [r[f"T9.array.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
+                [r[f"T9.pipeline.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
+            ),
+        }
+        for claim_id, (measured, agrees, why) in results.items():
+            c = claims.CLAIM_BY_ID[claim_id.split()[0]]
+            entry = {"claim": claim_id, "identifier": ident, "section": c.section, "thesis": c.thesis,
+                     "reading": c.reading, "archsim": measured, "agrees": bool(agrees)}
+            if not agrees:
+                entry["explanation"] = why or "see archsim column"
+            entries.append(entry)
+
+    # 3. Gain sweep: measured against predicted lag limits.
+    limits = pd.DataFrame()
+    if gain_sweep:
+        g = table[table["label"].str.contains(":G.", regex=False)].copy()
+        g["identifier"], g["param"], g["value"] = g["g_identifier"], g["g_param"], g["g_value"]
+        g["lag"], g["speed_m_s"] = g["g_lag"].astype(int), g["g_speed_m_s"]
+        sweep = g[["identifier", "param", "value", "speed_m_s", "lag", "verdict", "max_abs_error_rad", "gain_max", "gain_median",
+                   "diverged_at_s", "failure"]]
+        sweep.to_csv(out / "gain_sweep.csv", index=False)
+        limits = gainsweep.lag_limits(sweep)
+        limits.to_csv(out / "lag_limits.csv", index=False)
+
+    # 4. Figures: the thesis's Fig. 4.1, 4.2, 5.4 for each identifier, and the gain sweep.
+    from archsim import plots
+
+    figures = []
+    for ident in identifiers:
+        loops = claims.loop_runs(ident, base)
+        for name, (label, caption) in FIGURES.items():
+            path = out / f"{name}_{ident}.png"
+            plots.plot_tracking_error(simulate(loops[label]), str(path), title=f"{caption}, identifier {ident}")
+            figures.append(path.name)
+    if gain_sweep:
+        path = out / "gain_vs_lag.png"
+        plots.plot_gain_sweep(pd.read_csv(out / "gain_sweep.csv"), str(path))
+        figures.append(path.name)
+
+    doc = {
+        "archsim_version": __version__,
+        "claims": entries,
+        "lag_limits": json.loads(limits.to_json(orient="records")) if len(limits) else [],
+        "figures": figures,
+        "simulations": int(len(table)),
+        "computed": int(table.attrs.get("computed", 0)),
+        "wall_s": round(time.perf_counter() - t0, 2),
+    }
+    (out / "claims.json").write_text(json.dumps(doc, indent=2) + "\n")
+    pd.DataFrame(entries).to_csv(out / "claims.csv", index=False)
+    (out / "report.md").write_text(report_markdown(doc, limits))
+    return doc
+
+
+def _judge_t8(ident: str, base: LoopConfig):
+    cfg = replace(base, controller="actc", identifier=ident, timing=Timing())
+    clean = simulate(cfg, record_theta=True)
+    noisy = simulate(replace(cfg, noise_rad=0.001, seed=base.seed), record_theta=True)
+    return claims.judge_t8(claims.parameter_error(clean), claims.parameter_error(noisy), clean.summary()["gain_median"])
+
+
+def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
+    lines = [
+        "# archsim reproduction of Waknis 1988",
+        "",
+        f"archsim {doc['archsim_version']}; {doc['simulations']} closed-loop simulations; {doc['wall_s']} s.",
+        "Verdicts from one set of thresholds (docs/verdicts.md): tracks <= 0.05 rad, fails > 0.2 rad or diverged.",
+        "Each claim is run with the thesis's RLS exactly as written (`thesis`) and with archsim's default identifier (`kalman`).",
+        "",
+        "| claim | identifier | thesis | archsim | agrees |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for e in doc["claims"]:
+        lines.append(f"| {e['claim']} | {e['identifier']} | {e['thesis']} | {e['archsim']} | {'yes' if e['agrees'] else '**no**'} |")
+    lines += ["", "## Where archsim disagrees, and why", ""]
+    for e in doc["claims"]:
+        if not e["agrees"]:
+            lines.append(f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}")
+    if len(limits):
+        lines += [
+            "",
+            "## Why the pipelining claims come out as they do: gain against lag",
+            "",
+            "g = the largest per-sample identifier gain measured on the unlagged run; predicted limit = the largest N",
+            "with g < 2 sin(pi / (2 (2N - 1))); measured limit = the largest N for which no lag 1..N diverges",
+            "(the bound predicts stability, not accuracy).",
+            "",
+            "| identifier | setting | speed (m/s) | g | predicted N | measured N | within one | max \\|e\\| at N = 1 | first divergence |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for _, r in limits.iterrows():
+            lines.append(f"| {r['identifier']} | {r['param']} = {r['value']:g} | {r['speed_m_s']:g} | {r['gain_max']:.3f} | "
+                         f"{r['predicted_lag_limit']} | {r['measured_lag_limit']} | {'yes' if r['agree_within_one'] else 'no'} | "
+                         f"{r['error_no_lag_rad']:.3f} | {r['first_failure'] or '-'} |")
+    lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in doc["figures"]]
+    return "\n".join(lines) + "\n"
