@@ -97,7 +97,7 @@ class LoopConfig:
             ("--friction", self.friction_nms_rad, self.friction_nms_rad >= 0, "a coefficient >= 0 N m s/rad"),
             ("--noise-rad", self.noise_rad, self.noise_rad >= 0, "a standard deviation >= 0 rad"),
             ("--omega", self.omega_rad_s, self.omega_rad_s > 0, "a bandwidth > 0 rad/s"),
-            ("--substep-s", self.substep_s, 0 < self.substep_s <= self.timing.period_s, f"a step in (0, {self.timing.period_s}] s"),
+            ("--substep-s", self.substep_s, self.substep_s > 0, "an RK4 step > 0 s"),
             ("--alpha", self.thesis_alpha, self.thesis_alpha > 0, "P(0) scale > 0"),
             ("--lambda", self.thesis_lambda, 0 < self.thesis_lambda <= 1, "a forgetting factor in (0, 1]"),
             ("--q-factor", self.kalman_q_factor, self.kalman_q_factor >= 0, "a factor >= 0"),
@@ -272,7 +272,8 @@ def _setup(cfg: LoopConfig) -> _Run:
     plant = Plant(spec, cfg.payload_kg, cfg.friction_nms_rad, cfg.plant)
     nominal = build_model(spec, mass_scale=cfg.model_scale)
     ndata = nominal.createData()
-    n_sub = max(1, int(math.floor(period / cfg.substep_s + 0.5)))
+    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter).
+    n_sub = max(1, int(math.ceil(period / cfg.substep_s - 1e-9)))
     h = period / n_sub
     # Nearest sub-step, halves up (Python's round() would send 0.005 s to 4 ms and 0.003 s to 4 ms alike).
     delay_sub = int(math.floor(timing.control_delay_s / h + 0.5 + 1e-9))
