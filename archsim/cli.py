@@ -27,7 +27,13 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="archsim", description=__doc__.splitlines()[0].replace("``", ""))
+    parser = _Parser(
+        prog="archsim",
+        description="archsim: what the computer in the loop does to an adaptive robot controller. "
+        "Schedules the identifier and control law on SimPy models of multiprocessors and runs the "
+        "PUMA 600 closed loop under the timing they produce.",
+        epilog="See README.md and docs/; every command has --help.",
+    )
     parser.add_argument("--version", action="version", version=f"archsim {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
@@ -49,6 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         sys.stderr.write(f"archsim: error: {exc}\n")
         return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
 
 
 if __name__ == "__main__":
