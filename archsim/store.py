@@ -3,7 +3,7 @@
 Layout (docs/sweeps.md)::
 
     results/store/
-        part-<utc time>-<pid>-<random>.parquet   one per finished batch
+        part-<unix ns>-<pid>-<random>.parquet    one per finished batch
         .tmp-...parquet                          a part being written (never read)
 
 A part is written under a temporary name and renamed with :func:`os.replace`,
@@ -187,8 +187,9 @@ class ResultStore:
         if not rows:
             return None
         self.path.mkdir(parents=True, exist_ok=True)
-        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime())
-        name = f"{PART_PREFIX}{stamp}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
+        # Nanoseconds first: names sort in write order (within a process; across
+        # processes up to clock resolution), which is the order read() keeps.
+        name = f"{PART_PREFIX}{time.time_ns():020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
         tmp = self.path / f"{TMP_PREFIX}{name}"
         table = pa.Table.from_pandas(normalize(pd.DataFrame(rows)), preserve_index=False)
         with open(tmp, "wb") as fh:

@@ -80,17 +80,17 @@ def test_truncated_tmp_and_foreign_files_are_skipped_and_reported(tmp_path):
     store = ResultStore(tmp_path)
     good = store.write_part([_row("a")])
     data = good.read_bytes()
-    (tmp_path / "part-99999999T000000-1-deadbeef.parquet").write_bytes(data[: len(data) // 2])  # killed mid-copy
+    (tmp_path / "part-99999999999999999999-1-deadbeef.parquet").write_bytes(data[: len(data) // 2])  # killed mid-copy
     (tmp_path / ".tmp-part-x.parquet").write_bytes(data[:100])                                # killed mid-write
     (tmp_path / "notes.txt").write_text("hello")
-    pd.DataFrame({"a": [1]}).to_parquet(tmp_path / "part-00000000T000000-1-foreign.parquet")
+    pd.DataFrame({"a": [1]}).to_parquet(tmp_path / "part-00000000000000000000-1-foreign.parquet")
     df = store.read()
     assert list(df["key"]) == ["a"]
     reasons = dict(store.last_report.skipped)
-    assert set(reasons) == {"part-99999999T000000-1-deadbeef.parquet", ".tmp-part-x.parquet", "notes.txt",
-                            "part-00000000T000000-1-foreign.parquet"}
-    assert "unreadable" in reasons["part-99999999T000000-1-deadbeef.parquet"]
-    assert "foreign" in reasons["part-00000000T000000-1-foreign.parquet"]
+    assert set(reasons) == {"part-99999999999999999999-1-deadbeef.parquet", ".tmp-part-x.parquet", "notes.txt",
+                            "part-00000000000000000000-1-foreign.parquet"}
+    assert "unreadable" in reasons["part-99999999999999999999-1-deadbeef.parquet"]
+    assert "foreign" in reasons["part-00000000000000000000-1-foreign.parquet"]
     assert store.keys() == {"a"}
 
 

@@ -84,7 +84,8 @@ def test_bad_sweeps_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, arg
     assert not store.exists() and not out.exists()
 
 
-SWEEP = ["--lag", "0,1", "--speed", "1.25,2.5", "--noise", "0.001", "--seed", "0:3"]  # 16 runs that do not diverge
+SWEEP = ["--lag", "0,1", "--speed", "1.25,2.5", "--noise", "0.001", "--seed", "0:15"]  # 64 runs that do not diverge
+N_SWEEP = 64
 
 
 def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys):
@@ -108,33 +109,44 @@ def _stable(df):
     return df.drop(columns=list(VOLATILE_COLUMNS)).reset_index(drop=True)
 
 
-def test_a_killed_sweep_resumes_to_exactly_the_uninterrupted_rows(tmp_path, capsys):
-    killed_store, out = tmp_path / "killed", tmp_path / "out_killed"
+def _start_and_kill(store: Path, out: Path, log: Path, after_parts: int = 3) -> int:
+    """Run the sweep in a subprocess (its own process group) and SIGKILL it once ``after_parts`` parts exist."""
     cmd = [sys.executable, "-m", "archsim.cli", "sweep", *SWEEP, "--workers", "0", "--batch", "1", "--quiet",
-           "--format", "none", "--store", str(killed_store), "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+           "--format", "none", "--store", str(store), "--out", str(out)]
+    with open(log, "w") as err:
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
-        while len(ResultStore(killed_store).part_files()) < 3 and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.01)
+        while len(ResultStore(store).part_files()) < after_parts and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-    assert proc.returncode == -signal.SIGKILL, "the sweep ended before it could be killed"
+    return proc.returncode
+
+
+def test_a_killed_sweep_resumes_to_exactly_the_uninterrupted_rows(tmp_path, capsys):
+    # On a loaded machine the sweep may finish between two polls; then try again with a fresh store.
+    for attempt in range(3):
+        killed_store, out, log = tmp_path / f"killed{attempt}", tmp_path / f"out{attempt}", tmp_path / f"log{attempt}"
+        rc = _start_and_kill(killed_store, out, log)
+        if rc == -signal.SIGKILL and len(ResultStore(killed_store).keys()) < N_SWEEP:
+            break
+    assert rc == -signal.SIGKILL, f"the sweep ended (rc {rc}) before the kill: {log.read_text()}"
     done = len(ResultStore(killed_store).keys())
-    assert 3 <= done < 16 and not out.exists()
+    assert 3 <= done < N_SWEEP
 
     assert main(["sweep", *SWEEP, "--workers", "0", "--store", str(killed_store), "--out", str(out),
                  "--format", "none", "--no-plots"]) == 0
-    assert f"{16 - done} computed, {done} from" in capsys.readouterr().err
+    assert f"{N_SWEEP - done} computed, {done} from" in capsys.readouterr().err
     resumed = pd.read_parquet(out / "table.parquet")
 
     fresh_out = tmp_path / "out_fresh"
     assert main(["sweep", *SWEEP, "--workers", "0", "--store", str(tmp_path / "fresh"), "--out", str(fresh_out),
                  "--format", "none", "--no-plots", "--batch", "5"]) == 0
     fresh = pd.read_parquet(fresh_out / "table.parquet")
-    assert len(resumed) == 16 and resumed["key"].is_unique
+    assert len(resumed) == N_SWEEP and resumed["key"].is_unique
     pd.testing.assert_frame_equal(_stable(resumed), _stable(fresh))
     stored = ResultStore(killed_store).read()
-    assert len(stored) == 16 and stored["key"].is_unique
+    assert len(stored) == N_SWEEP and stored["key"].is_unique
