@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from archsim.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.jobs import ArchSpec, Job, check_lags, make_job, run_batch
 from archsim.loop import LoopConfig
@@ -164,7 +165,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
         progress = Progress(len(missing), label, enabled=engine.progress)
         if engine.serial:
             for batch in batches(missing, size):
-                store.write_part(run_batch(batch))
+                store.write_part(_checked(run_batch(batch)))
                 progress.update(len(batch))
         else:
             _run_dask(batches(missing, size), store, engine, progress)
@@ -187,6 +188,16 @@ def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
     return out
 
 
+def _checked(rows: list[dict]) -> list[dict]:
+    """Refuse rows computed by other engine code than this process's (a stale remote worker)."""
+    mine = code_sha256()
+    for row in rows:
+        if row["code_sha256"] != mine:
+            raise RuntimeError(f"a worker runs other archsim code (fingerprint {row['code_sha256'][:12]}, "
+                               f"here {mine[:12]}): install the same archsim on the workers (docs/sweeps.md)")
+    return rows
+
+
 def _run_dask(work: list[list[Job]], store: ResultStore, engine: Engine, progress: Progress) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -204,7 +215,7 @@ def _run_dask(work: list[list[Job]], store: ResultStore, engine: Engine, progres
         futures = [client.submit(run_batch, batch, pure=False) for batch in work]
         try:
             for fut in as_completed(futures):
-                rows = fut.result()
+                rows = _checked(fut.result())
                 store.write_part(rows)
                 progress.update(len(rows))
                 fut.release()

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
+from archsim.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.loop import LoopConfig, context, simulate
 from archsim.store import canonical_json, key_of
@@ -143,7 +144,8 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
     loop.validate()
-    return Job(loop=loop, key=key_of(loop.to_dict(), key_arch), arch_columns=arch_columns, labels=dict(labels or {}))
+    key = key_of(loop.to_dict(), key_arch, code_sha256())
+    return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
 
 
 def check_lags(jobs: list[Job]) -> None:
@@ -211,6 +213,7 @@ def flatten(summary: dict, job: Job) -> dict:
         "timing_source": t.source,
         "seed": summary["seed"],
         "archsim_version": summary["archsim_version"],
+        "code_sha256": code_sha256(),  # of the process that ran it (a worker), checked by run_jobs
         "config_json": canonical_json(summary["config"]),
         "wall_s": summary["wall_s"],
     }

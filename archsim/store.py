@@ -83,6 +83,7 @@ COLUMNS: dict[str, str] = {
     "arch_json": "object",            # the architecture's resolved settings as JSON
     "seed": "int64",
     "archsim_version": "object",
+    "code_sha256": "object",          # fingerprint of the engine code that computed the row
     "config_json": "object",          # LoopConfig.to_dict() as canonical JSON
     "wall_s": "float64",
 }
@@ -105,7 +106,7 @@ def _jsonable(obj):
     raise TypeError(f"not JSON-serialisable: {type(obj).__name__}")
 
 
-def key_of(loop: dict, arch: dict | None = None) -> str:
+def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str:
     """Key of one simulation: SHA-256 (hex) of the canonical JSON of its inputs.
 
     Parameters
@@ -115,8 +116,11 @@ def key_of(loop: dict, arch: dict | None = None) -> str:
     arch : dict, optional
         What the Timing came from, if an architecture: its file's content hash and
         any override (processors, unit_us, samples).  None for a Timing given by hand.
+    code : str, optional
+        The engine's fingerprint (:func:`archsim.codehash.code_sha256`), so rows
+        of older numerics are not reused.
     """
-    return hashlib.sha256(canonical_json({"loop": loop, "arch": arch}).encode()).hexdigest()
+    return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
 
 
 def normalize(df: pd.DataFrame) -> pd.DataFrame:

@@ -32,8 +32,9 @@ def test_compare_array_and_pipeline(tmp_path, capsys):
     rank = {v: i for i, v in enumerate(VERDICTS)}
     for speed in (3.5, 4.25):
         # T9: the array tracks at least as well as the pipeline at high speed.  Measured
-        # with the shipped configs (unit 25 us) and the default identifier: neither tracks;
-        # both diverge, so the verdicts match (see docs/sweeps.md).
+        # with the shipped configs (unit 25 us) and the default identifier: the array is
+        # degraded (0.076, 0.107 rad), the pipeline diverges (lag 3 against a gain near 1);
+        # docs/sweeps.md has the whole table.
         assert rank[arr.loc[speed, "verdict"]] <= rank[pipe.loc[speed, "verdict"]], speed
 
     # The terminal table of the same run comes from the store (nothing recomputed).

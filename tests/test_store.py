@@ -108,3 +108,21 @@ def test_make_job_rejects_bad_configs_before_running():
         make_job(replace(LoopConfig(), payload_kg=-1.0))
     with pytest.raises(ConfigError, match="--processors"):
         make_job(LoopConfig(), ArchSpec("pipeline_thesis", processors=3))
+
+
+def test_engine_fingerprint_follows_the_numerics_not_the_edge(tmp_path, monkeypatch):
+    from archsim import codehash
+
+    for rel in ("archsim/loop.py", "archsim/cli.py", "archsim/commands/sweep.py", "algorithms/rls.py",
+                "workloads/robots/puma600.toml", "workloads/architectures/array.toml"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x = 1\n")
+    monkeypatch.setattr(codehash, "_ROOT", tmp_path)
+    names = [p.relative_to(tmp_path).as_posix() for p in codehash.engine_files()]
+    assert names == ["algorithms/rls.py", "archsim/loop.py", "workloads/robots/puma600.toml"]
+    before = codehash.code_sha256.__wrapped__()
+    (tmp_path / "archsim/cli.py").write_text("x = 2\n")
+    assert codehash.code_sha256.__wrapped__() == before
+    (tmp_path / "archsim/loop.py").write_text("x = 2\n")
+    assert codehash.code_sha256.__wrapped__() != before
+    assert key_of({"x": 1}, code="a") != key_of({"x": 1}, code="b")
