@@ -21,7 +21,7 @@ whole run in one compiled call (:mod:`archsim.loop_kernel`), and ``python``,
 the per-sample loop :func:`_loop_reference`, which is the specification
 (``tests/test_loop_kernel.py`` holds them equal; the ``pinocchio`` plant
 always runs the Python loop).  Both start from the same set-up (:func:`_setup`),
-encoder noise included: it is drawn before the loop, one (K, n) array.
+encoder noise included: it is drawn before the loop, one (K+1, n) array.
 """
 
 from __future__ import annotations
@@ -238,7 +238,7 @@ class _Run:
     n_sub: int             # RK4 sub-steps per sample
     h_s: float             # RK4 sub-step
     delay_sub: int         # control delay in sub-steps
-    noise: np.ndarray | None  # (K, n) encoder noise of each sample, drawn up front
+    noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
     hold: np.ndarray       # nominal gravity torque at q_0, held before the first torque acts
     k1: np.ndarray
     k2: np.ndarray
