@@ -22,6 +22,7 @@ EDGE = frozenset({
     "archsim/cli.py", "archsim/plots.py", "archsim/sweep_plots.py", "archsim/gantt.py", "archsim/tables.py",
     "archsim/compare.py", "archsim/reproduce.py", "archsim/claims.py", "archsim/codehash.py",
     "archsim/distributed.py", "archsim/sweep.py",
+    "archsim/store.py",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
 })
 #: Experiments only choose configs (which are in the key); architectures are hashed per job.
 EDGE_DIRS = ("archsim/commands/", "workloads/architectures/", "workloads/experiments/")

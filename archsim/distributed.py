@@ -148,36 +148,63 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
         One row per job (a job listed twice appears twice), the job's labels
         first, then the stored columns (archsim.store.COLUMNS).  ``attrs``
         holds ``computed`` and ``reused`` (distinct simulations run now / found
-        in the store) and ``store_report`` (files of the store that were skipped).
+        in the store), ``recomputed`` (of the computed, those the store listed
+        but could not give back) and ``store_report`` (one line per file of
+        the store skipped or removed, and what was recomputed).
     """
-    store = store if isinstance(store, ResultStore) else ResultStore(store)
+    # With the current fingerprint the store reports (and leaves out) rows of other engine code.
+    path = store.path if isinstance(store, ResultStore) else store
+    store = ResultStore(path, code=code_sha256())
     jobs = list(jobs)
     check_lags(jobs)
+    report = store.remove_stale_tmp()  # .tmp- files of killed writers on this host
     have = store.keys()
     todo: dict[str, Job] = {}
     for job in jobs:
         if job.key not in have and job.key not in todo:
             todo[job.key] = job
     missing = list(todo.values())
-    if missing:
-        n_workers = 1 if engine.serial else engine.n_workers()
-        size = engine.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
-        progress = Progress(len(missing), label, enabled=engine.progress)
-        if engine.serial:
-            for batch in batches(missing, size):
-                store.write_part(_checked(run_batch(batch)))
-                progress.update(len(batch))
-        else:
-            _run_dask(batches(missing, size), store, engine, progress)
-    table = table_of(jobs, store)
+    _run(missing, store, engine, label)
+    rows = store.read({j.key for j in jobs})
+    # A part can list a key yet fail to give its row (a column that does not
+    # read back): run those again rather than fail at the end.
+    got = set(rows["key"])
+    lost = list({j.key: j for j in jobs if j.key in have and j.key not in got}.values())
+    if lost:
+        _run(lost, store, engine, label)
+        rows = store.read({j.key for j in jobs})
+    table = _in_job_order(jobs, rows, store)
     distinct = len({j.key for j in jobs})
-    table.attrs.update(computed=len(missing), reused=distinct - len(missing), store_report=store.last_report.lines())
+    report += store.last_report.lines()
+    if lost:
+        report.append(f"recomputed {len(lost)} simulations whose stored rows could not be read back")
+    table.attrs.update(computed=len(missing) + len(lost), reused=distinct - len(missing) - len(lost),
+                       recomputed=len(lost), store_report=report)
     return table
+
+
+def _run(missing: list[Job], store: ResultStore, engine: Engine, label: str) -> None:
+    """Run ``missing`` in batches, one store part per finished batch."""
+    if not missing:
+        return
+    n_workers = 1 if engine.serial else engine.n_workers()
+    size = engine.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
+    progress = Progress(len(missing), label, enabled=engine.progress)
+    if engine.serial:
+        for batch in batches(missing, size):
+            store.write_part(_checked(run_batch(batch)))
+            progress.update(len(batch))
+    else:
+        _run_dask(batches(missing, size), store, engine, progress)
 
 
 def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
     """The stored rows of ``jobs``, in job order, with each job's labels prepended."""
-    rows = store.read({j.key for j in jobs}).set_index("key", drop=False)
+    return _in_job_order(jobs, store.read({j.key for j in jobs}), store)
+
+
+def _in_job_order(jobs: Sequence[Job], rows: pd.DataFrame, store: ResultStore) -> pd.DataFrame:
+    rows = rows.set_index("key", drop=False)
     absent = [j.key for j in jobs if j.key not in rows.index]
     if absent:
         raise RuntimeError(f"{len(absent)} rows missing from {store.path} after the run (first key {absent[0][:12]})")

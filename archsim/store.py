@@ -8,12 +8,16 @@ Layout (docs/sweeps.md)::
 
 A part is written under a temporary name and renamed with :func:`os.replace`,
 so a reader sees either the whole part or nothing; a process killed mid-write
-leaves at most a ``.tmp-`` file.  Every row carries a ``key``: the SHA-256 of
-the canonical JSON of what the simulation depends on (:func:`key_of`), so a
-re-run finds what is already done, and two parts holding the same key (two
-sweeps racing, or an interrupted batch redone) collapse to one row on reading.
-Files that are not parts, or parts that cannot be read (truncated, foreign
-schema), are skipped and reported, never fatal.
+leaves at most a ``.tmp-`` file, which names the host and process that wrote
+it, so the next writer on that host can remove it once that process is gone
+(:meth:`ResultStore.remove_stale_tmp`).  Every row carries a ``key``: the
+SHA-256 of the canonical JSON of what the simulation depends on
+(:func:`key_of`), so a re-run finds what is already done, and two parts holding
+the same key (two sweeps racing, or an interrupted batch redone) collapse to one
+row on reading.  Files that are not parts, parts that cannot be read
+(truncated, zero bytes, not Parquet) and foreign parts (other columns) are
+skipped and reported, never fatal; so are rows computed by other engine code
+when the store is given the current fingerprint.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import json
 import os
 import re
 import secrets
+import socket
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +39,13 @@ import pyarrow.parquet as pq
 
 PART_PREFIX = "part-"
 TMP_PREFIX = ".tmp-"
+
+#: This host, as it appears in the names of the ``.tmp-`` files it writes.
+HOST_TAG = hashlib.sha256(socket.gethostname().encode()).hexdigest()[:8]
+_TMP_NAME = re.compile(r"^\.tmp-(?P<host>[0-9a-f]{8})-part-\d{20}-(?P<pid>\d+)-[0-9a-f]{8}\.parquet$")
+
+#: Columns a part must have: the key, the record, and the integer columns that cannot be null.
+REQUIRED = ("key", "config_json", "lag_samples", "id_every", "model_every", "seed")
 
 #: Columns whose values differ between two runs of the same simulation (timing of the host).
 VOLATILE_COLUMNS = ("wall_s",)
@@ -123,30 +135,38 @@ def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str
     return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
 
 
+_F8, _I8 = np.dtype("float64"), np.dtype("int64")
+
+
 def normalize(df: pd.DataFrame) -> pd.DataFrame:
-    """Give the known columns their dtypes (missing ones added as nulls), known columns first."""
-    out = df.copy()
+    """Give the known columns their dtypes (missing ones added as nulls), known columns first.
+
+    Built column by column into one new frame (assigning into a wide frame
+    column by column costs ~40 ms a part, which dominated a sweep of small batches).
+    """
+    index = df.index
+    nulls = pd.Series([None] * len(df), dtype="object", index=index)
+    cols: dict[str, object] = {}
     for name, dtype in COLUMNS.items():
-        if name not in out.columns:
-            out[name] = pd.Series([None] * len(out), dtype="object", index=out.index)
-        col = out[name]
+        col = df[name] if name in df.columns else nulls
         if dtype == "float64":
-            out[name] = pd.to_numeric(col, errors="coerce").astype("float64")
+            cols[name] = col if col.dtype == _F8 else pd.to_numeric(col, errors="coerce").astype(_F8)
         elif dtype == "int64":
-            out[name] = col.astype("int64")
+            cols[name] = col if col.dtype == _I8 else col.astype(_I8)
         elif dtype == "Int64":
-            out[name] = pd.array([None if _isnull(v) else int(v) for v in col], dtype="Int64")
+            cols[name] = pd.array([None if _isnull(v) else int(v) for v in col], dtype="Int64")
         elif dtype == "boolean":
-            out[name] = pd.array([None if _isnull(v) else bool(v) for v in col], dtype="boolean")
+            cols[name] = pd.array([None if _isnull(v) else bool(v) for v in col], dtype="boolean")
         else:
-            out[name] = pd.Series([None if _isnull(v) else v for v in col], dtype="object", index=out.index)
-    for name in out.columns:
-        if _JOINT_COLUMN.match(name):
-            out[name] = pd.to_numeric(out[name], errors="coerce").astype("float64")
-    known = [c for c in COLUMNS if c in out.columns]
-    joints = sorted((c for c in out.columns if _JOINT_COLUMN.match(c)), key=_joint_order)
-    rest = [c for c in out.columns if c not in COLUMNS and c not in joints]
-    return out[known + joints + rest]
+            cols[name] = pd.Series([None if _isnull(v) else v for v in col], dtype="object", index=index)
+    joints = sorted((c for c in df.columns if _JOINT_COLUMN.match(c)), key=_joint_order)
+    for name in joints:
+        col = df[name]
+        cols[name] = col if col.dtype == _F8 else pd.to_numeric(col, errors="coerce").astype(_F8)
+    for name in df.columns:
+        if name not in cols:
+            cols[name] = df[name]
+    return pd.DataFrame(cols, index=index)
 
 
 def _joint_order(name: str):
@@ -166,16 +186,62 @@ class ReadReport:
     rows: int = 0
     duplicates: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file name, reason)
+    other_code: dict[str, int] = field(default_factory=dict)      # part name -> rows of other engine code
 
     def lines(self) -> list[str]:
-        return [f"skipped {name}: {why}" for name, why in self.skipped]
+        out = [f"skipped {name}: {why}" for name, why in self.skipped]
+        if self.other_code:
+            names = sorted(self.other_code)
+            more = f" and {len(names) - 1} more" if len(names) > 1 else ""
+            out.append(f"not used: {sum(self.other_code.values())} rows of other engine code in {len(names)} "
+                       f"parts ({names[0]}{more}); they are never reused (docs/sweeps.md, Keys)")
+        return out
+
+
+def _pid_running(pid: int) -> bool:
+    """Whether a process ``pid`` exists here (when unsure, yes: its file is then left alone)."""
+    if pid <= 0:  # kill(0, ...) would address our own process group
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):  # another user's process; a pid beyond the range
+        return True
+    return True
+
+
+def _tmp_state(name: str) -> tuple[str, int | None]:
+    """("stale" | "live" | "unknown", pid) of a ``.tmp-`` file from its name."""
+    m = _TMP_NAME.match(name)
+    if m is None or m.group("host") != HOST_TAG:
+        return "unknown", None if m is None else int(m.group("pid"))
+    pid = int(m.group("pid"))
+    return ("live" if _pid_running(pid) else "stale"), pid
+
+
+def _foreign(names) -> str | None:
+    """Why a part with these columns is not one of ours, or None."""
+    missing = [c for c in REQUIRED if c not in names]
+    return f"foreign part (no {', '.join(missing)} column{'s' if len(missing) > 1 else ''})" if missing else None
 
 
 class ResultStore:
-    """A directory of Parquet parts holding result rows keyed by ``key`` (module docstring)."""
+    """A directory of Parquet parts holding result rows keyed by ``key`` (module docstring).
 
-    def __init__(self, path: str | os.PathLike):
+    Parameters
+    ----------
+    path : path
+        The directory (created by the first write).
+    code : str, optional
+        The current engine fingerprint (:func:`archsim.codehash.code_sha256`).
+        When given, :meth:`read` and :meth:`keys` leave out rows of other code
+        (reported), which could never match a current key anyway.
+    """
+
+    def __init__(self, path: str | os.PathLike, code: str | None = None):
         self.path = Path(path)
+        self.code = code
         self.last_report = ReadReport()
 
     def __repr__(self) -> str:
@@ -184,7 +250,8 @@ class ResultStore:
     def part_files(self) -> list[Path]:
         if not self.path.is_dir():
             return []
-        return sorted(p for p in self.path.iterdir() if p.name.startswith(PART_PREFIX) and p.suffix == ".parquet")
+        return sorted(p for p in self.path.iterdir()
+                      if p.name.startswith(PART_PREFIX) and p.suffix == ".parquet" and p.is_file())
 
     def write_part(self, rows: list[dict]) -> Path | None:
         """Write ``rows`` as one new part, atomically (tmp file, fsync, rename). None if no rows."""
@@ -194,7 +261,8 @@ class ResultStore:
         # Nanoseconds first: names sort in write order (within a process; across
         # processes up to clock resolution), which is the order read() keeps.
         name = f"{PART_PREFIX}{time.time_ns():020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
-        tmp = self.path / f"{TMP_PREFIX}{name}"
+        # The host and pid in the tmp name tell a later writer whether its writer is gone.
+        tmp = self.path / f"{TMP_PREFIX}{HOST_TAG}-{name}"
         table = pa.Table.from_pandas(normalize(pd.DataFrame(rows)), preserve_index=False)
         with open(tmp, "wb") as fh:
             pq.write_table(table, fh)
@@ -204,6 +272,66 @@ class ResultStore:
         os.replace(tmp, final)
         return final
 
+    def remove_stale_tmp(self) -> list[str]:
+        """Delete the ``.tmp-`` files left by killed writers of this host; one report line each.
+
+        A tmp file is removed only when its name says it was written on this
+        host by a process that no longer runs: a live writer's file (another
+        sweep writing now) and files from other hosts are left alone.
+        """
+        out = []
+        if not self.path.is_dir():
+            return out
+        for p in sorted(self.path.iterdir()):
+            if not p.name.startswith(TMP_PREFIX):
+                continue
+            state, pid = _tmp_state(p.name)
+            if state != "stale":
+                continue
+            try:
+                p.unlink()
+            except FileNotFoundError:  # removed by another writer just now
+                continue
+            out.append(f"removed {p.name}: unfinished part of process {pid}, which no longer runs (killed mid-write)")
+        return out
+
+    def _parts(self, report: ReadReport, columns: list[str] | None = None):
+        """(name, DataFrame) of every readable part of ours, in name order; the rest goes to ``report``."""
+        if not self.path.is_dir():
+            return
+        for p in sorted(self.path.iterdir()):
+            if p.name.startswith(TMP_PREFIX):
+                state, pid = _tmp_state(p.name)
+                why = {"live": f"being written by process {pid}",
+                       "stale": f"unfinished part of process {pid}, which no longer runs (killed mid-write)"}
+                report.skipped.append((p.name, why.get(state, "unfinished part (a writer was interrupted "
+                                                              "or is still writing)")))
+                continue
+            if not (p.name.startswith(PART_PREFIX) and p.suffix == ".parquet" and p.is_file()):
+                report.skipped.append((p.name, "not a part"))
+                continue
+            try:
+                pf = pq.ParquetFile(p)
+                names = pf.schema_arrow.names
+                why = _foreign(names)
+                if why is None:
+                    df = pf.read(columns=None if columns is None else [c for c in columns if c in names]).to_pandas()
+            except Exception as exc:  # truncated, empty or not Parquet at all: never fatal
+                report.skipped.append((p.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
+                continue
+            if why is not None:
+                report.skipped.append((p.name, why))
+                continue
+            if self.code is not None and "code_sha256" in df.columns:
+                other = (df["code_sha256"] != self.code).to_numpy()
+                if other.any():
+                    report.other_code[p.name] = int(other.sum())
+                    df = df[~other]
+            elif self.code is not None:  # written before rows recorded their code: never current
+                report.other_code[p.name] = len(df)
+                df = df.iloc[:0]
+            yield p.name, df
+
     def read(self, keys: set[str] | None = None) -> pd.DataFrame:
         """All rows (or those with a key in ``keys``), one per key; report in ``last_report``.
 
@@ -212,26 +340,19 @@ class ResultStore:
         """
         report = ReadReport()
         frames = []
-        if self.path.is_dir():
-            for p in sorted(self.path.iterdir()):
-                if p.name.startswith(TMP_PREFIX):
-                    report.skipped.append((p.name, "unfinished part (a writer was interrupted or is still writing)"))
+        for name, df in self._parts(report):
+            if keys is not None:
+                df = df[df["key"].isin(keys)]
+                if df.empty:  # nothing wanted here: no need to check or convert it
+                    report.parts += 1
                     continue
-                if not (p.name.startswith(PART_PREFIX) and p.suffix == ".parquet"):
-                    report.skipped.append((p.name, "not a part"))
-                    continue
-                try:
-                    df = pq.read_table(p).to_pandas()
-                except Exception as exc:  # truncated or not Parquet at all: never fatal
-                    report.skipped.append((p.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
-                    continue
-                if "key" not in df.columns or "config_json" not in df.columns:
-                    report.skipped.append((p.name, "foreign part (no key/config_json columns)"))
-                    continue
-                report.parts += 1
-                if keys is not None:
-                    df = df[df["key"].isin(keys)]
+            try:
                 frames.append(normalize(df))
+            except (TypeError, ValueError) as exc:  # columns of ours by name, not by content
+                report.skipped.append((name, f"foreign part (columns do not fit: {type(exc).__name__}: "
+                                             f"{str(exc)[:80]})"))
+                continue
+            report.parts += 1
         if frames:
             allrows = pd.concat(frames, ignore_index=True)
         else:
@@ -244,11 +365,8 @@ class ResultStore:
         return allrows
 
     def keys(self) -> set[str]:
-        """Keys already in the store (a cheap read of the ``key`` column only)."""
+        """Keys already in the store: a cheap read of the ``key`` column of the parts :meth:`read` accepts."""
         out: set[str] = set()
-        for p in self.part_files():
-            try:
-                out.update(pq.read_table(p, columns=["key"]).column("key").to_pylist())
-            except Exception:
-                continue
+        for _, df in self._parts(ReadReport(), columns=["key", "code_sha256"]):
+            out.update(df["key"])
         return out
