@@ -12,10 +12,10 @@ k has finished.  A task may
 
 - ``wait`` for the newest version <= k + offset of a datum (a hard
   dependency: the unlagged recursion waits for Theta(k-1), P(k-1)), and
-- ``latch`` a datum: it reads whatever version is ready when it starts
-  (a soft dependency: the pipeline's controller at k uses the newest Theta it
-  has, which is Theta(k - N)); the engine records that version, and the lag
-  N_k follows from the schedule.
+- ``latch`` a datum: it reads whatever version is ready when it starts, but
+  none newer than k (a soft dependency: the pipeline's controller at k uses
+  the newest Theta it has, which is Theta(k - N)); the engine records that
+  version, and the lag N_k >= 0 follows from the schedule.
 
 Overrun (deadline) rule: job k of a stage *misses* if it has not finished
 when job k + every of the same stage becomes ready (its release time has come
@@ -250,11 +250,26 @@ class Engine:
             self.events[key] = ev
         return self.events[key]
 
-    def newest_ready(self, datum: str, now: float) -> int:
-        """Newest version ready at time ``now`` (ties count as ready)."""
+    def newest_ready(self, datum: str, now: float, upto: int | None = None) -> int:
+        """Newest version ready at time ``now`` (ties count as ready), and not later than sample ``upto``.
+
+        A job of sample k reads no version newer than k: a controller running
+        late must not take a Theta identified from a later sample than its own
+        (the closed loop cannot use parameters from the future; the lag N_k
+        would be negative).
+        """
         times, best = self._log.get(datum, ([], []))
         i = bisect.bisect_right(times, now + 1e-12)
-        return best[i - 1] if i else _INITIAL
+        v = best[i - 1] if i else _INITIAL
+        if upto is None or v <= upto:
+            return v
+        ready = self.ready[datum]
+        step = self.producer[datum].every
+        for w in range(self.version(datum, upto), -1, -step):  # only when the reader is behind: found at once
+            t = ready.get(w)
+            if t is not None and t <= now + 1e-12:
+                return w
+        return _INITIAL
 
     def _record_ready(self, datum: str, v: int):
         self.ready[datum][v] = self.env.now
@@ -394,7 +409,7 @@ class Engine:
             self.res[r].release(req)
         finish = env.now
         for d in t.latches:  # read at the start; looked up now so ties at the start instant count as ready
-            v = self.newest_ready(d, start)
+            v = self.newest_ready(d, start, k)
             self.latches.append({"stage": st.name, "sample": k, "task": t.name, "datum": d,
                                  "version": v, "time_s": start})
         for r, _ in reqs:
