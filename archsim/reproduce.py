@@ -9,6 +9,7 @@ Theta is compared with the truth run in this process.  Judgements:
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -65,6 +66,8 @@ def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path
                 labels.append({"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
                                **{f"g_{k}": v for k, v in meta.items()}})
     table = run_configs(configs, store, engine, arch=archs, labels=labels, label="reproduce")
+    for line in table.attrs.get("store_report", []):  # files of the store skipped or removed, reruns
+        sys.stderr.write(f"archsim: store: {line}\n")
     runs = _summaries(table)
 
     # 2. Judge each claim, per identifier.
