@@ -182,13 +182,39 @@ def parameter_error(result) -> float:
     return float(np.median(errs))
 
 
-def thesis_numbers() -> dict:
-    """The thesis's own numbers (workloads/experiments/thesis.toml)."""
-    import tomllib
+def load_experiment(name_or_path: str = "thesis") -> dict:
+    """An experiment file (shipped name or path), checked against :data:`archsim.schema.EXPERIMENT`.
 
+    Also checked: both architectures exist and load, and each ``[low, high]``
+    pair is ordered.
+    """
+    from pathlib import Path
+
+    from archsim import schema
+    from archsim.arch.config import load_config
+    from archsim.errors import ConfigError
     from workloads import ROOT
 
-    return tomllib.loads((ROOT / "experiments" / "thesis.toml").read_text())
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = ROOT / "experiments" / f"{name_or_path}.toml"
+    where = str(path)
+    data = schema.validate(schema.read_toml(path), schema.EXPERIMENT, where)
+    for table in ("array", "pipeline"):
+        try:
+            load_config(data[table]["config"])
+        except ConfigError as exc:
+            raise ConfigError(f"{table}.config", data[table]["config"], f"a valid architecture ({exc})", where) from None
+    for key in ("unit_us", "processors"):
+        low, high = data["array"][key]
+        if low > high:
+            raise ConfigError(f"array.{key}", data["array"][key], "[low, high] with low <= high", where)
+    return data
+
+
+def thesis_numbers() -> dict:
+    """The thesis's own numbers (workloads/experiments/thesis.toml), validated."""
+    return load_experiment("thesis")
 
 
 def judge_t6(n: int = 6) -> tuple[str, bool, str]:

@@ -11,19 +11,17 @@ The tool point is the origin of DH frame n.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from archsim.errors import ConfigError, check_keys
+from archsim import schema
+from archsim.errors import ConfigError
 from workloads import ROOT as WORKLOADS
 
 ROBOT_DIR = WORKLOADS / "robots"
-_TOP_KEYS = frozenset({"name", "source", "gravity_m_s2", "link"})
-_LINK_KEYS = frozenset({"alpha_deg", "a_m", "d_m", "q_min_deg", "q_max_deg", "mass_kg", "com_m", "inertia_kg_m2"})
 
 
 @dataclass(frozen=True)
@@ -55,44 +53,22 @@ def available_robots() -> list[str]:
 
 
 def load_robot(name_or_path: str) -> RobotSpec:
-    """Load a robot by shipped name (``puma600``) or from a TOML file path."""
+    """Load a robot by shipped name (``puma600``) or from a TOML file path (schema: :data:`archsim.schema.ROBOT`)."""
     path = Path(name_or_path)
     if not path.suffix:
         path = ROBOT_DIR / f"{name_or_path}.toml"
         if not path.exists():
             raise ConfigError("--robot", name_or_path, "one of " + ", ".join(available_robots()) + " or a .toml file")
-    if not path.exists():
+    if not path.is_file():
         raise ConfigError("--robot", name_or_path, "an existing robot .toml file")
     where = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("toml", str(exc).splitlines()[0], "valid TOML", where) from None
-    check_keys(data, _TOP_KEYS, "", where)
-    links = data.get("link")
-    if not isinstance(links, list) or not links:
-        raise ConfigError("link", links, "one or more [[link]] tables", where)
-    cols: dict[str, list] = {k: [] for k in _LINK_KEYS}
-    for i, link in enumerate(links):
-        check_keys(link, _LINK_KEYS, f"link[{i}]", where)
-        for key in _LINK_KEYS:
-            if key not in link:
-                raise ConfigError(f"link[{i}].{key}", None, "a value (required)", where)
-            cols[key].append(link[key])
-    try:
-        arr = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
-        gravity = np.asarray(data.get("gravity_m_s2", [0.0, 0.0, -9.81]), dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError("link", str(exc), "numbers", where) from None
-    if arr["com_m"].shape != (len(links), 3) or arr["inertia_kg_m2"].shape != (len(links), 3) or gravity.shape != (3,):
-        raise ConfigError("com_m/inertia_kg_m2/gravity_m_s2", "wrong length", "3-vectors", where)
+    data = schema.validate(schema.read_toml(path), schema.ROBOT, where)
+    links = data["link"]
+    arr = {k: np.asarray([link[k] for link in links], dtype=float) for k in schema.LINK}
     for i in range(len(links)):
-        if not arr["mass_kg"][i] > 0:
-            raise ConfigError(f"link[{i}].mass_kg", float(arr["mass_kg"][i]), "a mass > 0 kg", where)
-        if np.any(arr["inertia_kg_m2"][i] < 0):
-            raise ConfigError(f"link[{i}].inertia_kg_m2", arr["inertia_kg_m2"][i].tolist(), "moments >= 0", where)
         if not arr["q_min_deg"][i] < arr["q_max_deg"][i]:
-            raise ConfigError(f"link[{i}].q_min_deg", float(arr["q_min_deg"][i]), "q_min_deg < q_max_deg", where)
+            raise ConfigError(f"link[{i}].q_min_deg", links[i]["q_min_deg"],
+                              f"a limit below q_max_deg = {links[i]['q_max_deg']:g}", where)
     return RobotSpec(
         name=str(data.get("name", path.stem)),
         source=str(data.get("source", "")),
@@ -104,7 +80,7 @@ def load_robot(name_or_path: str) -> RobotSpec:
         mass_kg=arr["mass_kg"],
         com_m=arr["com_m"],
         inertia_kg_m2=arr["inertia_kg_m2"],
-        gravity_m_s2=gravity,
+        gravity_m_s2=np.asarray(data["gravity_m_s2"], dtype=float),
     )
 
 

@@ -15,19 +15,19 @@ scaling ``v_max`` by one factor with ``t_accel_s`` kept at the thesis's 0.1 s
 
 from __future__ import annotations
 
-import tomllib
+import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from archsim.errors import ConfigError, check_keys
+from archsim import schema
+from archsim.errors import ConfigError
 from archsim.robot import RobotSpec, build_model
 from workloads import ROOT as WORKLOADS
 
 TRAJ_DIR = WORKLOADS / "trajectories"
-_KEYS = frozenset({"name", "source", "q_start_deg", "q_end_deg", "v_max_deg_s", "t_accel_s", "hold_s"})
 
 
 @dataclass(frozen=True)
@@ -91,51 +91,40 @@ def available_trajectories() -> list[str]:
 
 
 def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
-    """Load a move by shipped name (``thesis``) or TOML path, checked against ``robot``'s joints and limits."""
+    """Load a move by shipped name (``thesis``) or TOML path, checked against ``robot``'s joints and limits.
+
+    Schema: :data:`archsim.schema.TRAJECTORY`; here the checks that relate keys
+    (one value per joint, some joint moves, ramps that do not overlap, targets
+    within the joint limits).
+    """
     path = Path(name_or_path)
     if not path.suffix:
         path = TRAJ_DIR / f"{name_or_path}.toml"
         if not path.exists():
             raise ConfigError("--trajectory", name_or_path, "one of " + ", ".join(available_trajectories()) + " or a .toml file")
-    if not path.exists():
+    if not path.is_file():
         raise ConfigError("--trajectory", name_or_path, "an existing trajectory .toml file")
     where = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("toml", str(exc).splitlines()[0], "valid TOML", where) from None
-    check_keys(data, _KEYS, "", where)
-    arrays = {}
-    for key in ("q_start_deg", "q_end_deg", "v_max_deg_s"):
-        try:
-            arrays[key] = np.asarray(data[key], dtype=float)
-        except KeyError:
-            raise ConfigError(key, None, "a list of joint values (required)", where) from None
-        except (TypeError, ValueError):
-            raise ConfigError(key, data[key], "a list of numbers", where) from None
-    n = len(arrays["q_start_deg"])
+    data = schema.validate(schema.read_toml(path), schema.TRAJECTORY, where)
+    arrays = {key: np.asarray(data[key], dtype=float) for key in ("q_start_deg", "q_end_deg", "v_max_deg_s")}
+    n = robot.n if robot is not None else len(arrays["q_start_deg"])
     for key, arr in arrays.items():
-        if arr.shape != (n,) or (robot is not None and n != robot.n):
-            want = robot.n if robot is not None else n
-            raise ConfigError(key, data[key], f"{want} joint values (one per joint of the robot)", where)
-    if np.any(arrays["v_max_deg_s"] <= 0):
-        raise ConfigError("v_max_deg_s", data["v_max_deg_s"], "velocities > 0", where)
+        if arr.shape != (n,):
+            raise ConfigError(key, data[key], f"{n} joint values (one per joint of the robot)", where)
     if np.all(arrays["q_start_deg"] == arrays["q_end_deg"]):
         raise ConfigError("q_end_deg", data["q_end_deg"], "a target different from q_start_deg", where)
-    t_accel = data.get("t_accel_s", 0.1)
-    hold = data.get("hold_s", 0.25)
-    if not isinstance(t_accel, (int, float)) or not t_accel > 0:
-        raise ConfigError("t_accel_s", t_accel, "a time > 0 s", where)
-    if not isinstance(hold, (int, float)) or not hold >= 0:
-        raise ConfigError("hold_s", hold, "a time >= 0 s", where)
     move = Move(
         name=str(data.get("name", path.stem)),
         q_start_rad=np.deg2rad(arrays["q_start_deg"]),
         q_end_rad=np.deg2rad(arrays["q_end_deg"]),
         v_max_rad_s=np.deg2rad(arrays["v_max_deg_s"]),
-        t_accel_s=float(t_accel),
-        hold_s=float(hold),
+        t_accel_s=float(data["t_accel_s"]),
+        hold_s=float(data["hold_s"]),
     )
+    if move.cruise_s < move.t_accel_s:
+        # Faster than this, the ramps up and down overlap and no joint reaches its v_max (docs/validation.md).
+        raise ConfigError("t_accel_s", data["t_accel_s"], f"a ramp no longer than the cruise time "
+                          f"max |dq| / v_max = {move.cruise_s:.4g} s", where)
     if robot is not None:
         for key, q in (("q_start_deg", move.q_start_rad), ("q_end_deg", move.q_end_rad)):
             bad = np.flatnonzero((q < robot.q_min_rad - 1e-12) | (q > robot.q_max_rad + 1e-12))
@@ -143,7 +132,7 @@ def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
                 i = int(bad[0])
                 raise ConfigError(
                     f"{key}[{i}]",
-                    float(np.rad2deg(q[i])),
+                    data[key][i],
                     f"within joint {i + 1}'s limits [{np.rad2deg(robot.q_min_rad[i]):g}, {np.rad2deg(robot.q_max_rad[i]):g}] deg",
                     where,
                 )
@@ -165,21 +154,44 @@ def peak_tool_speed_m_s(move: Move, robot: RobotSpec, dt_s: float = 1e-3) -> flo
     return peak
 
 
-def move_at_speed(move: Move, robot: RobotSpec, speed_m_s: float, tol: float = 1e-6) -> tuple[Move, float]:
+def move_at_speed(move: Move, robot: RobotSpec, speed_m_s: float, tol: float = 1e-6,
+                  max_duration_s: float | None = None) -> tuple[Move, float]:
     """Scale ``move``'s velocity limits until its peak tool speed equals ``speed_m_s``.
 
     Returns the scaled move and the factor.  The peak speed is close to
     proportional to the factor (exactly so but for the fixed 0.1 s ramps), so a
     fixed-point iteration on the ratio converges in a few steps.
+
+    A speed the trajectory cannot reach is a ConfigError naming ``--speed``
+    (docs/validation.md): faster than the factor at which the cruise time
+    shrinks to the ramp time (beyond it the ramps overlap and the profile is no
+    longer the one the thesis describes), or so slow that the run would last
+    longer than ``max_duration_s``.
     """
-    if not (isinstance(speed_m_s, (int, float)) and np.isfinite(speed_m_s) and speed_m_s > 0):
+    if not (isinstance(speed_m_s, (int, float)) and not isinstance(speed_m_s, bool)
+            and math.isfinite(speed_m_s) and speed_m_s > 0):
         raise ConfigError("--speed", speed_m_s, "a peak tool speed > 0 m/s")
+    peak_nominal = peak_tool_speed_m_s(move, robot)
+    if peak_nominal <= 0:
+        raise ConfigError("--speed", speed_m_s, "a trajectory whose tool point moves (this one does not)")
+    factor_max = move.cruise_s / move.t_accel_s
+    peak_max = peak_tool_speed_m_s(move.scaled(factor_max), robot)
+    if speed_m_s > peak_max * (1 + tol):
+        raise ConfigError("--speed", speed_m_s, f"a peak tool speed <= {peak_max:.4g} m/s for this trajectory "
+                          f"(faster, its {move.t_accel_s:g} s ramps would overlap: no joint would reach its scaled v_max)")
+    if max_duration_s is not None:
+        room = max_duration_s - move.t_accel_s - move.hold_s
+        factor_min = move.cruise_s / room if room > 0 else math.inf
+        # Slower moves peak at least in proportion (more of the path is at cruise), so this estimate
+        # of the factor is an upper bound: below factor_min, the move is surely too long.
+        if speed_m_s / peak_nominal < factor_min:
+            raise ConfigError("--speed", speed_m_s, f"a peak tool speed >= {factor_min * peak_nominal:.3g} m/s "
+                              f"(slower, the run would last longer than {max_duration_s:g} s: docs/validation.md)")
     factor = 1.0
+    peak = peak_nominal
     for _ in range(50):
-        peak = peak_tool_speed_m_s(move.scaled(factor), robot)
-        if peak <= 0:
-            raise ConfigError("--speed", speed_m_s, "a trajectory whose tool point moves (this one does not)")
         if abs(peak - speed_m_s) <= tol * speed_m_s:
             return move.scaled(factor), factor
-        factor *= speed_m_s / peak
+        factor = min(factor * speed_m_s / peak, factor_max)
+        peak = peak_tool_speed_m_s(move.scaled(factor), robot)
     raise ConfigError("--speed", speed_m_s, "a speed this trajectory can reach (the scaling did not converge)")

@@ -15,6 +15,7 @@ from archsim.arch.config import ArchConfig, load_config
 from archsim.arch.des import Engine, Plan
 from archsim.arch.schedule import ScheduleResult
 from archsim.errors import ConfigError
+from archsim.schema import MAX_DES_SAMPLES
 from archsim.timing import Timing
 
 __all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "load_config", "schedule", "timing_for"]
@@ -54,8 +55,8 @@ def schedule(cfg: ArchConfig | str, samples: int | None = None, unit_us: float |
     if unit_us is not None:
         cfg = cfg.with_unit(unit_us)
     k = cfg.samples if samples is None else samples
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-        raise ConfigError("--samples", k, "an integer >= 1")
+    if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_DES_SAMPLES:
+        raise ConfigError("--samples", k, f"an integer in 1..{MAX_DES_SAMPLES}")
     return run_plan(build_plan(cfg), cfg, k)
 
 

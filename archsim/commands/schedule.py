@@ -23,8 +23,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    if args.samples is not None and args.samples < 1:
-        raise ConfigError("--samples", args.samples, "an integer >= 1")
+
     if args.unit_us is not None and not (math.isfinite(args.unit_us) and args.unit_us > 0):
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
     if args.gantt is not None and not Path(args.gantt).parent.exists():

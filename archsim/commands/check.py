@@ -1,0 +1,74 @@
+"""``archsim check``: validate config files against the schema without running anything."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from archsim import schema
+from archsim.errors import ConfigError
+
+NAME = "check"
+HELP = ("Validate robot, trajectory, architecture and experiment files (kind from the directory or the content) "
+        "without running anything: 'ok FILE (kind)' per valid file, one error line per invalid one, exit 2 if any.")
+
+
+def add_arguments(p):
+    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (workloads/*/*.toml and your own)")
+    p.add_argument("--kind", default=None, choices=schema.KINDS, help="the files' kind (default: detected per file)")
+    p.add_argument("--robot", default=None,
+                   help="robot a trajectory is checked against (default: every shipped robot with its number of joints)")
+
+
+def check_file(path: str, kind: str | None = None, robot: str | None = None) -> tuple[str, str]:
+    """Validate one file as its loader would: ``(kind, detail)`` or a ConfigError."""
+    data = schema.read_toml(path)
+    kind = kind or schema.detect_kind(path, data)
+    if kind == "robot":
+        from archsim.robot import build_model, load_robot
+
+        spec = load_robot(path)
+        build_model(spec)
+        return kind, f"{spec.n} joints"
+    if kind == "trajectory":
+        from archsim.robot import available_robots, load_robot
+        from archsim.trajectory import load_move
+
+        if robot is not None:
+            robots = [load_robot(robot)]
+        else:
+            n = len(schema.validate(data, schema.TRAJECTORY, path)["q_start_deg"])
+            robots = [r for r in map(load_robot, available_robots()) if r.n == n]
+        for spec in robots:
+            load_move(path, spec)
+        if not robots:
+            load_move(path, None)
+            return kind, "no shipped robot has its number of joints: limits not checked"
+        return kind, "for " + ", ".join(r.name for r in robots)
+    if kind == "architecture":
+        from archsim.arch import build_plan, load_config
+
+        cfg = load_config(path)
+        build_plan(cfg)
+        return kind, cfg.arch
+    if kind == "experiment":
+        from archsim.claims import load_experiment
+
+        load_experiment(path)
+        return kind, ""
+    raise ConfigError("--kind", kind, "one of " + ", ".join(schema.KINDS))
+
+
+def run(args) -> int:
+    bad = 0
+    for path in args.files:
+        try:
+            if not Path(path).suffix:  # a bare name would be looked up among the shipped files
+                raise ConfigError("file", path, "a path to a .toml file")
+            kind, detail = check_file(path, args.kind, args.robot)
+        except ConfigError as exc:
+            bad += 1
+            sys.stderr.write(f"archsim: error: {exc}\n")
+            continue
+        print(f"ok {path} ({kind}{', ' + detail if detail else ''})")
+    return 2 if bad else 0
