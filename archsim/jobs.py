@@ -22,6 +22,7 @@ from functools import lru_cache
 from archsim.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.loop import LoopConfig, context, simulate
+from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
 from archsim.store import canonical_json, key_of
 
 
@@ -97,11 +98,11 @@ def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samp
             raise ConfigError("--processors", processors,
                               f"an architecture with a parallel width ({', '.join(WIDTH_KEY)}), not {cfg.arch}",
                               str(file))
-        if isinstance(processors, bool) or not isinstance(processors, int) or processors < 1:
-            raise ConfigError("--processors", processors, "an integer >= 1")
+        if isinstance(processors, bool) or not isinstance(processors, int) or not 1 <= processors <= MAX_PROCESSORS:
+            raise ConfigError("--processors", processors, f"an integer in 1..{MAX_PROCESSORS}")
         cfg = replace(cfg, opts={**cfg.opts, width_key: processors})
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise ConfigError("--samples", samples, "an integer >= 1")
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_DES_SAMPLES:
+        raise ConfigError("--samples", samples, f"an integer in 1..{MAX_DES_SAMPLES}")
     sched = run_plan(build_plan(cfg), cfg, samples)
     # The Timing's source names the file as given; keep only its name so the key
     # does not depend on where the checkout is or how the path was spelt.
@@ -149,23 +150,22 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
 
 
 def check_lags(jobs: list[Job]) -> None:
-    """Reject a lag as long as the run here, before anything is submitted (``simulate`` would, in a worker).
+    """Reject what ``simulate`` would reject in a worker, before anything is submitted.
 
-    The fastest speed of each robot/trajectory/period gives its shortest run;
-    the nominal speed (None) is checked too when requested.
+    Every distinct robot/trajectory/speed/period is resolved (a speed the
+    trajectory cannot reach, a period or speed that makes too long a run:
+    docs/validation.md), and each job's lag and control delay must be shorter
+    than its run.
     """
-    groups: dict[tuple, tuple[set, int]] = {}
     for job in jobs:
         c = job.loop
-        speeds, lag = groups.setdefault((c.robot, c.trajectory, c.timing.period_s), (set(), 0))
-        speeds.add(c.speed_m_s)
-        groups[(c.robot, c.trajectory, c.timing.period_s)] = (speeds, max(lag, c.timing.lag_samples))
-    for (robot, trajectory, period), (speeds, lag) in groups.items():
-        given = [s for s in speeds if s is not None]
-        candidates = ([max(given)] if given else []) + ([None] if None in speeds else [])
-        n_samples = min(len(context(robot, trajectory, s, period).t_s) - 1 for s in candidates)
-        if lag >= n_samples:
-            raise ConfigError("--lag", lag, f"a lag shorter than the shortest run ({n_samples} samples)")
+        ctx = context(c.robot, c.trajectory, c.speed_m_s, c.timing.period_s)
+        n_samples = len(ctx.t_s) - 1
+        if c.timing.lag_samples >= n_samples:
+            raise ConfigError("--lag", c.timing.lag_samples, f"a lag shorter than the run ({n_samples} samples"
+                              + (f" at {c.speed_m_s:g} m/s)" if c.speed_m_s is not None else ")"))
+        if c.timing.control_delay_s >= ctx.t_s[-1]:
+            raise ConfigError("--delay-s", c.timing.control_delay_s, f"a delay shorter than the run ({ctx.t_s[-1]:.4g} s)")
 
 
 def row_of(job: Job) -> dict:

@@ -91,22 +91,33 @@ class LoopConfig:
             raise ConfigError("--id-input", self.id_input, "one of " + ", ".join(ID_INPUTS))
         if self.engine not in ENGINES:
             raise ConfigError("--engine", self.engine, "one of " + ", ".join(ENGINES))
-        checks = (
-            ("--payload-kg", self.payload_kg, self.payload_kg >= 0, "a mass >= 0 kg"),
-            ("--model-scale", self.model_scale, self.model_scale > 0, "a factor > 0"),
-            ("--friction", self.friction_nms_rad, self.friction_nms_rad >= 0, "a coefficient >= 0 N m s/rad"),
-            ("--noise-rad", self.noise_rad, self.noise_rad >= 0, "a standard deviation >= 0 rad"),
-            ("--omega", self.omega_rad_s, self.omega_rad_s > 0, "a bandwidth > 0 rad/s"),
-            ("--substep-s", self.substep_s, self.substep_s > 0, "an RK4 step > 0 s"),
-            ("--alpha", self.thesis_alpha, self.thesis_alpha > 0, "P(0) scale > 0"),
-            ("--lambda", self.thesis_lambda, 0 < self.thesis_lambda <= 1, "a forgetting factor in (0, 1]"),
-            ("--q-factor", self.kalman_q_factor, self.kalman_q_factor >= 0, "a factor >= 0"),
-            ("--r-factor", self.kalman_r_factor, self.kalman_r_factor > 0, "a factor > 0"),
-            ("--seed", self.seed, isinstance(self.seed, int) and self.seed >= 0, "an integer >= 0"),
+        numbers = (
+            ("--payload-kg", self.payload_kg, lambda v: v >= 0, "a mass >= 0 kg"),
+            ("--model-scale", self.model_scale, lambda v: v > 0, "a factor > 0"),
+            ("--friction", self.friction_nms_rad, lambda v: v >= 0, "a coefficient >= 0 N m s/rad"),
+            ("--noise-rad", self.noise_rad, lambda v: v >= 0, "a standard deviation >= 0 rad"),
+            ("--omega", self.omega_rad_s, lambda v: v > 0, "a bandwidth > 0 rad/s"),
+            ("--substep-s", self.substep_s, lambda v: v > 0, "an RK4 step > 0 s"),
+            ("--alpha", self.thesis_alpha, lambda v: v > 0, "P(0) scale > 0"),
+            ("--lambda", self.thesis_lambda, lambda v: 0 < v <= 1, "a forgetting factor in (0, 1]"),
+            ("--q-factor", self.kalman_q_factor, lambda v: v >= 0, "a factor >= 0"),
+            ("--r-factor", self.kalman_r_factor, lambda v: v > 0, "a factor > 0"),
+            ("rated_payload_kg", self.rated_payload_kg, lambda v: v >= 0, "a mass >= 0 kg"),
         )
-        for key, value, ok, allowed in checks:
-            if not ok or (isinstance(value, float) and not np.isfinite(value)):
+        for key, value, ok, allowed in numbers:
+            # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or not ok(value):
                 raise ConfigError(key, value, allowed)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError("--seed", self.seed, "an integer >= 0")
+        if self.speed_m_s is not None and (isinstance(self.speed_m_s, bool) or not isinstance(self.speed_m_s, (int, float))
+                                           or not np.isfinite(self.speed_m_s) or not self.speed_m_s > 0):
+            raise ConfigError("--speed", self.speed_m_s, "a peak tool speed > 0 m/s")
+        for key, value in (("--robot", self.robot), ("--trajectory", self.trajectory)):
+            if not isinstance(value, str) or not value:
+                raise ConfigError(key, value, "a shipped name or a .toml file")
+        if not isinstance(self.timing, Timing):
+            raise ConfigError("timing", self.timing, "an archsim.timing.Timing")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -175,16 +186,37 @@ class Context:
     qdd_des: np.ndarray
 
 
+#: Most samples one run may have (docs/validation.md): 320 s at the thesis's 16 ms; a
+#: slower speed or a shorter period than that allows is a ConfigError, not an hour-long run.
+MAX_SAMPLES = 20_000
+
+
 @lru_cache(maxsize=64)
 def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: float) -> Context:
+    """Robot, move at the speed, and the commanded path at the sample instants (cached).
+
+    Raises ConfigError for a speed the trajectory cannot reach, a period longer
+    than the move's acceleration ramp, or a run of more than :data:`MAX_SAMPLES`
+    samples (docs/validation.md).
+    """
     spec = load_robot(robot)
     move = load_move(trajectory, spec)
+    if period_s > move.t_accel_s:
+        raise ConfigError("--period-s", period_s, f"a period <= the trajectory's t_accel_s = {move.t_accel_s:g} s "
+                          "(at least one sample per acceleration ramp)")
+    longest_s = MAX_SAMPLES * period_s
+    if move.duration_s > longest_s:  # even the file's own speed is too long a run at this period
+        raise ConfigError("--period-s", period_s, f"a period >= {move.duration_s / MAX_SAMPLES:.3g} s "
+                          f"(the {move.duration_s:.4g} s run would take more than {MAX_SAMPLES} samples)")
     if speed_m_s is None:
         speed = peak_tool_speed_m_s(move, spec)
     else:
-        move, _ = move_at_speed(move, spec, speed_m_s)
+        move, _ = move_at_speed(move, spec, speed_m_s, max_duration_s=longest_s)
         speed = float(speed_m_s)
     n_samples = int(np.ceil(move.duration_s / period_s - 1e-9))
+    if n_samples > MAX_SAMPLES:
+        raise ConfigError("--speed", speed_m_s, f"a faster speed (this one needs a {move.duration_s:.4g} s run, "
+                          f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
     return Context(spec, move, speed, t, q, qd, qdd)
@@ -269,6 +301,8 @@ def _setup(cfg: LoopConfig) -> _Run:
     n_samples = len(ctx.t_s) - 1
     if timing.lag_samples >= n_samples:
         raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
+    if timing.control_delay_s >= ctx.t_s[-1]:
+        raise ConfigError("--delay-s", timing.control_delay_s, f"a delay shorter than the run ({ctx.t_s[-1]:.4g} s)")
     plant = Plant(spec, cfg.payload_kg, cfg.friction_nms_rad, cfg.plant)
     nominal = build_model(spec, mass_scale=cfg.model_scale)
     ndata = nominal.createData()

@@ -21,6 +21,7 @@ from decimal import Decimal, InvalidOperation
 from archsim.errors import ConfigError
 from archsim.jobs import ArchSpec, Job, make_job
 from archsim.loop import CONTROLLERS, LoopConfig
+from archsim.schema import MAX_PROCESSORS
 from archsim.identifiers import IDENTIFIERS
 from archsim.timing import ID_MODES
 
@@ -38,6 +39,7 @@ class Dimension:
     allowed: str
     low: float | None = None   # smallest allowed value
     low_open: bool = False     # low itself not allowed
+    high: float | None = None  # largest allowed value
     choices: tuple[str, ...] = ()
     column: str = ""           # the result column that shows it
 
@@ -48,7 +50,8 @@ DIMENSIONS: dict[str, Dimension] = {d.name: d for d in (
     Dimension("identifier", "--identifier", "choice", "one of " + ", ".join(IDENTIFIERS), choices=IDENTIFIERS,
               column="identifier"),
     Dimension("id_mode", "--id-mode", "choice", "one of " + ", ".join(ID_MODES), choices=ID_MODES, column="id_mode"),
-    Dimension("processors", "--processors", "int", "integers >= 1", low=1, column="arch_width"),
+    Dimension("processors", "--processors", "int", f"integers in 1..{MAX_PROCESSORS}", low=1, high=MAX_PROCESSORS,
+              column="arch_width"),
     Dimension("unit_us", "--unit-us", "float", "times > 0 us", low=0, low_open=True, column="unit_us"),
     Dimension("lag", "--lag", "int", "integers >= 0", low=0, column="lag_samples"),
     Dimension("id_every", "--id-every", "int", "integers >= 1", low=1, column="id_every"),
@@ -113,6 +116,8 @@ def _decimal(part: str, dim: Dimension, text: str) -> Decimal:
 
 
 def _check_low(value: Decimal, dim: Dimension, text: str) -> None:
+    if dim.high is not None and value > Decimal(str(dim.high)):
+        raise ConfigError(dim.flag, text, dim.allowed)
     if dim.low is None:
         return
     low = Decimal(str(dim.low))

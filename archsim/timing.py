@@ -15,6 +15,7 @@ controller that does not wait; the pipeline of Fig. 5.2 has N = 3.
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 from archsim.errors import ConfigError
@@ -61,20 +62,21 @@ class Timing:
     source: str = "by hand"
 
     def __post_init__(self):
-        if not (self.period_s > 0):
+        if not _finite_number(self.period_s) or not self.period_s > 0:
             raise ConfigError("--period-s", self.period_s, "a period > 0 s")
         if isinstance(self.lag_samples, bool) or not isinstance(self.lag_samples, int) or self.lag_samples < 0:
             raise ConfigError("--lag", self.lag_samples, "an integer >= 0")
-        if any((not isinstance(n, int)) or n < 0 for n in self.lag_per_sample):
+        if not isinstance(self.lag_per_sample, tuple) or any(
+                isinstance(n, bool) or not isinstance(n, int) or n < 0 for n in self.lag_per_sample):
             raise ConfigError("lag_per_sample", self.lag_per_sample, "integers >= 0")
         if self.lag_per_sample and self.lag_samples != max(self.lag_per_sample):
             # lag_samples is the maximum of the pattern: it sizes the history and names the bound.
             object.__setattr__(self, "lag_samples", max(self.lag_per_sample))
         if isinstance(self.id_every, bool) or not isinstance(self.id_every, int) or self.id_every < 1:
             raise ConfigError("--id-every", self.id_every, "an integer >= 1")
-        if self.id_mode not in ID_MODES:
+        if not isinstance(self.id_mode, str) or self.id_mode not in ID_MODES:
             raise ConfigError("--id-mode", self.id_mode, "one of " + ", ".join(ID_MODES))
-        if not (self.control_delay_s >= 0):
+        if not _finite_number(self.control_delay_s) or not self.control_delay_s >= 0:
             raise ConfigError("--delay-s", self.control_delay_s, "a delay >= 0 s")
         if isinstance(self.model_every, bool) or not isinstance(self.model_every, int) or self.model_every < 1:
             raise ConfigError("model_every", self.model_every, "an integer >= 1")
@@ -89,3 +91,7 @@ class Timing:
         d = asdict(self)
         d["lag_per_sample"] = list(self.lag_per_sample)
         return d
+
+
+def _finite_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
