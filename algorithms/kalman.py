@@ -37,11 +37,13 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
     ``r_var (n)``.  Returns ``(gain_max, s_min)``: the largest per-output gain
     ``g_j = phi^T P phi / (phi^T P phi + R_j)`` (the analogue of RLS's r / (1 + r))
     and the smallest innovation variance (<= 0 means a covariance lost
-    positive definiteness).
+    positive definiteness).  The gain is nan if an innovation variance or a
+    gain is (P, phi or R not finite).
     """
     nout, m = th_prev.shape
     gain_max = 0.0
     s_min = np.inf
+    finite = True
     for j in range(nout):
         for a in range(m):  # P_lag + Q, times phi
             acc = q_diag[j, a] * phi[a]
@@ -56,6 +58,8 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
         s = quad + r_var[j]
         if s < s_min:
             s_min = s
+        if s != s:
+            finite = False
         if not s > 0.0:
             for a in range(m):
                 th_out[j, a] = th_prev[j, a]
@@ -65,6 +69,8 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
         g = quad / s
         if g > gain_max:
             gain_max = g
+        elif g != g:
+            finite = False
         e = dy[j] - pred
         for a in range(m):
             th_out[j, a] = th_prev[j, a] + pphi[a] / s * e
@@ -76,7 +82,7 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
                     v += q_diag[j, a]
                 p_out[j, a, b] = v
                 p_out[j, b, a] = v
-    return gain_max, s_min
+    return (gain_max if finite else np.nan), s_min
 
 
 def kf_step_ref(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var):

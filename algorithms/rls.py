@@ -25,7 +25,8 @@ def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out
     """One RLS recursion (steps 1-7) into ``theta_out``, ``p_out``.
 
     Returns ``(temp, gain)``: TEMP of step 3 (<= 0 means P has lost positive
-    definiteness along psi) and the per-sample gain ``g = psi^T PHI / TEMP``,
+    definiteness along psi; the gain is then inf, and nan if TEMP is nan) and
+    the per-sample gain ``g = psi^T PHI / TEMP`` (nan if P or psi is not finite),
     whose delayed-innovation stability bound is ``2 sin(pi / (2 (2N - 1)))``.
     """
     npar, nout = theta_prev.shape
@@ -49,7 +50,8 @@ def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out
                 theta_out[i, j] = theta_prev[i, j]
             for c in range(npar):
                 p_out[i, c] = p_prev[i, c]
-        return temp, np.inf
+        # inf: P lost positive definiteness along psi; nan: P or psi is not finite.
+        return temp, (np.inf if temp <= 0.0 else np.nan)
     for i in range(npar):  # steps 4-6
         li = phi[i] / temp
         for j in range(nout):

@@ -13,8 +13,9 @@ Per sample k (t = kT):
    nominal gravity torque.
 
 A run that diverges (|e| > 1 rad, non-finite state, |U| > 1e5 N m, an
-identifier covariance that loses positive definiteness, a singular A') stops
-there and is a result: ``verdict = fails`` with ``diverged_at_s`` and ``failure``.
+identifier covariance that loses positive definiteness or blows up, non-finite
+identified parameters, a singular A') stops there and is a result:
+``verdict = fails`` with ``diverged_at_s`` and ``failure`` (docs/verdicts.md).
 
 Two engines run these steps (``LoopConfig.engine``): ``numba`` (default), the
 whole run in one compiled call (:mod:`archsim.loop_kernel`), and ``python``,
@@ -278,6 +279,7 @@ class _Run:
     unit: int              # the identifier's model is discretised at unit * T
     ident: object          # from archsim.identifiers.make_identifier (actc only)
     state0: tuple          # its initial state
+    p_limit: float         # largest trace of its covariance (docs/verdicts.md); inf without one
 
 
 @dataclass
@@ -329,7 +331,12 @@ def _setup(cfg: LoopConfig) -> _Run:
         theta0 = nominal_theta(nominal, ndata, q0, period)
         ident = make_identifier(cfg, ctx, unit)
         state0 = ident.initial_state(_to_unit(theta0, n, unit))
-    return _Run(cfg, ctx, plant, nominal, n_sub, h, delay_sub, noise, hold, k1, k2, pid, unit, ident, state0)
+    p_limit = math.inf
+    if cfg.controller == "actc" and cfg.identifier != "frozen":
+        p0 = state0[1] if state0[1].ndim == 3 else state0[1][None]
+        q_trace = float(np.sum(ident.settings.q_diag)) if cfg.identifier == "kalman" else 0.0
+        p_limit = THRESHOLDS.covariance_growth * (loop_kernel.covariance_trace(p0) + q_trace)
+    return _Run(cfg, ctx, plant, nominal, n_sub, h, delay_sub, noise, hold, k1, k2, pid, unit, ident, state0, p_limit)
 
 
 def _loop_reference(run: _Run, theta_log: list | None = None) -> _LoopOutput:
@@ -394,8 +401,13 @@ def _loop_reference(run: _Run, theta_log: list | None = None) -> _LoopOutput:
                 lag_state = hist[max(k - n_id, 0)]
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm)
                 gain[k] = g
-                if not ok:
-                    stop, failure, n_states, n_tau = k, why, k + 1, k
+                code = loop_kernel.OK
+                if cfg.identifier != "frozen":
+                    cov = state[1] if state[1].ndim == 3 else state[1][None]
+                    code = loop_kernel.identifier_code(ok, g, state[0], cov, run.p_limit)
+                if code != loop_kernel.OK:
+                    stop, n_states, n_tau = k, k + 1, k
+                    failure = why if code == loop_kernel.FAIL_COVARIANCE else FAILURES[code]
                     break
             if k > 0:
                 hist.append(state)
@@ -508,7 +520,7 @@ def _loop_numba(run: _Run) -> _LoopOutput:
         run.k1, run.k2, kp, kd, ki,
         th_hist, p_hist, lags, timing.id_every, run.unit, timing.model_every,
         lam, phi_scale, q_diag, r_var,
-        float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
+        float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad), float(run.p_limit),
         q_log, qd_log, tau, gain, np.zeros_like(tau), cfg.id_input == "applied",
     )
     if code == loop_kernel.FAIL_COVARIANCE:
@@ -525,6 +537,9 @@ FAILURES = {
     loop_kernel.FAIL_TORQUE: f"torque beyond {THRESHOLDS.divergence_torque_nm:.0e} N m".replace("e+0", "e"),
     loop_kernel.FAIL_STATE: "non-finite plant state",
     loop_kernel.FAIL_ERROR: f"tracking error beyond {THRESHOLDS.divergence_error_rad:g} rad",
+    loop_kernel.FAIL_ID_NONFINITE: "identifier diverged (non-finite Theta or P)",
+    loop_kernel.FAIL_BLOWUP: f"identifier covariance blew up (trace P beyond {THRESHOLDS.covariance_growth:.0e}"
+                             " x trace P(0) + trace Q)".replace("e+", "e"),
 }
 _COVARIANCE_FAILURES = {
     "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # algorithms.rls.ThesisRLS.update

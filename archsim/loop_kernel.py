@@ -44,6 +44,43 @@ ID_FROZEN, ID_THESIS, ID_KALMAN = 0, 1, 2
 
 # Why a run stopped (``archsim.loop.FAILURES`` maps them to the reasons' text).
 OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
+FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
+
+
+@njit(cache=True)
+def covariance_trace(p):
+    """Sum of the diagonals of a stack of covariances ``(b, m, m)`` (thesis: b = 1; Kalman: b = n)."""
+    s = 0.0
+    for j in range(p.shape[0]):
+        for a in range(p.shape[1]):
+            s += p[j, a, a]
+    return s
+
+
+@njit(cache=True)
+def identifier_code(ok, gain, theta, p, p_limit):
+    """Whether an identifier update left a usable state: ``OK`` or a ``FAIL_*`` code.
+
+    Both engines call this after every update, so they classify alike: a nan
+    gain, a non-finite Theta or trace P is ``FAIL_ID_NONFINITE``; the
+    identifier's own test (RLS TEMP <= 0, Kalman innovation variance <= 0)
+    ``FAIL_COVARIANCE``; trace P above ``p_limit`` ``FAIL_BLOWUP``
+    (docs/verdicts.md).  ``theta`` is (p, n) or the Kalman rows (n, m); ``p`` (b, m, m).
+    """
+    if gain != gain:
+        return FAIL_ID_NONFINITE
+    if not ok:
+        return FAIL_COVARIANCE
+    for i in range(theta.shape[0]):
+        for j in range(theta.shape[1]):
+            if not np.isfinite(theta[i, j]):
+                return FAIL_ID_NONFINITE
+    tr = covariance_trace(p)
+    if not np.isfinite(tr):
+        return FAIL_ID_NONFINITE
+    if tr > p_limit:
+        return FAIL_BLOWUP
+    return OK
 
 
 @njit(cache=True)
@@ -70,7 +107,7 @@ def run_loop(
     k1, k2, kp, kd, ki,
     th_hist, p_hist, lags, id_every, unit, model_every,
     lam, phi_scale, q_diag, r_var,
-    torque_limit_nm, error_limit_rad,
+    torque_limit_nm, error_limit_rad, p_limit,
     q_log, qd_log, tau, gain, u_id, id_applied,
 ):
     """One closed-loop run (``archsim.loop`` module docstring), written into the logs.
@@ -107,6 +144,8 @@ def run_loop(
         Kalman scaling and covariances.
     torque_limit_nm, error_limit_rad : float
         Divergence thresholds.
+    p_limit : float
+        Largest trace of the identifier's covariance (:func:`identifier_code`).
     q_log, qd_log : (K+1, n); tau : (K, n); gain : (K,) (filled with nan by the caller)
         Outputs.
 
@@ -182,6 +221,7 @@ def run_loop(
                         th_hist[slot], p_hist[slot, 0], rls_phi, rls_err,
                     )
                     ok = temp > 0.0 and np.isfinite(g)
+                    code = identifier_code(ok, g, th_hist[slot], p_hist[slot], p_limit)
                 elif ident_kind == ID_KALMAN:
                     for a in range(npar - n):
                         kf_phi[a] = psi[n + a] * phi_scale[a]
@@ -192,13 +232,14 @@ def run_loop(
                         th_hist[slot], p_hist[slot], kf_work,
                     )
                     ok = s_min > 0.0 and np.isfinite(g)
+                    code = identifier_code(ok, g, th_hist[slot], p_hist[slot], p_limit)
                 else:
                     th_hist[slot] = th_hist[prev]
                     g = 0.0
-                    ok = True
+                    code = OK
                 gain[k] = g
-                if not ok:
-                    return k + 1, k, FAIL_COVARIANCE, k
+                if code != OK:
+                    return k + 1, k, code, k
             elif k > 0:
                 th_hist[slot] = th_hist[prev]
                 if ident_kind != ID_FROZEN:

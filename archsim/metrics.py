@@ -4,8 +4,8 @@ The verdict thresholds were fixed before any result was looked at
 (docs/verdicts.md): a run *tracks* if its max |e| over all joints and samples
 is at most 0.05 rad, *fails* if it exceeds 0.2 rad or the run diverged, and is
 *degraded* in between.  Errors form a continuum; divergence (|e| > 1 rad,
-non-finite state, torque beyond bound, lost covariance, singular A') is the
-only natural gap.
+non-finite state, torque beyond bound, lost or blown-up covariance,
+non-finite identified parameters, singular A') is the only natural gap.
 """
 
 from __future__ import annotations
@@ -23,6 +23,9 @@ class Thresholds:
     fails_rad: float = 0.2
     divergence_error_rad: float = 1.0
     divergence_torque_nm: float = 1e5
+    #: An identifier's covariance has blown up when trace P exceeds this times trace P(0) + trace Q:
+    #: P - L PHI^T then cancels 12 of the 16 digits, so P's small directions are round-off.
+    covariance_growth: float = 1e12
 
 
 THRESHOLDS = Thresholds()

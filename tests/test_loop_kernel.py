@@ -102,6 +102,11 @@ FAILING = {
     # Stiff viscous friction (h b / D_ii >> 1) makes RK4 overflow within one sample; it would also
     # amplify the ~1e-13 difference between fastdyn's and Pinocchio's gravity, hence pid, not ct.
     "non-finite plant state": LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),
+    # lambda = 0.5 doubles P every sample along unexcited directions: trace P passes 1e12 x its start.
+    "identifier covariance blew up (trace P beyond 1e12 x trace P(0) + trace Q)":
+        LoopConfig(**P3, identifier="thesis", thesis_lambda=0.5),
+    # P(0) = 1e305 I: psi^T P psi overflows in the first update, the gain is inf / inf.
+    "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", thesis_alpha=1e305),
 }
 
 
