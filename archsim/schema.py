@@ -209,6 +209,10 @@ def read_toml(path: str | Path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else "invalid TOML"
+        if msg.endswith("(at end of document)"):
+            line = str(max(1, text.count("\n")))
+            raise ConfigError("toml", msg[: -len(" (at end of document)")].rstrip(),
+                              "valid TOML (at the end of the file)", f"{path}:{line}") from None
         m = _AT_LINE.search(msg)
         if m:
             line, col = m.group(1), m.group(2)
@@ -297,7 +301,7 @@ ARCH_COMMON = {
     "overrun": Key("choice", default="late", choices=("late", "skip")),
     "jitter_frac": Key("number", default=0.0, low=0, why="stretches compute tasks by 1 + jitter_frac u"),
     "seed": Key("integer", default=0, low=0),
-    "unit_us": Key("number", low=0, low_open=True, why="one multiply + one add; zero is a processor that takes no time"),
+    "unit_us": Key("number", low=0, low_open=True, why="one multiply + one add; a unit of zero would make every processor free (use t_*_us = 0 for that)"),
     "t_mul_us": Key("number", low=0, why="zero is a free operation: isolates the cost of communication"),
     "t_add_us": Key("number", low=0),
     "t_div_us": Key("number", low=0),
