@@ -154,8 +154,7 @@ def check_lags(jobs: list[Job]) -> None:
 
     Every distinct robot/trajectory/speed/period is resolved (a speed the
     trajectory cannot reach, a period or speed that makes too long a run:
-    docs/validation.md), and each job's lag and control delay must be shorter
-    than its run.
+    docs/validation.md), and each job's lag must be shorter than its run.
     """
     for job in jobs:
         c = job.loop
@@ -164,8 +163,6 @@ def check_lags(jobs: list[Job]) -> None:
         if c.timing.lag_samples >= n_samples:
             raise ConfigError("--lag", c.timing.lag_samples, f"a lag shorter than the run ({n_samples} samples"
                               + (f" at {c.speed_m_s:g} m/s)" if c.speed_m_s is not None else ")"))
-        if c.timing.control_delay_s >= ctx.t_s[-1]:
-            raise ConfigError("--delay-s", c.timing.control_delay_s, f"a delay shorter than the run ({ctx.t_s[-1]:.4g} s)")
 
 
 def row_of(job: Job) -> dict:

@@ -303,8 +303,6 @@ def _setup(cfg: LoopConfig) -> _Run:
     n_samples = len(ctx.t_s) - 1
     if timing.lag_samples >= n_samples:
         raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
-    if timing.control_delay_s >= ctx.t_s[-1]:
-        raise ConfigError("--delay-s", timing.control_delay_s, f"a delay shorter than the run ({ctx.t_s[-1]:.4g} s)")
     plant = Plant(spec, cfg.payload_kg, cfg.friction_nms_rad, cfg.plant)
     nominal = build_model(spec, mass_scale=cfg.model_scale)
     ndata = nominal.createData()
@@ -313,6 +311,9 @@ def _setup(cfg: LoopConfig) -> _Run:
     h = period / n_sub
     # Nearest sub-step, halves up (Python's round() would send 0.005 s to 4 ms and 0.003 s to 4 ms alike).
     delay_sub = int(math.floor(timing.control_delay_s / h + 0.5 + 1e-9))
+    # A delay beyond the run (a too slow architecture: the torque never arrives) acts like one just
+    # beyond it; capped so that it fits the kernel's int64 (--delay-s 1e300 is a result, not an overflow).
+    delay_sub = min(delay_sub, (n_samples + 1) * n_sub)
     # All of a run's random numbers, drawn before the loop so both engines consume the generator alike.
     rng = np.random.default_rng(cfg.seed)
     # Row 0 is the reading before t = 0, row k+1 that of sample k.

@@ -85,6 +85,12 @@ class Key:
             return "a table"
         return "one or more tables"
 
+    def item_words(self) -> str:
+        """What one entry of a vector accepts (the error for ``key[i]``)."""
+        if self.choices:
+            return "one of " + ", ".join(map(str, self.choices))
+        return {"number": "a number", "integer": "an integer", "string": "a string"}[self.item] + _range_words(self)
+
 
 Table = dict  # str -> Key
 
@@ -165,7 +171,7 @@ def _value(v, k: Key, dotted: str, where: str | None):
             raise bad
         for i, x in enumerate(v):
             if not _scalar_ok(x, k.item, k):
-                raise ConfigError(f"{dotted}[{i}]", x, k.words(), where)
+                raise ConfigError(f"{dotted}[{i}]", x, k.item_words(), where)
         return list(v)
     if k.type == "table":
         if not isinstance(v, dict):

@@ -65,7 +65,7 @@ def test_sweep_jobs_set_each_dimension():
     (["--processors", "2:4"], "--processors"),
     (["--arch", "array_thesis", "--lag", "1"], "--lag"),
     (["--arch", "pipeline_thesis", "--processors", "2"], "--processors"),
-    (["--arch", "no_such_arch", "--speed", "1"], "CONFIG"),
+    (["--arch", "no_such_arch", "--speed", "1"], "--arch"),
     (["--lag", "500"], "--lag"),
     (["--lag", "1", "--workers", "-1"], "--workers"),
     (["--lag", "1", "--scheduler", "localhost"], "--scheduler"),

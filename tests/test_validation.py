@@ -204,11 +204,19 @@ def test_a_speed_so_slow_the_run_exceeds_the_sample_cap_is_rejected_before_any_w
 @pytest.mark.parametrize("timing, key", [
     (Timing(period_s=0.2), "--period-s"),          # longer than the 0.1 s ramp
     (Timing(lag_samples=500), "--lag"),
-    (Timing(control_delay_s=10.0), "--delay-s"),
 ])
 def test_timing_beyond_the_run(timing, key):
     with pytest.raises(ConfigError, match=key):
         simulate(LoopConfig(**P3, timing=timing))
+
+
+def test_a_delay_beyond_the_run_is_a_result_not_an_overflow():
+    # A too slow architecture (the shipped uniprocessor at 25 us: 5.8 s) delays the torque past the run.
+    for delay in (10.0, 1e300):
+        fast = simulate(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
+        ref = simulate(LoopConfig(**P3, engine="python", timing=Timing(control_delay_s=delay)))
+        assert fast.summary()["verdict"] == "fails" and fast.failure == ref.failure
+        np.testing.assert_array_equal(fast.q_rad, ref.q_rad)
 
 
 @pytest.mark.parametrize("kwargs, key", [
@@ -231,7 +239,7 @@ def test_wrong_types_through_the_api_are_config_errors(kwargs, key):
     (["run", "--speed", "100"], "--speed"),
     (["run", "--speed", "1e-6"], "--speed"),
     (["run", "--period-s", "1e-9"], "--period-s"),
-    (["run", "--delay-s", "5"], "--delay-s"),
+    (["run", "--delay-s", "-0.001"], "--delay-s"),
     (["schedule", "array_thesis", "--samples", "1000000"], "--samples"),
     (["sweep", "--arch", "array_thesis", "--processors", "1:5000"], "--processors"),
 ])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from dataclasses import replace
 
-from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store
+from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
 from archsim.commands.run import number
 from archsim.errors import ConfigError
 from archsim.loop import CONTROLLERS, LoopConfig
@@ -47,7 +47,7 @@ def run(args) -> int:
         noise_rad=number(args.noise_rad, "--noise-rad", allowed="a standard deviation >= 0 rad"),
         seed=number(args.seed, "--seed", int, "an integer >= 0"),
     )
-    samples = number(args.samples, "--samples", int, "an integer >= 1")
+    samples = samples_from_args(args)
     engine = engine_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
     df = compare(args.configs, args.store, speeds, base, engine, samples)

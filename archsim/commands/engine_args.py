@@ -9,6 +9,8 @@ import sys
 
 from archsim.commands.run import number
 from archsim.distributed import Engine
+from archsim.errors import ConfigError
+from archsim.schema import MAX_DES_SAMPLES
 
 DEFAULT_STORE = "results/store"
 
@@ -35,3 +37,11 @@ def report_store(table) -> None:
     """Files of the store that were skipped, and what was reused, on stderr."""
     for line in table.attrs.get("store_report", []):
         sys.stderr.write(f"archsim: store: {line}\n")
+
+
+def samples_from_args(args) -> int:
+    """``--samples``: DES samples, checked even when no architecture uses them."""
+    samples = number(args.samples, "--samples", int, f"an integer in 1..{MAX_DES_SAMPLES}")
+    if not 1 <= samples <= MAX_DES_SAMPLES:
+        raise ConfigError("--samples", args.samples, f"an integer in 1..{MAX_DES_SAMPLES}")
+    return samples

@@ -55,11 +55,21 @@ def number(text: str, key: str, kind=float, allowed: str = "a number"):
     return value
 
 
+def arch_path(name: str, resolve) -> None:
+    """An ``--arch`` that names no file is an error about ``--arch`` (not the positional CONFIG)."""
+    try:
+        resolve(name)
+    except ConfigError as exc:
+        raise ConfigError("--arch", name, exc.allowed) from None
+
+
 def config_from_args(args) -> LoopConfig:
     period = number(args.period_s, "--period-s", allowed="a period > 0 s")
     if args.arch:
         from archsim.arch import timing_for
+        from archsim.arch.config import resolve_path
 
+        arch_path(args.arch, resolve_path)
         timing, _ = timing_for(args.arch)
     else:
         timing = Timing(

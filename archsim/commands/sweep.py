@@ -6,8 +6,8 @@ import hashlib
 import sys
 from pathlib import Path
 
-from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store
-from archsim.commands.run import number
+from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
+from archsim.commands.run import arch_path, number
 from archsim.errors import ConfigError
 from archsim.loop import LoopConfig
 from archsim.sweep import DIMENSIONS, parse_grid, sweep_jobs, varied
@@ -47,8 +47,12 @@ def run(args) -> int:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
     grid = parse_grid({name: getattr(args, f"dim_{name}") for name in DIMENSIONS})
     base = LoopConfig(timing=Timing(), omega_rad_s=number(args.omega, "--omega", allowed="a bandwidth > 0 rad/s"))
-    samples = number(args.samples, "--samples", int, "an integer >= 1")
+    samples = samples_from_args(args)
     engine = engine_from_args(args)
+    if args.arch:
+        from archsim.arch.config import resolve_path
+
+        arch_path(args.arch, resolve_path)
     jobs = sweep_jobs(grid, base, args.arch, samples)  # every point checked before anything runs
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
