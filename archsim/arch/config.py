@@ -1,7 +1,9 @@
 """Architecture configs: one flat TOML file per architecture in ``workloads/architectures/``.
 
-Every key is checked: unknown keys, wrong types and out-of-range values raise
-:class:`archsim.errors.ConfigError` naming the file and the dotted key.
+Every key is checked against :func:`archsim.schema.architecture_table`: unknown
+keys, wrong types and out-of-range values raise
+:class:`archsim.errors.ConfigError` naming the file and the dotted key; the
+rules that relate keys (modules, op times, the master period) are here.
 Units are in the key names.  Defaults and their reasons are in
 docs/architectures.md.
 """
@@ -12,9 +14,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from algorithms.rls_graph import rls_graph
+from archsim import schema
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes
-from archsim import schema
 from archsim.errors import ConfigError
 from workloads import ROOT as WORKLOADS
 
