@@ -282,8 +282,12 @@ def judge_t7() -> tuple[str, bool, str]:
                 + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
     reasons = []
     if not unit_ok:
+        from algorithms.rls_graph import rls_graph
+
+        ops = rls_graph(6).total
         reasons.append(f"the break-even unit {lo:.1f} us is outside {u_lo:g}-{u_hi:g} us +-{tol:.0%}: archsim's derived op counts "
-                       "(2822 mult incl. div + 2159 add) and bus costs are its own, the thesis's timing assumptions are not given")
+                       f"({ops.mult + ops.div} mult incl. div + {ops.add} add) and bus costs are its own, "
+                       "the thesis's timing assumptions are not given")
     if not count_ok:
         reasons.append(f"fewest PEs {fewest} outside {p_lo}-{p_hi}")
     return measured, unit_ok and count_ok, "; ".join(reasons)

@@ -13,13 +13,26 @@ from archsim.errors import ConfigError
 NAME = "optable"
 HELP = "Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints."
 
-#: Our derived counts against the thesis's, where they differ (shown in the output's notes).
-THESIS_NOTES = (
-    "Table 5.1 lists steps 4 (PHI/TEMP) and 7iii (P/lambda) under multiplications; they are divisions here.",
-    "Table 5.1's multiplication total (2882, n = 6) is not the sum of its column (2822 = mult + div here).",
-    "Sect. 5.2 says 'approximately 500 multiplications and 500 additions' for the control; "
-    "the derived count for n = 6 is 436 mult + 51 div and 421 add (inversion on [A'|I], see docs/architectures.md).",
-)
+def thesis_notes() -> list[str]:
+    """Where our derived counts (n = 6) differ from the numbers the thesis prints (workloads/experiments/thesis.toml)."""
+    from algorithms.control_graph import control_graph
+    from archsim.claims import thesis_numbers
+
+    ref = thesis_numbers()
+    rows = {k: v for k, v in ref["table_5_1"].items() if k not in ("source", "total")}
+    printed_mult, _ = ref["table_5_1"]["total"]
+    row_sum = sum(m for m, _ in rows.values())
+    rls = rls_graph(6).total
+    ctl = control_graph(6).total
+    c = ref["control"]
+    notes = ["Table 5.1 lists steps 4 (PHI/TEMP) and 7iii (P/lambda) under multiplications; they are divisions here."]
+    if printed_mult != row_sum:
+        notes.append(f"Table 5.1's multiplication total ({printed_mult}, n = 6) is not the sum of its column "
+                     f"({row_sum}); derived here: {rls.mult + rls.div} = mult + div.")
+    notes.append(f"Sect. 5.2 says 'approximately {c['mult']} multiplications and {c['add']} additions' for the control; "
+                 f"the derived count for n = 6 is {ctl.mult} mult + {ctl.div} div and {ctl.add} add "
+                 "(inversion on [A'|I], see docs/architectures.md).")
+    return notes
 
 
 def add_arguments(p):
@@ -44,7 +57,7 @@ def run(args) -> int:
     graphs = (rls_graph(n), control_graph(n))
     rows = [r for g in graphs for r in g.rows()]
     totals = {g.name: dict(g.total._asdict()) for g in graphs}
-    notes = list(THESIS_NOTES)
+    notes = thesis_notes()
     if args.format == "json":
         print(json.dumps({"n": n, "p": n_params(n), "rows": rows, "totals": totals, "notes": notes}, indent=2))
         return 0
