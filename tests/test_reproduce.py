@@ -37,7 +37,7 @@ def test_one_entry_per_claim_and_identifier(doc):
         assert (out / name).stat().st_size > 0, name
 
 
-def test_claims_that_do_not_depend_on_the_closed_loop(doc):
+def test_claims_archsim_reproduces(doc):
     d, _ = doc
     by = {(e["claim"], e["identifier"]): e for e in d["claims"]}
     # T6: Table 5.1's rows come out of the task graph (checked exactly in tests/test_taskgraph.py).
