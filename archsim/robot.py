@@ -12,7 +12,6 @@ The tool point is the origin of DH frame n.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -54,13 +53,7 @@ def available_robots() -> list[str]:
 
 def load_robot(name_or_path: str) -> RobotSpec:
     """Load a robot by shipped name (``puma600``) or from a TOML file path (schema: :data:`archsim.schema.ROBOT`)."""
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = ROBOT_DIR / f"{name_or_path}.toml"
-        if not path.exists():
-            raise ConfigError("--robot", name_or_path, "one of " + ", ".join(available_robots()) + " or a .toml file")
-    if not path.is_file():
-        raise ConfigError("--robot", name_or_path, "an existing robot .toml file")
+    path = schema.shipped_or_path(name_or_path, ROBOT_DIR, "--robot", "robot")
     where = str(path)
     data = schema.validate(schema.read_toml(path), schema.ROBOT, where)
     links = data["link"]

@@ -191,6 +191,20 @@ def _value(v, k: Key, dotted: str, where: str | None):
 
 # --- reading files ----------------------------------------------------------------------------
 
+
+def shipped_or_path(name_or_path: str, directory: Path, flag: str, what: str) -> Path:
+    """A workload by shipped name (a stem in ``directory``) or by path; else a ConfigError naming ``flag``."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = directory / f"{name_or_path}.toml"
+        if not path.exists():
+            names = ", ".join(sorted(p.stem for p in directory.glob("*.toml")))
+            raise ConfigError(flag, name_or_path, f"one of {names} or a .toml file")
+    if not path.is_file():
+        raise ConfigError(flag, name_or_path, f"an existing {what} .toml file")
+    return path
+
+
 _AT_LINE = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
 
 

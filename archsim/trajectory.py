@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -97,13 +96,7 @@ def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
     (one value per joint, some joint moves, ramps that do not overlap, targets
     within the joint limits).
     """
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = TRAJ_DIR / f"{name_or_path}.toml"
-        if not path.exists():
-            raise ConfigError("--trajectory", name_or_path, "one of " + ", ".join(available_trajectories()) + " or a .toml file")
-    if not path.is_file():
-        raise ConfigError("--trajectory", name_or_path, "an existing trajectory .toml file")
+    path = schema.shipped_or_path(name_or_path, TRAJ_DIR, "--trajectory", "trajectory")
     where = str(path)
     data = schema.validate(schema.read_toml(path), schema.TRAJECTORY, where)
     arrays = {key: np.asarray(data[key], dtype=float) for key in ("q_start_deg", "q_end_deg", "v_max_deg_s")}
