@@ -85,10 +85,6 @@ def _ramp(t: np.ndarray, ta: float):
     return integral, s, ds
 
 
-def available_trajectories() -> list[str]:
-    return sorted(p.stem for p in TRAJ_DIR.glob("*.toml"))
-
-
 def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
     """Load a move by shipped name (``thesis``) or TOML path, checked against ``robot``'s joints and limits.
 
