@@ -128,11 +128,20 @@ def format_summary(s: dict) -> str:
         f"max |e|            {s['max_abs_error_rad']:.4f} rad",
         f"max |e| per joint  {joints}",
         f"rms e per joint    " + "  ".join(f"{e:.4f}" for e in s["rms_error_rad"]),
-        f"peak |tau|         " + "  ".join(f"{t:.0f}" for t in s["peak_torque_nm"]) + " N m",
+        f"peak |tau|         " + "  ".join(f"{t:.4g}" for t in s["peak_torque_nm"]) + " N m",
         f"speed              {s['speed_m_s']:.3f} m/s (peak tool speed)",
         f"lag                {s['lag_samples']} samples",
-        f"duration           {s['duration_s']:.3f} s",
     ]
+    t = s["config"]["timing"]
+    extras = []
+    if t["control_delay_s"] > 0:
+        extras.append(f"torque {t['control_delay_s'] * 1e3:.2f} ms after its sample")
+    if t["id_every"] > 1:
+        extras.append(f"identifier every {t['id_every']} samples ({t['id_mode']})")
+    if t["model_every"] > 1:
+        extras.append(f"model terms every {t['model_every']} samples")
+    lines.append(f"timing             T = {t['period_s'] * 1e3:g} ms" + "".join(f"; {x}" for x in extras) + f" [{t['source']}]")
+    lines.append(f"duration           {s['duration_s']:.3f} s")
     if s["diverged_at_s"] is not None:
         lines.append(f"diverged at        {s['diverged_at_s']:.3f} s ({s['failure']})")
     if s["gain_median"] is not None:
