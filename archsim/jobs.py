@@ -141,12 +141,25 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
     key_arch = None
     if arch is not None:
         resolved = resolve_arch(arch)
+        check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
         loop = replace(loop, timing=resolved.timing)
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
     loop.validate()
     key = key_of(loop.to_dict(), key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
+
+
+def check_arch_joints(robot: str, arch_n: int | None, arch_path: str) -> None:
+    """The architecture's op counts are for n joints: the loop's robot must have as many."""
+    if arch_n is None:
+        return
+    from archsim.robot import load_robot
+
+    robot_n = load_robot(robot).n
+    if robot_n != arch_n:
+        raise ConfigError("--robot", robot, f"a robot with {arch_n} joints, as {arch_path} counts its operations for "
+                          f"(this one has {robot_n})")
 
 
 def check_lags(jobs: list[Job]) -> None:

@@ -46,6 +46,7 @@ def test_run_text_and_plot(tmp_path, capsys):
         (["run", "--delay-s", "-0.1"], "--delay-s"),
         (["run", "--controller", "lqr"], "--controller"),
         (["run", "--noise-rad", "-1"], "--noise-rad"),
+        (["run", "--arch", "array_thesis", "--robot", "puma560", "--trajectory", "puma560"], "--robot"),
     ],
 )
 def test_bad_arguments_exit_2_with_one_line_naming_the_argument(args, name):

@@ -69,8 +69,11 @@ def config_from_args(args) -> LoopConfig:
         from archsim.arch import timing_for
         from archsim.arch.config import resolve_path
 
+        from archsim.jobs import check_arch_joints
+
         arch_path(args.arch, resolve_path)
-        timing, _ = timing_for(args.arch)
+        timing, sched = timing_for(args.arch)
+        check_arch_joints(args.robot, sched.to_dict()["config"].get("n"), args.arch)
     else:
         timing = Timing(
             period_s=period,
