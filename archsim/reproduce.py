@@ -52,19 +52,23 @@ def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path
 
     # 1. Every closed loop of T1-T5, T9 and the gain sweep, on the engine.
     configs, archs, labels = [], [], []
+
+    def add(cfg: LoopConfig, label: dict, arch: ArchSpec | None = None) -> None:
+        configs.append(cfg)
+        archs.append(arch)
+        labels.append(label)
+
     for ident in identifiers:
         for label, cfg in claims.loop_runs(ident, base).items():
-            configs.append(cfg), archs.append(None), labels.append({"label": f"{ident}:{label}"})
+            add(cfg, {"label": f"{ident}:{label}"})
         for speed in ref["pipeline"]["high_speeds_m_s"]:
             for kind in ("array", "pipeline"):
                 cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
-                configs.append(cfg), archs.append(ArchSpec(ref[kind]["config"]))
-                labels.append({"label": f"{ident}:T9.{kind}.v{speed}"})
+                add(cfg, {"label": f"{ident}:T9.{kind}.v{speed}"}, ArchSpec(ref[kind]["config"]))
         if gain_sweep:
             for meta, cfg in gainsweep.sweep_configs(ident, base=base):
-                configs.append(cfg), archs.append(None)
-                labels.append({"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
-                               **{f"g_{k}": v for k, v in meta.items()}})
+                add(cfg, {"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
+                          **{f"g_{k}": v for k, v in meta.items()}})
     table = run_configs(configs, store, engine, arch=archs, labels=labels, label="reproduce")
     for line in table.attrs.get("store_report", []):  # files of the store skipped or removed, reruns
         sys.stderr.write(f"archsim: store: {line}\n")
