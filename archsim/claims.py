@@ -11,10 +11,21 @@ measured numbers.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from pathlib import Path
 
+import numpy as np
+
+from algorithms.actc import nominal_blocks
+from algorithms.control_graph import control_graph
+from algorithms.rls_graph import rls_graph
+from archsim import schema
+from archsim.arch import build_plan, load_config, run_plan
+from archsim.errors import ConfigError
 from archsim.loop import LoopConfig
-from archsim.metrics import lag_gain_bound
+from archsim.metrics import THRESHOLDS, lag_gain_bound
+from archsim.robot import build_model, load_robot
 from archsim.timing import Timing
+from workloads import ROOT
 
 IDENTIFIERS = ("thesis", "kalman")
 PIPELINE_LAGS = (3, 4, 5, 6, 7)
@@ -156,7 +167,7 @@ def _rank(s: dict) -> tuple[int, float]:
 def _why_not_tracking(s: dict) -> str:
     if s.get("diverged_at_s") is not None:
         return f"diverged at {s['diverged_at_s']:.2f} s ({s['failure']})"
-    return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the 0.05 rad 'tracks' threshold"
+    return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the {THRESHOLDS.tracks_rad:g} rad 'tracks' threshold"
 
 
 def parameter_error(result) -> float:
@@ -165,11 +176,6 @@ def parameter_error(result) -> float:
     A'_true is T D(q)^-1 of the true arm (the plant, payload included) at the
     true q of each sample; A'_id the identifier's newest estimate then.
     """
-    import numpy as np
-
-    from algorithms.actc import nominal_blocks
-    from archsim.robot import build_model, load_robot
-
     cfg = result.config
     model = build_model(load_robot(cfg.robot), payload_kg=cfg.payload_kg)
     data = model.createData()
@@ -188,13 +194,6 @@ def load_experiment(name_or_path: str = "thesis") -> dict:
     Also checked: both architectures exist and load, and each ``[low, high]``
     pair is ordered.
     """
-    from pathlib import Path
-
-    from archsim import schema
-    from archsim.arch.config import load_config
-    from archsim.errors import ConfigError
-    from workloads import ROOT
-
     path = Path(name_or_path)
     if not path.suffix:
         path = ROOT / "experiments" / f"{name_or_path}.toml"
@@ -219,9 +218,6 @@ def thesis_numbers() -> dict:
 
 def judge_t6(n: int = 6) -> tuple[str, bool, str]:
     """Table 5.1 and the control count against the task graphs (counts derived from n and p)."""
-    from algorithms.control_graph import control_graph
-    from algorithms.rls_graph import rls_graph
-
     ref = thesis_numbers()
     table = {k: v for k, v in ref["table_5_1"].items() if k not in ("source", "total")}
     graph = rls_graph(n)
@@ -250,12 +246,8 @@ def judge_t6(n: int = 6) -> tuple[str, bool, str]:
 
 def _array_meets(path: str, pes: int, unit_us: float, samples: int = 4) -> tuple[bool, float]:
     """Does the array with ``pes`` PEs meet its period at ``unit_us``?  (deadline_met, latency_s)"""
-    from dataclasses import replace as _replace
-
-    from archsim.arch import build_plan, load_config, run_plan
-
     cfg = load_config(path).with_unit(unit_us)
-    cfg = _replace(cfg, opts={**cfg.opts, "pes": pes})
+    cfg = replace(cfg, opts={**cfg.opts, "pes": pes})
     res = run_plan(build_plan(cfg), cfg, samples)
     return bool(res.deadline_met), float(res.to_dict()["latency_s"])
 
@@ -282,7 +274,6 @@ def judge_t7() -> tuple[str, bool, str]:
                 + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
     reasons = []
     if not unit_ok:
-        from algorithms.rls_graph import rls_graph
 
         ops = rls_graph(6).total
         reasons.append(f"the break-even unit {lo:.1f} us is outside {u_lo:g}-{u_hi:g} us +-{tol:.0%}: archsim's derived op counts "
