@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from algorithms.regressor import n_params, product_pairs, products
+from archsim.algorithms.regressor import n_params, product_pairs, products
 
 
 def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ architecture of Craig Sect. 10.5 runs the model part at a slower rate.
 
 from __future__ import annotations
 
-from algorithms.taskgraph import Ops, Step, TaskGraph
+from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
 #: Steps that need the identified model (Theta); the others need only the measurements.
 MODEL_STEPS = ("yc", "bias", "invert")

@@ -8,7 +8,7 @@ differencing positions (no tachometers).
 
 from __future__ import annotations
 
-from algorithms.taskgraph import Ops, Step, TaskGraph
+from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
 
 def pid_graph() -> TaskGraph:

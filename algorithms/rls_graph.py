@@ -9,7 +9,7 @@ full matrix-vector product P psi (p^2 multiplications), as Table 5.1 prints.
 
 from __future__ import annotations
 
-from algorithms.taskgraph import Ops, Step, TaskGraph
+from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
 
 def n_params(n: int) -> int:

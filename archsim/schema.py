@@ -4,9 +4,9 @@ Each file kind is a :data:`Table` of :class:`Key` s: type, whether required,
 default, range, choices, vector length, nested tables.  :func:`validate`
 checks a parsed TOML document against it (unknown keys, missing keys, wrong
 types, non-finite numbers, out-of-range values) and returns it with the
-defaults filled in; the loaders (:func:`archsim.robot.load_robot`,
-:func:`archsim.trajectory.load_move`, :func:`archsim.arch.config.load_config`,
-:func:`archsim.claims.load_experiment`) then add only the checks that relate
+defaults filled in; the loaders (:func:`archsim.dynamics.robot.load_robot`,
+:func:`archsim.dynamics.trajectory.load_move`, :func:`archsim.arch.config.load_config`,
+:func:`archsim.experiments.claims.load_experiment`) then add only the checks that relate
 keys to each other (q_min < q_max, a joint target within the robot's limits).
 Every failure is one :class:`~archsim.errors.ConfigError`:
 ``FILE: key = value: expected ...``.  Every rule and its reason: docs/validation.md.
@@ -20,7 +20,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from algorithms.rls_graph import rls_graph
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.errors import ConfigError, check_keys
 
 KINDS = ("robot", "trajectory", "architecture", "experiment")

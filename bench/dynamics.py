@@ -1,4 +1,4 @@
-"""Cost of the plant: numba kernels (archsim.fastdyn) against the Pinocchio reference path.
+"""Cost of the plant: numba kernels (archsim.dynamics.fastdyn) against the Pinocchio reference path.
 
 Prints median wall times; asserts nothing (STYLE.md: benchmarks report figures).
 
@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from archsim import fastdyn
-from archsim.robot import build_model, load_robot
+from archsim.dynamics import fastdyn
+from archsim.dynamics.robot import build_model, load_robot
 
 SAMPLE_S = 0.016
 RUN_S = 2.7  # a closed-loop run of the thesis trajectory

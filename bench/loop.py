@@ -16,7 +16,7 @@ import sys
 import time
 from dataclasses import replace
 
-from archsim.loop import LoopConfig, _loop_numba, _setup, simulate
+from archsim.loop.run import LoopConfig, _loop_numba, _setup, simulate
 
 CASES = {
     "actc, kalman (default)": LoopConfig(),

@@ -14,8 +14,8 @@ import os
 import tempfile
 import time
 
-from archsim.distributed import Engine
-from archsim.reproduce import run_thesis
+from archsim.experiments.distributed import Engine
+from archsim.experiments.reproduce import run_thesis
 
 
 def timed(engine: Engine) -> tuple[float, dict]:

@@ -16,10 +16,10 @@ import sys
 import tempfile
 import time
 
-from archsim.distributed import Engine, run_jobs
-from archsim.jobs import make_job, run_batch
-from archsim.loop import LoopConfig
-from archsim.sweep import parse_grid, sweep_jobs
+from archsim.experiments.distributed import Engine, run_jobs
+from archsim.experiments.jobs import make_job, run_batch
+from archsim.loop.run import LoopConfig
+from archsim.experiments.sweep import parse_grid, sweep_jobs
 
 GRID = {"lag": "0,1", "speed": "1.25,2.5,3.5,4.25", "noise": "0.001", "seed": "0:15"}
 

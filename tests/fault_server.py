@@ -38,7 +38,7 @@ def _die():
 
 def _inject(kill: dict) -> None:
     """Patch the store's file operations in this (child) process to SIGKILL it at the requested point."""
-    import archsim.store as store
+    import archsim.experiments.store as store
 
     where, nth = kill["in"], int(kill["part"])
     count = {"n": 0}

@@ -32,7 +32,7 @@ from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
 from archsim.arch.des import Engine, Plan
-from archsim.arch.schedule import ScheduleResult
+from archsim.arch.result import ScheduleResult
 
 EPS = 1e-12  # s; times are sums of a few hundred durations of >= 1e-9 s
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from algorithms.pid_graph import pid_graph
+from archsim.algorithms.pid_graph import pid_graph
 from archsim.arch import schedule, timing_for
 
 

@@ -58,7 +58,7 @@ def test_bad_arguments_exit_2_with_one_line_naming_the_argument(args, name):
 
 
 def test_export_urdf_loads_into_the_same_dynamics(tmp_path):
-    from archsim.robot import build_model, load_robot
+    from archsim.dynamics.robot import build_model, load_robot
 
     out = tmp_path / "puma600.urdf"
     assert main(["export-urdf", "--robot", "puma600", str(out)]) == 0

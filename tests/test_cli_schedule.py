@@ -11,7 +11,7 @@ import pytest
 from archsim.arch import timing_for
 from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
-from archsim.timing import Timing
+from archsim.loop.timing import Timing
 
 SHIPPED = sorted(p.stem for p in ARCH_DIR.glob("*.toml"))
 KEYS = {"period_s", "latency_s", "lag_samples", "control_delay_s", "deadline_met", "processors", "utilization"}

@@ -5,8 +5,8 @@ import json
 import pandas as pd
 
 from archsim.cli import main
-from archsim.compare import COLUMNS
-from archsim.metrics import VERDICTS
+from archsim.experiments.compare import COLUMNS
+from archsim.loop.metrics import VERDICTS
 
 
 def test_compare_array_and_pipeline(tmp_path, capsys):

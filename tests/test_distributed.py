@@ -5,11 +5,11 @@ import logging
 import pandas as pd
 import pytest
 
-from archsim.distributed import Engine, Progress, run_configs, run_jobs
-from archsim.loop import LoopConfig
-from archsim.store import VOLATILE_COLUMNS, ResultStore
-from archsim.sweep import parse_grid, sweep_jobs
-from archsim.timing import Timing
+from archsim.experiments.distributed import Engine, Progress, run_configs, run_jobs
+from archsim.loop.run import LoopConfig
+from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.experiments.sweep import parse_grid, sweep_jobs
+from archsim.loop.timing import Timing
 
 GRID = {"lag": "0,2", "speed": "1.25,3.5", "noise": "0.001", "seed": "0,1"}  # 8 runs, some diverge
 

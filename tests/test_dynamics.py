@@ -1,10 +1,10 @@
 """The plant's dynamics, checked three ways (DESIGN.md, "The plant").
 
-1. Pinocchio's model of the DH table (``archsim.robot.build_model``) against an
+1. Pinocchio's model of the DH table (``archsim.dynamics.robot.build_model``) against an
    independent Newton-Euler written here from the DH table with 4x4
    homogeneous transforms (Luh-Walker-Paul recursion in base coordinates;
-   no code shared with ``archsim.fastdyn``), and against its own URDF export.
-2. The numba kernels (``archsim.fastdyn``) against Pinocchio: rnea, bias,
+   no code shared with ``archsim.dynamics.fastdyn``), and against its own URDF export.
+2. The numba kernels (``archsim.dynamics.fastdyn``) against Pinocchio: rnea, bias,
    crba, aba, and the RK4 integrator against the same RK4 on ``pin.aba``.
 3. Physics: the static gravity torque at q = 0 from a hand computation, and
    energy conservation in free fall.
@@ -21,9 +21,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from archsim import fastdyn
-from archsim.robot import RobotSpec, build_model, load_robot
-from archsim.urdf import write_urdf
+from archsim.dynamics import fastdyn
+from archsim.dynamics.robot import RobotSpec, build_model, load_robot
+from archsim.dynamics.urdf import write_urdf
 
 TOL = 1e-9
 

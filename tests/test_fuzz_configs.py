@@ -32,10 +32,10 @@ from hypothesis import strategies as st
 
 from archsim import schema
 from archsim.cli import main
-from archsim.loop import LoopConfig, simulate
-from archsim.metrics import VERDICTS
-from archsim.timing import Timing
-from workloads import ROOT as WORKLOADS
+from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.metrics import VERDICTS
+from archsim.loop.timing import Timing
+from archsim.workloads import ROOT as WORKLOADS
 
 COUNTS: Counter = Counter()
 _DIR = Path(tempfile.mkdtemp(prefix="archsim-fuzz-configs-"))
@@ -260,7 +260,7 @@ def mutated_files(draw):
             i = draw(st.integers(0, len(data["link"]) - 1))
             data["link"][i]["q_min_deg"] = data["link"][i]["q_max_deg"] + draw(st.floats(0.0, 360.0))
             return kind, source, toml_text(data), f"link[{i}].q_min_deg", None
-        from archsim.robot import load_robot
+        from archsim.dynamics.robot import load_robot
 
         arm = load_robot(ROBOT_FOR[source])
         key = draw(st.sampled_from(["q_start_deg", "q_end_deg"]))

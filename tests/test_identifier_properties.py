@@ -15,8 +15,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from algorithms.kalman import KalmanIdentifier, KalmanSettings, kf_step
-from algorithms.rls import ThesisRLS, rls_step
+from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings, kf_step
+from archsim.algorithms.rls import ThesisRLS, rls_step
 
 SEEDS = st.integers(0, 2**32 - 1)
 DECADES = st.floats(-6.0, 6.0)

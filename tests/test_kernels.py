@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from algorithms.actc import control_law_ref, gauss_solve, model_terms, servo_term
-from algorithms.kalman import kf_step, kf_step_ref
-from algorithms.regressor import n_params, products, products_ref, regressor, regressor_ref
+from archsim.algorithms.actc import control_law_ref, gauss_solve, model_terms, servo_term
+from archsim.algorithms.kalman import kf_step, kf_step_ref
+from archsim.algorithms.regressor import n_params, products, products_ref, regressor, regressor_ref
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from archsim.errors import ConfigError
-from archsim.loop import LoopConfig, simulate
-from archsim.timing import Timing
+from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.timing import Timing
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from algorithms.kalman import KalmanIdentifier, KalmanSettings
+from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
 from archsim.errors import ConfigError
-from archsim.loop import LoopConfig, simulate
-from archsim.loop_kernel import kalman_theta
-from archsim.robot import ROBOT_DIR
-from archsim.timing import Timing
+from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.kernel import kalman_theta
+from archsim.dynamics.robot import ROBOT_DIR
+from archsim.loop.timing import Timing
 
 P3 = {"robot": "puma560", "trajectory": "puma560"}
 

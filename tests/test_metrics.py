@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from archsim.metrics import THRESHOLDS, lag_gain_bound, verdict
+from archsim.loop.metrics import THRESHOLDS, lag_gain_bound, verdict
 
 
 def test_verdict_thresholds():

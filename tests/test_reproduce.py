@@ -5,7 +5,7 @@ import json
 import pytest
 
 from archsim.cli import main
-from archsim.metrics import lag_gain_bound
+from archsim.loop.metrics import lag_gain_bound
 
 
 @pytest.fixture(scope="module")

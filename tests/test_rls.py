@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from algorithms.rls import ThesisRLS, rls_step, rls_step_ref
+from archsim.algorithms.rls import ThesisRLS, rls_step, rls_step_ref
 
 
 def _random_problem(rng, p=7, n=3):
@@ -145,7 +145,7 @@ def test_op_count_of_one_step_equals_table_5_1():
     under multiplications; its printed multiplication total 2882 is not the sum of
     its own rows (2822): our total is checked against the rows.
     """
-    from algorithms.regressor import n_params
+    from archsim.algorithms.regressor import n_params
 
     rng = np.random.default_rng(2)
     n = 6

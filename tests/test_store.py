@@ -5,10 +5,10 @@ from dataclasses import replace
 import pandas as pd
 import pytest
 
-from archsim.jobs import ArchSpec, make_job
-from archsim.loop import LoopConfig
-from archsim.store import COLUMNS, ResultStore, canonical_json, key_of
-from archsim.timing import Timing
+from archsim.experiments.jobs import ArchSpec, make_job
+from archsim.loop.run import LoopConfig
+from archsim.experiments.store import COLUMNS, ResultStore, canonical_json, key_of
+from archsim.loop.timing import Timing
 
 
 def _row(key, err=0.01, wall=0.1, **extra):
@@ -110,19 +110,21 @@ def test_make_job_rejects_bad_configs_before_running():
         make_job(LoopConfig(), ArchSpec("pipeline_thesis", processors=3))
 
 
-def test_engine_fingerprint_follows_the_numerics_not_the_edge(tmp_path, monkeypatch):
-    from archsim import codehash
+def test_code_fingerprint_follows_the_numerics_not_the_edge(tmp_path, monkeypatch):
+    from archsim.experiments import codehash
 
-    for rel in ("archsim/loop.py", "archsim/cli.py", "archsim/commands/sweep.py", "algorithms/rls.py",
+    for rel in ("archsim/loop/run.py", "archsim/cli.py", "archsim/commands/sweep.py", "archsim/report/plots.py",
+                "archsim/experiments/jobs.py", "archsim/experiments/store.py", "algorithms/rls.py",
                 "workloads/robots/puma600.toml", "workloads/architectures/array.toml"):
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text("x = 1\n")
-    monkeypatch.setattr(codehash, "_ROOT", tmp_path)
-    names = [p.relative_to(tmp_path).as_posix() for p in codehash.engine_files()]
-    assert names == ["algorithms/rls.py", "archsim/loop.py", "workloads/robots/puma600.toml"]
+    monkeypatch.setattr(codehash, "ROOTS", {name: tmp_path / name for name in ("archsim", "algorithms", "workloads")})
+    names = [rel for rel, _ in codehash.code_files()]
+    assert names == ["algorithms/rls.py", "archsim/experiments/jobs.py", "archsim/loop/run.py",
+                     "workloads/robots/puma600.toml"]
     before = codehash.code_sha256.__wrapped__()
     (tmp_path / "archsim/cli.py").write_text("x = 2\n")
     assert codehash.code_sha256.__wrapped__() == before
-    (tmp_path / "archsim/loop.py").write_text("x = 2\n")
+    (tmp_path / "archsim/loop/run.py").write_text("x = 2\n")
     assert codehash.code_sha256.__wrapped__() != before
     assert key_of({"x": 1}, code="a") != key_of({"x": 1}, code="b")

@@ -12,8 +12,8 @@ import pytest
 
 from archsim.cli import main
 from archsim.errors import ConfigError
-from archsim.store import VOLATILE_COLUMNS, ResultStore
-from archsim.sweep import DIMENSIONS, parse_grid, parse_values, points, sweep_jobs
+from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.experiments.sweep import DIMENSIONS, parse_grid, parse_values, points, sweep_jobs
 
 
 def test_ranges_include_both_ends_and_are_exact_decimals():

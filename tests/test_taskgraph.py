@@ -6,8 +6,8 @@ import json
 
 import pytest
 
-from algorithms.control_graph import control_graph, inversion_ops
-from algorithms.rls_graph import n_params, rls_graph
+from archsim.algorithms.control_graph import control_graph, inversion_ops
+from archsim.algorithms.rls_graph import n_params, rls_graph
 from archsim.cli import main
 
 # Waknis 1988, Table 5.1 (n = 6, p = 34): (multiplications, additions) as printed.

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from archsim.errors import ConfigError
-from archsim.robot import load_robot
-from archsim.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
+from archsim.dynamics.robot import load_robot
+from archsim.dynamics.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
 
 
 @pytest.fixture(scope="module")

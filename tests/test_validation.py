@@ -12,17 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from algorithms.kalman import kf_step
-from algorithms.rls import rls_step
-from archsim import loop_kernel, schema
+from archsim.algorithms.kalman import kf_step
+from archsim.algorithms.rls import rls_step
+from archsim import schema
+from archsim.loop import kernel as loop_kernel
 from archsim.cli import main
-from archsim.distributed import Engine, run_configs
+from archsim.experiments.distributed import Engine, run_configs
 from archsim.errors import ConfigError
-from archsim.loop import MAX_SAMPLES, LoopConfig, simulate
-from archsim.robot import ROBOT_DIR, load_robot
-from archsim.timing import Timing
-from archsim.trajectory import TRAJ_DIR, load_move, move_at_speed
-from workloads import ROOT as WORKLOADS
+from archsim.loop.run import MAX_SAMPLES, LoopConfig, simulate
+from archsim.dynamics.robot import ROBOT_DIR, load_robot
+from archsim.loop.timing import Timing
+from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed
+from archsim.workloads import ROOT as WORKLOADS
 
 SHIPPED = sorted(str(p) for p in WORKLOADS.rglob("*.toml"))
 P3 = {"robot": "puma560", "trajectory": "puma560"}

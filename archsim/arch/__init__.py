@@ -1,8 +1,8 @@
 """Architecture models: SimPy schedules of the identifier and controller, and the Timing they produce.
 
->>> timing, result = timing_for("workloads/architectures/array_thesis.toml")   # doctest: +SKIP
+>>> timing, result = timing_for("archsim.workloads/architectures/array_thesis.toml")   # doctest: +SKIP
 
-``load_config`` reads a TOML file of ``workloads/architectures/``;
+``load_config`` reads a TOML file of ``archsim.workloads/architectures/``;
 ``build_plan`` compiles it into resources and per-sample tasks;
 ``schedule`` runs the DES and returns a :class:`ScheduleResult`.
 """
@@ -13,10 +13,10 @@ import time
 
 from archsim.arch.config import ArchConfig, load_config
 from archsim.arch.des import Engine, Plan
-from archsim.arch.schedule import ScheduleResult
+from archsim.arch.result import ScheduleResult
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
-from archsim.timing import Timing
+from archsim.loop.timing import Timing
 
 __all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "load_config", "schedule", "timing_for"]
 
@@ -66,7 +66,7 @@ def timing_for(config_path: str, samples: int = 100, unit_us: float | None = Non
     Parameters
     ----------
     config_path : str
-        A TOML file (or the stem of one in ``workloads/architectures/``).
+        A TOML file (or the stem of one in ``archsim.workloads/architectures/``).
     samples : int
         Samples to schedule (K).
     unit_us : float, optional

@@ -26,8 +26,8 @@ its step 2 for all of P(k-1) (its full rows, both triangles).
 
 from __future__ import annotations
 
-from algorithms.control_graph import n_params_ctl
-from algorithms.rls_graph import rls_graph
+from archsim.algorithms.control_graph import n_params_ctl
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.interconnect import Link

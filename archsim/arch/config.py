@@ -1,4 +1,4 @@
-"""Architecture configs: one flat TOML file per architecture in ``workloads/architectures/``.
+"""Architecture configs: one flat TOML file per architecture in ``archsim.workloads/architectures/``.
 
 Every key is checked against :func:`archsim.schema.architecture_table`: unknown
 keys, wrong types and out-of-range values raise
@@ -13,12 +13,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from algorithms.rls_graph import rls_graph
+from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes
 from archsim.errors import ConfigError
-from workloads import ROOT as WORKLOADS
+from archsim.workloads import ROOT as WORKLOADS
 
 ARCH_DIR = WORKLOADS / "architectures"
 ARCHS = ("uniprocessor", "array", "pipeline", "dual-rate", "hierarchy")
@@ -71,7 +71,7 @@ class ArchConfig:
 
 
 def resolve_path(name_or_path: str) -> Path:
-    """A config by path, or by shipped name (``array_thesis`` -> workloads/architectures/array_thesis.toml)."""
+    """A config by path, or by shipped name (``array_thesis`` -> archsim.workloads/architectures/array_thesis.toml)."""
     path = Path(name_or_path)
     if path.exists():
         return path
@@ -134,7 +134,7 @@ def load_config(name_or_path: str) -> ArchConfig:
         n = data["joints"]
     else:
         robot = data.get("robot", "puma600")
-        from archsim.robot import load_robot  # only when a robot is named
+        from archsim.dynamics.robot import load_robot  # only when a robot is named
 
         try:
             n = load_robot(robot).n

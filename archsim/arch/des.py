@@ -187,7 +187,7 @@ class _Job:
 
 @dataclass
 class RawSchedule:
-    """What the engine records; :class:`archsim.arch.schedule.ScheduleResult` interprets it."""
+    """What the engine records; :class:`archsim.arch.result.ScheduleResult` interprets it."""
 
     trace: list[dict]
     jobs: list[_Job]

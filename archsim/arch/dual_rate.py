@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
+from archsim.algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
 from archsim.arch.array import array_identifier
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Engine, Plan, Stage, Task

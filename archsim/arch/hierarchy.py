@@ -4,7 +4,7 @@
 (28 ms: VAL interpretation, inverse kinematics, trajectory via points; its
 cost is the config's ``master_work_us``, Craig gives no figure) and sends
 them over ``hierarchy.bus``; each ``hierarchy.joint<i>`` (a 6503) runs the
-PID cycle of :func:`algorithms.pid_graph.pid_graph` every ``period_s``
+PID cycle of :func:`archsim.algorithms.pid_graph.pid_graph` every ``period_s``
 (0.875 ms), with the newest set-point it has.  The Timing's ``period_s`` is
 the joint servo period and ``model_every`` the set-point refresh ratio
 (28 / 0.875 = 32).
@@ -12,7 +12,7 @@ the joint servo period and ``model_every`` the set-point refresh ratio
 
 from __future__ import annotations
 
-from algorithms.pid_graph import pid_graph
+from archsim.algorithms.pid_graph import pid_graph
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
 

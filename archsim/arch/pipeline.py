@@ -25,9 +25,9 @@ module 2 (:data:`archsim.arch.config.THESIS_MODULES`).
 
 from __future__ import annotations
 
-from algorithms.control_graph import n_params_ctl
-from algorithms.rls_graph import rls_graph
-from algorithms.taskgraph import Step
+from archsim.algorithms.control_graph import n_params_ctl
+from archsim.algorithms.rls_graph import rls_graph
+from archsim.algorithms.taskgraph import Step
 from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.partition import block_split

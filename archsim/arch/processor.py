@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from algorithms.taskgraph import Ops
+from archsim.algorithms.taskgraph import Ops
 from archsim.errors import ConfigError
 
 

@@ -7,8 +7,8 @@ steps in the order of the graph (the order the thesis lists them).
 
 from __future__ import annotations
 
-from algorithms.control_graph import MODEL_STEPS, control_graph, n_params_ctl
-from algorithms.rls_graph import rls_graph
+from archsim.algorithms.control_graph import MODEL_STEPS, control_graph, n_params_ctl
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.arch.des import Task
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes

@@ -14,7 +14,7 @@ HELP = ("Validate robot, trajectory, architecture and experiment files (kind fro
 
 
 def add_arguments(p):
-    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (workloads/*/*.toml and your own)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (archsim.workloads/*/*.toml and your own)")
     p.add_argument("--kind", default=None, choices=schema.KINDS, help="the files' kind (default: detected per file)")
     p.add_argument("--robot", default=None,
                    help="robot a trajectory is checked against (default: every shipped robot with its number of joints)")
@@ -25,14 +25,14 @@ def check_file(path: str, kind: str | None = None, robot: str | None = None) -> 
     data = schema.read_toml(path)
     kind = kind or schema.detect_kind(path, data)
     if kind == "robot":
-        from archsim.robot import build_model, load_robot
+        from archsim.dynamics.robot import build_model, load_robot
 
         spec = load_robot(path)
         build_model(spec)
         return kind, f"{spec.n} joints"
     if kind == "trajectory":
-        from archsim.robot import available_robots, load_robot
-        from archsim.trajectory import load_move
+        from archsim.dynamics.robot import available_robots, load_robot
+        from archsim.dynamics.trajectory import load_move
 
         if robot is not None:
             robots = [load_robot(robot)]
@@ -52,7 +52,7 @@ def check_file(path: str, kind: str | None = None, robot: str | None = None) -> 
         build_plan(cfg)
         return kind, cfg.arch
     if kind == "experiment":
-        from archsim.claims import load_experiment
+        from archsim.experiments.claims import load_experiment
 
         load_experiment(path)
         return kind, ""

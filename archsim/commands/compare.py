@@ -8,9 +8,9 @@ from dataclasses import replace
 from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
 from archsim.commands.run import number
 from archsim.errors import ConfigError
-from archsim.loop import CONTROLLERS, LoopConfig
-from archsim.identifiers import IDENTIFIERS
-from archsim.sweep import DIMENSIONS, parse_values
+from archsim.loop.run import CONTROLLERS, LoopConfig
+from archsim.loop.identifiers import IDENTIFIERS
+from archsim.experiments.sweep import DIMENSIONS, parse_values
 
 NAME = "compare"
 HELP = "Schedule each architecture config, run its closed loop at each speed, and tabulate timing against tracking."
@@ -19,7 +19,7 @@ FORMATS = ("table", "csv", "md", "json")
 
 def add_arguments(p):
     p.add_argument("configs", nargs="+", metavar="CONFIG.toml",
-                   help="architecture configs (files, or names in workloads/architectures/)")
+                   help="architecture configs (files, or names in archsim.workloads/architectures/)")
     p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
@@ -34,8 +34,8 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
-    from archsim.tables import render, text_table, use_colour, write_tables
+    from archsim.experiments.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
+    from archsim.report.tables import render, text_table, use_colour, write_tables
 
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
@@ -60,7 +60,7 @@ def run(args) -> int:
     else:
         sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
     if args.out:
-        from archsim.sweep_plots import plot_all
+        from archsim.report.sweep_plots import plot_all
 
         files = write_tables(df, args.out, "compare", SHOWN)
         plots = plot_all(df, args.out, series="config")

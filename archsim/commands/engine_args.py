@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 
 from archsim.commands.run import number
-from archsim.distributed import Engine
+from archsim.experiments.distributed import Engine
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
 

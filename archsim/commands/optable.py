@@ -6,17 +6,17 @@ import csv
 import io
 import json
 
-from algorithms.control_graph import control_graph
-from algorithms.rls_graph import n_params, rls_graph
+from archsim.algorithms.control_graph import control_graph
+from archsim.algorithms.rls_graph import n_params, rls_graph
 from archsim.errors import ConfigError
 
 NAME = "optable"
 HELP = "Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints."
 
 def thesis_notes() -> list[str]:
-    """Where our derived counts (n = 6) differ from the numbers the thesis prints (workloads/experiments/thesis.toml)."""
-    from algorithms.control_graph import control_graph
-    from archsim.claims import thesis_numbers
+    """Where our derived counts (n = 6) differ from the numbers the thesis prints (archsim.workloads/experiments/thesis.toml)."""
+    from archsim.algorithms.control_graph import control_graph
+    from archsim.experiments.claims import thesis_numbers
 
     ref = thesis_numbers()
     rows = {k: v for k, v in ref["table_5_1"].items() if k not in ("source", "total")}
@@ -47,7 +47,7 @@ def _n(args) -> int:
         if args.joints < 1:
             raise ConfigError("--joints", args.joints, "an integer >= 1")
         return args.joints
-    from archsim.robot import load_robot
+    from archsim.dynamics.robot import load_robot
 
     return load_robot(args.robot or "puma600").n
 

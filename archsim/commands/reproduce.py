@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from archsim.distributed import Engine
+from archsim.experiments.distributed import Engine
 from archsim.errors import ConfigError
 
 NAME = "reproduce"
@@ -34,7 +34,7 @@ def run(args) -> int:
         except ValueError:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
     engine = Engine(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
-    from archsim.reproduce import run_thesis
+    from archsim.experiments.reproduce import run_thesis
 
     doc = run_thesis(args.out, engine=engine, store=args.store, gain_sweep=not args.no_gain_sweep)
     if args.json:

@@ -7,10 +7,10 @@ import math
 import sys
 
 from archsim.errors import ConfigError
-from archsim.loop import CONTROLLERS, LoopConfig, simulate
-from archsim.identifiers import IDENTIFIERS
-from archsim.plant import BACKENDS
-from archsim.timing import ID_MODES, Timing
+from archsim.loop.run import CONTROLLERS, LoopConfig, simulate
+from archsim.loop.identifiers import IDENTIFIERS
+from archsim.dynamics.plant import BACKENDS
+from archsim.loop.timing import ID_MODES, Timing
 
 NAME = "run"
 HELP = "Run one closed loop (robot, trajectory, controller, timing) and print its metrics and verdict."
@@ -69,7 +69,7 @@ def config_from_args(args) -> LoopConfig:
         from archsim.arch import timing_for
         from archsim.arch.config import resolve_path
 
-        from archsim.jobs import check_arch_joints
+        from archsim.experiments.jobs import check_arch_joints
 
         arch_path(args.arch, resolve_path)
         timing, sched = timing_for(args.arch)
@@ -113,7 +113,7 @@ def run(args) -> int:
     result = simulate(cfg)
     summary = result.summary()
     if args.plot:
-        from archsim.plots import plot_tracking_error
+        from archsim.report.plots import plot_tracking_error
 
         plot_tracking_error(result, args.plot)
     if args.json:

@@ -10,7 +10,7 @@ from archsim.arch import schedule
 from archsim.errors import ConfigError
 
 NAME = "schedule"
-HELP = "Schedule K samples of an architecture (workloads/architectures/*.toml) and report its Timing."
+HELP = "Schedule K samples of an architecture (archsim.workloads/architectures/*.toml) and report its Timing."
 
 
 def add_arguments(p):
@@ -30,7 +30,7 @@ def run(args) -> int:
         raise ConfigError("--gantt", args.gantt, "a path in an existing directory")
     res = schedule(args.config, args.samples, args.unit_us)
     if args.gantt:
-        from archsim.gantt import plot_gantt
+        from archsim.report.gantt import plot_gantt
 
         plot_gantt(res, args.gantt)
     d = res.to_dict()

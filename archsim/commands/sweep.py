@@ -9,9 +9,9 @@ from pathlib import Path
 from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
 from archsim.commands.run import arch_path, number
 from archsim.errors import ConfigError
-from archsim.loop import LoopConfig
-from archsim.sweep import DIMENSIONS, parse_grid, sweep_jobs, varied
-from archsim.timing import Timing
+from archsim.loop.run import LoopConfig
+from archsim.experiments.sweep import DIMENSIONS, parse_grid, sweep_jobs, varied
+from archsim.loop.timing import Timing
 
 NAME = "sweep"
 HELP = "Run a grid of closed loops (e.g. --lag 0:8 --speed 0.5:4.5:0.5) on Dask into the result store; table and plots."
@@ -39,9 +39,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.distributed import run_jobs
-    from archsim.store import ResultStore
-    from archsim.tables import render, use_colour, write_tables
+    from archsim.experiments.distributed import run_jobs
+    from archsim.experiments.store import ResultStore
+    from archsim.report.tables import render, use_colour, write_tables
 
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
@@ -79,6 +79,6 @@ def run(args) -> int:
 
 
 def plot(df, out: Path, series: str) -> list[str]:
-    from archsim.sweep_plots import plot_all
+    from archsim.report.sweep_plots import plot_all
 
     return plot_all(df, str(out), series=series)

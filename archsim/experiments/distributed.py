@@ -32,11 +32,11 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from archsim.codehash import code_sha256
+from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
-from archsim.jobs import ArchSpec, Job, check_lags, make_job, run_batch
-from archsim.loop import LoopConfig
-from archsim.store import ResultStore
+from archsim.experiments.jobs import ArchSpec, Job, check_lags, make_job, run_batch
+from archsim.loop.run import LoopConfig
+from archsim.experiments.store import ResultStore
 
 #: Largest batch (one Parquet part); ~50 ms per simulation makes it a part every second or so.
 MAX_BATCH = 16
@@ -134,7 +134,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
     Parameters
     ----------
     jobs : sequence of Job
-        From :func:`archsim.jobs.make_job` (or :func:`jobs_for`).
+        From :func:`archsim.experiments.jobs.make_job` (or :func:`jobs_for`).
     store : ResultStore or path
         Where finished rows go (one part per batch) and are looked up by key.
     engine : Engine
@@ -146,7 +146,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
     -------
     pandas.DataFrame
         One row per job (a job listed twice appears twice), the job's labels
-        first, then the stored columns (archsim.store.COLUMNS).  ``attrs``
+        first, then the stored columns (archsim.experiments.store.COLUMNS).  ``attrs``
         holds ``computed`` and ``reused`` (distinct simulations run now / found
         in the store), ``recomputed`` (of the computed, those the store listed
         but could not give back) and ``store_report`` (one line per file of

@@ -1,7 +1,7 @@
 """A job: one closed-loop simulation to run, fully resolved, with its key and its result row.
 
 Sweeps, ``archsim compare`` and the thesis reproduction all reduce to a list of
-:class:`Job`; :func:`archsim.distributed.run_jobs` runs the missing ones and
+:class:`Job`; :func:`archsim.experiments.distributed.run_jobs` runs the missing ones and
 returns the table.  A job is a pure function of its :class:`LoopConfig`
 (seed included), so where and in which batch it runs does not change its row.
 
@@ -19,11 +19,11 @@ import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
-from archsim.codehash import code_sha256
+from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
-from archsim.loop import LoopConfig, context, simulate
+from archsim.loop.run import LoopConfig, context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
-from archsim.store import canonical_json, key_of
+from archsim.experiments.store import canonical_json, key_of
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class ArchSpec:
     Attributes
     ----------
     path : str
-        A TOML file, or the stem of one in ``workloads/architectures/``.
+        A TOML file, or the stem of one in ``archsim.workloads/architectures/``.
     processors : int, optional
         The architecture's parallel width: the array's PEs (``pes``) or the
         dual-rate identifier's processors (``id_pes``).  None keeps the file's.
@@ -70,7 +70,7 @@ WIDTH_KEY = {"array": "pes", "dual-rate": "id_pes"}
 
 @dataclass(frozen=True)
 class ResolvedArch:
-    timing: object            # archsim.timing.Timing
+    timing: object            # archsim.loop.timing.Timing
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
 
@@ -134,7 +134,7 @@ def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samp
 def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None = None) -> Job:
     """Resolve a config (and its architecture's Timing, if any) into a :class:`Job`; validates it.
 
-    Raises :class:`ConfigError` for anything :func:`archsim.loop.simulate`
+    Raises :class:`ConfigError` for anything :func:`archsim.loop.run.simulate`
     would reject, so a bad sweep fails before anything is written.
     """
     arch_columns: dict = {}
@@ -154,7 +154,7 @@ def check_arch_joints(robot: str, arch_n: int | None, arch_path: str) -> None:
     """The architecture's op counts are for n joints: the loop's robot must have as many."""
     if arch_n is None:
         return
-    from archsim.robot import load_robot
+    from archsim.dynamics.robot import load_robot
 
     robot_n = load_robot(robot).n
     if robot_n != arch_n:

@@ -3,7 +3,7 @@
 A lagged identifier applies each innovation to a state N samples old; a scalar
 parameter error then obeys ``d(k) = d(k-1) - g d(k-N)``, stable only while the
 per-sample gain g stays below ``2 sin(pi / (2 (2N - 1)))``
-(:func:`archsim.metrics.lag_gain_bound`).  The sweep varies the identifier's
+(:func:`archsim.loop.metrics.lag_gain_bound`).  The sweep varies the identifier's
 gain (P(0) = alpha I for the thesis's RLS; the measurement-noise ratio, R times a
 factor, for the default Kalman filter) against N and speed, measures g along
 each unlagged run, and compares the lag each setting tolerates in closed loop
@@ -21,9 +21,9 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from archsim.loop import LoopConfig
-from archsim.metrics import lag_gain_bound
-from archsim.timing import Timing
+from archsim.loop.run import LoopConfig
+from archsim.loop.metrics import lag_gain_bound
+from archsim.loop.timing import Timing
 
 THESIS_ALPHAS = (1e-8, 2e-8, 4e-8, 8e-8, 1.6e-7, 3.2e-7)
 KALMAN_R_FACTORS = (1.0, 1e2, 1e4, 1e6, 1e8)

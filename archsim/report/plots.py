@@ -57,7 +57,7 @@ def plot_gain_sweep(sweep, path: str) -> None:
 
     ``sweep``: one row per run with identifier, param, value, speed_m_s, lag, verdict, gain_max.
     """
-    from archsim.metrics import lag_gain_bound
+    from archsim.loop.metrics import lag_gain_bound
 
     plt = _pyplot()
     panels = sorted({(r.identifier, r.speed_m_s) for r in sweep.itertuples()})

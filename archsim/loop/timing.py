@@ -1,7 +1,7 @@
 """Timing: the one seam between the architecture models and the closed loop.
 
 The DES (``archsim.arch``) produces a :class:`Timing`; the loop
-(``archsim.loop``) consumes it and knows nothing of processors.  A Timing can
+(``archsim.loop.run``) consumes it and knows nothing of processors.  A Timing can
 also be given by hand (``archsim run --lag N``), as the thesis did.
 
 Lag semantics (thesis Sect. 5.3.2): with lag ``N`` the controller at sample k

@@ -1,4 +1,4 @@
-"""Robots as data: a DH table with mass properties (``workloads/robots/*.toml``) and its Pinocchio model.
+"""Robots as data: a DH table with mass properties (``archsim.workloads/robots/*.toml``) and its Pinocchio model.
 
 The spec is constant; each run builds (or shares) a ``pin.Model`` and creates
 its own ``pin.Data``.  Convention (DESIGN.md, "The plant"): standard (Paul) DH,
@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from archsim import schema
 from archsim.errors import ConfigError
-from workloads import ROOT as WORKLOADS
+from archsim.workloads import ROOT as WORKLOADS
 
 ROBOT_DIR = WORKLOADS / "robots"
 

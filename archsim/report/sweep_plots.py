@@ -1,6 +1,6 @@
 """Plots of a sweep or compare table (at the edge: the engine never imports this).
 
-Every plot takes the result DataFrame (archsim.store.COLUMNS).  A diverged run
+Every plot takes the result DataFrame (archsim.experiments.store.COLUMNS).  A diverged run
 has no meaningful max error (it stopped early), so it is drawn as a cross at
 the divergence threshold (1 rad).  When dimensions other than those plotted
 vary, each point is the worst over them, and the title says over which.
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from archsim.metrics import THRESHOLDS, VERDICTS
-from archsim.plots import _pyplot, _save
+from archsim.loop.metrics import THRESHOLDS, VERDICTS
+from archsim.report.plots import _pyplot, _save
 
 _VERDICT_COLOUR = {"tracks": "#2ca02c", "degraded": "#ff9f1c", "fails": "#d62728"}
 _RANK = {v: i for i, v in enumerate(VERDICTS)}

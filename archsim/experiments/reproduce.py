@@ -1,9 +1,9 @@
 """``archsim reproduce thesis``: run claims T1-T9 with both identifiers, the gain sweep, and write the report.
 
-The closed-loop runs go through the sweep engine (:func:`archsim.distributed.run_configs`:
+The closed-loop runs go through the sweep engine (:func:`archsim.experiments.distributed.run_configs`:
 Dask, result store, resume); the few runs whose time series are drawn or whose
 Theta is compared with the truth run in this process.  Judgements:
-:mod:`archsim.claims`; the gain sweep: :mod:`archsim.gainsweep`.
+:mod:`archsim.experiments.claims`; the gain sweep: :mod:`archsim.experiments.gainsweep`.
 """
 
 from __future__ import annotations
@@ -16,11 +16,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim import __version__, claims, gainsweep
-from archsim.distributed import Engine, run_configs
-from archsim.jobs import ArchSpec
-from archsim.loop import LoopConfig, simulate
-from archsim.timing import Timing
+from archsim import __version__
+from archsim.experiments import claims
+from archsim.experiments import gainsweep
+from archsim.experiments.distributed import Engine, run_configs
+from archsim.experiments.jobs import ArchSpec
+from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.timing import Timing
 
 FIGURES = {  # thesis figure -> (run label, caption)
     "fig4_1": ("T1", "Tracking error at 1.5 m/s (thesis Fig. 4.1)"),
@@ -116,7 +118,7 @@ def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path
         limits.to_csv(out / "lag_limits.csv", index=False)
 
     # 4. Figures: the thesis's Fig. 4.1, 4.2, 5.4 for each identifier, and the gain sweep.
-    from archsim import plots
+    from archsim.report import plots
 
     figures = []
     for ident in identifiers:

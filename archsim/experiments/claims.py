@@ -1,6 +1,6 @@
 """The thesis's claims T1-T9 (DESIGN.md), the runs that test them, and how each is judged.
 
-Every judgement uses the one set of verdict thresholds of :mod:`archsim.metrics`
+Every judgement uses the one set of verdict thresholds of :mod:`archsim.loop.metrics`
 (tracks <= 0.05 rad, fails > 0.2 rad or diverged), fixed before any result was
 seen; the reading of each claim's words as a condition on verdicts is written
 down here and in docs/reproduction.md, once, for both identifiers.  A claim
@@ -15,17 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
-from algorithms.actc import nominal_blocks
-from algorithms.control_graph import control_graph
-from algorithms.rls_graph import rls_graph
+from archsim.algorithms.actc import nominal_blocks
+from archsim.algorithms.control_graph import control_graph
+from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
 from archsim.arch import build_plan, load_config, run_plan
 from archsim.errors import ConfigError
-from archsim.loop import LoopConfig
-from archsim.metrics import THRESHOLDS, lag_gain_bound
-from archsim.robot import build_model, load_robot
-from archsim.timing import Timing
-from workloads import ROOT
+from archsim.loop.run import LoopConfig
+from archsim.loop.metrics import THRESHOLDS, lag_gain_bound
+from archsim.dynamics.robot import build_model, load_robot
+from archsim.loop.timing import Timing
+from archsim.workloads import ROOT
 
 IDENTIFIERS = ("thesis", "kalman")
 PIPELINE_LAGS = (3, 4, 5, 6, 7)
@@ -212,7 +212,7 @@ def load_experiment(name_or_path: str = "thesis") -> dict:
 
 
 def thesis_numbers() -> dict:
-    """The thesis's own numbers (workloads/experiments/thesis.toml), validated."""
+    """The thesis's own numbers (archsim.workloads/experiments/thesis.toml), validated."""
     return load_experiment("thesis")
 
 

@@ -1,10 +1,10 @@
 """Which identifier a run uses, and the settings rule that configures the default one.
 
-* ``kalman`` (default): :class:`algorithms.kalman.KalmanIdentifier`, settings from
-  :func:`algorithms.kalman.settings_rule` on the nominal model and the commanded
+* ``kalman`` (default): :class:`archsim.algorithms.kalman.KalmanIdentifier`, settings from
+  :func:`archsim.algorithms.kalman.settings_rule` on the nominal model and the commanded
   path, plus the residual of the exact nominal model in a nominal closed-loop
   (computed-torque) run with the same T, gains and speed;
-* ``thesis``: :class:`algorithms.rls.ThesisRLS`, Sect. 5.1 exactly as written;
+* ``thesis``: :class:`archsim.algorithms.rls.ThesisRLS`, Sect. 5.1 exactly as written;
 * ``frozen``: Theta stays at its q_0 value (no adaptation).
 """
 
@@ -16,17 +16,17 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
-from algorithms.actc import nominal_theta
-from algorithms.kalman import FrozenIdentifier, KalmanIdentifier, KalmanSettings, settings_rule
-from algorithms.regressor import products_ref, regressor_ref
-from algorithms.rls import ThesisRLS
-from archsim.robot import build_model
+from archsim.algorithms.actc import nominal_theta
+from archsim.algorithms.kalman import FrozenIdentifier, KalmanIdentifier, KalmanSettings, settings_rule
+from archsim.algorithms.regressor import products_ref, regressor_ref
+from archsim.algorithms.rls import ThesisRLS
+from archsim.dynamics.robot import build_model
 
 IDENTIFIERS = ("kalman", "thesis", "frozen")
 
 
 def make_identifier(cfg, ctx, unit: int = 1):
-    """The identifier of ``cfg`` (a :class:`archsim.loop.LoopConfig`) for the run context ``ctx``.
+    """The identifier of ``cfg`` (a :class:`archsim.loop.run.LoopConfig`) for the run context ``ctx``.
 
     ``unit`` > 1: the identifier's own model is discretised at unit * T (reduced
     rate, reading "period"); its covariances scale accordingly (docs/algorithms.md).
@@ -57,7 +57,7 @@ def make_identifier(cfg, ctx, unit: int = 1):
 @lru_cache(maxsize=64)
 def kalman_settings(robot, trajectory, speed_m_s, period_s, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor) -> KalmanSettings:
     """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them."""
-    from archsim.loop import LoopConfig, context, simulate  # noqa: PLC0415 - the rule runs a nominal loop
+    from archsim.loop.run import LoopConfig, context, simulate  # noqa: PLC0415 - the rule runs a nominal loop
 
     ctx = context(robot, trajectory, speed_m_s, period_s)
     spec = ctx.spec

@@ -1,11 +1,11 @@
-"""The closed loop: plant + controller sampled every T, with a :class:`~archsim.timing.Timing` injected.
+"""The closed loop: plant + controller sampled every T, with a :class:`~archsim.loop.timing.Timing` injected.
 
 Per sample k (t = kT):
 
 1. measure q(k), y(k) = q'(k) (encoder noise, if any, on q; the velocity is
    then the true one plus the difference of successive position errors over T);
 2. the identifier updates (every M samples), steps 1-2 on the state N' samples
-   old, steps 6-7 on the newest (Sect. 5.3.2; :mod:`archsim.timing`);
+   old, steps 6-7 on the newest (Sect. 5.3.2; :mod:`archsim.loop.timing`);
 3. the controller computes U(k) from Theta(k-N) (model terms refreshed every
    ``model_every`` samples, the servo term every sample);
 4. U(k) is applied from kT + delay (rounded to the RK4 sub-step); until then
@@ -18,7 +18,7 @@ identified parameters, a singular A') stops there and is a result:
 ``verdict = fails`` with ``diverged_at_s`` and ``failure`` (docs/verdicts.md).
 
 Two engines run these steps (``LoopConfig.engine``): ``numba`` (default), the
-whole run in one compiled call (:mod:`archsim.loop_kernel`), and ``python``,
+whole run in one compiled call (:mod:`archsim.loop.kernel`), and ``python``,
 the per-sample loop :func:`_loop_reference`, which is the specification
 (``tests/test_loop_kernel.py`` holds them equal; the ``pinocchio`` plant
 always runs the Python loop).  Both start from the same set-up (:func:`_setup`),
@@ -35,17 +35,19 @@ from functools import lru_cache
 import numpy as np
 import pinocchio as pin
 
-from algorithms.actc import critically_damped_gains, gauss_solve, model_terms, nominal_theta, servo_term
-from algorithms.baselines import pid_gains, pid_torque
-from algorithms.regressor import n_params, regressor
-from archsim import __version__, fastdyn, loop_kernel
+from archsim.algorithms.actc import critically_damped_gains, gauss_solve, model_terms, nominal_theta, servo_term
+from archsim.algorithms.baselines import pid_gains, pid_torque
+from archsim.algorithms.regressor import n_params, regressor
+from archsim import __version__
+from archsim.dynamics import fastdyn
+from archsim.loop import kernel as loop_kernel
 from archsim.errors import ConfigError
-from archsim.identifiers import IDENTIFIERS, make_identifier
-from archsim.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
-from archsim.plant import BACKENDS, Plant
-from archsim.robot import build_model, load_robot
-from archsim.timing import Timing
-from archsim.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
+from archsim.loop.identifiers import IDENTIFIERS, make_identifier
+from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
+from archsim.dynamics.plant import BACKENDS, Plant
+from archsim.dynamics.robot import build_model, load_robot
+from archsim.loop.timing import Timing
+from archsim.dynamics.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
 
 CONTROLLERS = ("actc", "ct", "pid", "pid-gravity")
 #: What U(k-1) in the identifier's regressor means: the torque that actually acted
@@ -118,7 +120,7 @@ class LoopConfig:
             if not isinstance(value, str) or not value:
                 raise ConfigError(key, value, "a shipped name or a .toml file")
         if not isinstance(self.timing, Timing):
-            raise ConfigError("timing", self.timing, "an archsim.timing.Timing")
+            raise ConfigError("timing", self.timing, "an archsim.loop.timing.Timing")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -227,7 +229,7 @@ def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
     Python builds the run (:func:`_setup`), one of two engines runs the
-    samples (``cfg.engine``: the compiled :func:`archsim.loop_kernel.run_loop`,
+    samples (``cfg.engine``: the compiled :func:`archsim.loop.kernel.run_loop`,
     or the reference :func:`_loop_reference`; the ``pinocchio`` plant always
     uses the reference), and Python assembles the result.  ``record_theta``
     keeps the identifier's newest Theta (per-T units) of every sample in
@@ -277,7 +279,7 @@ class _Run:
     k2: np.ndarray
     pid: tuple | None      # (Kp, Kd, Ki)
     unit: int              # the identifier's model is discretised at unit * T
-    ident: object          # from archsim.identifiers.make_identifier (actc only)
+    ident: object          # from archsim.loop.identifiers.make_identifier (actc only)
     state0: tuple          # its initial state
     p_limit: float         # largest trace of its covariance (docs/verdicts.md); inf without one
 
@@ -478,7 +480,7 @@ def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
 
 
 def _loop_numba(run: _Run) -> _LoopOutput:
-    """The same loop as :func:`_loop_reference`, in one call of :func:`archsim.loop_kernel.run_loop`."""
+    """The same loop as :func:`_loop_reference`, in one call of :func:`archsim.loop.kernel.run_loop`."""
     cfg, ctx = run.cfg, run.ctx
     timing = cfg.timing
     n = ctx.spec.n
@@ -543,8 +545,8 @@ FAILURES = {
                              " x trace P(0) + trace Q)".replace("e+", "e"),
 }
 _COVARIANCE_FAILURES = {
-    "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # algorithms.rls.ThesisRLS.update
-    "kalman": "Kalman covariance lost positive definiteness",  # algorithms.kalman.KalmanIdentifier.update
+    "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # archsim.algorithms.rls.ThesisRLS.update
+    "kalman": "Kalman covariance lost positive definiteness",  # archsim.algorithms.kalman.KalmanIdentifier.update
 }
 
 

@@ -23,8 +23,8 @@ import pinocchio as pin
 
 from archsim import schema
 from archsim.errors import ConfigError
-from archsim.robot import RobotSpec, build_model
-from workloads import ROOT as WORKLOADS
+from archsim.dynamics.robot import RobotSpec, build_model
+from archsim.workloads import ROOT as WORKLOADS
 
 TRAJ_DIR = WORKLOADS / "trajectories"
 

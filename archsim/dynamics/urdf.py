@@ -1,4 +1,4 @@
-"""URDF export of a :class:`~archsim.robot.RobotSpec` (the same arm as :func:`~archsim.robot.build_model`).
+"""URDF export of a :class:`~archsim.dynamics.robot.RobotSpec` (the same arm as :func:`~archsim.dynamics.robot.build_model`).
 
 Link i's URDF frame is Pinocchio's joint-i frame (DH frame i-1 turned by q_i);
 its inertial origin is ``C_i`` applied to the CoM, with rpy ``(alpha_i, 0, 0)``
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from archsim.robot import RobotSpec
+from archsim.dynamics.robot import RobotSpec
 
 
 def _f(x: float) -> str:

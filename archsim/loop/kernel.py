@@ -1,19 +1,19 @@
-"""The closed loop of :mod:`archsim.loop` as one compiled (numba, nopython) call per run.
+"""The closed loop of :mod:`archsim.loop.run` as one compiled (numba, nopython) call per run.
 
 Why this exists: a closed-loop run is 150-200 samples, and driving each sample
 from Python (about ten numba dispatches, NumPy temporaries, the identifier
 objects) costs several times what the arithmetic does; sweeps run thousands of
 runs.  :func:`run_loop` does the whole run in compiled code.  The Python loop
-(``archsim.loop._loop_reference``) stays the specification: ``LoopConfig(engine="python")``
+(``archsim.loop.run._loop_reference``) stays the specification: ``LoopConfig(engine="python")``
 selects it, and ``tests/test_loop_kernel.py`` holds the two equal.
 
 Nothing here is new numerics: the kernel calls the numba building blocks the
-Python loop calls (:func:`algorithms.regressor.regressor`,
-:func:`algorithms.rls.rls_step`, :func:`algorithms.kalman.kf_step`,
-:func:`algorithms.actc.model_terms`, :func:`~algorithms.actc.servo_term`,
-:func:`~algorithms.actc.gauss_solve`, :func:`archsim.fastdyn.rk4_zoh`), in the
+Python loop calls (:func:`archsim.algorithms.regressor.regressor`,
+:func:`archsim.algorithms.rls.rls_step`, :func:`archsim.algorithms.kalman.kf_step`,
+:func:`archsim.algorithms.actc.model_terms`, :func:`~archsim.algorithms.actc.servo_term`,
+:func:`~archsim.algorithms.actc.gauss_solve`, :func:`archsim.dynamics.fastdyn.rk4_zoh`), in the
 same order, so ACTC runs agree bit for bit.  The baselines use
-:func:`archsim.fastdyn.mass_matrix` and :func:`~archsim.fastdyn.bias` of the
+:func:`archsim.dynamics.fastdyn.mass_matrix` and :func:`~archsim.dynamics.fastdyn.bias` of the
 controller's nominal model where the Python loop calls Pinocchio (agreement
 ~1e-12, not bitwise).
 
@@ -32,17 +32,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from algorithms.actc import gauss_solve, model_terms, servo_term
-from algorithms.kalman import kf_step
-from algorithms.regressor import regressor
-from algorithms.rls import rls_step
-from archsim.fastdyn import bias, mass_matrix, rk4_zoh
+from archsim.algorithms.actc import gauss_solve, model_terms, servo_term
+from archsim.algorithms.kalman import kf_step
+from archsim.algorithms.regressor import regressor
+from archsim.algorithms.rls import rls_step
+from archsim.dynamics.fastdyn import bias, mass_matrix, rk4_zoh
 
-# Controller and identifier codes (``archsim.loop`` maps the names).
+# Controller and identifier codes (``archsim.loop.run`` maps the names).
 CTRL_ACTC, CTRL_CT, CTRL_PID, CTRL_PID_GRAVITY = 0, 1, 2, 3
 ID_FROZEN, ID_THESIS, ID_KALMAN = 0, 1, 2
 
-# Why a run stopped (``archsim.loop.FAILURES`` maps them to the reasons' text).
+# Why a run stopped (``archsim.loop.run.FAILURES`` maps them to the reasons' text).
 OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
 FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
 
@@ -88,7 +88,7 @@ def kalman_theta(rows, phi_scale, out):
     """Theta (p x n) of (4.18) from the Kalman identifier's scaled rows (n, m), into ``out``.
 
     The identity block is fixed; row ``n + a`` of Theta is column a of the rows
-    unscaled, as :meth:`algorithms.kalman.KalmanIdentifier.theta`.
+    unscaled, as :meth:`archsim.algorithms.kalman.KalmanIdentifier.theta`.
     """
     n, m = rows.shape
     for i in range(n):
@@ -110,11 +110,11 @@ def run_loop(
     torque_limit_nm, error_limit_rad, p_limit,
     q_log, qd_log, tau, gain, u_id, id_applied,
 ):
-    """One closed-loop run (``archsim.loop`` module docstring), written into the logs.
+    """One closed-loop run (``archsim.loop.run`` module docstring), written into the logs.
 
     Parameters
     ----------
-    plant_arm, nominal_arm : archsim.fastdyn.Arm
+    plant_arm, nominal_arm : archsim.dynamics.fastdyn.Arm
         The true arm (payload, friction) and the controller's nominal model
         (used by ``ct`` and ``pid-gravity`` only).
     controller, ident_kind : int

@@ -1,7 +1,7 @@
 """The plant: the true arm, integrated with fixed-step RK4 under a zero-order hold of the torque.
 
 Two backends compute the same thing (``tests/test_dynamics.py`` holds them to
-1e-9): ``numba`` (:mod:`archsim.fastdyn`, CRBA + Cholesky in one compiled call
+1e-9): ``numba`` (:mod:`archsim.dynamics.fastdyn`, CRBA + Cholesky in one compiled call
 per held-torque interval, the default because sweeps run thousands of loops)
 and ``pinocchio`` (``pin.aba`` per RK4 stage, the reference).  The true arm may
 carry a payload at the tool and viscous friction, neither known to the
@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from archsim import fastdyn
+from archsim.dynamics import fastdyn
 from archsim.errors import ConfigError
-from archsim.robot import RobotSpec, build_model
+from archsim.dynamics.robot import RobotSpec, build_model
 
 BACKENDS = ("numba", "pinocchio")
 
@@ -45,7 +45,7 @@ class Plant:
 
     @property
     def arm(self) -> fastdyn.Arm:
-        """The true arm (payload and friction included) as :func:`archsim.fastdyn.pack` arrays, for compiled loops."""
+        """The true arm (payload and friction included) as :func:`archsim.dynamics.fastdyn.pack` arrays, for compiled loops."""
         return self._arm
 
     def advance(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt_s: float, n_sub: int):

@@ -1,7 +1,7 @@
 """The result of scheduling an architecture: trace, latencies, lags, misses, and the Timing.
 
 One :class:`ScheduleResult` per run.  Its :meth:`~ScheduleResult.timing` is
-the :class:`archsim.timing.Timing` the closed loop takes, derived from the
+the :class:`archsim.loop.timing.Timing` the closed loop takes, derived from the
 schedule, never from the config: the lag N_k is the version of Theta the
 controller latched at sample k, the control delay the largest time from a
 sample instant to its torque output.
@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from archsim.arch.des import Plan, RawSchedule
-from archsim.timing import Timing
+from archsim.loop.timing import Timing
 
 _EPS = 1e-12
 

@@ -1,7 +1,7 @@
 """Comparing architectures: each config's schedule, then its closed loop at each speed.
 
 One row per (configuration, speed).  The Timing of each configuration comes
-from its DES schedule (:func:`archsim.jobs.resolve_arch`); the closed loop is
+from its DES schedule (:func:`archsim.experiments.jobs.resolve_arch`); the closed loop is
 otherwise the same for all (``base``), so the differences in tracking are what
 the architectures' timings do.
 """
@@ -14,10 +14,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.distributed import Engine, run_jobs
-from archsim.jobs import ArchSpec, Job, make_job
-from archsim.loop import LoopConfig
-from archsim.store import ResultStore
+from archsim.experiments.distributed import Engine, run_jobs
+from archsim.experiments.jobs import ArchSpec, Job, make_job
+from archsim.loop.run import LoopConfig
+from archsim.experiments.store import ResultStore
 
 #: The thesis's speeds (Sect. 4.1.3, 5.3.2) and 2.5 m/s between them.
 DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)

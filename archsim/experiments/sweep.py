@@ -1,4 +1,4 @@
-"""Sweeps: a grid of values per dimension, expanded into one :class:`~archsim.jobs.Job` per point.
+"""Sweeps: a grid of values per dimension, expanded into one :class:`~archsim.experiments.jobs.Job` per point.
 
 A dimension's values are written ``a:b`` (integers a..b, both ends included),
 ``a:b:step`` (a, a + step, ... up to b included) or a comma list of values and
@@ -19,11 +19,11 @@ from dataclasses import dataclass, replace
 from decimal import Decimal, InvalidOperation
 
 from archsim.errors import ConfigError
-from archsim.jobs import ArchSpec, Job, make_job
-from archsim.loop import CONTROLLERS, LoopConfig
+from archsim.experiments.jobs import ArchSpec, Job, make_job
+from archsim.loop.run import CONTROLLERS, LoopConfig
 from archsim.schema import MAX_PROCESSORS
-from archsim.identifiers import IDENTIFIERS
-from archsim.timing import ID_MODES
+from archsim.loop.identifiers import IDENTIFIERS
+from archsim.loop.timing import ID_MODES
 
 #: Most points a sweep may have (a typo such as 0:1e6 should not start a month of work).
 MAX_POINTS = 100_000
@@ -152,7 +152,7 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
     """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given.
 
     Raises :class:`ConfigError` for a dimension that does not fit (``processors``
-    without ``arch``, ``lag`` with it) or a value :func:`archsim.loop.simulate` would reject.
+    without ``arch``, ``lag`` with it) or a value :func:`archsim.loop.run.simulate` would reject.
     """
     for name in ARCH_DIMENSIONS:
         if name in grid and arch is None:

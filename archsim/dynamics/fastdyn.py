@@ -9,7 +9,7 @@ a whole sample in one compiled call.  Pinocchio stays the reference:
 ``tests/test_dynamics.py`` checks every kernel here against Pinocchio (and
 Pinocchio against an independent Newton-Euler written from the DH table).
 
-The arm is the one :func:`archsim.robot.build_model` builds (DESIGN.md, "The
+The arm is the one :func:`archsim.dynamics.robot.build_model` builds (DESIGN.md, "The
 plant"): standard DH ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, link
 i's CoM and inertia given in DH frame i, optional payload = point mass at the
 tool point (origin of DH frame n), ``mass_scale`` on every link mass and
@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from archsim.robot import RobotSpec
+from archsim.dynamics.robot import RobotSpec
 
 __all__ = [
     "Arm",
@@ -136,7 +136,7 @@ def pack(
     spec : RobotSpec
     payload_kg : float
         Point mass at the tool point (origin of DH frame n), merged into link n.
-        Not scaled by ``mass_scale`` (as in :func:`archsim.robot.build_model`).
+        Not scaled by ``mass_scale`` (as in :func:`archsim.dynamics.robot.build_model`).
     mass_scale : float
         Multiplies every link's mass and inertia.
     viscous_nms_rad : float or array of n floats, optional

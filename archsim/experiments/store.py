@@ -124,12 +124,12 @@ def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str
     Parameters
     ----------
     loop : dict
-        The resolved :class:`~archsim.loop.LoopConfig` as ``to_dict()`` (Timing included).
+        The resolved :class:`~archsim.loop.run.LoopConfig` as ``to_dict()`` (Timing included).
     arch : dict, optional
         What the Timing came from, if an architecture: its file's content hash and
         any override (processors, unit_us, samples).  None for a Timing given by hand.
     code : str, optional
-        The engine's fingerprint (:func:`archsim.codehash.code_sha256`), so rows
+        The engine's fingerprint (:func:`archsim.experiments.codehash.code_sha256`), so rows
         of older numerics are not reused.
     """
     return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
@@ -234,7 +234,7 @@ class ResultStore:
     path : path
         The directory (created by the first write).
     code : str, optional
-        The current engine fingerprint (:func:`archsim.codehash.code_sha256`).
+        The current engine fingerprint (:func:`archsim.experiments.codehash.code_sha256`).
         When given, :meth:`read` and :meth:`keys` leave out rows of other code
         (reported), which could never match a current key anyway.
     """
