@@ -8,6 +8,9 @@ defaults filled in; the loaders (:func:`archsim.dynamics.robot.load_robot`,
 :func:`archsim.dynamics.trajectory.load_move`, :func:`archsim.arch.config.load_config`,
 :func:`archsim.experiments.claims.load_experiment`) then add only the checks that relate
 keys to each other (q_min < q_max, a joint target within the robot's limits).
+An architecture file's table is :data:`ARCH_COMMON` plus its kind's own keys,
+which each kind declares in its module (:func:`archsim.arch.kinds.architecture_table`);
+this module knows no architecture kind.
 Every failure is one :class:`~archsim.errors.ConfigError`:
 ``FILE: key = value: expected ...``.  Every rule and its reason: docs/validation.md.
 """
@@ -297,21 +300,11 @@ TRAJECTORY = {
 }
 
 _STEPS = tuple(rls_graph(1).names)  # the RLS steps of Sect. 5.1 = the rows of Table 5.1
-_ARCHS = ("uniprocessor", "array", "pipeline", "dual-rate", "hierarchy")
 _PROCESSORS = dict(low=1, high=MAX_PROCESSORS)
 
-GROUP = {
-    "steps": Key("vector", required=True, item="string", choices=_STEPS,
-                  allowed="a list of RLS steps from " + ", ".join(_STEPS)),
-    "processors": Key("integer", default=1, **_PROCESSORS),
-}
-MODULE = {
-    "name": _TEXT,
-    "group": Key("tables", required=True, table=GROUP, allowed="a non-empty list of [[module.group]] tables"),
-}
-
+#: The keys every architecture file has.  ``arch`` (its choices are the registered kinds)
+#: and each kind's own keys are added by :func:`archsim.arch.kinds.architecture_table`.
 ARCH_COMMON = {
-    "arch": Key("choice", required=True, choices=_ARCHS),
     "name": _TEXT,
     "source": _TEXT,
     "robot": Key("string", why="a shipped robot name or .toml; gives n"),
@@ -329,39 +322,6 @@ ARCH_COMMON = {
     "broadcast_word_us": Key("number", default=1.0, low=0),
     "count": Key("vector", item="string", default=[], allowed="a list of resource names or dotted prefixes"),
 }
-
-ARCH_SPECIFIC = {
-    "uniprocessor": {
-        "control_cpu": Key("choice", default="shared", choices=("shared", "separate")),
-        "controller_theta": Key("choice", default="fresh", choices=("fresh", "newest")),
-    },
-    "array": {
-        "pes": Key("integer", default=6, **_PROCESSORS),
-        "controller_theta": Key("choice", default="fresh", choices=("fresh", "newest")),
-    },
-    "pipeline": {
-        "handoff": Key("choice", default="latched", choices=("latched", "asap")),
-        "module": Key("tables", table=MODULE, allowed="a non-empty list of [[module]] tables"),
-    },
-    "dual-rate": {
-        "variant": Key("choice", default="identifier", choices=("identifier", "model")),
-        "id_pes": Key("integer", default=1, **_PROCESSORS),
-        "id_every": Key("auto_or_int", default="auto", low=1),
-        "model_every": Key("auto_or_int", default="auto", low=1),
-        "id_mode": Key("choice", default="skip", choices=("skip", "period")),
-    },
-    "hierarchy": {
-        "master_period_s": Key("number", default=0.028, low=0, low_open=True),
-        "master_work_us": Key("number", default=20000.0, low=0),
-        "setpoint_words": Key("integer", default=1, low=0),
-    },
-}
-
-
-def architecture_table(arch: str) -> Table:
-    """The schema of one architecture kind (common keys + its own)."""
-    return {**ARCH_COMMON, **ARCH_SPECIFIC[arch]}
-
 
 _PAIR = dict(type="vector", item="integer", length=2, low=0, required=True)
 

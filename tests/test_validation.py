@@ -15,6 +15,8 @@ import pytest
 from archsim.algorithms.kalman import kf_step
 from archsim.algorithms.rls import rls_step
 from archsim import schema
+from archsim.arch import pipeline
+from archsim.arch.kinds import ARCH_KINDS, architecture_table
 from archsim.loop import kernel as loop_kernel
 from archsim.cli import main
 from archsim.experiments.distributed import Engine, run_configs
@@ -174,8 +176,8 @@ def test_trajectory_rules(tmp_path):
 
 def test_docs_name_every_key_of_every_schema():
     text = (Path(__file__).resolve().parent.parent / "docs" / "validation.md").read_text()
-    tables = [schema.ROBOT, schema.LINK, schema.TRAJECTORY, schema.ARCH_COMMON, schema.MODULE, schema.GROUP,
-              *schema.ARCH_SPECIFIC.values(), schema.EXPERIMENT]
+    tables = [schema.ROBOT, schema.LINK, schema.TRAJECTORY, *map(architecture_table, ARCH_KINDS), pipeline.MODULE,
+              pipeline.GROUP, schema.EXPERIMENT]
     missing = sorted({k for t in tables for k in t if f"`{k}`" not in text})
     assert not missing, missing
 

@@ -3,16 +3,18 @@
 >>> timing, result = timing_for("archsim.workloads/architectures/array_thesis.toml")   # doctest: +SKIP
 
 ``load_config`` reads a TOML file of ``archsim.workloads/architectures/``;
-``build_plan`` compiles it into resources and per-sample tasks;
-``schedule`` runs the DES and returns a :class:`ScheduleResult`.
+``build_plan`` compiles it into resources and per-sample tasks (its kind's
+``build``, :mod:`archsim.arch.kinds`); ``schedule`` runs the DES and returns a
+:class:`ScheduleResult`.
 """
 
 from __future__ import annotations
 
 import time
 
-from archsim.arch.config import ArchConfig, load_config
+from archsim.arch.config import load_config
 from archsim.arch.des import Engine, Plan
+from archsim.arch.kind import ArchConfig
 from archsim.arch.result import ScheduleResult
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
@@ -22,20 +24,8 @@ __all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "load_config", 
 
 
 def build_plan(cfg: ArchConfig) -> Plan:
-    """Compile a config into a :class:`Plan` (resources + stages of tasks)."""
-    if cfg.arch == "uniprocessor":
-        from archsim.arch import uniprocessor as mod
-    elif cfg.arch == "array":
-        from archsim.arch import array as mod
-    elif cfg.arch == "pipeline":
-        from archsim.arch import pipeline as mod
-    elif cfg.arch == "dual-rate":
-        from archsim.arch import dual_rate as mod
-    elif cfg.arch == "hierarchy":
-        from archsim.arch import hierarchy as mod
-    else:  # load_config rejects it first
-        raise ConfigError("arch", cfg.arch, "a known architecture", cfg.where)
-    return mod.build(cfg)
+    """Compile a config into a :class:`Plan` (resources + stages of tasks): its kind's ``build``."""
+    return cfg.kind.build(cfg)
 
 
 def run_plan(plan: Plan, cfg: ArchConfig, samples: int) -> ScheduleResult:

@@ -28,12 +28,13 @@ from __future__ import annotations
 
 from archsim.algorithms.control_graph import n_params_ctl
 from archsim.algorithms.rls_graph import rls_graph
-from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.interconnect import Link
+from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split, triangle_assignment
 from archsim.arch.processor import OpTimes
 from archsim.arch.programs import THETA_CTL, control_tasks
+from archsim.schema import MAX_PROCESSORS, Key
 
 
 def array_identifier(n: int, k: int, ops: OpTimes, link: Link, *, prefix: str = "array", every: int = 1,
@@ -109,3 +110,14 @@ def build(cfg: ArchConfig) -> Plan:
     return Plan(f"array.k{k}", cfg.period_s, resources, stages, output_stage="control", output_tasks=("apply",),
                 lag_stage="control", lag_datum=THETA_CTL, counted=cfg.count,
                 meta={"pes": k, "rows_per_pe": rows, "controller_theta": mode})
+
+
+KIND = ArchKind(
+    "array",
+    keys={
+        "pes": Key("integer", default=6, low=1, high=MAX_PROCESSORS),
+        "controller_theta": Key("choice", default="fresh", choices=("fresh", "newest")),
+    },
+    build=build,
+    width_key="pes",
+)

@@ -21,9 +21,10 @@ import math
 
 from archsim.algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
 from archsim.arch.array import array_identifier
-from archsim.arch.config import ArchConfig
 from archsim.arch.des import Engine, Plan, Stage, Task
+from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
+from archsim.schema import MAX_PROCESSORS, Key
 
 MODEL_DATUM = "model->servo"
 
@@ -78,3 +79,17 @@ def build(cfg: ArchConfig) -> Plan:
     plan = make(cfg, every)
     plan.meta[f"{key}_source"] = "derived from the schedule" if cfg.opts[key] == "auto" else "config"
     return plan
+
+
+KIND = ArchKind(
+    "dual-rate",
+    keys={
+        "variant": Key("choice", default="identifier", choices=("identifier", "model")),
+        "id_pes": Key("integer", default=1, low=1, high=MAX_PROCESSORS),
+        "id_every": Key("auto_or_int", default="auto", low=1),
+        "model_every": Key("auto_or_int", default="auto", low=1),
+        "id_mode": Key("choice", default="skip", choices=("skip", "period")),
+    },
+    build=build,
+    width_key="id_pes",
+)

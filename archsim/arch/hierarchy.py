@@ -13,8 +13,10 @@ the joint servo period and ``model_every`` the set-point refresh ratio
 from __future__ import annotations
 
 from archsim.algorithms.pid_graph import pid_graph
-from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
+from archsim.arch.kind import ArchConfig, ArchKind
+from archsim.errors import ConfigError
+from archsim.schema import Key
 
 SETPOINT = "setpoint"
 
@@ -37,3 +39,25 @@ def build(cfg: ArchConfig) -> Plan:
                 id_lag=(("joints", SETPOINT),), counted=cfg.count,
                 meta={"model_every": every, "model_every_means": "set-point refresh, in servo periods",
                       "master_period_s": cfg.opts["master_period_s"]})
+
+
+def check(opts: dict, period_s: float, where: str) -> dict:
+    """The master runs every M joint periods: ``master_period_s`` must be an integer multiple M >= 1 of ``period_s``."""
+    ratio = opts["master_period_s"] / period_s
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ConfigError("master_period_s", opts["master_period_s"],
+                          f"an integer multiple of period_s = {period_s}", where)
+    return opts
+
+
+KIND = ArchKind(
+    "hierarchy",
+    keys={
+        "master_period_s": Key("number", default=0.028, low=0, low_open=True),
+        "master_work_us": Key("number", default=20000.0, low=0),
+        "setpoint_words": Key("integer", default=1, low=0),
+    },
+    build=build,
+    period_s=0.000875,  # the 6503's servo cycle (Craig Sect. 9.10)
+    check=check,
+)

@@ -18,9 +18,11 @@ the newest version they have when they start, so the lag N is whatever the
 schedule gives (thesis: N = 3).  A group's own recursion (step 6 reading
 Theta(k-1), step 7ii reading P(k-1)) waits for its previous update.
 
-Default assignment (config key ``module`` absent): the thesis's, step 1 on one
-processor and step 2 on two in module 1; steps 3-6 on one and step 7 on two in
-module 2 (:data:`archsim.arch.config.THESIS_MODULES`).
+Config: ``handoff`` and the ``[[module]]`` tables, each with its
+``[[module.group]]`` tables (``steps``, ``processors``); :func:`check` parses
+them (docs/architectures.md, "Writing a pipeline").  Default assignment (no
+``[[module]]``): the thesis's, step 1 on one processor and step 2 on two in
+module 1; steps 3-6 on one and step 7 on two in module 2 (:data:`THESIS_MODULES`).
 """
 
 from __future__ import annotations
@@ -28,13 +30,35 @@ from __future__ import annotations
 from archsim.algorithms.control_graph import n_params_ctl
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.algorithms.taskgraph import Step
-from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
+from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split
 from archsim.arch.programs import THETA_CTL, control_tasks
+from archsim.errors import ConfigError
+from archsim.schema import MAX_PROCESSORS, Key
 
 _SAMPLE_INPUTS = ("y", "psi")  # measurements: at every processor at the sample instant
 BUS = "pipeline.bus"
+
+#: Thesis Sect. 5.3.2: step 1 on one processor, step 2 on two concurrently (module 1);
+#: steps 3-6 on one, step 7 on two starting with step 5 (module 2).
+THESIS_MODULES = (
+    ("m1", ((("1",), 1), (("2",), 2))),
+    ("m2", ((("3", "4", "5", "6"), 1), (("7i", "7ii", "7iii"), 2))),
+)
+
+_STEPS = tuple(rls_graph(1).names)  # the RLS steps of Sect. 5.1 = the rows of Table 5.1
+#: One ``[[module.group]]``: RLS steps run in order, each split over the group's processors.
+GROUP = {
+    "steps": Key("vector", required=True, item="string", choices=_STEPS,
+                  allowed="a list of RLS steps from " + ", ".join(_STEPS)),
+    "processors": Key("integer", default=1, low=1, high=MAX_PROCESSORS),
+}
+#: One ``[[module]]``: a stage of the pipeline, its groups working concurrently.
+MODULE = {
+    "name": Key("string"),
+    "group": Key("tables", required=True, table=GROUP, allowed="a non-empty list of [[module.group]] tables"),
+}
 
 
 class _Group:
@@ -192,3 +216,64 @@ def build(cfg: ArchConfig) -> Plan:
                 output_stage="control", output_tasks=("apply",), lag_stage="control", lag_datum=THETA_CTL,
                 id_lag=tuple(latches_id), counted=cfg.count,
                 meta={"handoff": cfg.opts["handoff"], "modules": [m for m, _ in modules]})
+
+
+def parse_modules(modules: list, where: str) -> tuple:
+    """``[[module]]`` tables (already schema-checked) as ``((name, ((steps, processors), ...)), ...)``.
+
+    Checked here: module names, each RLS step in exactly one group, modules in data-flow order.
+    """
+    known = rls_graph(1).names
+    seen: list[str] = []
+    out = []
+    for i, mod in enumerate(modules):
+        name = mod.get("name", f"m{i + 1}")
+        if not name.isidentifier():
+            raise ConfigError(f"module[{i}].name", name, "an identifier (letters, digits, _)", where)
+        gout = []
+        for j, grp in enumerate(mod["group"]):
+            steps = grp["steps"]
+            for s in steps:
+                if s in seen:
+                    raise ConfigError(f"module[{i}].group[{j}].steps", steps, f"each step once (step {s} repeated)", where)
+                seen.append(s)
+            gout.append((tuple(steps), grp["processors"]))
+        out.append((name, tuple(gout)))
+    missing = [s for s in known if s not in seen]
+    if missing:
+        raise ConfigError("module", "steps " + ", ".join(missing) + " unassigned", "every RLS step in one group", where)
+    mod_of = {s: mi for mi, (_, groups) in enumerate(out) for steps, _ in groups for s in steps}
+    graph = rls_graph(1)
+    for s in known:
+        for a in graph.step(s).after:
+            if mod_of[a] > mod_of[s]:
+                raise ConfigError("module", f"step {s} before step {a}", "modules in data-flow order", where)
+    return tuple(out)
+
+
+def check(opts: dict, period_s: float, where: str) -> dict:
+    """``module`` (the ``[[module]]`` tables) becomes ``modules``, parsed; absent: :data:`THESIS_MODULES`."""
+    opts = dict(opts)
+    module = opts.pop("module", None)
+    opts["modules"] = parse_modules(module, where) if module is not None else THESIS_MODULES
+    return opts
+
+
+def record(opts: dict) -> dict:
+    """``modules`` written back as the ``[[module]]`` tables of a file."""
+    out = {k: v for k, v in opts.items() if k != "modules"}
+    out["module"] = [{"name": m, "group": [{"steps": list(s), "processors": q} for s, q in groups]}
+                     for m, groups in opts["modules"]]
+    return out
+
+
+KIND = ArchKind(
+    "pipeline",
+    keys={
+        "handoff": Key("choice", default="latched", choices=("latched", "asap")),
+        "module": Key("tables", table=MODULE, allowed="a non-empty list of [[module]] tables"),
+    },
+    build=build,
+    check=check,
+    record=record,
+)

@@ -10,9 +10,10 @@ Theta(k-1), P(k-1); the controller waits for Theta(k) (``controller_theta =
 
 from __future__ import annotations
 
-from archsim.arch.config import ArchConfig
 from archsim.arch.des import Plan, Stage, Task
+from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
+from archsim.schema import Key
 
 
 def build(cfg: ArchConfig) -> Plan:
@@ -38,3 +39,13 @@ def build(cfg: ArchConfig) -> Plan:
     return Plan(f"uniprocessor.{cfg.opts['control_cpu']}", cfg.period_s, resources, stages,
                 output_stage="control", output_tasks=("apply",), lag_stage="control", lag_datum=THETA_CTL,
                 counted=cfg.count, meta={"controller_theta": mode})
+
+
+KIND = ArchKind(
+    "uniprocessor",
+    keys={
+        "control_cpu": Key("choice", default="shared", choices=("shared", "separate")),
+        "controller_theta": Key("choice", default="fresh", choices=("fresh", "newest")),
+    },
+    build=build,
+)
