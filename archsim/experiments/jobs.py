@@ -64,10 +64,6 @@ class Job:
     labels: dict = field(default_factory=dict)
 
 
-#: Width key overridden by ``ArchSpec.processors``, per architecture kind.
-WIDTH_KEY = {"array": "pes", "dual-rate": "id_pes"}
-
-
 @dataclass(frozen=True)
 class ResolvedArch:
     timing: object            # archsim.loop.timing.Timing
@@ -84,6 +80,7 @@ def resolve_arch(spec: ArchSpec) -> ResolvedArch:
 def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samples: int) -> ResolvedArch:
     from archsim.arch import build_plan, load_config, run_plan
     from archsim.arch.config import resolve_path
+    from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
     file = resolve_path(path)
     content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
@@ -93,10 +90,10 @@ def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samp
             raise ConfigError("--unit-us", unit_us, "a time > 0 us")
         cfg = cfg.with_unit(float(unit_us))
     if processors is not None:
-        width_key = WIDTH_KEY.get(cfg.arch)
+        width_key = cfg.kind.width_key
         if width_key is None:
             raise ConfigError("--processors", processors,
-                              f"an architecture with a parallel width ({', '.join(WIDTH_KEY)}), not {cfg.arch}",
+                              f"an architecture with a parallel width ({', '.join(widths())}), not {cfg.arch}",
                               str(file))
         if isinstance(processors, bool) or not isinstance(processors, int) or not 1 <= processors <= MAX_PROCESSORS:
             raise ConfigError("--processors", processors, f"an integer in 1..{MAX_PROCESSORS}")
@@ -112,7 +109,7 @@ def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samp
     for volatile in ("wall_s", "source"):
         summary.pop(volatile, None)
     summary.get("config", {}).pop("file", None)
-    width_key = WIDTH_KEY.get(cfg.arch)
+    width_key = cfg.kind.width_key
     columns = {
         "architecture": summary["architecture"],
         "arch_name": cfg.name,
