@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from archsim.arch import schedule
-from archsim.arch.des import Engine, Plan, Stage, Task
+from archsim.arch.des import Plan, Simulation, Stage, Task
 
 HEAD = """joints = 1
 period_s = 0.0002
@@ -31,7 +31,7 @@ def trace_us(res, sample=0):
     return sorted((r.task, r.resource, round(r.start_s * 1e6, 6), round(r.finish_s * 1e6, 6)) for r in tr.itertuples())
 
 
-def test_engine_tiny_plan_full_trace():
+def test_simulation_tiny_plan_full_trace():
     # a1 (10 us) on cpu1, then a1 sends x over the bus (5 us); b1 on cpu2 waits for x (20 us);
     # c1 on cpu2 is ready at once (3 us) and goes first.  Period 100 us, 2 samples.
     plan = Plan("tiny", 1e-4, {"cpu1": "cpu", "cpu2": "cpu", "bus": "bus"}, (
@@ -39,7 +39,7 @@ def test_engine_tiny_plan_full_trace():
                                                       provides=("x",)))),
         Stage("B", (Task("c1", ("cpu2",), 3.0), Task("b1", ("cpu2",), 20.0, waits=(("x", 0),))), skippable=False),
     ), output_stage="B", output_tasks=("b1",))
-    raw = Engine(plan, 2).run()
+    raw = Simulation(plan, 2).run()
     got = sorted((r["sample"], r["task"], r["resource"], round(r["start_s"] * 1e6, 6), round(r["finish_s"] * 1e6, 6))
                  for r in raw.trace)
     want = []

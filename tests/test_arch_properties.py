@@ -3,7 +3,7 @@
 For random configs of every architecture kind (array with 1-12 PEs, pipelines
 of 1-4 modules with any grouping of their steps on 1-3 processors each, uniprocessors, dual-rate with random or derived
 M, the hierarchy; random op and bus times, jitter, both overrun
-policies), checked from the trace against the plan, never against the engine's
+policies), checked from the trace against the plan, never against the simulation's
 own bookkeeping:
 
 - an exclusive resource (every CPU, PE, CU and bus is a capacity-1 resource)
@@ -31,7 +31,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
-from archsim.arch.des import Engine, Plan
+from archsim.arch.des import Plan, Simulation
 from archsim.arch.result import ScheduleResult
 
 EPS = 1e-12  # s; times are sums of a few hundred durations of >= 1e-9 s
@@ -113,7 +113,7 @@ def schedule_of(text: str, samples: int):
     try:
         cfg = load_config(str(path))
         plan = build_plan(cfg)
-        raw = Engine(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
+        raw = Simulation(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
         res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), str(path))
     finally:
         path.unlink()

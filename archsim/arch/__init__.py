@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 
 from archsim.arch.config import load_config
-from archsim.arch.des import Engine, Plan
+from archsim.arch.des import Plan, Simulation
 from archsim.arch.kind import ArchConfig
 from archsim.arch.result import ScheduleResult
 from archsim.errors import ConfigError
@@ -31,7 +31,7 @@ def build_plan(cfg: ArchConfig) -> Plan:
 def run_plan(plan: Plan, cfg: ArchConfig, samples: int) -> ScheduleResult:
     """Run the DES of a compiled plan."""
     t0 = time.perf_counter()
-    raw = Engine(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
+    raw = Simulation(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
     source = f"{cfg.where} ({plan.name}, unit {cfg.ops.t_mul_us + cfg.ops.t_add_us:g} us)"
     res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), source)
     res.wall_s = time.perf_counter() - t0

@@ -1,9 +1,9 @@
-"""The discrete-event engine: per-sample jobs of tasks on SimPy resources.
+"""The discrete-event simulation of a plan: per-sample jobs of tasks on SimPy resources.
 
 An architecture is compiled into a :class:`Plan`: named resources
 (processors, the array's control unit, buses) and :class:`Stage` s, each a
 template of :class:`Task` s that is instantiated once per sample (or every
-``every`` samples).  The engine holds no configuration of its own.
+``every`` samples).  A :class:`Simulation` holds no configuration of its own.
 
 Data between tasks are *versioned data*: a task ``provides`` a datum (for
 example ``"theta->ctl"``, Theta as delivered to the control processor) and
@@ -14,7 +14,7 @@ k has finished.  A task may
   dependency: the unlagged recursion waits for Theta(k-1), P(k-1)), and
 - ``latch`` a datum: it reads whatever version is ready when it starts, but
   none newer than k (a soft dependency: the pipeline's controller at k uses
-  the newest Theta it has, which is Theta(k - N)); the engine records that
+  the newest Theta it has, which is Theta(k - N)); the simulation records that
   version, and the lag N_k >= 0 follows from the schedule.
 
 Overrun (deadline) rule: job k of a stage *misses* if it has not finished
@@ -187,7 +187,7 @@ class _Job:
 
 @dataclass
 class RawSchedule:
-    """What the engine records; :class:`archsim.arch.result.ScheduleResult` interprets it."""
+    """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it."""
 
     trace: list[dict]
     jobs: list[_Job]
@@ -197,7 +197,7 @@ class RawSchedule:
     end_s: float
 
 
-class Engine:
+class Simulation:
     """Run a :class:`Plan` for ``samples`` sample periods."""
 
     def __init__(self, plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0, seed: int = 0):

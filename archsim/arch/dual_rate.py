@@ -21,7 +21,7 @@ import math
 
 from archsim.algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
 from archsim.arch.array import array_identifier
-from archsim.arch.des import Engine, Plan, Stage, Task
+from archsim.arch.des import Plan, Simulation, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
 from archsim.schema import MAX_PROCESSORS, Key
@@ -31,7 +31,7 @@ MODEL_DATUM = "model->servo"
 
 def _slots_needed(plan: Plan, stage: str) -> int:
     """Periods one job of ``stage`` needs when run alone (its every = 1), at least 1."""
-    raw = Engine(plan, 1).run()
+    raw = Simulation(plan, 1).run()
     job = next(j for j in raw.jobs if j.stage == stage)
     span = job.finish_s - job.release_s
     return max(1, math.ceil(span / plan.period_s - 1e-9))
