@@ -18,6 +18,8 @@ import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.regressor import n_params, product_pairs, products
+from archsim.loop.kernel import FAIL_SINGULAR, OK
+from archsim.loop.plugins import Controller, ControllerSetup
 
 
 def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -144,6 +146,54 @@ def control_law_ref(theta, q, qd, q_d, qd_d, qdd_d, k1, k2, period_s):
 def critically_damped_gains(n: int, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
     """K1 = 2 w, K2 = w^2 on every joint: error dynamics e'' + K1 e' + K2 e = 0 critically damped (Craig 9.4)."""
     return np.full(n, 2.0 * omega_rad_s), np.full(n, omega_rad_s**2)
+
+
+# The plug-in (archsim.loop.plugins): consts = [K1 (n), K2 (n)]; state = A' (n n), B' + C' y_c (n),
+# y_c (n(n+1)/2), servo term (n), right-hand side (n), elimination work (n (n+1)).
+
+def _state_size(n: int) -> int:
+    return n * n + 3 * n + n * (n + 1) // 2 + n * (n + 1)
+
+
+@njit(cache=True)
+def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+    """The compiled control law: model terms from Theta(k-N) when due, servo term, solve ``A' U = rhs``."""
+    n = qm.shape[0]
+    m = n * (n + 1) // 2
+    k1 = consts[:n]
+    k2 = consts[n:2 * n]
+    a_mat = state[:n * n].reshape((n, n))
+    o = n * n
+    b_vec = state[o:o + n]
+    yc_work = state[o + n:o + n + m]
+    servo = state[o + n + m:o + 2 * n + m]
+    rhs = state[o + 2 * n + m:o + 3 * n + m]
+    gauss_work = state[o + 3 * n + m:o + 3 * n + m + n * (n + 1)].reshape((n, n + 1))
+    if refresh:
+        model_terms(theta, qdm, a_mat, b_vec, yc_work)
+    servo_term(qm, qdm, path.q[k], path.qd[k], path.qdd[k], k1, k2, period_s, servo)
+    for i in range(n):
+        rhs[i] = servo[i] + b_vec[i]
+        u[i] = 0.0
+    rel_pivot = gauss_solve(a_mat, rhs, u, gauss_work)
+    if not rel_pivot > 1e-14:
+        return FAIL_SINGULAR
+    return OK
+
+
+def _setup(cfg, ctx, nominal) -> ControllerSetup:
+    k1, k2 = critically_damped_gains(ctx.spec.n, cfg.omega_rad_s)
+    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=_state_size(ctx.spec.n))
+
+
+CONTROLLER = Controller(
+    name="actc",
+    summary="adaptive computed torque (Sect. 5.2) on the identified model Theta(k-N)",
+    params=(),
+    uses_identifier=True,
+    setup=_setup,
+    step=actc_step,
+)
 
 
 __all__ = [

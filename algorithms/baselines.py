@@ -12,6 +12,13 @@ inertia at q_0: the same bandwidth as the computed-torque gains, per joint.
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from archsim.algorithms.actc import critically_damped_gains
+from archsim.dynamics.fastdyn import bias, mass_matrix
+from archsim.loop.kernel import OK
+from archsim.loop.plugins import Controller, ControllerSetup
 
 
 def pid_gains(inertia_diag: np.ndarray, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -23,3 +30,70 @@ def pid_gains(inertia_diag: np.ndarray, omega_rad_s: float) -> tuple[np.ndarray,
 def pid_torque(e, e_dot, e_int, kp, kd, ki) -> np.ndarray:
     """Craig (10.27); add G(q) for (10.28)."""
     return kp * e + kd * e_dot + ki * e_int
+
+
+# The plug-ins (archsim.loop.plugins).  ct: consts = [K1, K2], state = D(q) (n n), bias (n), acceleration (n),
+# both refreshed every model_every samples (Craig 10.5 dual rate); pid: consts = [Kp, Kd, Ki], state = the
+# error integral (n).  The nominal model ``arm`` is fastdyn's (Pinocchio's, to ~1e-12: tests/test_dynamics.py).
+
+@njit(cache=True)
+def ct_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+    """Computed torque with the fixed nominal model: ``D (qdd_d + K1 e' + K2 e) + H + G``."""
+    n = qm.shape[0]
+    k1 = consts[:n]
+    k2 = consts[n:2 * n]
+    mass = state[:n * n].reshape((n, n))
+    bias_nm = state[n * n:n * n + n]
+    acc = state[n * n + n:n * n + 2 * n]
+    if refresh:
+        mass[:, :] = mass_matrix(arm, qm)
+        bias_nm[:] = bias(arm, qm, qdm)
+    for i in range(n):
+        acc[i] = path.qdd[k, i] + k1[i] * (path.qd[k, i] - qdm[i]) + k2[i] * (path.q[k, i] - qm[i])
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += mass[i, j] * acc[j]
+        u[i] = s + bias_nm[i]
+    return OK
+
+
+@njit(cache=True)
+def pid_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+    """Independent-joint PID, Craig (10.27)."""
+    n = qm.shape[0]
+    for i in range(n):
+        e = path.q[k, i] - qm[i]
+        state[i] += e * period_s
+        u[i] = consts[i] * e + consts[n + i] * (path.qd[k, i] - qdm[i]) + consts[2 * n + i] * state[i]
+    return OK
+
+
+@njit(cache=True)
+def pid_gravity_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+    """PID plus the nominal gravity torque, Craig (10.28)."""
+    pid_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
+    grav = bias(arm, qm, np.zeros(qm.shape[0]))
+    for i in range(qm.shape[0]):
+        u[i] = u[i] + grav[i]
+    return OK
+
+
+def _ct_setup(cfg, ctx, nominal) -> ControllerSetup:
+    n = ctx.spec.n
+    k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
+    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=n * n + 2 * n)
+
+
+def _pid_setup(cfg, ctx, nominal) -> ControllerSetup:
+    data = nominal.createData()
+    kp, kd, ki = pid_gains(np.diag(pin.crba(nominal, data, ctx.q_des[0])), cfg.omega_rad_s)
+    return ControllerSetup(consts=np.concatenate([kp, kd, ki]), state_size=ctx.spec.n)
+
+
+CT = Controller(name="ct", summary="computed torque with the fixed nominal model (the exact model: the yardstick)",
+                params=(), uses_identifier=False, setup=_ct_setup, step=ct_step)
+PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", params=(), uses_identifier=False,
+                 setup=_pid_setup, step=pid_step)
+PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
+                         params=(), uses_identifier=False, setup=_pid_setup, step=pid_gravity_step)

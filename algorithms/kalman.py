@@ -1,7 +1,7 @@
 """archsim's default identifier: one Kalman filter per joint on the ACTC model, scaled, with a random walk.
 
 Same model (4.17) and control law as the thesis, identified differently
-(DESIGN.md, "A second round tried engineered identifiers"):
+(docs/algorithms.md):
 
 * the known identity block of Theta is fixed, and the filter identifies
   ``dy_j = y_j(k) - y_j(k-1) = theta_j^T phi(k)`` with
@@ -26,7 +26,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from numba import njit
+
+from archsim.algorithms.actc import critically_damped_gains, nominal_theta
+from archsim.algorithms.regressor import products_ref, regressor_ref
+from archsim.dynamics import fastdyn
+from archsim.dynamics.robot import build_model
+from archsim.loop.params import Param
+from archsim.loop.plugins import Identifier, IdentifierSetup
 
 
 @njit(cache=True)
@@ -143,7 +151,8 @@ def settings_rule(
     residual_ms : (n,)
         Mean-square one-step residual of the exact nominal model in a nominal closed-loop run.
     q_factor : float
-        Multiplies Q (the "noise ratio" of the gain sweep); 1 is the rule.
+        Multiplies Q (the "noise ratio" of the gain sweep); 1 is the rule as derived, the
+        identifier's default is 100 (``identifier.kalman.q_factor``, docs/parameters.md).
     """
     u_scale = np.max(np.abs(tau_path), axis=0)
     u_scale = np.where(u_scale > 0, u_scale, 1.0)
@@ -166,7 +175,7 @@ class KalmanIdentifier:
     settings: KalmanSettings
     name: str = "kalman"
 
-    def _phi_scale(self) -> np.ndarray:
+    def phi_scale(self) -> np.ndarray:
         s = self.settings
         return np.concatenate([1.0 / s.u_scale, [1.0], 1.0 / s.yc_scale])
 
@@ -179,7 +188,7 @@ class KalmanIdentifier:
         th_prev, p_prev = prev
         th_lag, p_lag = lag
         n = th_prev.shape[0]
-        phi = psi[n:] * self._phi_scale()
+        phi = psi[n:] * self.phi_scale()
         dy = y - psi[:n]
         th = np.empty_like(th_prev)
         p_new = np.empty_like(p_prev)
@@ -192,22 +201,159 @@ class KalmanIdentifier:
         """Theta (p x n) of (4.18) from the scaled per-output rows."""
         rows = state[0]
         n = rows.shape[0]
-        unscaled = rows * self._phi_scale()  # (n, m)
+        unscaled = rows * self.phi_scale()  # (n, m)
         return np.vstack([np.eye(n), unscaled.T])
 
 
-@dataclass(frozen=True)
-class FrozenIdentifier:
-    """No adaptation: Theta stays at its q_0 value (the design's 'no adaptation' yardstick)."""
+# The plug-in (archsim.loop.plugins): state rows = the scaled per-output rows (n, m), covariance
+# stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n)]; work = phi, dy, P phi.
 
-    name: str = "frozen"
+@njit(cache=True)
+def kalman_theta(rows, consts, out):
+    """Theta (p x n) of (4.18) from the scaled rows (n, m), into ``out``: as :meth:`KalmanIdentifier.theta`.
 
-    def initial_state(self, theta0: np.ndarray):
-        return (theta0.copy(),)
+    The identity block is fixed; row ``n + a`` of Theta is column a of the rows unscaled.
+    """
+    n, m = rows.shape
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 1.0 if i == j else 0.0
+    for a in range(m):
+        for j in range(n):
+            out[n + a, j] = rows[j, a] * consts[a]
 
-    def update(self, prev, lag, psi, y):
-        return prev, 0.0, True, ""
 
-    @staticmethod
-    def theta(state) -> np.ndarray:
-        return state[0]
+@njit(cache=True)
+def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+    """The compiled update of the plug-in: scaled regressors, then :func:`kf_step`."""
+    n, m = rows_prev.shape
+    q_diag = consts[m:m + n * m].reshape((n, m))
+    r_var = consts[m + n * m:m + n * m + n]
+    phi = work[:m]
+    dy = work[m:m + n]
+    for a in range(m):
+        phi[a] = psi[n + a] * consts[a]
+    for i in range(n):
+        dy[i] = y[i] - psi[i]
+    gain, s_min = kf_step(rows_prev, cov_prev, rows_lag, cov_lag, phi, dy, q_diag, r_var, rows_out, cov_out,
+                          work[m + n:m + n + m])
+    return gain, s_min > 0.0 and np.isfinite(gain)
+
+
+def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
+    """Computed torque with the exact model on the nominal arm along ``ctx``'s path: (q, qd, tau) per sample.
+
+    The run the settings rule takes its residual from: Pinocchio's mass matrix
+    and bias in the law (as in the loop's ``ct`` before the compiled loop existed;
+    the Kalman-identified loop amplifies a 1e-15 relative change of R to ~1e-3 rad,
+    docs/plant.md), the plant integrated by :func:`archsim.dynamics.fastdyn.rk4_zoh`
+    with no delay, no noise, T = ``ctx``'s period.  Stops early if the state
+    goes non-finite or the error passes 1 rad (then fewer samples enter R).
+    """
+    model = build_model(spec)
+    data = model.createData()
+    arm = fastdyn.pack(spec, 0.0, 1.0, 0.0)
+    period = ctx.period_s
+    n_sub = max(1, int(np.ceil(period / substep_s - 1e-9)))
+    h = period / n_sub
+    k1, k2 = critically_damped_gains(spec.n, omega_rad_s)
+    q, qd = ctx.q_des[0].copy(), np.zeros(spec.n)
+    qs, qds, taus = [q], [qd], []
+    for k in range(len(ctx.t_s) - 1):
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        bias = pin.nonLinearEffects(model, data, q, qd).copy()
+        u = mass @ (ctx.qdd_des[k] + k1 * (ctx.qd_des[k] - qd) + k2 * (ctx.q_des[k] - q)) + bias
+        taus.append(u)
+        q, qd = fastdyn.rk4_zoh(arm, q, qd, u, h, n_sub)
+        qs.append(q)
+        qds.append(qd)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(ctx.q_des[k + 1] - q)) > 1.0:
+            break
+    return np.array(qs), np.array(qds), np.array(taus)
+
+
+_SETTINGS: dict[tuple, KalmanSettings] = {}
+
+
+def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
+                    q_factor: float) -> KalmanSettings:
+    """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them."""
+    key = (ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
+    if key in _SETTINGS:
+        return _SETTINGS[key]
+    spec, period_s = ctx.spec, ctx.period_s
+    nominal = build_model(spec, mass_scale=model_scale)
+    data = nominal.createData()
+    k_path = len(ctx.t_s) - 1
+    theta_path = np.stack([nominal_theta(nominal, data, ctx.q_des[k], period_s) for k in range(k_path)])
+    loaded = build_model(spec, payload_kg=rated_payload_kg, mass_scale=model_scale)
+    theta_payload0 = nominal_theta(loaded, loaded.createData(), ctx.q_des[0], period_s)
+    tau_path = np.stack([pin.rnea(nominal, data, ctx.q_des[k], ctx.qd_des[k], ctx.qdd_des[k]) for k in range(k_path)])
+    yc_path = np.stack([products_ref(ctx.qd_des[k]) for k in range(k_path)])
+
+    # Residual of the exact model in a nominal closed-loop run: computed torque on the unscaled
+    # arm with its own model (the residual is the discretisation error of (4.13); a model scale
+    # error changes it little, so it is not re-run per scale).
+    q_run, qd_run, tau_run = nominal_ct_run(spec, ctx, omega_rad_s, substep_s)
+    exact = build_model(spec)
+    exact_data = exact.createData()
+    residual = []
+    for k in range(1, len(tau_run)):
+        theta_k = nominal_theta(exact, exact_data, q_run[k - 1], period_s)
+        psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
+        residual.append(qd_run[k] - theta_k.T @ psi)
+    residual_ms = np.mean(np.square(residual), axis=0)
+    settings = settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
+    if len(_SETTINGS) >= 64:
+        _SETTINGS.pop(next(iter(_SETTINGS)))
+    _SETTINGS[key] = settings
+    return settings
+
+
+PARAMS = (
+    Param("identifier.kalman.q_factor", "float", 100.0, "", "Q = factor x the rule's random-walk variance; 100 is the "
+          "geometric middle of the plateau (x1 to x1e4) over which the errors are flat, chosen before archsim's "
+          "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0),
+    Param("identifier.kalman.r_factor", "float", 1.0, "", "R times this factor (the gain sweep's noise ratio); "
+          "1 = the rule's R.", "--r-factor", low=0, low_open=True),
+    Param("identifier.kalman.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the PUMA 600's "
+          "rated load (App. II).", "--rated-payload-kg", low=0),
+)
+
+
+def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+    settings = kalman_settings(ctx, cfg.model_scale, cfg.option("identifier.kalman.rated_payload_kg"),
+                               cfg.omega_rad_s, cfg.substep_s, cfg.option("identifier.kalman.q_factor"))
+    r_factor = cfg.option("identifier.kalman.r_factor")
+    if r_factor != 1.0:
+        # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
+        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag,
+                                  settings.r_var * r_factor)
+    if cfg.noise_rad > 0:
+        # A known encoder noise sigma enters dy = y(k) - y(k-1) through the
+        # differenced velocity (n_k - 2 n_(k-1) + n_(k-2)) / T: variance 6 sigma^2 / T^2.
+        extra = 6.0 * cfg.noise_rad**2 / ctx.period_s**2
+        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag,
+                                  settings.r_var + extra)
+    if unit > 1:  # the identifier's model at unit * T: covariances scale (docs/algorithms.md)
+        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag * unit**2,
+                                  settings.q_diag * unit**3, settings.r_var * unit)
+    ident = KalmanIdentifier(settings)
+    rows, p0 = ident.initial_state(theta0)
+    n, m = rows.shape
+    consts = np.concatenate([ident.phi_scale(), np.ascontiguousarray(settings.q_diag, dtype=float).ravel(),
+                             np.ascontiguousarray(settings.r_var, dtype=float)])
+    return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + n,
+                           q_trace=float(np.sum(settings.q_diag)), reference=ident)
+
+
+IDENTIFIER = Identifier(
+    name="kalman",
+    summary="archsim's default: one scaled random-walk Kalman filter per joint, settings from a fixed rule",
+    params=PARAMS,
+    failure="Kalman covariance lost positive definiteness",
+    setup=_setup,
+    step=kalman_step,
+    theta=kalman_theta,
+)

@@ -19,6 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from archsim.loop.params import Param
+from archsim.loop.plugins import Identifier, IdentifierSetup
+
 
 @njit(cache=True)
 def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out, phi, err):
@@ -109,3 +112,49 @@ class ThesisRLS:
     @staticmethod
     def theta(state) -> np.ndarray:
         return state[0]
+
+
+# The plug-in (archsim.loop.plugins): state rows = Theta (p, n), covariance stack = P as (1, p, p),
+# consts = [lambda], work = PHI (p) and the innovation (n).
+
+@njit(cache=True)
+def thesis_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+    """The compiled update of the plug-in: :func:`rls_step` on the ring buffers' views."""
+    npar, nout = rows_prev.shape
+    temp, gain = rls_step(rows_prev, cov_prev[0], rows_lag, cov_lag[0], psi, y, consts[0], rows_out, cov_out[0],
+                          work[:npar], work[npar:npar + nout])
+    return gain, temp > 0.0 and np.isfinite(gain)
+
+
+@njit(cache=True)
+def thesis_theta(rows, consts, out):
+    out[:] = rows
+
+
+PARAMS = (
+    Param("identifier.thesis.alpha", "float", 4e-8, "", "P(0) = alpha I. The thesis gives none for Chapter 5 "
+          "(Sect. 2.7 uses 1000 I); 4e-8 is the value at which the literal RLS is stable on this plant "
+          "(alpha >= 1e-2 diverges; the stable window is about x1.3 wide): docs/parameters.md.",
+          "--alpha", low=0, low_open=True, allowed_text="P(0) scale > 0"),
+    Param("identifier.thesis.lambda", "float", 1.0, "", "Forgetting factor; 1 = none, as Sect. 2.7.",
+          "--lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+)
+
+
+def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+    ident = ThesisRLS(alpha=cfg.option("identifier.thesis.alpha"), lam=cfg.option("identifier.thesis.lambda"))
+    theta, p0 = ident.initial_state(theta0)
+    npar, nout = theta.shape
+    return IdentifierSetup(rows0=theta, cov0=p0[None], consts=np.array([float(ident.lam)]),
+                           work_size=npar + nout, q_trace=0.0, reference=ident)
+
+
+IDENTIFIER = Identifier(
+    name="thesis",
+    summary="the thesis's multivariable RLS, Sect. 5.1 steps 1-7 exactly as written",
+    params=PARAMS,
+    failure="RLS covariance lost positive definiteness (TEMP <= 0)",
+    setup=_setup,
+    step=thesis_step,
+    theta=thesis_theta,
+)

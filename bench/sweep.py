@@ -21,11 +21,11 @@ from archsim.experiments.jobs import make_job, run_batch
 from archsim.loop.run import LoopConfig
 from archsim.experiments.sweep import parse_grid, sweep_jobs
 
-GRID = {"lag": "0,1", "speed": "1.25,2.5,3.5,4.25", "noise": "0.001", "seed": "0:15"}
+GRID = {"timing.lag_samples": "0,1", "speed_m_s": "1.25,2.5,3.5,4.25", "plant.noise_rad": "0.001", "seed": "0:15"}
 
 
 def warm_up_jobs():
-    speeds = parse_grid({"speed": GRID["speed"]})["speed"]
+    speeds = parse_grid({"speed_m_s": GRID["speed_m_s"]})["speed_m_s"]
     return [make_job(LoopConfig(speed_m_s=s)) for s in speeds]
 
 

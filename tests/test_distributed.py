@@ -11,7 +11,7 @@ from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.experiments.sweep import parse_grid, sweep_jobs
 from archsim.loop.timing import Timing
 
-GRID = {"lag": "0,2", "speed": "1.25,3.5", "noise": "0.001", "seed": "0,1"}  # 8 runs, some diverge
+GRID = {"timing.lag_samples": "0,2", "speed_m_s": "1.25,3.5", "plant.noise_rad": "0.001", "seed": "0,1"}  # 8 runs, some diverge
 
 
 @pytest.fixture(scope="module")

@@ -33,7 +33,9 @@ from hypothesis import strategies as st
 from archsim import schema
 from archsim.arch.kinds import architecture_table
 from archsim.cli import main
-from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import simulate
+from oracle_loop import run_oracle
 from archsim.loop.metrics import VERDICTS
 from archsim.loop.timing import Timing
 from archsim.workloads import ROOT as WORKLOADS
@@ -75,13 +77,13 @@ def loop_configs(draw) -> LoopConfig:
         noise_rad=draw(st.one_of(st.just(0.0), st.floats(0.0, 0.005))),
         seed=draw(st.integers(0, 2**32)),
         omega_rad_s=draw(st.floats(2.0, 40.0)),
-        engine=draw(st.sampled_from(["numba", "numba", "python"])),
-        thesis_alpha=draw(log(-10.0, -3.0)),
-        thesis_lambda=draw(st.floats(0.5, 1.0)),
-        kalman_q_factor=draw(st.one_of(st.just(100.0), log(-2.0, 6.0))),
-        kalman_r_factor=draw(st.one_of(st.just(1.0), log(-2.0, 2.0))),
         id_input=draw(st.sampled_from(["applied", "computed"])),
-    )
+    ).with_values({
+        "identifier.thesis.alpha": draw(log(-10.0, -3.0)),
+        "identifier.thesis.lambda": draw(st.floats(0.5, 1.0)),
+        "identifier.kalman.q_factor": draw(st.one_of(st.just(100.0), log(-2.0, 6.0))),
+        "identifier.kalman.r_factor": draw(st.one_of(st.just(1.0), log(-2.0, 2.0))),
+    })
 
 
 def test_random_valid_configs_run_to_a_result_or_a_classified_failure():
@@ -110,21 +112,21 @@ def test_random_valid_configs_run_to_a_result_or_a_classified_failure():
     assert COUNTS["valid configs"] >= 60
 
 
-def test_random_valid_sweep_point_keeps_its_engine_agreement():
-    """A fuzzed ACTC config gives the same failure and stop in both engines (bitwise, as tests/test_loop_kernel.py)."""
+def test_random_valid_sweep_point_keeps_its_oracle_agreement():
+    """A fuzzed ACTC config gives the same run in the kernel and the oracle loop (bitwise, as tests/test_loop_kernel.py)."""
 
     @settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=list(HealthCheck))
     @given(cfg=loop_configs())
     def prop(cfg):
         cfg = replace(cfg, controller="actc")
-        fast, ref = simulate(replace(cfg, engine="numba")), simulate(replace(cfg, engine="python"))
+        fast, ref = simulate(cfg), run_oracle(cfg)
         assert (fast.failure, fast.diverged_at_s) == (ref.failure, ref.diverged_at_s)
         assert (fast.q_rad == ref.q_rad).all()
-        COUNTS["engine pairs"] += 1
+        COUNTS["oracle pairs"] += 1
 
     prop()
-    print(f"\nengine pairs: {COUNTS['engine pairs']}")
-    assert COUNTS["engine pairs"] >= 12
+    print(f"\noracle pairs: {COUNTS['engine pairs']}")
+    assert COUNTS["oracle pairs"] >= 12
 
 
 # -- 2. invalid files ---------------------------------------------------------------------------

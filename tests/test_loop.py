@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from archsim.errors import ConfigError
-from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import simulate
+from oracle_loop import run_oracle
 from archsim.loop.timing import Timing
 
 
@@ -31,7 +33,7 @@ def test_default_identifier_meets_the_target_at_exactly_1_5_m_s():
 def test_exact_model_yardstick_beats_adaptation_beats_no_adaptation(nominal):
     ct = simulate(LoopConfig(controller="ct")).summary()
     frozen = simulate(LoopConfig(identifier="frozen")).summary()
-    # DESIGN.md prototype: exact model ~0.006 rad at w = 10; frozen Theta ~0.3 rad.
+    # The exact-model yardstick: exact model ~0.006 rad at w = 10; frozen Theta ~0.3 rad.
     assert ct["max_abs_error_rad"] < 0.01
     assert ct["max_abs_error_rad"] < nominal["max_abs_error_rad"] < frozen["max_abs_error_rad"]
     assert frozen["max_abs_error_rad"] > 0.1
@@ -45,10 +47,10 @@ def test_a_large_lag_does_not_track():
 
 
 def test_divergence_is_a_result_with_time_and_reason():
-    s = simulate(LoopConfig(identifier="thesis", thesis_alpha=1.0)).summary()
+    s = simulate(LoopConfig(identifier="thesis").set("identifier.thesis.alpha", 1.0)).summary()
     assert s["verdict"] == "fails"
     assert s["diverged_at_s"] is not None and 0 < s["diverged_at_s"] < s["duration_s"] + 1e-9
-    assert s["failure"]
+    assert s["failure"] == "tracking error beyond 1 rad"
 
 
 def test_same_seed_same_numbers_different_seed_different_numbers():
@@ -76,17 +78,22 @@ def test_zero_delay_on_the_substep_grid_equals_no_delay():
 
 
 def test_baselines_run_and_gravity_compensation_helps():
+    # Independent-joint PID at the computed-torque bandwidth (w = 10 rad/s, gains from the inertia at
+    # q_0) cannot hold the PUMA 600 on the thesis's path: the coupled arm drives it past 1e5 N m.
+    # Gravity compensation (Craig 10.28) keeps it going longer and closer to the path.
     pid = simulate(LoopConfig(controller="pid")).summary()
     pidg = simulate(LoopConfig(controller="pid-gravity")).summary()
     for s in (pid, pidg):
-        assert s["verdict"] in ("tracks", "degraded", "fails")
-        assert s["identifier"] is None
-    assert pidg["max_abs_error_rad"] <= pid["max_abs_error_rad"]
+        assert s["verdict"] == "fails" and s["failure"] == "torque beyond 1e5 N m"
+        assert s["identifier"] is None and s["gain_max"] is None
+    assert pidg["diverged_at_s"] > pid["diverged_at_s"]
+    assert pidg["max_abs_error_rad"] < pid["max_abs_error_rad"]
 
 
 def test_plant_backends_agree_in_closed_loop():
-    a = simulate(LoopConfig(controller="ct", plant="numba"))
-    b = simulate(LoopConfig(controller="ct", plant="pinocchio"))
+    # The compiled plant (fastdyn RK4) against the oracle loop on pin.aba, computed torque on the PUMA 600.
+    a = simulate(LoopConfig(controller="ct"))
+    b = run_oracle(LoopConfig(controller="ct"), plant_backend="pinocchio")
     np.testing.assert_allclose(a.q_rad, b.q_rad, atol=1e-9)
 
 

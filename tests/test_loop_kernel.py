@@ -1,7 +1,7 @@
-"""Oracle tests: the compiled closed loop (archsim/loop_kernel.py) against the Python reference loop.
+"""Oracle tests: the compiled closed loop (archsim/loop/kernel.py) against the plain-Python loop (tests/oracle_loop.py).
 
 Every controller, identifier and Timing feature, and every failure reason, run
-through both engines from the same set-up.  ACTC runs must agree bit for bit:
+through both from the same set-up.  ACTC runs must agree bit for bit:
 the kernel calls the same numba building blocks in the same order, and the
 Kalman-identified loop amplifies a 1e-15 relative perturbation to ~1e-3 rad
 (docs/plant.md, "Closed-loop kernel"), so anything short of bitwise would
@@ -16,8 +16,10 @@ import pytest
 
 from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
 from archsim.errors import ConfigError
-from archsim.loop.run import LoopConfig, simulate
-from archsim.loop.kernel import kalman_theta
+from archsim.algorithms.kalman import kalman_theta
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import simulate
+from oracle_loop import run_oracle
 from archsim.dynamics.robot import ROBOT_DIR
 from archsim.loop.timing import Timing
 
@@ -25,13 +27,14 @@ P3 = {"robot": "puma560", "trajectory": "puma560"}
 
 
 def run_both(cfg: LoopConfig):
-    return simulate(cfg), simulate(replace(cfg, engine="python"))
+    return simulate(cfg, record_theta=True), run_oracle(cfg, record_theta=True)
 
 
 def assert_same_run(fast, ref, bitwise: bool):
     assert fast.failure == ref.failure
     assert fast.diverged_at_s == ref.diverged_at_s
-    for name in ("t_s", "q_rad", "qd_rad_s", "tau_nm", "gain"):
+    assert (fast.theta is None) == (ref.theta is None)
+    for name in ("t_s", "q_rad", "qd_rad_s", "tau_nm", "gain") + (("theta",) if ref.theta is not None else ()):
         a, b = getattr(fast, name), getattr(ref, name)
         assert a.shape == b.shape, name
         if bitwise:
@@ -95,18 +98,18 @@ def test_compiled_loop_equals_the_reference(name):
 
 # One configuration per failure reason, with the reason it must stop for.
 FAILING = {
-    "tracking error beyond 1 rad": LoopConfig(identifier="thesis", thesis_alpha=1.0),
+    "tracking error beyond 1 rad": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1.0),)),
     "torque beyond 1e5 N m": LoopConfig(controller="pid"),
     "Kalman covariance lost positive definiteness": LoopConfig(timing=Timing(lag_samples=10)),
-    "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", thesis_alpha=1e-6, timing=Timing(lag_samples=2)),
+    "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e-6),), timing=Timing(lag_samples=2)),
     # Stiff viscous friction (h b / D_ii >> 1) makes RK4 overflow within one sample; it would also
     # amplify the ~1e-13 difference between fastdyn's and Pinocchio's gravity, hence pid, not ct.
     "non-finite plant state": LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),
     # lambda = 0.5 doubles P every sample along unexcited directions: trace P passes 1e12 x its start.
     "identifier covariance blew up (trace P beyond 1e12 x trace P(0) + trace Q)":
-        LoopConfig(**P3, identifier="thesis", thesis_lambda=0.5),
+        LoopConfig(**P3, identifier="thesis", options=(("identifier.thesis.lambda", 0.5),)),
     # P(0) = 1e305 I: psi^T P psi overflows in the first update, the gain is inf / inf.
-    "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", thesis_alpha=1e305),
+    "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e305),)),
 }
 
 
@@ -144,19 +147,22 @@ def test_kalman_theta_helper_equals_the_identifiers_theta():
     ident = KalmanIdentifier(settings)
     rows = rng.normal(size=(n, m))
     out = np.full((n + m, n), np.nan)
-    kalman_theta(rows, ident._phi_scale(), out)
+    kalman_theta(rows, ident.phi_scale(), out)
     np.testing.assert_array_equal(out, ident.theta((rows, None)))
 
 
-def test_the_pinocchio_plant_runs_the_reference_loop_whatever_the_engine():
-    a = simulate(LoopConfig(**P3, controller="ct", plant="pinocchio", engine="numba"))
-    b = simulate(LoopConfig(**P3, controller="ct", plant="pinocchio", engine="python"))
-    np.testing.assert_array_equal(a.q_rad, b.q_rad)
-    np.testing.assert_array_equal(a.tau_nm, b.tau_nm)
+def test_the_pinocchio_plant_in_the_oracle_agrees_with_the_compiled_plant():
+    # The kernel integrates fastdyn's dynamics; the oracle can integrate pin.aba instead
+    # (tests/test_dynamics.py: 1e-9 per call).  Over a whole computed-torque run they stay within 1e-8 rad.
+    cfg = LoopConfig(**P3, controller="ct")
+    fast, ref = simulate(cfg), run_oracle(cfg, plant_backend="pinocchio")
+    assert ref.failure == fast.failure == ""
+    np.testing.assert_allclose(fast.q_rad, ref.q_rad, rtol=0, atol=1e-8)
+    assert not np.array_equal(fast.q_rad, ref.q_rad)  # two integrators, really
 
 
-def test_engine_is_part_of_the_config_and_checked():
-    assert LoopConfig().engine == "numba"
-    assert LoopConfig().to_dict()["engine"] == "numba"
-    with pytest.raises(ConfigError, match="--engine"):
-        simulate(LoopConfig(engine="fortran"))
+def test_no_engine_in_the_config_or_its_key():
+    d = LoopConfig().to_dict()
+    assert "engine" not in d and "plant" not in d
+    assert d["options"] == {"identifier.kalman.q_factor": 100.0, "identifier.kalman.r_factor": 1.0,
+                            "identifier.kalman.rated_payload_kg": 5.0}

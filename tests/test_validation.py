@@ -21,7 +21,9 @@ from archsim.loop import kernel as loop_kernel
 from archsim.cli import main
 from archsim.experiments.distributed import Engine, run_configs
 from archsim.errors import ConfigError
-from archsim.loop.run import MAX_SAMPLES, LoopConfig, simulate
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import MAX_SAMPLES, simulate
+from oracle_loop import run_oracle
 from archsim.dynamics.robot import ROBOT_DIR, load_robot
 from archsim.loop.timing import Timing
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed
@@ -217,7 +219,7 @@ def test_a_delay_beyond_the_run_is_a_result_not_an_overflow():
     # A too slow architecture (the shipped uniprocessor at 25 us: 5.8 s) delays the torque past the run.
     for delay in (10.0, 1e300):
         fast = simulate(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
-        ref = simulate(LoopConfig(**P3, engine="python", timing=Timing(control_delay_s=delay)))
+        ref = run_oracle(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
         assert fast.summary()["verdict"] == "fails" and fast.failure == ref.failure
         np.testing.assert_array_equal(fast.q_rad, ref.q_rad)
 
@@ -288,7 +290,7 @@ def test_identifier_code_orders_the_reasons():
 def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
     configs = [
         LoopConfig(**P3),                                                     # tracks
-        LoopConfig(**P3, identifier="thesis", thesis_lambda=0.5),             # covariance blows up
+        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5),  # covariance blows up
         LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),            # non-finite state
         LoopConfig(**P3, timing=Timing(lag_samples=10)),                      # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound

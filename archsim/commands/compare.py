@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
 
 from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
-from archsim.commands.run import number
+from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.run import TIMING_KEYS
 from archsim.errors import ConfigError
-from archsim.loop.run import CONTROLLERS, LoopConfig
-from archsim.loop.identifiers import IDENTIFIERS
-from archsim.experiments.sweep import DIMENSIONS, parse_values
+from archsim.experiments.sweep import dimensions, parse_values
 
 NAME = "compare"
 HELP = "Schedule each architecture config, run its closed loop at each speed, and tabulate timing against tracking."
@@ -24,12 +22,8 @@ def add_arguments(p):
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
     p.add_argument("--out", default=None, metavar="DIR", help="also write compare.csv, .md, .parquet and plots here")
-    p.add_argument("--controller", default="actc", help="one of " + ", ".join(CONTROLLERS) + " (default actc)")
-    p.add_argument("--identifier", default="kalman", help="one of " + ", ".join(IDENTIFIERS) + " (default kalman)")
-    p.add_argument("--payload-kg", default="0", metavar="KG", help="point mass at the tool, unknown to the controller")
-    p.add_argument("--noise-rad", default="0", metavar="S", help="encoder noise standard deviation")
-    p.add_argument("--seed", default="0", metavar="S", help="seed of every random number (default 0)")
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
+    add_loop_arguments(p, skip=TIMING_KEYS + ("speed_m_s",))  # the architectures fix the timing; --speeds
     add_engine_arguments(p)
 
 
@@ -39,14 +33,10 @@ def run(args) -> int:
 
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
-    speeds = parse_values(args.speeds, replace(DIMENSIONS["speed"], flag="--speeds"))
-    base = LoopConfig(
-        controller=args.controller,
-        identifier=args.identifier,
-        payload_kg=number(args.payload_kg, "--payload-kg", allowed="a mass >= 0 kg"),
-        noise_rad=number(args.noise_rad, "--noise-rad", allowed="a standard deviation >= 0 rad"),
-        seed=number(args.seed, "--seed", int, "an integer >= 0"),
-    )
+    from archsim.loop.config import LoopConfig
+
+    speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
+    base = LoopConfig().with_values(values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",)))
     samples = samples_from_args(args)
     engine = engine_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).

@@ -1,4 +1,4 @@
-"""``archsim sweep``: a grid over lag, identifier rate, speed, processors, unit time, payload, noise, seed."""
+"""``archsim sweep``: a grid over any parameter of the loop (and an architecture's processors and unit time)."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import sys
 from pathlib import Path
 
 from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
-from archsim.commands.run import arch_path, number
+from archsim.commands.loop_args import add_loop_arguments, given
+from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
-from archsim.loop.run import LoopConfig
-from archsim.experiments.sweep import DIMENSIONS, parse_grid, sweep_jobs, varied
-from archsim.loop.timing import Timing
+from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
+from archsim.loop import registry
 
 NAME = "sweep"
 HELP = "Run a grid of closed loops (e.g. --lag 0:8 --speed 0.5:4.5:0.5) on Dask into the result store; table and plots."
@@ -23,14 +23,13 @@ ARCH_COLUMNS = ("processors", "unit_us", "latency_s", "lag_samples", "deadline_m
 
 
 def add_arguments(p):
-    g = p.add_argument_group("dimensions (values: a:b, a:b:step, or a comma list; ranges include b)")
-    for dim in DIMENSIONS.values():
-        g.add_argument(dim.flag, dest=f"dim_{dim.name}", default=None, metavar="VALUES",
-                       help=f"{dim.allowed}" + (" (needs --arch)" if dim.name in ("processors", "unit_us") else ""))
+    g = p.add_argument_group("architecture dimensions (need --arch; values: a:b, a:b:step, or a comma list)")
+    for dim in ARCH_PARAMS.values():
+        g.add_argument(dim.flag, dest=f"dim_{dim.key}", default=None, metavar="VALUES", help=dim.allowed)
+    add_loop_arguments(p, values=True)
     p.add_argument("--arch", default=None, metavar="CONFIG.toml",
                    help="take each point's Timing from this architecture's schedule (needed by --processors, --unit-us)")
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
-    p.add_argument("--omega", default="10", metavar="W", help="servo bandwidth (default 10 rad/s)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="where the table (table.csv/.md/.parquet) and plots go (default: results/sweeps/<sweep id>)")
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
@@ -45,8 +44,15 @@ def run(args) -> int:
 
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
-    grid = parse_grid({name: getattr(args, f"dim_{name}") for name in DIMENSIONS})
-    base = LoopConfig(timing=Timing(), omega_rad_s=number(args.omega, "--omega", allowed="a bandwidth > 0 rad/s"))
+    from archsim.loop.config import LoopConfig
+
+    texts = given(args)
+    fixed = {k: registry.param(k).parse(t, where) for k, (where, t) in texts.items() if not registry.param(k).sweepable}
+    swept = {k: v for k, v in texts.items() if k not in fixed}
+    swept.update({key: (dim.flag, getattr(args, f"dim_{key}")) for key, dim in ARCH_PARAMS.items()
+                  if getattr(args, f"dim_{key}") is not None})
+    grid = parse_grid(swept)
+    base = LoopConfig().with_values(fixed)
     samples = samples_from_args(args)
     engine = engine_from_args(args)
     if args.arch:
@@ -59,12 +65,12 @@ def run(args) -> int:
     df = run_jobs(jobs, ResultStore(args.store), engine, label="sweep")
     report_store(df)
 
-    shown = [DIMENSIONS[n].column for n in DIMENSIONS if n in grid] + ["speed_m_s", "lag_samples"]
+    shown = [column_of(n) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]
     if args.arch:
         shown += list(ARCH_COLUMNS)
     shown = list(dict.fromkeys(shown + list(METRICS)))
     files = write_tables(df, out, "table", shown)
-    series = "lag_samples" if "lag" in grid or not args.arch else (
+    series = "lag_samples" if "timing.lag_samples" in grid or not args.arch else (
         "unit_us" if "unit_us" in varied(grid) else "arch_width")
     plots = [] if args.no_plots else plot(df, out, series)
     if args.format != "none":

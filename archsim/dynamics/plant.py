@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from archsim.dynamics import fastdyn
-from archsim.errors import ConfigError
 from archsim.dynamics.robot import RobotSpec, build_model
 
 BACKENDS = ("numba", "pinocchio")
@@ -31,12 +30,7 @@ class Plant:
     backend: str = "numba"
 
     def __post_init__(self):
-        if self.backend not in BACKENDS:
-            raise ConfigError("--plant", self.backend, "one of " + ", ".join(BACKENDS))
-        if not self.payload_kg >= 0:
-            raise ConfigError("--payload-kg", self.payload_kg, "a mass >= 0 kg")
-        if not self.viscous_nms_rad >= 0:
-            raise ConfigError("--friction", self.viscous_nms_rad, "a viscous coefficient >= 0 N m s/rad")
+        # Trusts its input: the loop's parameters are checked once, by archsim.loop.config.LoopConfig.validate.
         self._arm = fastdyn.pack(self.spec, self.payload_kg, 1.0, self.viscous_nms_rad)
         if self.backend == "pinocchio":
             self._model = build_model(self.spec, payload_kg=self.payload_kg)

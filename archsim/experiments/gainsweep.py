@@ -21,7 +21,7 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
-from archsim.loop.run import LoopConfig
+from archsim.loop.config import LoopConfig
 from archsim.loop.metrics import lag_gain_bound
 from archsim.loop.timing import Timing
 
@@ -42,17 +42,17 @@ def sweep_configs(
     base = replace(base or LoopConfig(), controller="actc", identifier=identifier)
     if identifier == "thesis":
         values = THESIS_ALPHAS if values is None else values
-        param, field = "alpha", "thesis_alpha"
+        param, key = "alpha", "identifier.thesis.alpha"
     elif identifier == "kalman":
         values = KALMAN_R_FACTORS if values is None else values
-        param, field = "r_factor", "kalman_r_factor"
+        param, key = "r_factor", "identifier.kalman.r_factor"
     else:
         raise ValueError(f"no gain sweep for identifier {identifier!r}")
     out = []
     for value in values:
         for speed in speeds:
             for lag in lags:
-                cfg = replace(base, speed_m_s=float(speed), timing=Timing(lag_samples=int(lag)), **{field: float(value)})
+                cfg = replace(base, speed_m_s=float(speed), timing=Timing(lag_samples=int(lag))).set(key, float(value))
                 out.append(({"identifier": identifier, "param": param, "value": float(value), "speed_m_s": float(speed), "lag": int(lag)}, cfg))
     return out
 

@@ -21,7 +21,9 @@ from functools import lru_cache
 
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
-from archsim.loop.run import LoopConfig, context, simulate
+from archsim.loop import registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
 from archsim.experiments.store import canonical_json, key_of
 
@@ -175,6 +177,16 @@ def check_lags(jobs: list[Job]) -> None:
                               + (f" at {c.speed_m_s:g} m/s)" if c.speed_m_s is not None else ")"))
 
 
+#: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.
+PARAM_COLUMNS = {
+    "robot": "robot", "trajectory": "trajectory", "speed_m_s": "speed_m_s", "seed": "seed",
+    "controller": "controller", "identifier": "identifier", "plant.payload_kg": "payload_kg",
+    "plant.noise_rad": "noise_rad", "timing.period_s": "period_s", "timing.lag_samples": "lag_samples",
+    "timing.id_every": "id_every", "timing.id_mode": "id_mode", "timing.control_delay_s": "control_delay_s",
+    "timing.model_every": "model_every",
+}
+
+
 def row_of(job: Job) -> dict:
     """Run one job's simulation and flatten its summary into one store row."""
     summary = simulate(job.loop).summary()
@@ -224,6 +236,11 @@ def flatten(summary: dict, job: Job) -> dict:
         "config_json": canonical_json(summary["config"]),
         "wall_s": summary["wall_s"],
     }
+    for key in registry.params():
+        if key not in PARAM_COLUMNS:
+            value = cfg.get(key)
+            if registry.param(key).attr is not None or key in summary["config"]["options"]:
+                row[key] = value
     row.update(job.arch_columns)
     for name, values in (("max_error", summary["max_error_rad"]), ("rms_error", summary["rms_error_rad"]),
                          ("peak_torque", summary["peak_torque_nm"])):

@@ -1,79 +1,77 @@
-"""Sweeps: a grid of values per dimension, expanded into one :class:`~archsim.experiments.jobs.Job` per point.
+"""Sweeps: a grid of values per parameter, expanded into one :class:`~archsim.experiments.jobs.Job` per point.
 
-A dimension's values are written ``a:b`` (integers a..b, both ends included),
+Any parameter of the loop (:mod:`archsim.loop.params`, by its flag or
+``--set KEY=VALUES``) can be swept, and the architecture's ``processors`` and
+``unit_us``.  Values are written ``a:b`` (integers a..b, both ends included),
 ``a:b:step`` (a, a + step, ... up to b included) or a comma list of values and
 ranges (``0:3,6``).  Ranges are expanded in decimal arithmetic, so
 ``0.5:4.5:0.5`` gives exactly 0.5, 1.0, ..., 4.5 (no 0.30000000000000004).
 
-The grid is the Cartesian product in the fixed order of :data:`DIMENSIONS`
-(not the order of the command line), so the same arguments always give the
-same jobs in the same order.  ``processors`` and ``unit_us`` change the
-architecture (``--arch``) the DES schedules; the architecture then fixes the
-lag, so ``lag`` and ``id_every`` cannot be swept with it.
+The grid is the Cartesian product in a fixed order (the architecture's keys,
+then the parameter table's), not the order of the command line, so the same
+arguments always give the same jobs in the same order.  ``processors`` and
+``unit_us`` change the architecture (``--arch``) the DES schedules; the
+architecture then fixes the timing, so no ``timing.*`` key can be swept with it.
 """
 
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from decimal import Decimal, InvalidOperation
 
 from archsim.errors import ConfigError
 from archsim.experiments.jobs import ArchSpec, Job, make_job
-from archsim.loop.run import CONTROLLERS, LoopConfig
+from archsim.loop import registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.params import Param
 from archsim.schema import MAX_PROCESSORS
-from archsim.loop.identifiers import IDENTIFIERS
-from archsim.loop.timing import ID_MODES
 
 #: Most points a sweep may have (a typo such as 0:1e6 should not start a month of work).
 MAX_POINTS = 100_000
 
-
-@dataclass(frozen=True)
-class Dimension:
-    """One sweepable quantity: its CLI flag, value kind and allowed range."""
-
-    name: str
-    flag: str
-    kind: str                  # "int", "float" or "choice"
-    allowed: str
-    low: float | None = None   # smallest allowed value
-    low_open: bool = False     # low itself not allowed
-    high: float | None = None  # largest allowed value
-    choices: tuple[str, ...] = ()
-    column: str = ""           # the result column that shows it
-
-
-DIMENSIONS: dict[str, Dimension] = {d.name: d for d in (
-    Dimension("controller", "--controller", "choice", "one of " + ", ".join(CONTROLLERS), choices=CONTROLLERS,
-              column="controller"),
-    Dimension("identifier", "--identifier", "choice", "one of " + ", ".join(IDENTIFIERS), choices=IDENTIFIERS,
-              column="identifier"),
-    Dimension("id_mode", "--id-mode", "choice", "one of " + ", ".join(ID_MODES), choices=ID_MODES, column="id_mode"),
-    Dimension("processors", "--processors", "int", f"integers in 1..{MAX_PROCESSORS}", low=1, high=MAX_PROCESSORS,
-              column="arch_width"),
-    Dimension("unit_us", "--unit-us", "float", "times > 0 us", low=0, low_open=True, column="unit_us"),
-    Dimension("lag", "--lag", "int", "integers >= 0", low=0, column="lag_samples"),
-    Dimension("id_every", "--id-every", "int", "integers >= 1", low=1, column="id_every"),
-    Dimension("payload", "--payload", "float", "masses >= 0 kg", low=0, column="payload_kg"),
-    Dimension("noise", "--noise", "float", "standard deviations >= 0 rad", low=0, column="noise_rad"),
-    Dimension("seed", "--seed", "int", "integers >= 0", low=0, column="seed"),
-    Dimension("speed", "--speed", "float", "peak tool speeds > 0 m/s", low=0, low_open=True, column="speed_m_s"),
+#: The architecture's sweepable keys (they need ``--arch``).
+ARCH_PARAMS: dict[str, Param] = {p.key: p for p in (
+    Param("processors", "int", None, "", "The file's width.", "--processors", low=1, high=MAX_PROCESSORS,
+          allowed_text=f"integers in 1..{MAX_PROCESSORS}"),
+    Param("unit_us", "float", None, "us", "The file's op times.", "--unit-us", low=0, low_open=True,
+          allowed_text="times > 0 us"),
 )}
 
-ARCH_DIMENSIONS = ("processors", "unit_us")
-TIMING_DIMENSIONS = ("lag", "id_every", "id_mode")
+
+#: The grid's outer keys, in this order (archsim's first sweeps'); then every other key; speed innermost.
+GRID_FIRST = ("controller", "identifier", "timing.id_mode", "processors", "unit_us", "timing.lag_samples",
+              "timing.id_every", "plant.payload_kg", "plant.noise_rad", "seed")
 
 
-def parse_values(text: str, dim: Dimension) -> list:
+def dimensions() -> dict[str, Param]:
+    """Every sweepable key, in grid order (:data:`GRID_FIRST`, the rest of the table, ``speed_m_s`` last)."""
+    table = {**ARCH_PARAMS, **{k: p for k, p in registry.params().items() if p.sweepable}}
+    order = [k for k in GRID_FIRST if k in table] + [k for k in table if k not in GRID_FIRST and k != "speed_m_s"]
+    return {k: table[k] for k in order + ["speed_m_s"]}
+
+
+def column_of(key: str) -> str:
+    """The result column that shows a swept key (:func:`archsim.experiments.jobs.flatten`)."""
+    from archsim.experiments.jobs import PARAM_COLUMNS  # noqa: PLC0415 - the row's layout is the job's
+
+    return {"processors": "arch_width", "unit_us": "unit_us"}.get(key, PARAM_COLUMNS.get(key, key))
+
+
+def parse_values(text: str, dim: Param, where: str | None = None) -> list:
     """Values of one dimension from ``a:b``, ``a:b:step`` and comma lists (module docstring)."""
+    if where is not None:
+        dim = replace(dim, flag=where)
     fmt = f"{dim.allowed} as a:b[:step] or a comma list"
     if not isinstance(text, str) or not text.strip():
         raise ConfigError(dim.flag, text, fmt)
     values: list = []
     for item in text.split(","):
         item = item.strip()
-        if dim.kind == "choice":
+        if dim.kind in ("choice", "str"):
+            if dim.kind == "str":
+                values.append(dim.check(item))
+                continue
             if item not in dim.choices:
                 raise ConfigError(dim.flag, text, dim.allowed)
             values.append(item)
@@ -103,7 +101,7 @@ def parse_values(text: str, dim: Dimension) -> list:
     return list(dict.fromkeys(values))
 
 
-def _decimal(part: str, dim: Dimension, text: str) -> Decimal:
+def _decimal(part: str, dim: Param, text: str) -> Decimal:
     try:
         value = Decimal(part.strip())
     except InvalidOperation:
@@ -115,7 +113,7 @@ def _decimal(part: str, dim: Dimension, text: str) -> Decimal:
     return value
 
 
-def _check_low(value: Decimal, dim: Dimension, text: str) -> None:
+def _check_low(value: Decimal, dim: Param, text: str) -> None:
     if dim.high is not None and value > Decimal(str(dim.high)):
         raise ConfigError(dim.flag, text, dim.allowed)
     if dim.low is None:
@@ -125,25 +123,30 @@ def _check_low(value: Decimal, dim: Dimension, text: str) -> None:
         raise ConfigError(dim.flag, text, dim.allowed)
 
 
-def parse_grid(texts: dict[str, str | None]) -> dict[str, list]:
-    """``{dimension: "spec"}`` (None = not swept) -> ``{dimension: values}``; unknown names rejected."""
-    grid = {}
-    for name, text in texts.items():
-        if name not in DIMENSIONS:
-            raise ConfigError(name, text, "a sweep dimension: " + ", ".join(DIMENSIONS))
-        if text is not None:
-            grid[name] = parse_values(text, DIMENSIONS[name])
-    return grid
+def parse_grid(texts: dict) -> dict[str, list]:
+    """``{key: "spec"}`` or ``{key: (where, "spec")}`` -> ``{key: values}`` in grid order.
+
+    ``where`` is the flag an error names (default: the key's own flag); a key
+    that cannot be swept is an error.
+    """
+    dims = dimensions()
+    texts = {key: v if isinstance(v, tuple) else (dims[key].flag if key in dims else f"--set {key}", v)
+             for key, v in texts.items()}
+    for key, (where, text) in texts.items():
+        if key not in dims:
+            registry.param(key)  # an unknown key: the error lists the keys
+            raise ConfigError(where, text, "a single value (this parameter is not swept)")
+    return {key: parse_values(texts[key][1], dims[key], texts[key][0]) for key in dims if key in texts}
 
 
 def points(grid: dict[str, list]) -> list[dict]:
-    """The grid's points, the product taken in :data:`DIMENSIONS` order."""
-    names = [n for n in DIMENSIONS if n in grid]
+    """The grid's points, the product taken in grid order."""
     total = 1
-    for n in names:
-        total *= len(grid[n])
+    for values in grid.values():
+        total *= len(values)
     if total > MAX_POINTS:
         raise ConfigError("sweep", f"{total} points", f"at most {MAX_POINTS} points")
+    names = list(grid)
     return [dict(zip(names, combo)) for combo in itertools.product(*(grid[n] for n in names))]
 
 
@@ -151,33 +154,22 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
                samples: int = 100) -> list[Job]:
     """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given.
 
-    Raises :class:`ConfigError` for a dimension that does not fit (``processors``
-    without ``arch``, ``lag`` with it) or a value :func:`archsim.loop.run.simulate` would reject.
+    Raises :class:`ConfigError` for a key that does not fit (``processors``
+    without ``arch``, a ``timing.*`` key with it) or a value
+    :func:`archsim.loop.run.simulate` would reject.
     """
-    for name in ARCH_DIMENSIONS:
-        if name in grid and arch is None:
-            raise ConfigError(DIMENSIONS[name].flag, ",".join(map(str, grid[name])), "a sweep with --arch CONFIG.toml")
+    dims = dimensions()
+    for key in ARCH_PARAMS:
+        if key in grid and arch is None:
+            raise ConfigError(dims[key].flag, ",".join(map(str, grid[key])), "a sweep with --arch CONFIG.toml")
     if arch is not None:
-        for name in TIMING_DIMENSIONS:
-            if name in grid:
-                raise ConfigError(DIMENSIONS[name].flag, ",".join(map(str, grid[name])),
+        for key in grid:
+            if key.startswith("timing."):
+                raise ConfigError(dims[key].flag, ",".join(map(str, grid[key])),
                                   "no value with --arch (the architecture's schedule fixes the timing)")
     jobs = []
     for point in points(grid):
-        cfg = base
-        timing = cfg.timing
-        if "lag" in point:
-            timing = replace(timing, lag_samples=point["lag"], lag_per_sample=())
-        if "id_every" in point:
-            timing = replace(timing, id_every=point["id_every"])
-        if "id_mode" in point:
-            timing = replace(timing, id_mode=point["id_mode"])
-        changes = {"timing": timing}
-        for name, field_name in (("controller", "controller"), ("identifier", "identifier"), ("payload", "payload_kg"),
-                                 ("noise", "noise_rad"), ("seed", "seed"), ("speed", "speed_m_s")):
-            if name in point:
-                changes[field_name] = point[name]
-        cfg = replace(cfg, **changes)
+        cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
         spec = None
         if arch is not None:
             spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples)
@@ -186,5 +178,5 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
 
 
 def varied(grid: dict[str, list]) -> list[str]:
-    """The dimensions with more than one value."""
-    return [n for n in DIMENSIONS if len(grid.get(n, ())) > 1]
+    """The keys with more than one value."""
+    return [n for n in grid if len(grid[n]) > 1]

@@ -17,116 +17,35 @@ identifier covariance that loses positive definiteness or blows up, non-finite
 identified parameters, a singular A') stops there and is a result:
 ``verdict = fails`` with ``diverged_at_s`` and ``failure`` (docs/verdicts.md).
 
-Two engines run these steps (``LoopConfig.engine``): ``numba`` (default), the
-whole run in one compiled call (:mod:`archsim.loop.kernel`), and ``python``,
-the per-sample loop :func:`_loop_reference`, which is the specification
-(``tests/test_loop_kernel.py`` holds them equal; the ``pinocchio`` plant
-always runs the Python loop).  Both start from the same set-up (:func:`_setup`),
-encoder noise included: it is drawn before the loop, one (K+1, n) array.
+Python builds the run (:func:`setup`: plant, nominal model, the identifier's
+and controller's packed state, encoder noise drawn before the loop); the
+samples run in one compiled call (:mod:`archsim.loop.kernel`, compiled with the
+registered plug-ins by :mod:`archsim.loop.build`); Python assembles the
+:class:`RunResult`.  ``tests/oracle_loop.py`` is the same loop in plain Python,
+the specification the kernel is held equal to.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
 
-from archsim.algorithms.actc import critically_damped_gains, gauss_solve, model_terms, nominal_theta, servo_term
-from archsim.algorithms.baselines import pid_gains, pid_torque
-from archsim.algorithms.regressor import n_params, regressor
 from archsim import __version__
+from archsim.algorithms.actc import nominal_theta
+from archsim.algorithms.regressor import n_params
 from archsim.dynamics import fastdyn
-from archsim.loop import kernel as loop_kernel
-from archsim.errors import ConfigError
-from archsim.loop.identifiers import IDENTIFIERS, make_identifier
-from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
-from archsim.dynamics.plant import BACKENDS, Plant
 from archsim.dynamics.robot import build_model, load_robot
-from archsim.loop.timing import Timing
 from archsim.dynamics.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
-
-CONTROLLERS = ("actc", "ct", "pid", "pid-gravity")
-#: What U(k-1) in the identifier's regressor means: the torque that actually acted
-#: over sample interval k-1 (its time average, which differs from the computed one
-#: under a control delay), or the torque computed at sample k-1.
-ID_INPUTS = ("applied", "computed")
-ENGINES = ("numba", "python")
-
-
-@dataclass(frozen=True)
-class LoopConfig:
-    """Everything one closed-loop run depends on (defaults and reasons: docs/parameters.md)."""
-
-    robot: str = "puma600"
-    trajectory: str = "thesis"
-    speed_m_s: float | None = None
-    controller: str = "actc"
-    identifier: str = "kalman"
-    timing: Timing = field(default_factory=Timing)
-    payload_kg: float = 0.0
-    model_scale: float = 1.0
-    friction_nms_rad: float = 0.0
-    noise_rad: float = 0.0
-    seed: int = 0
-    omega_rad_s: float = 10.0
-    substep_s: float = 0.002
-    plant: str = "numba"
-    engine: str = "numba"
-    thesis_alpha: float = 4e-8
-    thesis_lambda: float = 1.0
-    kalman_q_factor: float = 100.0
-    kalman_r_factor: float = 1.0
-    id_input: str = "applied"
-    rated_payload_kg: float = 5.0
-
-    def validate(self) -> None:
-        if self.controller not in CONTROLLERS:
-            raise ConfigError("--controller", self.controller, "one of " + ", ".join(CONTROLLERS))
-        if self.identifier not in IDENTIFIERS:
-            raise ConfigError("--identifier", self.identifier, "one of " + ", ".join(IDENTIFIERS))
-        if self.plant not in BACKENDS:
-            raise ConfigError("--plant", self.plant, "one of " + ", ".join(BACKENDS))
-        if self.id_input not in ID_INPUTS:
-            raise ConfigError("--id-input", self.id_input, "one of " + ", ".join(ID_INPUTS))
-        if self.engine not in ENGINES:
-            raise ConfigError("--engine", self.engine, "one of " + ", ".join(ENGINES))
-        numbers = (
-            ("--payload-kg", self.payload_kg, lambda v: v >= 0, "a mass >= 0 kg"),
-            ("--model-scale", self.model_scale, lambda v: v > 0, "a factor > 0"),
-            ("--friction", self.friction_nms_rad, lambda v: v >= 0, "a coefficient >= 0 N m s/rad"),
-            ("--noise-rad", self.noise_rad, lambda v: v >= 0, "a standard deviation >= 0 rad"),
-            ("--omega", self.omega_rad_s, lambda v: v > 0, "a bandwidth > 0 rad/s"),
-            ("--substep-s", self.substep_s, lambda v: v > 0, "an RK4 step > 0 s"),
-            ("--alpha", self.thesis_alpha, lambda v: v > 0, "P(0) scale > 0"),
-            ("--lambda", self.thesis_lambda, lambda v: 0 < v <= 1, "a forgetting factor in (0, 1]"),
-            ("--q-factor", self.kalman_q_factor, lambda v: v >= 0, "a factor >= 0"),
-            ("--r-factor", self.kalman_r_factor, lambda v: v > 0, "a factor > 0"),
-            ("rated_payload_kg", self.rated_payload_kg, lambda v: v >= 0, "a mass >= 0 kg"),
-        )
-        for key, value, ok, allowed in numbers:
-            # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or not ok(value):
-                raise ConfigError(key, value, allowed)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError("--seed", self.seed, "an integer >= 0")
-        if self.speed_m_s is not None and (isinstance(self.speed_m_s, bool) or not isinstance(self.speed_m_s, (int, float))
-                                           or not np.isfinite(self.speed_m_s) or not self.speed_m_s > 0):
-            raise ConfigError("--speed", self.speed_m_s, "a peak tool speed > 0 m/s")
-        for key, value in (("--robot", self.robot), ("--trajectory", self.trajectory)):
-            if not isinstance(value, str) or not value:
-                raise ConfigError(key, value, "a shipped name or a .toml file")
-        if not isinstance(self.timing, Timing):
-            raise ConfigError("timing", self.timing, "an archsim.loop.timing.Timing")
-
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["timing"] = self.timing.to_dict()
-        return d
-
+from archsim.errors import ConfigError
+from archsim.loop import build, kernel, registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
+from archsim.loop.plugins import Path
 
 @dataclass
 class RunResult:
@@ -167,7 +86,7 @@ class RunResult:
             "gain_max": float(np.max(finite_gain)) if finite_gain.size else None,
             "gain_bound": float(lag_gain_bound(n_lag)),
             "controller": cfg.controller,
-            "identifier": cfg.identifier if cfg.controller == "actc" else None,
+            "identifier": cfg.identifier if registry.controller(cfg.controller).uses_identifier else None,
             "robot": cfg.robot,
             "seed": cfg.seed,
             "wall_s": self.wall_s,
@@ -180,6 +99,7 @@ class RunResult:
 class Context:
     """What a run's robot, trajectory and speed fix, shared (read-only) by every run with them."""
 
+    key: tuple             # (robot, trajectory, speed asked, period): what it was made from
     spec: object
     move: object
     speed_m_s: float
@@ -187,6 +107,10 @@ class Context:
     q_des: np.ndarray
     qd_des: np.ndarray
     qdd_des: np.ndarray
+
+    @property
+    def period_s(self) -> float:
+        return self.key[3]
 
 
 #: Most samples one run may have (docs/validation.md): 320 s at the thesis's 16 ms; a
@@ -222,27 +146,19 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
                           f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
-    return Context(spec, move, speed, t, q, qd, qdd)
+    return Context((robot, trajectory, speed_m_s, period_s), spec, move, speed, t, q, qd, qdd)
 
 
 def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
-    Python builds the run (:func:`_setup`), one of two engines runs the
-    samples (``cfg.engine``: the compiled :func:`archsim.loop.kernel.run_loop`,
-    or the reference :func:`_loop_reference`; the ``pinocchio`` plant always
-    uses the reference), and Python assembles the result.  ``record_theta``
-    keeps the identifier's newest Theta (per-T units) of every sample in
-    ``RunResult.theta`` and runs the reference engine (ACTC only).
+    ``record_theta`` keeps the identifier's newest Theta (per-T units) of every
+    sample in ``RunResult.theta`` (controllers that use an identifier).
     """
     cfg.validate()
     wall0 = time.perf_counter()
-    run = _setup(cfg)
-    theta_log: list | None = [] if record_theta and cfg.controller == "actc" else None
-    if theta_log is not None or cfg.engine == "python" or cfg.plant == "pinocchio":
-        out = _loop_reference(run, theta_log)
-    else:
-        out = _loop_numba(run)
+    run = setup(cfg)
+    out = _run_compiled(run, record_theta)
     ctx = run.ctx
     result = RunResult(
         config=cfg,
@@ -256,47 +172,47 @@ def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
         diverged_at_s=None if out.stop < 0 else float(ctx.t_s[out.stop]),
         failure=out.failure,
         wall_s=0.0,
-        theta=None if theta_log is None else np.array(theta_log),
+        theta=out.theta,
     )
     result.wall_s = time.perf_counter() - wall0
     return result
 
 
 @dataclass
-class _Run:
-    """What both engines start from, built in Python once per run."""
+class Run:
+    """What the loop starts from, built in Python once per run (also the oracle loop's input)."""
 
     cfg: LoopConfig
     ctx: Context
-    plant: Plant
-    nominal: object        # pin.Model of the controller (mass_scale, no payload, no friction)
-    n_sub: int             # RK4 sub-steps per sample
-    h_s: float             # RK4 sub-step
-    delay_sub: int         # control delay in sub-steps
+    plant_arm: fastdyn.Arm   # the true arm: payload and friction, unknown to the controller
+    nominal: object          # pin.Model of the controller (mass_scale, no payload, no friction)
+    n_sub: int               # RK4 sub-steps per sample
+    h_s: float               # RK4 sub-step
+    delay_sub: int           # control delay in sub-steps
     noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
-    hold: np.ndarray       # nominal gravity torque at q_0, held before the first torque acts
-    k1: np.ndarray
-    k2: np.ndarray
-    pid: tuple | None      # (Kp, Kd, Ki)
-    unit: int              # the identifier's model is discretised at unit * T
-    ident: object          # from archsim.loop.identifiers.make_identifier (actc only)
-    state0: tuple          # its initial state
-    p_limit: float         # largest trace of its covariance (docs/verdicts.md); inf without one
+    hold: np.ndarray         # nominal gravity torque at q_0, held before the first torque acts
+    unit: int                # the identifier's model is discretised at unit * T
+    theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's unit (if it has one)
+    ident: object            # IdentifierSetup (controllers that use an identifier), else None
+    ctrl: object             # ControllerSetup
+    p_limit: float           # largest trace of the identifier's covariance (docs/verdicts.md); inf without one
 
 
 @dataclass
-class _LoopOutput:
-    q_log: np.ndarray      # (K+1, n)
+class LoopOutput:
+    q_log: np.ndarray        # (K+1, n)
     qd_log: np.ndarray
-    tau: np.ndarray        # (K, n)
-    gain: np.ndarray       # (K,)
-    n_states: int          # rows of q_log that hold data
-    n_tau: int             # rows of tau and gain that hold data
-    stop: int              # sample index of diverged_at_s, -1 if the run completed
+    tau: np.ndarray          # (K, n)
+    gain: np.ndarray         # (K,)
+    n_states: int            # rows of q_log that hold data
+    n_tau: int               # rows of tau and gain that hold data
+    stop: int                # sample index of diverged_at_s, -1 if the run completed
     failure: str
+    theta: np.ndarray | None = None  # (K', p, n) newest Theta per sample, if recorded
 
 
-def _setup(cfg: LoopConfig) -> _Run:
+def setup(cfg: LoopConfig) -> Run:
+    """Build a run: its context, plant, nominal model, timing in sub-steps, plug-in state, noise."""
     timing = cfg.timing
     period = timing.period_s
     ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, period)
@@ -305,7 +221,6 @@ def _setup(cfg: LoopConfig) -> _Run:
     n_samples = len(ctx.t_s) - 1
     if timing.lag_samples >= n_samples:
         raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
-    plant = Plant(spec, cfg.payload_kg, cfg.friction_nms_rad, cfg.plant)
     nominal = build_model(spec, mass_scale=cfg.model_scale)
     ndata = nominal.createData()
     # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter).
@@ -316,161 +231,24 @@ def _setup(cfg: LoopConfig) -> _Run:
     # A delay beyond the run (a too slow architecture: the torque never arrives) acts like one just
     # beyond it; capped so that it fits the kernel's int64 (--delay-s 1e300 is a result, not an overflow).
     delay_sub = min(delay_sub, (n_samples + 1) * n_sub)
-    # All of a run's random numbers, drawn before the loop so both engines consume the generator alike.
+    # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
     rng = np.random.default_rng(cfg.seed)
-    # Row 0 is the reading before t = 0, row k+1 that of sample k.
     noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
-
     q0 = ctx.q_des[0]
     hold = pin.computeGeneralizedGravity(nominal, ndata, q0).copy()
-    k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
-    pid = None
-    if cfg.controller in ("pid", "pid-gravity"):
-        pid = pid_gains(np.diag(pin.crba(nominal, ndata, q0)), cfg.omega_rad_s)
     period_mode = timing.id_mode == "period" and timing.id_every > 1
     unit = timing.id_every if period_mode else 1
-    ident, state0 = None, ()
-    if cfg.controller == "actc":
-        theta0 = nominal_theta(nominal, ndata, q0, period)
-        ident = make_identifier(cfg, ctx, unit)
-        state0 = ident.initial_state(_to_unit(theta0, n, unit))
-    p_limit = math.inf
-    if cfg.controller == "actc" and cfg.identifier != "frozen":
-        p0 = state0[1] if state0[1].ndim == 3 else state0[1][None]
-        q_trace = float(np.sum(ident.settings.q_diag)) if cfg.identifier == "kalman" else 0.0
-        p_limit = THRESHOLDS.covariance_growth * (loop_kernel.covariance_trace(p0) + q_trace)
-    return _Run(cfg, ctx, plant, nominal, n_sub, h, delay_sub, noise, hold, k1, k2, pid, unit, ident, state0, p_limit)
-
-
-def _loop_reference(run: _Run, theta_log: list | None = None) -> _LoopOutput:
-    """The per-sample loop in Python: the specification the compiled loop is tested against."""
-    cfg, ctx, plant = run.cfg, run.ctx, run.plant
-    timing = cfg.timing
-    period = timing.period_s
-    n = ctx.spec.n
-    n_samples = len(ctx.t_s) - 1
-    nominal = run.nominal
-    ndata = nominal.createData()
-    n_sub, h, delay_sub, hold = run.n_sub, run.h_s, run.delay_sub, run.hold
-    k1, k2 = run.k1, run.k2
-
-    q = ctx.q_des[0].copy()
-    qd = np.zeros(n)
-    q_log = np.zeros((n_samples + 1, n))
-    qd_log = np.zeros((n_samples + 1, n))
-    tau = np.zeros((n_samples, n))
-    u_id = np.zeros((n_samples, n))  # the torque the identifier is told acted over sample interval k
-    y_meas = np.zeros((n_samples + 1, n))
-    gain = np.full(n_samples, np.nan)
-    q_log[0], qd_log[0] = q, qd
-
-    # Controller state.
-    m_rate = timing.id_every
-    unit = run.unit
-    ident = run.ident
-    hist: list = [run.state0] if cfg.controller == "actc" else []
-    a_mat = np.zeros((n, n))
-    b_vec = np.zeros(n)
-    yc_work = np.zeros(n * (n + 1) // 2)
-    servo = np.zeros(n)
-    gauss_work = np.zeros((n, n + 1))
-    psi = np.zeros(n_params(n))
-    kp, kd, ki = run.pid if run.pid is not None else (None, None, None)
-    e_int = np.zeros(n)
-    ct_mass = np.zeros((n, n))
-    ct_bias = np.zeros(n)
-
-    noise_prev = run.noise[0] if run.noise is not None else np.zeros(n)
-    stop = -1
-    failure = ""
-    n_states, n_tau = n_samples + 1, n_samples  # rows of q_log and tau that hold data
-    for k in range(n_samples):
-        if run.noise is not None:
-            noise = run.noise[k + 1]
-            qm = q + noise
-            qdm = qd + (noise - noise_prev) / period
-            noise_prev = noise
-        else:
-            qm, qdm = q, qd
-        y_meas[k] = qdm
-        e = ctx.q_des[k] - qm
-        e_dot = ctx.qd_des[k] - qdm
-
-        if cfg.controller == "actc":
-            state = hist[-1]
-            if k >= unit and k % m_rate == 0:
-                regressor(y_meas[k - unit], u_id[k - unit], psi)
-                n_id = max(timing.lag_at(k), 1)
-                lag_state = hist[max(k - n_id, 0)]
-                state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm)
-                gain[k] = g
-                code = loop_kernel.OK
-                if cfg.identifier != "frozen":
-                    cov = state[1] if state[1].ndim == 3 else state[1][None]
-                    code = loop_kernel.identifier_code(ok, g, state[0], cov, run.p_limit)
-                if code != loop_kernel.OK:
-                    stop, n_states, n_tau = k, k + 1, k
-                    failure = why if code == loop_kernel.FAIL_COVARIANCE else FAILURES[code]
-                    break
-            if k > 0:
-                hist.append(state)
-            if theta_log is not None:
-                theta_log.append(_from_unit(ident.theta(state), n, unit).copy())
-            if k % timing.model_every == 0:
-                theta_c = _from_unit(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, unit)
-                model_terms(theta_c, qdm, a_mat, b_vec, yc_work)
-            servo_term(qm, qdm, ctx.q_des[k], ctx.qd_des[k], ctx.qdd_des[k], k1, k2, period, servo)
-            u = np.zeros(n)
-            rel_pivot = gauss_solve(a_mat, servo + b_vec, u, gauss_work)
-            if not rel_pivot > 1e-14:
-                stop, failure, n_states, n_tau = k, FAILURES[loop_kernel.FAIL_SINGULAR], k + 1, k
-                break
-        elif cfg.controller == "ct":
-            if k % timing.model_every == 0:
-                ct_mass = pin.crba(nominal, ndata, qm)
-                ct_mass = np.triu(ct_mass) + np.triu(ct_mass, 1).T
-                ct_bias = pin.nonLinearEffects(nominal, ndata, qm, qdm).copy()
-            u = ct_mass @ (ctx.qdd_des[k] + k1 * e_dot + k2 * e) + ct_bias
-        else:
-            e_int += e * period
-            u = pid_torque(e, e_dot, e_int, kp, kd, ki)
-            if cfg.controller == "pid-gravity":
-                u = u + pin.computeGeneralizedGravity(nominal, ndata, qm)
-        tau[k] = u
-        if not np.all(np.isfinite(u)) or np.max(np.abs(u)) > THRESHOLDS.divergence_torque_nm:
-            stop, failure, n_states, n_tau = k, FAILURES[loop_kernel.FAIL_TORQUE], k + 1, k + 1
-            break
-
-        # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
-        i0 = k * n_sub
-        i = i0
-        u_id[k] = 0.0 if cfg.id_input == "applied" else u
-        while i < i0 + n_sub:
-            j = (i - delay_sub) // n_sub
-            switch = (j + 1) * n_sub + delay_sub
-            steps = min(switch, i0 + n_sub) - i
-            applied = tau[j] if j >= 0 else hold
-            q, qd = plant.advance(q, qd, applied, h, steps)
-            if cfg.id_input == "applied":
-                u_id[k] += applied * (steps / n_sub)
-            i += steps
-        q_log[k + 1], qd_log[k + 1] = q, qd
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            stop, failure, n_states, n_tau = k + 1, FAILURES[loop_kernel.FAIL_STATE], k + 1, k + 1
-            break
-        if np.max(np.abs(ctx.q_des[k + 1] - q)) > THRESHOLDS.divergence_error_rad:
-            stop, failure, n_states, n_tau = k + 1, FAILURES[loop_kernel.FAIL_ERROR], k + 2, k + 1
-            break
-    return _LoopOutput(q_log, qd_log, tau, gain, n_states, n_tau, stop, failure)
-
-
-_CONTROLLER_CODES = {
-    "actc": loop_kernel.CTRL_ACTC,
-    "ct": loop_kernel.CTRL_CT,
-    "pid": loop_kernel.CTRL_PID,
-    "pid-gravity": loop_kernel.CTRL_PID_GRAVITY,
-}
-_IDENTIFIER_CODES = {"frozen": loop_kernel.ID_FROZEN, "thesis": loop_kernel.ID_THESIS, "kalman": loop_kernel.ID_KALMAN}
+    controller = registry.controller(cfg.controller)
+    ident, p_limit, theta0 = None, math.inf, None
+    if controller.uses_identifier:
+        theta0 = _to_unit(nominal_theta(nominal, ndata, q0, period), n, unit)
+        ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, unit)
+        if ident.q_trace is not None:
+            p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
+    ctrl = controller.setup(cfg, ctx, nominal)
+    plant_arm = fastdyn.pack(spec, cfg.payload_kg, 1.0, cfg.friction_nms_rad)
+    return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
+               noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
 
 
 @lru_cache(maxsize=64)
@@ -479,75 +257,66 @@ def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
 
 
-def _loop_numba(run: _Run) -> _LoopOutput:
-    """The same loop as :func:`_loop_reference`, in one call of :func:`archsim.loop.kernel.run_loop`."""
+def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
+    """The samples of ``run`` in one call of the compiled loop."""
     cfg, ctx = run.cfg, run.ctx
     timing = cfg.timing
     n = ctx.spec.n
     n_samples = len(ctx.t_s) - 1
     lags = np.asarray(timing.lag_per_sample or (timing.lag_samples,), dtype=np.int64)
     ring = max(int(lags.max()), timing.lag_samples, 1) + 2
-    kind = _IDENTIFIER_CODES[cfg.identifier] if cfg.controller == "actc" else loop_kernel.ID_FROZEN
-    m = n_params(n) - n
-    phi_scale, q_diag, r_var, lam = np.ones(m), np.zeros((n, m)), np.ones(n), 1.0
-    if cfg.controller != "actc":
-        th_hist, p_hist = np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1))
+    uses_identifier = run.ident is not None
+    if uses_identifier:
+        s = run.ident
+        rows = np.empty((ring,) + s.rows0.shape)
+        rows[0] = s.rows0
+        cov = np.empty((ring,) + s.cov0.shape)
+        cov[0] = s.cov0
+        ident = kernel.IdentState(registry.identifier_code(cfg.identifier), rows, cov,
+                                  np.ascontiguousarray(s.consts, dtype=float), np.zeros(s.work_size),
+                                  float(run.p_limit), True)
     else:
-        theta0 = run.state0[0]
-        th_hist = np.empty((ring,) + theta0.shape)
-        th_hist[0] = theta0
-        if kind == loop_kernel.ID_THESIS:
-            p_hist = np.empty((ring, 1) + run.state0[1].shape)
-            p_hist[0, 0] = run.state0[1]
-            lam = float(run.ident.lam)
-        elif kind == loop_kernel.ID_KALMAN:
-            p_hist = np.empty((ring,) + run.state0[1].shape)
-            p_hist[0] = run.state0[1]
-            settings = run.ident.settings
-            phi_scale = run.ident._phi_scale()  # the identifier's own scaling, so both engines use the same numbers
-            q_diag, r_var = np.ascontiguousarray(settings.q_diag, dtype=float), np.ascontiguousarray(settings.r_var, dtype=float)
-        else:
-            p_hist = np.zeros((ring, 1, 1, 1))
-    kp, kd, ki = run.pid if run.pid is not None else (np.zeros(n), np.zeros(n), np.zeros(n))
-    noise = run.noise if run.noise is not None else np.zeros((1, n))
-
-    q_log = np.zeros((n_samples + 1, n))
-    qd_log = np.zeros((n_samples + 1, n))
-    tau = np.zeros((n_samples, n))
-    gain = np.full(n_samples, np.nan)
-    n_states, n_tau, code, stop = loop_kernel.run_loop(
-        run.plant.arm, _nominal_arm(cfg.robot, float(cfg.model_scale)),
-        _CONTROLLER_CODES[cfg.controller], kind,
-        ctx.q_des, ctx.qd_des, ctx.qdd_des, noise, run.noise is not None, run.hold,
-        float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub,
-        run.k1, run.k2, kp, kd, ki,
-        th_hist, p_hist, lags, timing.id_every, run.unit, timing.model_every,
-        lam, phi_scale, q_diag, r_var,
-        float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad), float(run.p_limit),
-        q_log, qd_log, tau, gain, np.zeros_like(tau), cfg.id_input == "applied",
+        ident = kernel.IdentState(0, np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros(1), np.zeros(1), math.inf,
+                                  False)
+    ctrl = kernel.CtrlState(registry.controller_code(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
+                            np.zeros(run.ctrl.state_size))
+    sim = kernel.Sim(
+        float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, lags, timing.id_every, run.unit,
+        timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
+        run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
+        cfg.id_input == "applied",
     )
-    if code == loop_kernel.FAIL_COVARIANCE:
-        failure = _COVARIANCE_FAILURES[cfg.identifier]
-    else:
-        failure = FAILURES[code]
-    return _LoopOutput(q_log, qd_log, tau, gain, n_states, n_tau, stop, failure)
+    log_theta = record_theta and uses_identifier
+    npar = n_params(n)
+    out = kernel.Out(np.zeros((n_samples + 1, n)), np.zeros((n_samples + 1, n)), np.zeros((n_samples, n)),
+                     np.full(n_samples, np.nan), np.zeros((n_samples, n)),
+                     np.zeros((n_samples, npar, n) if log_theta else (1, 1, 1)), log_theta)
+    path = Path(ctx.q_des, ctx.qd_des, ctx.qdd_des)
+    n_states, n_tau, code, stop = build.kernel().run_loop(
+        run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
+    # Theta is logged after the identifier's update of each sample: also in the sample whose control
+    # solve then failed (a singular A'), not in one whose update failed.
+    theta = out.theta_log[: n_tau + (1 if code == kernel.FAIL_SINGULAR else 0)] if log_theta else None
+    return LoopOutput(out.q_log, out.qd_log, out.tau, out.gain, n_states, n_tau, stop, failure_text(code, cfg), theta)
 
 
-#: Why a run stopped, by the kernel's code (the identifiers' own reasons for a lost covariance).
+#: Why a run stopped, by the kernel's code (the identifier's own reason for a lost covariance).
 FAILURES = {
-    loop_kernel.OK: "",
-    loop_kernel.FAIL_SINGULAR: "singular A' in the control solve",
-    loop_kernel.FAIL_TORQUE: f"torque beyond {THRESHOLDS.divergence_torque_nm:.0e} N m".replace("e+0", "e"),
-    loop_kernel.FAIL_STATE: "non-finite plant state",
-    loop_kernel.FAIL_ERROR: f"tracking error beyond {THRESHOLDS.divergence_error_rad:g} rad",
-    loop_kernel.FAIL_ID_NONFINITE: "identifier diverged (non-finite Theta or P)",
-    loop_kernel.FAIL_BLOWUP: f"identifier covariance blew up (trace P beyond {THRESHOLDS.covariance_growth:.0e}"
-                             " x trace P(0) + trace Q)".replace("e+", "e"),
+    kernel.OK: "",
+    kernel.FAIL_SINGULAR: "singular A' in the control solve",
+    kernel.FAIL_TORQUE: f"torque beyond {THRESHOLDS.divergence_torque_nm:.0e} N m".replace("e+0", "e"),
+    kernel.FAIL_STATE: "non-finite plant state",
+    kernel.FAIL_ERROR: f"tracking error beyond {THRESHOLDS.divergence_error_rad:g} rad",
+    kernel.FAIL_ID_NONFINITE: "identifier diverged (non-finite Theta or P)",
+    kernel.FAIL_BLOWUP: f"identifier covariance blew up (trace P beyond {THRESHOLDS.covariance_growth:.0e}"
+                        " x trace P(0) + trace Q)".replace("e+", "e"),
 }
-_COVARIANCE_FAILURES = {
-    "thesis": "RLS covariance lost positive definiteness (TEMP <= 0)",  # archsim.algorithms.rls.ThesisRLS.update
-    "kalman": "Kalman covariance lost positive definiteness",  # archsim.algorithms.kalman.KalmanIdentifier.update
-}
+
+
+def failure_text(code: int, cfg: LoopConfig) -> str:
+    if code == kernel.FAIL_COVARIANCE:
+        return registry.identifier(cfg.identifier).failure
+    return FAILURES[code]
 
 
 def _to_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
@@ -557,15 +326,3 @@ def _to_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
     out = theta.copy()
     out[n:] *= unit
     return out
-
-
-def _from_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
-    if unit == 1:
-        return theta
-    out = theta.copy()
-    out[n:] /= unit
-    return out
-
-
-def with_timing(cfg: LoopConfig, timing: Timing) -> LoopConfig:
-    return replace(cfg, timing=timing)

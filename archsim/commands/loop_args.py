@@ -1,0 +1,64 @@
+"""The closed loop's parameters on the command line, all from the one table (:mod:`archsim.loop.params`).
+
+Every parameter has its flag (``--payload-kg``) on ``run``, ``compare`` and
+``sweep``, and any parameter can be given as ``--set KEY=VALUE``
+(``--set identifier.kalman.q_factor=10``), desmod style; ``sweep`` takes
+value lists (``a:b:step`` or a comma list) for both.  Not a subcommand.
+"""
+
+from __future__ import annotations
+
+from archsim.errors import ConfigError
+from archsim.loop import registry
+from archsim.loop.params import Param
+
+
+def dest(key: str) -> str:
+    return "param__" + key.replace(".", "__")
+
+
+def _help(p: Param, values: bool) -> str:
+    default = "the trajectory's own" if p.default is None else f"{p.default:g}" if isinstance(p.default, float) else p.default
+    unit = f" {p.unit}" if p.unit and p.default is not None and p.kind in ("float", "int") else ""
+    what = f"{p.allowed}" + (" (values: a:b, a:b:step or a comma list)" if values and p.sweepable else "")
+    return f"{p.key}: {what}; default {default}{unit}"
+
+
+def add_loop_arguments(parser, skip: tuple[str, ...] = (), values: bool = False) -> None:
+    """A flag per parameter (except ``skip``), and ``--set KEY=VALUE`` (repeatable)."""
+    g = parser.add_argument_group("closed loop (every key, its default and reason: docs/parameters.md)")
+    for p in registry.params().values():
+        if p.key in skip:
+            continue
+        g.add_argument(p.flag, *p.aliases, dest=dest(p.key), default=None,
+                       metavar="VALUES" if values and p.sweepable else p.kind.upper(), help=_help(p, values))
+    g.add_argument("--set", dest="set_values", action="append", default=[], metavar="KEY=VALUE",
+                   help="any parameter by its dotted key (repeatable), e.g. --set plant.payload_kg=2"
+                        + ("; sweeps take value lists: --set plant.payload_kg=0:5:1" if values else ""))
+
+
+def given(args, skip: tuple[str, ...] = ()) -> dict[str, tuple[str, str]]:
+    """``{key: (where, text)}`` of the parameters given on the command line, by flag or ``--set``."""
+    out: dict[str, tuple[str, str]] = {}
+    table = registry.params()
+    for p in table.values():
+        text = getattr(args, dest(p.key), None)
+        if text is not None:
+            out[p.key] = (p.flag, text)
+    for item in getattr(args, "set_values", []) or []:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError("--set", item, "KEY=VALUE with a parameter key (docs/parameters.md)")
+        p = registry.param(key)
+        if key in skip:
+            raise ConfigError("--set", item, f"a key this command does not fix otherwise ({key} comes from elsewhere here)")
+        if key in out:
+            raise ConfigError("--set", item, f"a key not also given as {out[key][0]}")
+        out[key] = ("--set " + key, text)
+    return out
+
+
+def values_from_args(args, skip: tuple[str, ...] = ()) -> dict:
+    """The given parameters parsed and checked: ``{key: value}``."""
+    return {key: registry.param(key).parse(text, where) for key, (where, text) in given(args, skip).items()}

@@ -1,0 +1,109 @@
+"""One closed-loop run's configuration: the values of the parameter table (:mod:`archsim.loop.params`).
+
+The loop's own parameters are fields (their defaults come from the table);
+the Timing is the seam with the architecture models; an identifier's or
+controller's own parameters (``identifier.kalman.q_factor``) are ``options``.
+Any of them is read with :meth:`LoopConfig.get` and set with
+:meth:`LoopConfig.set` by its dotted key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+
+from archsim.errors import ConfigError
+from archsim.loop import registry
+from archsim.loop.params import CORE
+from archsim.loop.timing import Timing
+
+_DEFAULT = {p.key: p.default for p in CORE}
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    """Everything one closed-loop run depends on (keys, defaults and reasons: docs/parameters.md)."""
+
+    robot: str = _DEFAULT["robot"]
+    trajectory: str = _DEFAULT["trajectory"]
+    speed_m_s: float | None = _DEFAULT["speed_m_s"]
+    controller: str = registry.DEFAULT_CONTROLLER
+    identifier: str = registry.DEFAULT_IDENTIFIER
+    timing: Timing = field(default_factory=Timing)
+    payload_kg: float = _DEFAULT["plant.payload_kg"]
+    model_scale: float = _DEFAULT["model.scale"]
+    friction_nms_rad: float = _DEFAULT["plant.friction_nms_rad"]
+    noise_rad: float = _DEFAULT["plant.noise_rad"]
+    seed: int = _DEFAULT["seed"]
+    omega_rad_s: float = _DEFAULT["servo.omega_rad_s"]
+    substep_s: float = _DEFAULT["plant.substep_s"]
+    id_input: str = _DEFAULT["identifier.input"]
+    options: tuple[tuple[str, object], ...] = ()   # (key, value) of plug-in parameters, sorted by key
+
+    def get(self, key: str):
+        """The value of any parameter by dotted key (its default if not set)."""
+        p = registry.param(key)
+        if p.attr is None:
+            return dict(self.options).get(key, p.default)
+        if p.attr.startswith("timing."):
+            return getattr(self.timing, p.attr.split(".", 1)[1])
+        return getattr(self, p.attr)
+
+    def option(self, key: str):
+        """A plug-in's parameter (``identifier.kalman.q_factor``), its default if not set."""
+        return self.get(key)
+
+    def set(self, key: str, value) -> "LoopConfig":
+        """This config with one parameter changed (checked by :meth:`validate`)."""
+        return self.with_values({key: value})
+
+    def with_values(self, values: dict) -> "LoopConfig":
+        """This config with several parameters changed, by dotted key."""
+        fields, timing, options = {}, {}, dict(self.options)
+        for key, value in values.items():
+            p = registry.param(key)
+            if p.attr is None:
+                options[key] = value
+            elif p.attr.startswith("timing."):
+                name = p.attr.split(".", 1)[1]
+                timing[name] = value
+                if name == "lag_samples":
+                    timing["lag_per_sample"] = ()   # a lag given by hand replaces a schedule's pattern
+            else:
+                fields[p.attr] = value
+        if timing:
+            fields["timing"] = replace(self.timing, **timing)
+        return replace(self, **fields, options=tuple(sorted(options.items())))
+
+    def validate(self) -> None:
+        """Every value against the table; a ConfigError naming the flag, the value and what is allowed."""
+        if not isinstance(self.timing, Timing):
+            raise ConfigError("timing", self.timing, "an archsim.loop.timing.Timing")
+        table = registry.params()
+        for key, value in self.options:
+            if key not in table:
+                registry.param(key)  # raises, with the closest keys
+            if table[key].attr is not None:
+                raise ConfigError("options", key, "a plug-in parameter (set the loop's own with its field)")
+        for p in table.values():
+            if p.attr is None or not p.attr.startswith("timing."):  # the Timing checks its own fields
+                p.check(self.get(p.key))
+
+    def active_options(self) -> dict:
+        """The options of this run's controller and identifier (defaults filled in), and any other set."""
+        uses_identifier = registry.controller(self.controller).uses_identifier
+        own = list(registry.controller(self.controller).params)
+        if uses_identifier:
+            own += list(registry.identifier(self.identifier).params)
+        out = {p.key: p.default for p in own}
+        out.update(dict(self.options))
+        return dict(sorted(out.items()))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["timing"] = self.timing.to_dict()
+        d["options"] = self.active_options()
+        return d
+
+
+def with_timing(cfg: LoopConfig, timing: Timing) -> LoopConfig:
+    return replace(cfg, timing=timing)

@@ -1,0 +1,168 @@
+"""The closed loop's parameters, declared once: dotted key, type, unit, range, default, reason.
+
+Every parameter a run depends on is a :class:`Param` here (the loop's own) or
+in the module of the identifier or controller that owns it
+(``identifier.kalman.q_factor`` lives in :mod:`archsim.algorithms.kalman`).
+From this one table come the checks of :meth:`archsim.loop.config.LoopConfig.validate`,
+the options of ``archsim run``, ``compare`` and ``sweep`` (same flags
+everywhere), ``--set KEY=VALUE`` on every command, the sweepable keys of
+``archsim sweep`` and the reference in docs/parameters.md
+(``archsim params --format md`` writes it).
+
+Where a value lives in :class:`~archsim.loop.config.LoopConfig`: a key
+``timing.X`` is field X of its :class:`~archsim.loop.timing.Timing`; a key with
+an ``attr`` is that field of the config; a plug-in's key (no ``attr``) is kept
+in the config's ``options``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from archsim.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of the closed loop.
+
+    Attributes
+    ----------
+    key : str
+        Dotted name (``plant.payload_kg``), used by ``--set`` and ``sweep --set``.
+    kind : {"float", "int", "choice", "str"}
+        Value type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
+    default
+        Value when not given (None only for ``speed_m_s``: the trajectory's own).
+    unit : str
+        SI unit, or "" for a pure number.
+    reason : str
+        Why the default is what it is (with its source), for docs/parameters.md.
+    flag : str
+        The command-line option (``--payload-kg``); ``aliases`` are older spellings kept.
+    low, high : float, optional
+        Range; ``low_open``/``high_open`` exclude the end itself.
+    choices : tuple of str
+        The allowed values of a ``choice``.
+    attr : str, optional
+        The :class:`LoopConfig` field (or ``timing.<field>``) holding the value; None for a plug-in's option.
+    sweepable : bool
+        Whether ``archsim sweep`` may vary it.
+    """
+
+    key: str
+    kind: str
+    default: object
+    unit: str
+    reason: str
+    flag: str
+    aliases: tuple[str, ...] = ()
+    low: float | None = None
+    low_open: bool = False
+    high: float | None = None
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+    attr: str | None = None
+    sweepable: bool = True
+    allowed_text: str = ""
+
+    @property
+    def allowed(self) -> str:
+        """What the parameter allows, in words (the tail of its ConfigError)."""
+        if self.allowed_text:
+            return self.allowed_text
+        if self.kind == "choice":
+            return "one of " + ", ".join(self.choices)
+        if self.kind == "str":
+            return "a shipped name or a .toml file"
+        what = "an integer" if self.kind == "int" else "a number"
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{what} {' and '.join(parts)}{unit}".rstrip() if parts else f"{what}{unit}"
+
+    def check(self, value, where: str | None = None):
+        """``value`` if it is allowed, else a ConfigError naming ``flag`` (or ``where``)."""
+        name = where or self.flag
+        if self.kind == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                raise ConfigError(name, value, self.allowed)
+            return value
+        if self.kind == "str":
+            if not isinstance(value, str) or not value:
+                raise ConfigError(name, value, self.allowed)
+            return value
+        if value is None and self.default is None:
+            return None
+        # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.kind == "int" and not isinstance(value, int)):
+            raise ConfigError(name, value, self.allowed)
+        if not math.isfinite(value):
+            raise ConfigError(name, value, self.allowed)
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            raise ConfigError(name, value, self.allowed)
+        if self.high is not None and (value > self.high or (self.high_open and value == self.high)):
+            raise ConfigError(name, value, self.allowed)
+        return value
+
+    def parse(self, text: str, where: str | None = None):
+        """A command-line string as this parameter's value (checked)."""
+        name = where or self.flag
+        if self.kind in ("choice", "str"):
+            return self.check(text, name)
+        try:
+            value = int(text) if self.kind == "int" else float(text)
+        except (TypeError, ValueError):
+            raise ConfigError(name, text, self.allowed) from None
+        if self.kind == "float" and not math.isfinite(value):
+            raise ConfigError(name, text, self.allowed)
+        try:
+            return self.check(value, name)
+        except ConfigError:
+            raise ConfigError(name, text, self.allowed) from None
+
+
+def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
+    return Param(key, kind, default, unit, reason, flag, **kw)
+
+
+#: The loop's own parameters (each identifier's and controller's are in its module).
+CORE: tuple[Param, ...] = (
+    _p("robot", "str", "puma600", "", "The thesis's arm (App. II).", "--robot", attr="robot", sweepable=False),
+    _p("trajectory", "str", "thesis", "", "The thesis's coordinated move (Sect. 3.10).", "--trajectory",
+       attr="trajectory", sweepable=False),
+    _p("speed_m_s", "float", None, "m/s", "None = the trajectory file's own speed (about 1.45 m/s for the thesis's).",
+       "--speed", low=0, low_open=True, attr="speed_m_s", allowed_text="a peak tool speed > 0 m/s"),
+    _p("seed", "int", 0, "", "Seeds every random number of a run (encoder noise).", "--seed", low=0, attr="seed"),
+    _p("plant.payload_kg", "float", 0.0, "kg", "No payload: the thesis's runs (Sect. 3.10).", "--payload-kg",
+       aliases=("--payload",), low=0, attr="payload_kg"),
+    _p("plant.friction_nms_rad", "float", 0.0, "N m s/rad", "No friction: the thesis's model (App. II) has none.",
+       "--friction", low=0, attr="friction_nms_rad"),
+    _p("plant.noise_rad", "float", 0.0, "rad", "Noise-free, as Sect. 3.10; Sect. 4.3 uses 0.001 rad.",
+       "--noise-rad", aliases=("--noise",), low=0, attr="noise_rad"),
+    _p("plant.substep_s", "float", 0.002, "s", "RK4 step: 8 per 16 ms sample, integration error < 1e-6 rad "
+       "(docs/plant.md).", "--substep-s", low=0, low_open=True, attr="substep_s"),
+    _p("model.scale", "float", 1.0, "", "The controller's nominal masses and inertias = the true ones times this.",
+       "--model-scale", low=0, low_open=True, attr="model_scale"),
+    _p("servo.omega_rad_s", "float", 10.0, "rad/s", "Servo bandwidth: K1 = 2w, K2 = w^2 (critically damped, "
+       "Sect. 4.1); PID gains from the same w.", "--omega", low=0, low_open=True, attr="omega_rad_s"),
+    _p("timing.period_s", "float", 0.016, "s", "The thesis's sample period (Sect. 3.10).", "--period-s",
+       low=0, low_open=True, attr="timing.period_s", allowed_text="a period > 0 s"),
+    _p("timing.lag_samples", "int", 0, "samples", "No lag: the controller waits for Theta(k) (Sect. 5.3.1).",
+       "--lag", low=0, attr="timing.lag_samples"),
+    _p("timing.id_every", "int", 1, "samples", "The identifier updates every sample.", "--id-every", low=1,
+       attr="timing.id_every"),
+    _p("timing.id_mode", "choice", "skip", "", "Reduced-rate reading (end of Sect. 5.3.2): skip updates, model "
+       "still at T.", "--id-mode", choices=("skip", "period"), attr="timing.id_mode"),
+    _p("timing.control_delay_s", "float", 0.0, "s", "The torque acts at its sample instant.", "--delay-s",
+       low=0, attr="timing.control_delay_s", allowed_text="a delay >= 0 s"),
+    _p("timing.model_every", "int", 1, "samples", "Model terms refreshed every sample (Craig 10.5: dual rate).",
+       "--model-every", low=1, attr="timing.model_every"),
+    _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
+       "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
+       attr="id_input"),
+)

@@ -1,0 +1,121 @@
+"""What an identifier or a controller declares to plug into the compiled closed loop.
+
+An identifier is one module that builds an :class:`Identifier` and hands it to
+:func:`archsim.loop.registry.register_identifier`; a controller the same with
+:class:`Controller`.  The compiled loop (:mod:`archsim.loop.kernel`) calls
+their njit steps through a dispatch on a small integer (the registration
+order), generated from the registry, so ``cache=True`` keeps working.
+
+Identifier state, one layout for all: parameter rows ``(a, b)`` and a
+covariance stack ``(c, d, d)``, kept by the loop in ring buffers
+``(L, a, b)`` and ``(L, c, d, d)``; a 1-D array of constants (``consts``) that
+the identifier packs once per run; a 1-D work array.  The compiled step is::
+
+    gain, ok = step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work)
+
+with ``psi`` the regressor (4.17) and ``y`` the measured velocity; steps 1-2 of
+the recursion on the lagged state, 6-7 on the newest (Sect. 5.3.2).  ``ok``
+False means the covariance lost positive definiteness (the identifier's own
+``failure`` text); the loop classifies non-finite and blown-up states itself.
+``theta(rows, consts, out)`` writes Theta (p x n) of (4.18) for the controller.
+
+A controller's compiled step computes U(k)::
+
+    code = step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
+
+``refresh`` says whether the model terms are due (dual rate, Craig 10.5),
+``arm`` is the controller's nominal model (:class:`archsim.dynamics.fastdyn.Arm`),
+``path`` the commanded :class:`Path`, ``theta`` the identified Theta(k-N) (ACTC).
+It returns 0 or a failure code of :mod:`archsim.loop.kernel`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from archsim.loop.params import Param
+
+
+class Path(NamedTuple):
+    """The commanded path at the sample instants, (K+1, n) each."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+@dataclass(frozen=True)
+class IdentifierSetup:
+    """What an identifier packs for one run (module docstring)."""
+
+    rows0: np.ndarray           # (a, b) parameter state at k = 0
+    cov0: np.ndarray            # (c, d, d) covariance stack at k = 0; (1, 1, 1) if it has none
+    consts: np.ndarray          # (s,) constants of the compiled step
+    work_size: int              # length of its work array
+    q_trace: float | None       # trace of the random-walk Q (0 for RLS); None = no covariance to test
+    reference: object = None    # NumPy-level identifier (initial_state/update/theta), the oracle's; optional
+
+
+@dataclass(frozen=True)
+class Identifier:
+    """An identifier plug-in.
+
+    Attributes
+    ----------
+    name : str
+        ``--identifier NAME``.
+    summary : str
+        One line for ``--help`` and docs.
+    params : tuple of Param
+        Its own parameters, keys ``identifier.<name>.*``.
+    failure : str
+        Why a run stopped when ``step`` returns ok False.
+    setup : callable
+        ``setup(cfg, ctx, theta0, unit) -> IdentifierSetup``: ``theta0`` (p x n) is
+        Theta(0) from the nominal model, in the identifier's model unit
+        (``unit`` samples per model step, reduced rate "period").
+    step, theta : numba dispatchers
+        The compiled update and Theta (module docstring).
+    """
+
+    name: str
+    summary: str
+    params: tuple[Param, ...]
+    failure: str
+    setup: Callable
+    step: object
+    theta: object
+
+
+@dataclass(frozen=True)
+class ControllerSetup:
+    consts: np.ndarray          # (s,) constants of the compiled step (gains)
+    state_size: int             # length of its state array (model terms, integrators, work)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller plug-in.
+
+    Attributes
+    ----------
+    name, summary, params
+        As for :class:`Identifier` (keys ``controller.<name>.*``).
+    uses_identifier : bool
+        True for ACTC: the loop runs the identifier and passes Theta(k-N).
+    setup : callable
+        ``setup(cfg, ctx, nominal) -> ControllerSetup``; ``nominal`` is the
+        controller's Pinocchio model (mass scale, no payload, no friction).
+    step : numba dispatcher
+        The compiled control law (module docstring).
+    """
+
+    name: str
+    summary: str
+    params: tuple[Param, ...]
+    uses_identifier: bool
+    setup: Callable
+    step: object

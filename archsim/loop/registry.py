@@ -1,0 +1,105 @@
+"""Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.loop.plugins`).
+
+The shipped ones are listed here, one line each; anything else (a test's toy
+identifier, a user's controller) is added with :func:`register_identifier` or
+:func:`register_controller` and runs in the compiled loop like them
+(:mod:`archsim.loop.build` regenerates the dispatch).  A plug-in's code in the
+compiled loop is its position in its list.
+"""
+
+from __future__ import annotations
+
+from archsim.algorithms import actc, baselines, frozen, kalman, rls
+from archsim.errors import ConfigError
+from archsim.loop.params import CORE, Param
+from archsim.loop.plugins import Controller, Identifier
+
+_IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
+    kalman.IDENTIFIER,      # the default: scaled random-walk Kalman filter per joint
+    rls.IDENTIFIER,         # the thesis's RLS, Sect. 5.1 as written
+    frozen.IDENTIFIER,      # no adaptation
+)}
+_CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
+    actc.CONTROLLER,        # adaptive computed torque (Sect. 5.2)
+    baselines.CT,           # computed torque with the fixed nominal model
+    baselines.PID,
+    baselines.PID_GRAVITY,
+)}
+DEFAULT_IDENTIFIER = "kalman"
+DEFAULT_CONTROLLER = "actc"
+
+
+def register_identifier(plugin: Identifier) -> None:
+    """Add an identifier (or replace one of the same name, keeping its code)."""
+    _check_params(plugin, "identifier")
+    _IDENTIFIERS[plugin.name] = plugin
+
+
+def register_controller(plugin: Controller) -> None:
+    """Add a controller (or replace one of the same name, keeping its code)."""
+    _check_params(plugin, "controller")
+    _CONTROLLERS[plugin.name] = plugin
+
+
+def _check_params(plugin, kind: str) -> None:
+    prefix = f"{kind}.{plugin.name}."
+    for p in plugin.params:
+        if not p.key.startswith(prefix) or p.attr is not None:
+            raise ValueError(f"{plugin.name}: parameter {p.key} must be named {prefix}* and kept in options")
+
+
+def identifiers() -> list[Identifier]:
+    return list(_IDENTIFIERS.values())
+
+
+def controllers() -> list[Controller]:
+    return list(_CONTROLLERS.values())
+
+
+def identifier(name: str) -> Identifier:
+    try:
+        return _IDENTIFIERS[name]
+    except KeyError:
+        raise ConfigError("--identifier", name, "one of " + ", ".join(_IDENTIFIERS)) from None
+
+
+def controller(name: str) -> Controller:
+    try:
+        return _CONTROLLERS[name]
+    except KeyError:
+        raise ConfigError("--controller", name, "one of " + ", ".join(_CONTROLLERS)) from None
+
+
+def identifier_code(name: str) -> int:
+    return list(_IDENTIFIERS).index(identifier(name).name)
+
+
+def controller_code(name: str) -> int:
+    return list(_CONTROLLERS).index(controller(name).name)
+
+
+def params() -> dict[str, Param]:
+    """Every parameter of the loop, by key: the core table and each plug-in's own."""
+    table = {p.key: p for p in CORE}
+    table["controller"] = Param("controller", "choice", DEFAULT_CONTROLLER, "",
+                                "Adaptive computed torque, the thesis's controller (Sect. 5.2).", "--controller",
+                                choices=tuple(_CONTROLLERS), attr="controller")
+    table["identifier"] = Param("identifier", "choice", DEFAULT_IDENTIFIER, "",
+                                "archsim's scaled random-walk Kalman filter (docs/algorithms.md); thesis = "
+                                "Sect. 5.1 as written.", "--identifier", choices=tuple(_IDENTIFIERS), attr="identifier")
+    for plugin in identifiers() + controllers():
+        for p in plugin.params:
+            table[p.key] = p
+    return table
+
+
+def param(key: str) -> Param:
+    """One parameter by dotted key; a ConfigError listing the closest keys if there is none."""
+    table = params()
+    if key in table:
+        return table[key]
+    import difflib  # noqa: PLC0415 - only for the error
+
+    close = difflib.get_close_matches(key, table, n=3, cutoff=0.5)
+    hint = f" (did you mean {', '.join(close)}?)" if close else ""
+    raise ConfigError("--set", key, "a parameter key: " + ", ".join(sorted(table)) + hint)
