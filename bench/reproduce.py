@@ -14,11 +14,11 @@ import os
 import tempfile
 import time
 
-from archsim.experiments.distributed import Engine
+from archsim.experiments.distributed import Executor
 from archsim.experiments.reproduce import run_thesis
 
 
-def timed(engine: Engine) -> tuple[float, dict]:
+def timed(engine: Executor) -> tuple[float, dict]:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         doc = run_thesis(tmp, engine=engine)
@@ -27,8 +27,8 @@ def timed(engine: Engine) -> tuple[float, dict]:
 
 def main() -> None:
     print(f"reproduce thesis, {os.cpu_count()} cores")
-    for name, engine in (("in-process", Engine(workers=0, progress=False)),
-                         (f"dask, {os.cpu_count()} workers", Engine(workers=None, progress=False))):
+    for name, engine in (("in-process", Executor(workers=0, progress=False)),
+                         (f"dask, {os.cpu_count()} workers", Executor(workers=None, progress=False))):
         wall, doc = timed(engine)
         agree = sum(e["agrees"] for e in doc["claims"])
         print(f"  {name:<18} {wall:6.1f} s wall for {doc['simulations']} simulations "

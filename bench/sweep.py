@@ -2,7 +2,7 @@
 
 Run on its own (``python bench/sweep.py``; ``make bench``).  Prints, asserts nothing.
 
-Two figures per engine: *end to end* (a fresh ``LocalCluster`` per run, so
+Two figures per executor: *end to end* (a fresh ``LocalCluster`` per run, so
 worker start-up, imports and numba cache loading included: what a user waits
 for) and *warm* (workers already started and one simulation run on each: the
 rate a long sweep settles at).  Each run writes to a fresh temporary store.
@@ -16,7 +16,7 @@ import sys
 import tempfile
 import time
 
-from archsim.experiments.distributed import Engine, run_jobs
+from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.jobs import make_job, run_batch
 from archsim.loop.run import LoopConfig
 from archsim.experiments.sweep import parse_grid, sweep_jobs
@@ -29,10 +29,10 @@ def warm_up_jobs():
     return [make_job(LoopConfig(speed_m_s=s)) for s in speeds]
 
 
-def timed(jobs, engine) -> float:
+def timed(jobs, executor) -> float:
     with tempfile.TemporaryDirectory() as store:
         t0 = time.perf_counter()
-        run_jobs(jobs, store, engine)
+        run_jobs(jobs, store, executor)
         return time.perf_counter() - t0
 
 
@@ -42,7 +42,7 @@ def warm_rate(jobs, n_workers: int) -> float:
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         client.run(run_batch, warm_up_jobs())  # every worker: imports, numba, each speed's trajectory
-        return len(jobs) / timed(jobs, Engine(scheduler=cluster.scheduler_address, progress=False))
+        return len(jobs) / timed(jobs, Executor(scheduler=cluster.scheduler_address, progress=False))
 
 
 def main() -> None:
@@ -50,10 +50,10 @@ def main() -> None:
     n = len(jobs)
     print(f"sweep of {n} closed loops ({', '.join(f'{k} {v}' for k, v in GRID.items())}); {os.cpu_count()} cores")
     run_batch(warm_up_jobs())  # this process: what a worker's warm-up does
-    serial = n / timed(jobs, Engine(workers=0, progress=False))
+    serial = n / timed(jobs, Executor(workers=0, progress=False))
     print(f"  in this process (warm)      {serial:6.1f} sims/s")
     for workers in (1, 2):
-        e2e = n / timed(jobs, Engine(workers=workers, progress=False))
+        e2e = n / timed(jobs, Executor(workers=workers, progress=False))
         warm = warm_rate(jobs, workers)
         print(f"  {workers} Dask worker{'s' if workers > 1 else ' '}  end to end {e2e:6.1f} sims/s   warm {warm:6.1f} sims/s")
     sys.stdout.flush()

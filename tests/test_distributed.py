@@ -5,7 +5,7 @@ import logging
 import pandas as pd
 import pytest
 
-from archsim.experiments.distributed import Engine, Progress, run_configs, run_jobs
+from archsim.experiments.distributed import Executor, Progress, run_configs, run_jobs
 from archsim.loop.run import LoopConfig
 from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.experiments.sweep import parse_grid, sweep_jobs
@@ -31,9 +31,9 @@ def _stable(df):
 
 def test_results_on_1_and_2_workers_are_identical(tmp_path, two_workers):
     jobs = sweep_jobs(parse_grid(GRID))
-    serial = run_jobs(jobs, tmp_path / "serial", Engine(workers=0, progress=False))
-    one = run_jobs(jobs, tmp_path / "one", Engine(workers=1, batch_size=3, progress=False))
-    two = run_jobs(jobs, tmp_path / "two", Engine(scheduler=two_workers, batch_size=1, progress=False))
+    serial = run_jobs(jobs, tmp_path / "serial", Executor(workers=0, progress=False))
+    one = run_jobs(jobs, tmp_path / "one", Executor(workers=1, batch_size=3, progress=False))
+    two = run_jobs(jobs, tmp_path / "two", Executor(scheduler=two_workers, batch_size=1, progress=False))
     assert len(serial) == 8 and serial["verdict"].nunique() > 1
     pd.testing.assert_frame_equal(_stable(one), _stable(serial))
     pd.testing.assert_frame_equal(_stable(two), _stable(serial))
@@ -44,9 +44,9 @@ def test_results_on_1_and_2_workers_are_identical(tmp_path, two_workers):
 def test_run_configs_returns_job_order_with_labels_and_computes_only_what_is_missing(tmp_path, two_workers):
     configs = [LoopConfig(speed_m_s=s, timing=Timing(lag_samples=n)) for s in (3.5, 1.25) for n in (1, 0)]
     labels = [{"claim": f"c{i}"} for i in range(len(configs))]
-    engine = Engine(scheduler=two_workers, progress=False)
-    first = run_configs(configs[:2], tmp_path, engine)
-    df = run_configs(configs + configs[:1], tmp_path, engine, labels=labels + [{"claim": "again"}])
+    executor = Executor(scheduler=two_workers, progress=False)
+    first = run_configs(configs[:2], tmp_path, executor)
+    df = run_configs(configs + configs[:1], tmp_path, executor, labels=labels + [{"claim": "again"}])
     assert df.attrs["computed"] == 2 and df.attrs["reused"] == 2
     assert list(df.columns[:2]) == ["claim", "key"]
     assert list(df["claim"]) == ["c0", "c1", "c2", "c3", "again"]

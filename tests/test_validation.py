@@ -19,7 +19,7 @@ from archsim.arch import pipeline
 from archsim.arch.kinds import ARCH_KINDS, architecture_table
 from archsim.loop import kernel as loop_kernel
 from archsim.cli import main
-from archsim.experiments.distributed import Engine, run_configs
+from archsim.experiments.distributed import Executor, run_configs
 from archsim.errors import ConfigError
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import MAX_SAMPLES, simulate
@@ -295,7 +295,7 @@ def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
         LoopConfig(**P3, timing=Timing(lag_samples=10)),                      # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound
     ]
-    df = run_configs(configs, tmp_path / "store", Engine(workers=0, progress=False))
+    df = run_configs(configs, tmp_path / "store", Executor(workers=0, progress=False))
     assert len(df) == len(configs)
     assert df["verdict"].iloc[0] == "tracks" and df["failure"].iloc[0] is None
     failed = df.iloc[1:]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
+from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.commands.run import TIMING_KEYS
 from archsim.errors import ConfigError
@@ -24,7 +24,7 @@ def add_arguments(p):
     p.add_argument("--out", default=None, metavar="DIR", help="also write compare.csv, .md, .parquet and plots here")
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
     add_loop_arguments(p, skip=TIMING_KEYS + ("speed_m_s",))  # the architectures fix the timing; --speeds
-    add_engine_arguments(p)
+    add_executor_arguments(p)
 
 
 def run(args) -> int:
@@ -38,9 +38,9 @@ def run(args) -> int:
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
     base = LoopConfig().with_values(values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",)))
     samples = samples_from_args(args)
-    engine = engine_from_args(args)
+    executor = executor_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
-    df = compare(args.configs, args.store, speeds, base, engine, samples)
+    df = compare(args.configs, args.store, speeds, base, executor, samples)
     report_store(df)
     if args.format == "table":
         print(text_table(df, TERMINAL_COLUMNS, colour=use_colour(sys.stdout)))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from archsim.experiments.distributed import Engine
+from archsim.experiments.distributed import Executor
 from archsim.errors import ConfigError
 
 NAME = "reproduce"
@@ -33,7 +33,7 @@ def run(args) -> int:
             workers = int(args.workers)
         except ValueError:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
-    engine = Engine(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
+    engine = Executor(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
     from archsim.experiments.reproduce import run_thesis
 
     doc = run_thesis(args.out, engine=engine, store=args.store, gain_sweep=not args.no_gain_sweep)

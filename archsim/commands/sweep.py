@@ -6,7 +6,7 @@ import hashlib
 import sys
 from pathlib import Path
 
-from archsim.commands.engine_args import add_engine_arguments, engine_from_args, report_store, samples_from_args
+from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, given
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
@@ -34,7 +34,7 @@ def add_arguments(p):
                    help="where the table (table.csv/.md/.parquet) and plots go (default: results/sweeps/<sweep id>)")
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
     p.add_argument("--no-plots", action="store_true", help="write the table only")
-    add_engine_arguments(p)
+    add_executor_arguments(p)
 
 
 def run(args) -> int:
@@ -54,7 +54,7 @@ def run(args) -> int:
     grid = parse_grid(swept)
     base = LoopConfig().with_values(fixed)
     samples = samples_from_args(args)
-    engine = engine_from_args(args)
+    executor = executor_from_args(args)
     if args.arch:
         from archsim.arch.config import resolve_path
 
@@ -62,7 +62,7 @@ def run(args) -> int:
     jobs = sweep_jobs(grid, base, args.arch, samples)  # every point checked before anything runs
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
-    df = run_jobs(jobs, ResultStore(args.store), engine, label="sweep")
+    df = run_jobs(jobs, ResultStore(args.store), executor, label="sweep")
     report_store(df)
 
     shown = [column_of(n) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.experiments.distributed import Engine, run_jobs
+from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.jobs import ArchSpec, Job, make_job
 from archsim.loop.run import LoopConfig
 from archsim.experiments.store import ResultStore
@@ -51,9 +51,9 @@ def compare_jobs(configs: Sequence[str], speeds: Sequence[float] = DEFAULT_SPEED
 
 
 def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[float] = DEFAULT_SPEEDS,
-            base: LoopConfig = LoopConfig(), engine: Engine = Engine(), samples: int = 100) -> pd.DataFrame:
+            base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100) -> pd.DataFrame:
     """The compare table (:data:`COLUMNS` first, then every stored column)."""
-    df = run_jobs(compare_jobs(configs, speeds, base, samples), store, engine, label="compare")
+    df = run_jobs(compare_jobs(configs, speeds, base, samples), store, executor, label="compare")
     front = [c for c in COLUMNS if c in df.columns]
     return df[front + [c for c in df.columns if c not in front]]
 

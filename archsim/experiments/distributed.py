@@ -10,7 +10,7 @@ Results do not depend on the number of workers: a job is a pure function of
 its config (seed included), the batch it lands in does not enter its row, and
 the table is put in job order at the end.  Only ``wall_s`` differs.
 
-Engines (:class:`Engine`):
+Executors (:class:`Executor`):
 
 - ``workers=0``: in this process, no Dask (tests, tiny runs);
 - ``workers=None``/``N``: a ``LocalCluster`` of one single-threaded worker
@@ -43,7 +43,7 @@ MAX_BATCH = 16
 
 
 @dataclass(frozen=True)
-class Engine:
+class Executor:
     """Where the simulations run (module docstring).
 
     Attributes
@@ -127,7 +127,7 @@ def batches(jobs: Sequence[Job], size: int) -> list[list[Job]]:
     return [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
 
 
-def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine: Engine = Engine(),
+def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, executor: Executor = Executor(),
              label: str = "simulations") -> pd.DataFrame:
     """Run what the store lacks of ``jobs`` and return the rows of all of them, in job order.
 
@@ -137,7 +137,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
         From :func:`archsim.experiments.jobs.make_job` (or :func:`jobs_for`).
     store : ResultStore or path
         Where finished rows go (one part per batch) and are looked up by key.
-    engine : Engine
+    executor : Executor
         Serial, local cluster or an existing scheduler.
     label : str
         Name on the progress line.
@@ -164,14 +164,14 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
         if job.key not in have and job.key not in todo:
             todo[job.key] = job
     missing = list(todo.values())
-    _run(missing, store, engine, label)
+    _run(missing, store, executor, label)
     rows = store.read({j.key for j in jobs})
     # A part can list a key yet fail to give its row (a column that does not
     # read back): run those again rather than fail at the end.
     got = set(rows["key"])
     lost = list({j.key: j for j in jobs if j.key in have and j.key not in got}.values())
     if lost:
-        _run(lost, store, engine, label)
+        _run(lost, store, executor, label)
         rows = store.read({j.key for j in jobs})
     table = _in_job_order(jobs, rows, store)
     distinct = len({j.key for j in jobs})
@@ -183,19 +183,19 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, engine
     return table
 
 
-def _run(missing: list[Job], store: ResultStore, engine: Engine, label: str) -> None:
+def _run(missing: list[Job], store: ResultStore, executor: Executor, label: str) -> None:
     """Run ``missing`` in batches, one store part per finished batch."""
     if not missing:
         return
-    n_workers = 1 if engine.serial else engine.n_workers()
-    size = engine.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
-    progress = Progress(len(missing), label, enabled=engine.progress)
-    if engine.serial:
+    n_workers = 1 if executor.serial else executor.n_workers()
+    size = executor.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
+    progress = Progress(len(missing), label, enabled=executor.progress)
+    if executor.serial:
         for batch in batches(missing, size):
             store.write_part(_checked(run_batch(batch)))
             progress.update(len(batch))
     else:
-        _run_dask(batches(missing, size), store, engine, progress)
+        _run_dask(batches(missing, size), store, executor, progress)
 
 
 def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
@@ -225,17 +225,17 @@ def _checked(rows: list[dict]) -> list[dict]:
     return rows
 
 
-def _run_dask(work: list[list[Job]], store: ResultStore, engine: Engine, progress: Progress) -> None:
+def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
-    if engine.scheduler:
+    if executor.scheduler:
         try:
-            client = Client(engine.scheduler, timeout="10s")
+            client = Client(executor.scheduler, timeout="10s")
         except OSError as exc:
-            raise ConfigError("--scheduler", engine.scheduler, f"a reachable Dask scheduler ({exc})") from None
+            raise ConfigError("--scheduler", executor.scheduler, f"a reachable Dask scheduler ({exc})") from None
     else:
-        cluster = LocalCluster(n_workers=engine.n_workers(), threads_per_worker=1, processes=True,
+        cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
                                dashboard_address=":0", silence_logs=logging.ERROR)
         client = Client(cluster)
     try:
@@ -266,8 +266,8 @@ def jobs_for(configs: Sequence[LoopConfig], arch: ArchSpec | Sequence[ArchSpec |
     return [make_job(c, a, lab) for c, a, lab in zip(configs, archs, labs)]
 
 
-def run_configs(configs: Sequence[LoopConfig], store: ResultStore | str | os.PathLike, engine: Engine = Engine(),
+def run_configs(configs: Sequence[LoopConfig], store: ResultStore | str | os.PathLike, executor: Executor = Executor(),
                 arch: ArchSpec | Sequence[ArchSpec | None] | None = None, labels: Sequence[dict] | None = None,
                 label: str = "simulations") -> pd.DataFrame:
-    """``run_jobs(jobs_for(configs, arch, labels), store, engine)``: the call for ``archsim reproduce``."""
-    return run_jobs(jobs_for(configs, arch, labels), store, engine, label)
+    """``run_jobs(jobs_for(configs, arch, labels), store, executor)``: the call for ``archsim reproduce``."""
+    return run_jobs(jobs_for(configs, arch, labels), store, executor, label)

@@ -1,6 +1,6 @@
 """``archsim reproduce thesis``: run claims T1-T9 with both identifiers, the gain sweep, and write the report.
 
-The closed-loop runs go through the sweep engine (:func:`archsim.experiments.distributed.run_configs`:
+The closed-loop runs go through the executor (:func:`archsim.experiments.distributed.run_configs`:
 Dask, result store, resume); the few runs whose time series are drawn or whose
 Theta is compared with the truth run in this process.  Judgements:
 :mod:`archsim.experiments.claims`; the gain sweep: :mod:`archsim.experiments.gainsweep`.
@@ -19,7 +19,7 @@ import pandas as pd
 from archsim import __version__
 from archsim.experiments import claims
 from archsim.experiments import gainsweep
-from archsim.experiments.distributed import Engine, run_configs
+from archsim.experiments.distributed import Executor, run_configs
 from archsim.experiments.jobs import ArchSpec
 from archsim.loop.run import LoopConfig, simulate
 from archsim.loop.timing import Timing
@@ -42,7 +42,7 @@ def _summaries(df: pd.DataFrame) -> dict[str, dict]:
     return out
 
 
-def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path | None = None,
+def run_thesis(out_dir: str | Path, engine: Executor = Executor(), store: str | Path | None = None,
                identifiers=claims.IDENTIFIERS, gain_sweep: bool = True, base: LoopConfig | None = None) -> dict:
     """Run the reproduction and write its files into ``out_dir``; return the JSON document."""
     t0 = time.perf_counter()
@@ -52,7 +52,7 @@ def run_thesis(out_dir: str | Path, engine: Engine = Engine(), store: str | Path
     base = base or LoopConfig()
     ref = claims.thesis_numbers()
 
-    # 1. Every closed loop of T1-T5, T9 and the gain sweep, on the engine.
+    # 1. Every closed loop of T1-T5, T9 and the gain sweep, on the executor.
     configs, archs, labels = [], [], []
 
     def add(cfg: LoopConfig, label: dict, arch: ArchSpec | None = None) -> None:

@@ -1,4 +1,4 @@
-"""Options shared by the commands that run many simulations (sweep, compare): engine and store.
+"""Options shared by the commands that run many simulations (sweep, compare): executor and store.
 
 Not a subcommand (it is not in ``archsim.cli.COMMANDS``).
 """
@@ -8,15 +8,15 @@ from __future__ import annotations
 import sys
 
 from archsim.commands.run import number
-from archsim.experiments.distributed import Engine
+from archsim.experiments.distributed import Executor
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
 
 DEFAULT_STORE = "results/store"
 
 
-def add_engine_arguments(p) -> None:
-    g = p.add_argument_group("engine and store (docs/sweeps.md)")
+def add_executor_arguments(p) -> None:
+    g = p.add_argument_group("executor and store (docs/sweeps.md)")
     g.add_argument("--workers", default=None, metavar="N",
                    help="local Dask worker processes (default: one per core; 0 = no Dask, run in this process)")
     g.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
@@ -27,10 +27,10 @@ def add_engine_arguments(p) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress line on stderr")
 
 
-def engine_from_args(args) -> Engine:
+def executor_from_args(args) -> Executor:
     workers = None if args.workers is None else number(args.workers, "--workers", int, "an integer >= 0")
     batch = None if args.batch is None else number(args.batch, "--batch", int, "an integer >= 1")
-    return Engine(workers=workers, scheduler=args.scheduler, batch_size=batch, progress=not args.quiet)
+    return Executor(workers=workers, scheduler=args.scheduler, batch_size=batch, progress=not args.quiet)
 
 
 def report_store(table) -> None:
