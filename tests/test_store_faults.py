@@ -5,7 +5,7 @@ exactly the rows of an uninterrupted run (all columns but ``wall_s``), each
 key once, and the re-run says what it computed, reused, skipped and removed.
 
 Kills run through tests/fault_server.py, a warm process that forks one child
-per sweep (the real ``archsim sweep`` code, serial engine, one part per
+per sweep (the real ``archsim sweep`` code, serial executor, one part per
 simulation) and kills it with SIGKILL: at seeded random delays, and at points
 inside ``ResultStore.write_part`` (mid-write of the tmp file, between the
 fsync and the rename, right after the rename).  ``pytest -m slow`` runs the
@@ -262,12 +262,12 @@ def test_damaged_and_foreign_files_are_skipped_reported_and_recomputed(server, r
     (store / f"{TMP_PREFIX}part-x.parquet").write_bytes(data[:100])                     # not removable: no host/pid
     live = store / f"{TMP_PREFIX}{HOST_TAG}-part-00000000000000000004-{os.getpid()}-00000000.parquet"
     live.write_bytes(data[:100])                                                        # a live writer: this one
-    # rows of other engine code (their keys never match)
+    # rows of other simulation code (their keys never match)
     other = pq.read_table(parts[3]).to_pandas()
     other["code_sha256"] = "0" * 64
     other["key"] = "f" * 64
     other.to_parquet(store / "part-00000000000000000005-1-0000code.parquet")
-    planted["part-00000000000000000005-1-0000code.parquet"] = "other engine code"
+    planted["part-00000000000000000005-1-0000code.parquet"] = "other simulation code"
     # a part of a killed writer on this host
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
     stale = store / f"{TMP_PREFIX}{HOST_TAG}-part-00000000000000000006-{int(dead.stdout)}-00000000.parquet"

@@ -152,7 +152,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
         but could not give back) and ``store_report`` (one line per file of
         the store skipped or removed, and what was recomputed).
     """
-    # With the current fingerprint the store reports (and leaves out) rows of other engine code.
+    # With the current fingerprint the store reports (and leaves out) rows of other simulation code.
     path = store.path if isinstance(store, ResultStore) else store
     store = ResultStore(path, code=code_sha256())
     jobs = list(jobs)
@@ -216,7 +216,7 @@ def _in_job_order(jobs: Sequence[Job], rows: pd.DataFrame, store: ResultStore) -
 
 
 def _checked(rows: list[dict]) -> list[dict]:
-    """Refuse rows computed by other engine code than this process's (a stale remote worker)."""
+    """Refuse rows computed by other simulation code than this process's (a stale remote worker)."""
     mine = code_sha256()
     for row in rows:
         if row["code_sha256"] != mine:

@@ -16,7 +16,7 @@ SHA-256 of the canonical JSON of what the simulation depends on
 the same key (two sweeps racing, or an interrupted batch redone) collapse to one
 row on reading.  Files that are not parts, parts that cannot be read
 (truncated, zero bytes, not Parquet) and foreign parts (other columns) are
-skipped and reported, never fatal; so are rows computed by other engine code
+skipped and reported, never fatal; so are rows computed by other simulation code
 when the store is given the current fingerprint.
 """
 
@@ -95,7 +95,7 @@ COLUMNS: dict[str, str] = {
     "arch_json": "object",            # the architecture's resolved settings as JSON
     "seed": "int64",
     "archsim_version": "object",
-    "code_sha256": "object",          # fingerprint of the engine code that computed the row
+    "code_sha256": "object",          # fingerprint of the simulation code that computed the row
     "config_json": "object",          # LoopConfig.to_dict() as canonical JSON
     "wall_s": "float64",
 }
@@ -129,7 +129,7 @@ def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str
         What the Timing came from, if an architecture: its file's content hash and
         any override (processors, unit_us, samples).  None for a Timing given by hand.
     code : str, optional
-        The engine's fingerprint (:func:`archsim.experiments.codehash.code_sha256`), so rows
+        The simulation code's fingerprint (:func:`archsim.experiments.codehash.code_sha256`), so rows
         of older numerics are not reused.
     """
     return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
@@ -186,14 +186,14 @@ class ReadReport:
     rows: int = 0
     duplicates: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file name, reason)
-    other_code: dict[str, int] = field(default_factory=dict)      # part name -> rows of other engine code
+    other_code: dict[str, int] = field(default_factory=dict)      # part name -> rows of other simulation code
 
     def lines(self) -> list[str]:
         out = [f"skipped {name}: {why}" for name, why in self.skipped]
         if self.other_code:
             names = sorted(self.other_code)
             more = f" and {len(names) - 1} more" if len(names) > 1 else ""
-            out.append(f"not used: {sum(self.other_code.values())} rows of other engine code in {len(names)} "
+            out.append(f"not used: {sum(self.other_code.values())} rows of other simulation code in {len(names)} "
                        f"parts ({names[0]}{more}); they are never reused (docs/sweeps.md, Keys)")
         return out
 
@@ -234,7 +234,7 @@ class ResultStore:
     path : path
         The directory (created by the first write).
     code : str, optional
-        The current engine fingerprint (:func:`archsim.experiments.codehash.code_sha256`).
+        The current simulation-code fingerprint (:func:`archsim.experiments.codehash.code_sha256`).
         When given, :meth:`read` and :meth:`keys` leave out rows of other code
         (reported), which could never match a current key anyway.
     """
