@@ -78,3 +78,15 @@ def test_bad_module_configs(tmp_path):
         with pytest.raises(ConfigError) as exc:
             load_config(str(path))
         assert key.split(".")[-1] in str(exc.value)
+
+
+def test_the_docs_worked_example_is_the_shipped_file():
+    """docs/architectures.md, "Writing a pipeline": its TOML example is pipeline_thesis.toml, key for key."""
+    from pathlib import Path
+
+    from archsim.arch.config import ARCH_DIR
+
+    doc = (Path(__file__).resolve().parent.parent / "docs" / "architectures.md").read_text()
+    section = doc.split("## Writing a pipeline", 1)[1].split("\n## ", 1)[0]
+    example = section.split("```toml\n", 1)[1].split("```", 1)[0]
+    assert example == (ARCH_DIR / "pipeline_thesis.toml").read_text()
