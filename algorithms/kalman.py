@@ -314,11 +314,11 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
 PARAMS = (
     Param("identifier.kalman.q_factor", "float", 100.0, "", "Q = factor x the rule's random-walk variance; 100 is the "
           "geometric middle of the plateau (x1 to x1e4) over which the errors are flat, chosen before archsim's "
-          "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0),
+          "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0, allowed_text="a factor >= 0"),
     Param("identifier.kalman.r_factor", "float", 1.0, "", "R times this factor (the gain sweep's noise ratio); "
-          "1 = the rule's R.", "--r-factor", low=0, low_open=True),
+          "1 = the rule's R.", "--r-factor", low=0, low_open=True, allowed_text="a factor > 0"),
     Param("identifier.kalman.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the PUMA 600's "
-          "rated load (App. II).", "--rated-payload-kg", low=0),
+          "rated load (App. II).", "--rated-payload-kg", low=0, allowed_text="a mass >= 0 kg"),
 )
 
 

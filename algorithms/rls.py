@@ -85,7 +85,7 @@ class ThesisRLS:
     """RLS of Sect. 5.1 with ``P(0) = alpha I`` and forgetting factor ``lam``.
 
     Defaults (docs/algorithms.md): ``lam = 1`` and ``alpha = 4e-8``, the value at
-    which the design's prototype found the literal RLS stable on this plant
+    which an early prototype of archsim found the literal RLS stable on this plant
     (alpha >= 1e-2 diverges; the stable window is about x1.3 wide).
     """
 

@@ -1,9 +1,9 @@
-"""Wall time of one closed-loop run, compiled kernel against the Python reference loop.
+"""Wall time of one closed-loop run: the compiled kernel, and the plain-Python oracle loop for scale.
 
 PUMA 600, thesis trajectory at its own speed (183 samples of 16 ms, RK4 at
 2 ms), one core.  Medians over ``RUNS`` runs after a warm-up run (numba
 compilation or cache load, the identifier's cached settings).  Also splits
-the numba run into its Python set-up and the kernel call.  Prints; asserts
+the compiled run into its Python set-up and the kernel call.  Prints; asserts
 nothing (STYLE.md point 10).  Figures are quoted in docs/plant.md.
 
     .venv/bin/python bench/loop.py [RUNS]
@@ -14,9 +14,14 @@ from __future__ import annotations
 import statistics
 import sys
 import time
-from dataclasses import replace
+from pathlib import Path
 
-from archsim.loop.run import LoopConfig, _loop_numba, _setup, simulate
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from oracle_loop import oracle_loop  # noqa: E402 - the oracle lives with the tests
+
+from archsim.loop.config import LoopConfig  # noqa: E402
+from archsim.loop.run import _run_compiled, setup, simulate  # noqa: E402
 
 CASES = {
     "actc, kalman (default)": LoopConfig(),
@@ -37,21 +42,19 @@ def median_s(fn, runs: int) -> float:
 
 def main(runs: int = 30) -> None:
     print(f"one closed-loop run, PUMA 600, thesis trajectory; median of {runs} runs after a warm-up")
-    print(f"{'case':<26} {'engine':<7} {'ms/run':>8} {'runs/s':>8} {'speed-up':>9}")
+    print(f"{'case':<26} {'compiled ms':>12} {'runs/s':>8} {'oracle ms':>10} {'speed-up':>9}")
     for name, cfg in CASES.items():
-        per_engine = {}
-        for engine in ("numba", "python"):
-            c = replace(cfg, engine=engine)
-            simulate(c)  # warm-up
-            per_engine[engine] = median_s(lambda c=c: simulate(c), runs)
-        for engine, t in per_engine.items():
-            gain = f"{per_engine['python'] / t:8.1f}x" if engine == "numba" else ""
-            print(f"{name:<26} {engine:<7} {t * 1e3:8.2f} {1.0 / t:8.0f} {gain:>9}")
+        simulate(cfg)  # warm-up: compilation or cache load, the identifier's settings
+        t_kernel = median_s(lambda c=cfg: simulate(c), runs)
+        run = setup(cfg)
+        t_oracle = median_s(lambda r=run: oracle_loop(r), max(3, runs // 5))
+        print(f"{name:<26} {t_kernel * 1e3:12.2f} {1.0 / t_kernel:8.0f} {t_oracle * 1e3:10.2f} "
+              f"{t_oracle / t_kernel:8.1f}x")
     cfg = LoopConfig()
-    setup = median_s(lambda: _setup(cfg), runs)
-    run = _setup(cfg)
-    kernel = median_s(lambda: _loop_numba(run), runs)
-    print(f"\ndefault config, numba engine: set-up {setup * 1e3:.2f} ms + loop {kernel * 1e3:.2f} ms "
+    t_setup = median_s(lambda: setup(cfg), runs)
+    run = setup(cfg)
+    t_call = median_s(lambda: _run_compiled(run, False), runs)
+    print(f"\ndefault config: set-up {t_setup * 1e3:.2f} ms + compiled loop {t_call * 1e3:.2f} ms "
           "(+ result assembly)")
 
 

@@ -1,4 +1,4 @@
-"""The plant's dynamics, checked three ways (DESIGN.md, "The plant").
+"""The plant's dynamics, checked three ways (docs/plant.md).
 
 1. Pinocchio's model of the DH table (``archsim.dynamics.robot.build_model``) against an
    independent Newton-Euler written here from the DH table with 4x4

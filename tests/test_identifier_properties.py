@@ -6,7 +6,7 @@ transpose bit for bit whatever goes in: lagged P(k-N) different from P(k-1),
 regressors from 1e-6 to 1e6, P from 1e-10 to 1e4, forgetting factors in
 (0.9, 1], and along whole runs of lagged updates.  A kernel that computed the
 full matrix would drift off symmetry by rounding, and the lagged recursion
-(which makes P indefinite, DESIGN.md) would then amplify the asymmetry.
+(which makes P indefinite, docs/algorithms.md) would then amplify the asymmetry.
 """
 
 from __future__ import annotations

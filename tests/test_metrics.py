@@ -31,6 +31,6 @@ def test_gain_bound_is_where_the_lagged_recursion_loses_stability(lag):
 
 
 def test_gain_bound_values_quoted_in_the_design():
-    # DESIGN.md: 1.0, 0.62, 0.45, 0.35, 0.28, 0.24 for N = 2..7
+    # 2 sin(pi / (2 (2N - 1))): 1.0, 0.62, 0.45, 0.35, 0.28, 0.24 for N = 2..7
     np.testing.assert_allclose([lag_gain_bound(n) for n in range(2, 8)], [1.0, 0.62, 0.45, 0.35, 0.28, 0.24], atol=0.006)
     assert lag_gain_bound(0) == lag_gain_bound(1) == pytest.approx(2.0)

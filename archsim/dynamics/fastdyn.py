@@ -9,8 +9,8 @@ a whole sample in one compiled call.  Pinocchio stays the reference:
 ``tests/test_dynamics.py`` checks every kernel here against Pinocchio (and
 Pinocchio against an independent Newton-Euler written from the DH table).
 
-The arm is the one :func:`archsim.dynamics.robot.build_model` builds (DESIGN.md, "The
-plant"): standard DH ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, link
+The arm is the one :func:`archsim.dynamics.robot.build_model` builds (docs/plant.md):
+standard DH ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, link
 i's CoM and inertia given in DH frame i, optional payload = point mass at the
 tool point (origin of DH frame n), ``mass_scale`` on every link mass and
 inertia.  Nothing assumes six joints.

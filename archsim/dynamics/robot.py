@@ -1,7 +1,7 @@
 """Robots as data: a DH table with mass properties (``archsim.workloads/robots/*.toml``) and its Pinocchio model.
 
 The spec is constant; each run builds (or shares) a ``pin.Model`` and creates
-its own ``pin.Data``.  Convention (DESIGN.md, "The plant"): standard (Paul) DH,
+its own ``pin.Data``.  Convention (docs/plant.md): standard (Paul) DH,
 ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``.  In Pinocchio every joint is
 revolute about its own z; joint i+1 is placed at ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``
 in joint i's frame, and link i's inertia (CoM ``s_i`` and diagonal inertia about

@@ -1,4 +1,4 @@
-"""The thesis's claims T1-T9 (DESIGN.md), the runs that test them, and how each is judged.
+"""The thesis's claims T1-T9 (docs/reproduction.md), the runs that test them, and how each is judged.
 
 Every judgement uses the one set of verdict thresholds of :mod:`archsim.loop.metrics`
 (tracks <= 0.05 rad, fails > 0.2 rad or diverged), fixed before any result was

@@ -41,6 +41,15 @@ def register_controller(plugin: Controller) -> None:
     _CONTROLLERS[plugin.name] = plugin
 
 
+def unregister(name: str) -> None:
+    """Remove a plug-in added by :func:`register_identifier` or :func:`register_controller` (not a shipped one)."""
+    shipped = ("kalman", "thesis", "frozen", "actc", "ct", "pid", "pid-gravity")
+    if name in shipped:
+        raise ValueError(f"{name} is shipped; it cannot be removed")
+    _IDENTIFIERS.pop(name, None)
+    _CONTROLLERS.pop(name, None)
+
+
 def _check_params(plugin, kind: str) -> None:
     prefix = f"{kind}.{plugin.name}."
     for p in plugin.params:
@@ -101,5 +110,5 @@ def param(key: str) -> Param:
     import difflib  # noqa: PLC0415 - only for the error
 
     close = difflib.get_close_matches(key, table, n=3, cutoff=0.5)
-    hint = f" (did you mean {', '.join(close)}?)" if close else ""
-    raise ConfigError("--set", key, "a parameter key: " + ", ".join(sorted(table)) + hint)
+    hint = f"; did you mean {' or '.join(close)}?" if close else ""
+    raise ConfigError("--set", key, f"a parameter key (archsim params lists them){hint}")

@@ -1,0 +1,133 @@
+"""Plug-ins: an identifier registered from this test module alone runs in the compiled loop.
+
+The toy is the normalised-gradient (projection) identifier of Goodwin and Sin,
+``Theta(k) = Theta(k-1) + mu psi e^T / (1 + psi^T psi)`` on the rows below the
+identity block, with the innovation
+``e = y - Theta(k-N')^T psi``: no covariance, one parameter ``mu``.  Nothing in
+the product names it; registering it is all it takes (docs/algorithms.md,
+"Adding an identifier").
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from numba import njit
+
+from archsim.cli import main
+from archsim.errors import ConfigError
+from archsim.loop import build, registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.params import Param
+from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.run import simulate
+from archsim.loop.timing import Timing
+from oracle_loop import run_oracle
+
+P3 = {"robot": "puma560", "trajectory": "puma560"}
+
+
+@njit(cache=True)
+def toy_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+    npar, nout = rows_prev.shape  # rows 0..n-1 are the known identity block (4.18): kept
+    norm = 1.0
+    for i in range(nout, npar):
+        norm += psi[i] * psi[i]
+    for j in range(nout):
+        e = y[j]
+        for i in range(npar):
+            e -= rows_lag[i, j] * psi[i]
+        for i in range(npar):
+            step = consts[0] * psi[i] * e / norm if i >= nout else 0.0
+            rows_out[i, j] = rows_prev[i, j] + step
+    return consts[0] * (norm - 1.0) / norm, True
+
+
+@njit(cache=True)
+def toy_theta(rows, consts, out):
+    out[:] = rows
+
+
+@dataclass(frozen=True)
+class ToyReference:
+    """The same law in NumPy, for the oracle loop."""
+
+    mu: float
+
+    def initial_state(self, theta0):
+        return (theta0.copy(), np.zeros((1, 1, 1)))
+
+    def update(self, prev, lag, psi, y):
+        rows = np.empty_like(prev[0])
+        g, ok = toy_step(prev[0], prev[1], lag[0], lag[1], psi, y, np.array([self.mu]), rows, prev[1], np.zeros(1))
+        return (rows, prev[1]), g, ok, ""
+
+    @staticmethod
+    def theta(state):
+        return state[0]
+
+
+def toy_setup(cfg, ctx, theta0, unit):
+    mu = cfg.option("identifier.toy.mu")
+    return IdentifierSetup(rows0=theta0.copy(), cov0=np.zeros((1, 1, 1)), consts=np.array([mu]), work_size=1,
+                           q_trace=None, reference=ToyReference(mu))
+
+
+TOY = Identifier(
+    name="toy", summary="normalised gradient (test plug-in)",
+    params=(Param("identifier.toy.mu", "float", 1e-3, "", "step size", "--toy-mu", low=0, low_open=True, high=2),),
+    failure="", setup=toy_setup, step=toy_step, theta=toy_theta,
+)
+
+
+@pytest.fixture
+def toy():
+    registry.register_identifier(TOY)
+    yield TOY
+    registry.unregister("toy")
+
+
+def test_a_toy_identifier_registered_here_runs_in_the_compiled_loop(toy):
+    assert "toy" in build.source()  # the generated dispatch names it: the compiled loop calls its step
+    cfg = LoopConfig(**P3, identifier="toy")
+    fast = simulate(cfg, record_theta=True)
+    ref = run_oracle(cfg, record_theta=True)
+    assert fast.failure == ref.failure == ""
+    for name in ("q_rad", "tau_nm", "gain", "theta"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+    # It adapts: Theta moves away from Theta(0), and (a poor identifier: unscaled regressors) it
+    # tracks a little better than no adaptation at all (0.54 against 0.61 rad).
+    assert np.max(np.abs(fast.theta[-1] - fast.theta[0])) > 1e-6
+    frozen = simulate(LoopConfig(**P3, identifier="frozen"))
+    assert fast.summary()["max_abs_error_rad"] < frozen.summary()["max_abs_error_rad"]
+    # Its parameter is one of the loop's: the key, the range, the lag all reach it.
+    faster = simulate(cfg.set("identifier.toy.mu", 0.5).set("timing.lag_samples", 2))
+    assert not np.array_equal(faster.q_rad, fast.q_rad)
+    with pytest.raises(ConfigError, match="--toy-mu"):
+        simulate(cfg.set("identifier.toy.mu", 5.0))
+
+
+def test_the_toy_is_known_to_the_cli_and_gone_when_removed(toy, capsys):
+    assert main(["run", *sum((["--" + k, v] for k, v in P3.items()), []), "--identifier", "toy",
+                 "--set", "identifier.toy.mu=0.2", "--json"]) == 0
+    out = capsys.readouterr().out
+    assert '"identifier": "toy"' in out and '"identifier.toy.mu": 0.2' in out
+    registry.unregister("toy")
+    with pytest.raises(ConfigError, match="one of kalman, thesis, frozen$"):
+        simulate(LoopConfig(**P3, identifier="toy"))
+    registry.register_identifier(TOY)  # the fixture removes it again
+
+
+def test_shipped_plug_ins_cannot_be_removed_and_plug_in_keys_are_checked():
+    with pytest.raises(ValueError, match="shipped"):
+        registry.unregister("kalman")
+    bad = Identifier(name="bad", summary="", params=(Param("plant.mass", "float", 1.0, "", "", "--mass"),),
+                     failure="", setup=toy_setup, step=toy_step, theta=toy_theta)
+    with pytest.raises(ValueError, match="identifier.bad"):
+        registry.register_identifier(bad)
+
+
+def test_lagged_toy_matches_the_oracle(toy):
+    cfg = LoopConfig(**P3, identifier="toy", timing=Timing(lag_samples=3, id_every=2, control_delay_s=0.005))
+    fast, ref = simulate(cfg), run_oracle(cfg)
+    np.testing.assert_array_equal(fast.q_rad, ref.q_rad)
