@@ -31,7 +31,7 @@ from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
 from archsim.algorithms.regressor import products_ref, regressor_ref
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import build_model
 from archsim.loop.params import Param
 from archsim.loop.plugins import Identifier, IdentifierSetup
@@ -246,7 +246,7 @@ def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
     The run the settings rule takes its residual from: Pinocchio's mass matrix
     and bias in the law (as in the loop's ``ct`` before the compiled loop existed;
     the Kalman-identified loop amplifies a 1e-15 relative change of R to ~1e-3 rad,
-    docs/plant.md), the plant integrated by :func:`archsim.dynamics.fastdyn.rk4_zoh`
+    docs/plant.md), the plant integrated by :func:`archsim.dynamics.integrate.rk4_zoh`
     with no delay, no noise, T = ``ctx``'s period.  Stops early if the state
     goes non-finite or the error passes 1 rad (then fewer samples enter R).
     """
@@ -265,7 +265,7 @@ def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
         bias = pin.nonLinearEffects(model, data, q, qd).copy()
         u = mass @ (ctx.qdd_des[k] + k1 * (ctx.qd_des[k] - qd) + k2 * (ctx.q_des[k] - q)) + bias
         taus.append(u)
-        q, qd = fastdyn.rk4_zoh(arm, q, qd, u, h, n_sub)
+        q, qd = integrate.rk4_zoh(arm, q, qd, u, h, n_sub)
         qs.append(q)
         qds.append(qd)
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))) or np.max(np.abs(ctx.q_des[k + 1] - q)) > 1.0:

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import build_model, load_robot
 
 SAMPLE_S = 0.016
@@ -66,11 +66,11 @@ def main() -> None:
     print(f"per {SAMPLE_S * 1e3:.0f} ms sample (RK4, zero-order hold), and per {RUN_S} s run ({RUN_S / SAMPLE_S:.0f} samples):")
     for n_sub in (8, 16):
         dt_s = SAMPLE_S / n_sub
-        fast = _median_us(lambda: fastdyn.rk4_zoh(arm, q, qd, tau, dt_s, n_sub), 1000)
-        ref = _median_us(lambda: fastdyn.rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=b), 50)
+        fast = _median_us(lambda: integrate.rk4_zoh(arm, q, qd, tau, dt_s, n_sub), 1000)
+        ref = _median_us(lambda: integrate.rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=b), 50)
         per_run = RUN_S / SAMPLE_S * 1e-3
         print(
-            f"  dt = {dt_s * 1e3:.0f} ms (n_sub = {n_sub:2d}): fastdyn.rk4_zoh {fast:8.1f} us ({fast * per_run:6.1f} ms/run)"
+            f"  dt = {dt_s * 1e3:.0f} ms (n_sub = {n_sub:2d}): integrate.rk4_zoh {fast:8.1f} us ({fast * per_run:6.1f} ms/run)"
             f"   rk4_zoh_pin {ref:8.1f} us ({ref * per_run:6.1f} ms/run)   ratio {ref / fast:5.1f}"
         )
 

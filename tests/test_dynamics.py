@@ -21,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import RobotSpec, build_model, load_robot
 from archsim.dynamics.urdf import write_urdf
 
@@ -202,8 +202,8 @@ def test_fastdyn_rk4_matches_rk4_on_pin_aba(case, data):
     q, qd, tau = _state(data, spec.n, with_tau=True)
     q_in, qd_in = q.copy(), qd.copy()
     for dt_s, n_sub in ((1e-3, 16), (2e-3, 8)):
-        q1, qd1 = fastdyn.rk4_zoh(arm, q, qd, tau, dt_s, n_sub)
-        q_ref, qd_ref = fastdyn.rk4_zoh_pin(model, pdata, q, qd, tau, dt_s, n_sub, viscous=case[3])
+        q1, qd1 = integrate.rk4_zoh(arm, q, qd, tau, dt_s, n_sub)
+        q_ref, qd_ref = integrate.rk4_zoh_pin(model, pdata, q, qd, tau, dt_s, n_sub, viscous=case[3])
         _close(q1, q_ref)
         _close(qd1, qd_ref)
     np.testing.assert_array_equal(q, q_in)
@@ -244,8 +244,8 @@ def test_fastdyn_any_number_of_joints(n):
         _close(fastdyn.rnea(arm, q, qd, qdd), _newton_euler(spec, q, qd, qdd, payload, scale))
         _close(fastdyn.mass_matrix(arm, q), _sym(pin.crba(model, pdata, q)))
         _close(fastdyn.forward_dynamics(arm, q, qd, tau), pin.aba(model, pdata, q, qd, tau - b * qd))
-        q1, qd1 = fastdyn.rk4_zoh(arm, q, qd, tau, 1e-3, 4)
-        q_ref, qd_ref = fastdyn.rk4_zoh_pin(model, pdata, q, qd, tau, 1e-3, 4, viscous=b)
+        q1, qd1 = integrate.rk4_zoh(arm, q, qd, tau, 1e-3, 4)
+        q_ref, qd_ref = integrate.rk4_zoh_pin(model, pdata, q, qd, tau, 1e-3, 4, viscous=b)
         _close(q1, q_ref)
         _close(qd1, qd_ref)
 
@@ -304,7 +304,7 @@ def test_free_fall_conserves_energy_under_rk4():
         e0 = energy(q, qd)
         drift, qd_max, ke_max = 0.0, 0.0, 0.0
         for _ in range(int(round(duration_s / sample_s))):
-            q, qd = fastdyn.rk4_zoh(arm, q, qd, np.zeros(6), dt_s, n_sub)
+            q, qd = integrate.rk4_zoh(arm, q, qd, np.zeros(6), dt_s, n_sub)
             drift = max(drift, abs(energy(q, qd) - e0))
             qd_max = max(qd_max, float(np.abs(qd).max()))
             ke_max = max(ke_max, pin.computeKineticEnergy(model, data, q, qd))

@@ -5,7 +5,7 @@ Why this exists: the closed loop integrates the plant with fixed-step RK4
 the sweeps run thousands of closed loops.  ``pin.aba`` called from Python costs
 ~3.6 us per call plus the Python overhead of every RK4 stage; these kernels do
 a whole sample in one compiled call.  Pinocchio stays the reference:
-:func:`rk4_zoh_pin` is the same integrator on ``pin.aba``, and
+:func:`archsim.dynamics.integrate.rk4_zoh_pin` is the same integrator on ``pin.aba``, and
 ``tests/test_dynamics.py`` checks every kernel here against Pinocchio (and
 Pinocchio against an independent Newton-Euler written from the DH table).
 
@@ -22,7 +22,7 @@ local z, and joint frame i+1 sits at ``(a_i, 0, d_i)`` rotated by
 precomputed in joint frame i by :func:`pack`.
 
 Friction: :func:`rnea`, :func:`bias` and :func:`mass_matrix` are rigid body
-only.  :func:`forward_dynamics` and :func:`rk4_zoh` add viscous friction
+only.  :func:`forward_dynamics` (and so :func:`archsim.dynamics.integrate.rk4_zoh`) adds viscous friction
 ``tau_f = b * qd`` opposing motion: they solve
 ``M(q) qdd = tau - b qd - h(q, qd)``, so ``rnea(q, qd, qdd) + b qd = tau``.
 
@@ -463,103 +463,3 @@ def forward_dynamics(arm, q, qd, tau):
     qdd = np.empty(n)
     _fd_into(arm.table, arm.gravity, q, qd, tau, np.empty((n, _NWORK)), np.empty((n, n)), qdd)
     return qdd
-
-
-@njit(cache=True)
-def rk4_zoh(arm, q, qd, tau, dt_s, n_sub):
-    """Integrate ``n_sub`` classical RK4 steps of ``dt_s`` under a constant torque (zero-order hold).
-
-    One call advances the plant by one control sample, so the Python-to-numba
-    call overhead is paid once per sample, not once per RK4 stage.
-
-    Parameters
-    ----------
-    arm : Arm
-    q, qd : (n,) float64 arrays
-        State at the start (not modified).
-    tau : (n,) float64 array
-        Torque held over the whole interval ``n_sub * dt_s`` (N m).
-    dt_s : float
-        RK4 sub-step (s).
-    n_sub : int
-        Number of sub-steps.
-
-    Returns
-    -------
-    q, qd : (n,) float64 arrays
-        State after ``n_sub * dt_s`` seconds.
-    """
-    n = q.shape[0]
-    tab, gravity = arm.table, arm.gravity
-    work = np.empty((n, _NWORK))
-    mm = np.empty((n, n))
-    # One buffer for the state and the stages: rows qn, vn, qs, vs, k1..k4.
-    buf = np.empty((8, n))
-    qn, vn, qs, vs, k1, k2, k3, k4 = buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], buf[6], buf[7]
-    qn[:] = q
-    vn[:] = qd
-    half = 0.5 * dt_s
-    sixth = dt_s / 6.0
-    for _ in range(n_sub):
-        # The position slopes are the stage velocities v1 = vn, v2 = vn + h/2 k1, v3 = vn + h/2 k2, v4 = vn + h k3.
-        _fd_into(tab, gravity, qn, vn, tau, work, mm, k1)
-        for i in range(n):
-            qs[i] = qn[i] + half * vn[i]
-            vs[i] = vn[i] + half * k1[i]
-        _fd_into(tab, gravity, qs, vs, tau, work, mm, k2)
-        for i in range(n):
-            qs[i] = qn[i] + half * (vn[i] + half * k1[i])
-            vs[i] = vn[i] + half * k2[i]
-        _fd_into(tab, gravity, qs, vs, tau, work, mm, k3)
-        for i in range(n):
-            qs[i] = qn[i] + dt_s * (vn[i] + half * k2[i])
-            vs[i] = vn[i] + dt_s * k3[i]
-        _fd_into(tab, gravity, qs, vs, tau, work, mm, k4)
-        for i in range(n):
-            v2 = vn[i] + half * k1[i]
-            v3 = vn[i] + half * k2[i]
-            v4 = vn[i] + dt_s * k3[i]
-            qn[i] += sixth * (vn[i] + 2.0 * v2 + 2.0 * v3 + v4)
-            vn[i] += sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return qn.copy(), vn.copy()
-
-
-def rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=None):
-    """Reference for :func:`rk4_zoh`: the same RK4 in plain Python on ``pin.aba``.
-
-    Parameters
-    ----------
-    model, data : pin.Model, pin.Data
-        E.g. ``build_model(spec, payload_kg, mass_scale)`` and its ``createData()``.
-    q, qd, tau : (n,) arrays
-    dt_s : float
-    n_sub : int
-    viscous : float or (n,) array, optional
-        Viscous friction b (N m s/rad); the torque is ``tau - b qd``.
-
-    Returns
-    -------
-    q, qd : (n,) arrays after ``n_sub * dt_s`` seconds.
-    """
-    import pinocchio as pin
-
-    b = np.zeros(len(q)) if viscous is None else np.broadcast_to(np.asarray(viscous, dtype=float), (len(q),))
-    tau = np.asarray(tau, dtype=float)
-
-    def accel(qq, vv):
-        return pin.aba(model, data, qq, vv, tau - b * vv).copy()
-
-    qn = np.array(q, dtype=float)
-    vn = np.array(qd, dtype=float)
-    h = dt_s
-    for _ in range(n_sub):
-        k1 = accel(qn, vn)
-        v2 = vn + 0.5 * h * k1
-        k2 = accel(qn + 0.5 * h * vn, v2)
-        v3 = vn + 0.5 * h * k2
-        k3 = accel(qn + 0.5 * h * v2, v3)
-        v4 = vn + h * k3
-        k4 = accel(qn + h * v3, v4)
-        qn = qn + h / 6.0 * (vn + 2.0 * v2 + 2.0 * v3 + v4)
-        vn = vn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return qn, vn

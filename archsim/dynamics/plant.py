@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import RobotSpec, build_model
 
 BACKENDS = ("numba", "pinocchio")
@@ -47,5 +47,5 @@ class Plant:
         if n_sub <= 0:
             return q, qd
         if self.backend == "numba":
-            return fastdyn.rk4_zoh(self._arm, q, qd, tau, dt_s, n_sub)
-        return fastdyn.rk4_zoh_pin(self._model, self._data, q, qd, tau, dt_s, n_sub, self._viscous)
+            return integrate.rk4_zoh(self._arm, q, qd, tau, dt_s, n_sub)
+        return integrate.rk4_zoh_pin(self._model, self._data, q, qd, tau, dt_s, n_sub, self._viscous)

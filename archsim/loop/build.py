@@ -62,7 +62,7 @@ def source() -> str:
         "import numpy as np",
         "from numba import njit",
         "from archsim.loop.kernel import OK, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR, identifier_code",
-        "from archsim.dynamics.fastdyn import rk4_zoh",
+        "from archsim.dynamics.integrate import rk4_zoh",
         "from archsim.algorithms.regressor import regressor",
         "from archsim.loop import registry as _registry",
         "",

@@ -25,7 +25,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from archsim.dynamics.fastdyn import rk4_zoh
+from archsim.dynamics.integrate import rk4_zoh
 from archsim.algorithms.regressor import regressor
 
 # Why a run stopped (archsim.loop.run maps them to the reasons' text).
