@@ -18,18 +18,18 @@ from archsim.experiments.distributed import Executor
 from archsim.experiments.reproduce import run_thesis
 
 
-def timed(engine: Executor) -> tuple[float, dict]:
+def timed(executor: Executor) -> tuple[float, dict]:
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        doc = run_thesis(tmp, engine=engine)
+        doc = run_thesis(tmp, executor=executor)
         return time.perf_counter() - t0, doc
 
 
 def main() -> None:
     print(f"reproduce thesis, {os.cpu_count()} cores")
-    for name, engine in (("in-process", Executor(workers=0, progress=False)),
+    for name, executor in (("in-process", Executor(workers=0, progress=False)),
                          (f"dask, {os.cpu_count()} workers", Executor(workers=None, progress=False))):
-        wall, doc = timed(engine)
+        wall, doc = timed(executor)
         agree = sum(e["agrees"] for e in doc["claims"])
         print(f"  {name:<18} {wall:6.1f} s wall for {doc['simulations']} simulations "
               f"({doc['simulations'] / wall:.1f} sim/s end to end); {agree}/{len(doc['claims'])} entries agree")

@@ -33,10 +33,10 @@ def run(args) -> int:
             workers = int(args.workers)
         except ValueError:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
-    engine = Executor(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
+    executor = Executor(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
     from archsim.experiments.reproduce import run_thesis
 
-    doc = run_thesis(args.out, engine=engine, store=args.store, gain_sweep=not args.no_gain_sweep)
+    doc = run_thesis(args.out, executor=executor, store=args.store, gain_sweep=not args.no_gain_sweep)
     if args.json:
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")

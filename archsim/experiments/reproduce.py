@@ -42,7 +42,7 @@ def _summaries(df: pd.DataFrame) -> dict[str, dict]:
     return out
 
 
-def run_thesis(out_dir: str | Path, engine: Executor = Executor(), store: str | Path | None = None,
+def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str | Path | None = None,
                identifiers=claims.IDENTIFIERS, gain_sweep: bool = True, base: LoopConfig | None = None) -> dict:
     """Run the reproduction and write its files into ``out_dir``; return the JSON document."""
     t0 = time.perf_counter()
@@ -71,7 +71,7 @@ def run_thesis(out_dir: str | Path, engine: Executor = Executor(), store: str | 
             for meta, cfg in gainsweep.sweep_configs(ident, base=base):
                 add(cfg, {"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
                           **{f"g_{k}": v for k, v in meta.items()}})
-    table = run_configs(configs, store, engine, arch=archs, labels=labels, label="reproduce")
+    table = run_configs(configs, store, executor, arch=archs, labels=labels, label="reproduce")
     for line in table.attrs.get("store_report", []):  # files of the store skipped or removed, reruns
         sys.stderr.write(f"archsim: store: {line}\n")
     runs = _summaries(table)

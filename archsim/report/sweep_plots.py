@@ -1,4 +1,4 @@
-"""Plots of a sweep or compare table (at the edge: the engine never imports this).
+"""Plots of a sweep or compare table (at the edge: no simulation layer imports this).
 
 Every plot takes the result DataFrame (archsim.experiments.store.COLUMNS).  A diverged run
 has no meaningful max error (it stopped early), so it is drawn as a cross at
