@@ -1,7 +1,7 @@
 """DES benchmark: events per second of the SimPy simulation and wall time of ``archsim schedule``.
 
 For the thesis's array (CU + 6 PEs + control) and pipeline (Sect. 5.3.2), K = 1000
-samples.  Prints figures; asserts nothing (STYLE.md point 10).  Run on its own:
+samples.  Prints figures; asserts nothing (benchmarks report figures; tests never assert wall time).  Run on its own:
 ``python bench/des.py``.
 """
 

@@ -1,6 +1,6 @@
 """Cost of the plant: numba kernels (archsim.dynamics.fastdyn) against the Pinocchio reference path.
 
-Prints median wall times; asserts nothing (STYLE.md: benchmarks report figures).
+Prints median wall times; asserts nothing (benchmarks report figures; tests never assert wall time).
 
     .venv/bin/python bench/dynamics.py
 """

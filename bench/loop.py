@@ -4,7 +4,7 @@ PUMA 600, thesis trajectory at its own speed (183 samples of 16 ms, RK4 at
 2 ms), one core.  Medians over ``RUNS`` runs after a warm-up run (numba
 compilation or cache load, the identifier's cached settings).  Also splits
 the compiled run into its Python set-up and the kernel call.  Prints; asserts
-nothing (STYLE.md point 10).  Figures are quoted in docs/plant.md.
+nothing (benchmarks report figures; tests never assert wall time).  Figures are quoted in docs/plant.md.
 
     .venv/bin/python bench/loop.py [RUNS]
 """

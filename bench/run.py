@@ -1,7 +1,7 @@
 """``make bench``: run every benchmark script of bench/ and print its figures.
 
 Each script is runnable on its own and prints; none asserts anything
-(STYLE.md point 10: tests never assert wall time).
+(benchmarks report figures; tests never assert wall time).
 """
 
 from __future__ import annotations

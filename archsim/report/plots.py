@@ -1,4 +1,4 @@
-"""Plots at the edge: nothing in the simulation layers (dynamics, loop, arch, experiments) imports this module (STYLE.md, point 4)."""
+"""Plots at the edge: nothing in the simulation layers (dynamics, loop, arch, experiments) imports this module."""
 
 from __future__ import annotations
 
