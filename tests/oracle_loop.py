@@ -142,19 +142,26 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
             stop, failure, n_states, n_tau = k, FAILURES[kernel.FAIL_TORQUE], k + 1, k + 1
             break
 
-        # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
+        # Integrate from kT to (k+1)T: torque U(j) acts from jT + delay on; the sub-step in
+        # which it switches is split there (delay = delay_sub sub-steps + delay_frac_s).
         i0 = k * n_sub
         i = i0
         u_id[k] = 0.0 if cfg.id_input == "applied" else u
+        pieces = []  # (torque index, step, number of steps)
         while i < i0 + n_sub:
             j = (i - delay_sub) // n_sub
-            switch = (j + 1) * n_sub + delay_sub
-            steps = min(switch, i0 + n_sub) - i
-            applied = tau[j] if j >= 0 else hold
-            q, qd = plant.advance(q, qd, applied, h, steps)
-            if cfg.id_input == "applied":
-                u_id[k] += applied * (steps / n_sub)
+            if i == j * n_sub + delay_sub and run.delay_frac_s > 0:
+                pieces += [(j - 1, run.delay_frac_s, 1), (j, h - run.delay_frac_s, 1)]
+                i += 1
+                continue
+            steps = min((j + 1) * n_sub + delay_sub, i0 + n_sub) - i
+            pieces.append((j, h, steps))
             i += steps
+        for j, step_s, steps in pieces:
+            applied = tau[j] if j >= 0 else hold
+            q, qd = plant.advance(q, qd, applied, step_s, steps)
+            if cfg.id_input == "applied":
+                u_id[k] += applied * (steps / n_sub if step_s == h else step_s / period)
         q_log[k + 1], qd_log[k + 1] = q, qd
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             stop, failure, n_states, n_tau = k + 1, FAILURES[kernel.FAIL_STATE], k + 1, k + 1

@@ -71,10 +71,11 @@ def test_control_delay_and_reduced_rate_change_the_result():
     assert skip["max_abs_error_rad"] != period["max_abs_error_rad"]
 
 
-def test_zero_delay_on_the_substep_grid_equals_no_delay():
+def test_a_tiny_delay_is_not_rounded_away_and_changes_little():
     a = simulate(LoopConfig(controller="ct", timing=Timing(control_delay_s=0.0)))
-    b = simulate(LoopConfig(controller="ct", timing=Timing(control_delay_s=1e-5)))  # rounds to 0 sub-steps
-    np.testing.assert_array_equal(a.q_rad, b.q_rad)
+    b = simulate(LoopConfig(controller="ct", timing=Timing(control_delay_s=1e-5)))  # exact: not rounded to 0
+    assert not np.array_equal(a.q_rad, b.q_rad)
+    assert np.max(np.abs(a.q_rad - b.q_rad)) < 1e-4
 
 
 def test_baselines_run_and_gravity_compensation_helps():

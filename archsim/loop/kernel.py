@@ -39,7 +39,8 @@ class Sim(NamedTuple):
     period_s: float
     h_s: float             # RK4 sub-step, T / n_sub
     n_sub: int
-    delay_sub: int         # control delay in sub-steps
+    delay_sub: int         # control delay: whole sub-steps ...
+    delay_frac_s: float    # ... plus this part of the next one (0 <= frac < h_s): the exact delay
     lags: np.ndarray       # (L_pat,) int64: N_k = lags[k % L_pat]
     id_every: int          # M of the reduced-rate identifier
     unit: int              # the identifier's model unit (M in the "period" reading, else 1)
@@ -112,6 +113,17 @@ def identifier_code(ok, gain, rows, cov, p_limit):
     if tr > p_limit:
         return FAIL_BLOWUP
     return OK
+
+
+@njit(cache=True)
+def _hold_step(plant_arm, q, qd, tau, hold, j, h_s, steps, u_id_k, weight, id_applied):
+    """``steps`` RK4 steps of ``h_s`` under U(j) (the hold torque before the first), adding its share to ``u_id_k``."""
+    applied = tau[j] if j >= 0 else hold
+    q, qd = rk4_zoh(plant_arm, q, qd, applied, h_s, steps)
+    if id_applied:
+        for c in range(q.shape[0]):
+            u_id_k[c] += applied[c] * weight
+    return q, qd
 
 
 def identify(kind, rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
@@ -209,7 +221,8 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
             if not np.isfinite(u[i]) or abs(u[i]) > sim.torque_limit_nm:
                 return k + 1, k + 1, FAIL_TORQUE, k
 
-        # Integrate from kT to (k+1)T: torque U(j) acts from sub-step j * n_sub + delay_sub on.
+        # Integrate from kT to (k+1)T: torque U(j) acts from jT + delay on, i.e. from sub-step
+        # j * n_sub + delay_sub plus delay_frac_s into it; that sub-step is split at the switch.
         n_sub = sim.n_sub
         i0 = k * n_sub
         i = i0
@@ -217,18 +230,19 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
             out.u_id[k, c] = 0.0 if sim.id_applied else u[c]
         while i < i0 + n_sub:
             j = (i - sim.delay_sub) // n_sub
+            start = j * n_sub + sim.delay_sub
+            if i == start and sim.delay_frac_s > 0.0:
+                # The switch sub-step: delay_frac_s under the torque before, the rest under U(j).
+                q, qd = _hold_step(plant_arm, q, qd, out.tau, sim.hold, j - 1, sim.delay_frac_s, 1,
+                                   out.u_id[k], sim.delay_frac_s / period_s, sim.id_applied)
+                q, qd = _hold_step(plant_arm, q, qd, out.tau, sim.hold, j, sim.h_s - sim.delay_frac_s, 1,
+                                   out.u_id[k], (sim.h_s - sim.delay_frac_s) / period_s, sim.id_applied)
+                i += 1
+                continue
             switch = (j + 1) * n_sub + sim.delay_sub
             steps = min(switch, i0 + n_sub) - i
-            if j >= 0:
-                q, qd = rk4_zoh(plant_arm, q, qd, out.tau[j], sim.h_s, steps)
-                if sim.id_applied:
-                    for c in range(n):
-                        out.u_id[k, c] += out.tau[j, c] * (steps / n_sub)
-            else:
-                q, qd = rk4_zoh(plant_arm, q, qd, sim.hold, sim.h_s, steps)
-                if sim.id_applied:
-                    for c in range(n):
-                        out.u_id[k, c] += sim.hold[c] * (steps / n_sub)
+            q, qd = _hold_step(plant_arm, q, qd, out.tau, sim.hold, j, sim.h_s, steps, out.u_id[k], steps / n_sub,
+                               sim.id_applied)
             i += steps
         out.q_log[k + 1] = q
         out.qd_log[k + 1] = qd

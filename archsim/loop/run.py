@@ -8,7 +8,7 @@ Per sample k (t = kT):
    old, steps 6-7 on the newest (Sect. 5.3.2; :mod:`archsim.loop.timing`);
 3. the controller computes U(k) from Theta(k-N) (model terms refreshed every
    ``model_every`` samples, the servo term every sample);
-4. U(k) is applied from kT + delay (rounded to the RK4 sub-step); until then
+4. U(k) is applied from kT + delay exactly (the RK4 sub-step it falls in is split there); until then
    the previous torque holds.  Before t = 0 the arm is held at rest by the
    nominal gravity torque.
 
@@ -188,7 +188,8 @@ class Run:
     nominal: object          # pin.Model of the controller (mass_scale, no payload, no friction)
     n_sub: int               # RK4 sub-steps per sample
     h_s: float               # RK4 sub-step
-    delay_sub: int           # control delay in sub-steps
+    delay_sub: int           # control delay: whole sub-steps ...
+    delay_frac_s: float      # ... and the part of the next one (split_delay)
     noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
     hold: np.ndarray         # nominal gravity torque at q_0, held before the first torque acts
     unit: int                # the identifier's model is discretised at unit * T
@@ -226,11 +227,7 @@ def setup(cfg: LoopConfig) -> Run:
     # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter).
     n_sub = max(1, int(math.ceil(period / cfg.substep_s - 1e-9)))
     h = period / n_sub
-    # Nearest sub-step, halves up (Python's round() would send 0.005 s to 4 ms and 0.003 s to 4 ms alike).
-    delay_sub = int(math.floor(timing.control_delay_s / h + 0.5 + 1e-9))
-    # A delay beyond the run (a too slow architecture: the torque never arrives) acts like one just
-    # beyond it; capped so that it fits the kernel's int64 (--delay-s 1e300 is a result, not an overflow).
-    delay_sub = min(delay_sub, (n_samples + 1) * n_sub)
+    delay_sub, delay_frac = split_delay(timing.control_delay_s, h, (n_samples + 1) * n_sub)
     # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
     rng = np.random.default_rng(cfg.seed)
     noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
@@ -248,7 +245,28 @@ def setup(cfg: LoopConfig) -> Run:
     ctrl = controller.setup(cfg, ctx, nominal)
     plant_arm = fastdyn.pack(spec, cfg.payload_kg, 1.0, cfg.friction_nms_rad)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
-               noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+               delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+
+
+def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
+    """A control delay as whole RK4 sub-steps and the part of one more: ``delay = sub * h + frac``, 0 <= frac < h.
+
+    The loop splits the sub-step in which the torque switches at ``frac``, so the
+    delay is exact (docs/plant.md).  A delay within 1e-10 sub-steps of the grid
+    is on it (``frac = 0``: the sub-step is not split, so a delay of k sub-steps
+    integrates exactly as the grid does).  A delay beyond the run (a too slow
+    architecture: the torque never arrives) acts as one just beyond it, capped at
+    ``cap_sub`` sub-steps so that it fits the kernel's int64 (``--delay-s 1e300``
+    is a result, not an overflow).
+    """
+    x = delay_s / h_s
+    if x >= cap_sub:
+        return cap_sub, 0.0
+    nearest = round(x)
+    if abs(x - nearest) <= 1e-10 * max(1.0, x):
+        return int(nearest), 0.0
+    whole = int(math.floor(x))
+    return whole, max(0.0, delay_s - whole * h_s)
 
 
 @lru_cache(maxsize=64)
@@ -281,7 +299,8 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
     ctrl = kernel.CtrlState(registry.controller_code(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
                             np.zeros(run.ctrl.state_size))
     sim = kernel.Sim(
-        float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, lags, timing.id_every, run.unit,
+        float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, float(run.delay_frac_s), lags,
+        timing.id_every, run.unit,
         timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
         cfg.id_input == "applied",
