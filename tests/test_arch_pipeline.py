@@ -68,8 +68,8 @@ def test_overloaded_pipeline_at_40us():
 def test_bad_module_configs(tmp_path):
     base = 'arch = "pipeline"\n'
     cases = {
-        'module.group[0].processors': '[[module]]\nname="a"\n[[module.group]]\nsteps=["1","2","3","4","5","6","7i","7ii","7iii"]\nprocessors=0\n',
-        'module[0].group[0].steps': '[[module]]\nname="a"\n[[module.group]]\nsteps=["1","8"]\n',
+        'module[0].group[0].processors': '[[module]]\nname="a"\n[[module.group]]\nsteps=["1","2","3","4","5","6","7i","7ii","7iii"]\nprocessors=0\n',
+        'module[0].group[0].steps[1]': '[[module]]\nname="a"\n[[module.group]]\nsteps=["1","8"]\n',
         'module': '[[module]]\nname="a"\n[[module.group]]\nsteps=["1","2"]\n',
     }
     for key, body in cases.items():
@@ -77,7 +77,8 @@ def test_bad_module_configs(tmp_path):
         path.write_text(base + body)
         with pytest.raises(ConfigError) as exc:
             load_config(str(path))
-        assert key.split(".")[-1] in str(exc.value)
+        assert exc.value.key == key  # the key as written in the file, with its indices
+        assert str(exc.value).startswith(f"{path}: {key} = ")
 
 
 def test_the_docs_worked_example_is_the_shipped_file():

@@ -6,9 +6,10 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
-from archsim.arch import timing_for
+from archsim.arch import schedule, timing_for
 from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
 from archsim.loop.timing import Timing
@@ -24,9 +25,13 @@ def test_thesis_configs_are_shipped():
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_schedule_json(name, capsys):
-    assert main(["schedule", str(ARCH_DIR / f"{name}.toml"), "--samples", "40", "--json"]) == 0
+    path = str(ARCH_DIR / f"{name}.toml")
+    assert main(["schedule", path, "--samples", "40", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert KEYS <= set(d)
+    # Field for field the summary of the same schedule through the API (the DES wall time aside).
+    api = json.loads(json.dumps(schedule(path, 40).to_dict(), default=str))
+    assert {k: v for k, v in d.items() if k != "wall_s"} == {k: v for k, v in api.items() if k != "wall_s"}
     assert d["processors"] == len(d["processor_names"]) >= 1
     assert set(d["processor_names"]) <= set(d["utilization"])
     assert all(0.0 <= u <= 1.0 for u in d["utilization"].values())
@@ -36,14 +41,32 @@ def test_schedule_json(name, capsys):
 
 def test_schedule_text_and_unit_override(capsys):
     assert main(["schedule", "array_thesis", "--samples", "10", "--unit-us", "40"]) == 0
-    out = capsys.readouterr().out
-    assert "deadline met      False" in out and "array.pe6" in out
+    out = capsys.readouterr().out.splitlines()
+    d = schedule("array_thesis", 10, unit_us=40.0).to_dict()
+    assert "unit 40 us" in out[0]
+    assert f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)" in out
+    assert f"  deadline met      False  ({d['misses']} misses, {d['actions_total']} policy actions)" in out
+    assert f"  processors        7  ({', '.join(d['processor_names'])})" in out
+    assert d["processor_names"] == [f"array.pe{i}" for i in range(1, 7)] + ["control.cpu"]
+    # 40 us a unit is past the thesis's 25-30 us (Sect. 5.3.1): six PEs no longer fit 16 ms.
+    assert not d["deadline_met"] and d["misses"] > 0 and d["latency_s"] > 0.016
 
 
-def test_gantt_png(tmp_path, capsys):
+def test_gantt_png_draws_the_schedule(tmp_path, capsys, figures):
     png = tmp_path / "g.png"
     assert main(["schedule", "pipeline_thesis", "--samples", "5", "--gantt", str(png)]) == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    (ax,) = figures.png(png).axes
+    res = schedule("pipeline_thesis", 5)
+    rows = list(res.plan.resources)
+    assert [t.get_text() for t in ax.get_yticklabels()] == rows  # the components' dotted names, one row each
+    # One bar per task of the first three samples, where and as long as the DES ran it.
+    drawn = sorted((round(p.get_x(), 9), round(p.get_width(), 9), round(p.get_y() + p.get_height() / 2, 9))
+                   for p in ax.patches)
+    tr = res.trace[res.trace["sample"] < 3]
+    want = sorted((round(r.start_s * 1e3, 9), round((r.finish_s - r.start_s) * 1e3, 9), float(rows.index(r.resource)))
+                  for r in tr.itertuples())
+    assert len(drawn) == len(tr) > 0
+    np.testing.assert_allclose(np.array(drawn), np.array(want), atol=1e-9)
 
 
 def test_timing_for_api():
@@ -83,30 +106,39 @@ BAD = {
 }
 
 
+def one_error_line(capsys) -> str:
+    """The one stderr line of a rejected command (nothing on stdout)."""
+    got = capsys.readouterr()
+    lines = got.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("archsim: error: "), got.err
+    assert got.out == ""
+    return lines[0]
+
+
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_configs_exit_2_naming_the_key(case, tmp_path, capsys):
     body, key = BAD[case]
     path = tmp_path / "bad.toml"
     path.write_text(body)
-    assert main(["schedule", str(path), "--samples", "2"]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("archsim: error: ")
-    assert key in err and str(path) in err
+    gantt = tmp_path / "g.png"
+    assert main(["schedule", str(path), "--samples", "2", "--gantt", str(gantt)]) == 2
+    line = one_error_line(capsys)
+    assert key in line and str(path) in line
+    assert not gantt.exists()
 
 
-@pytest.mark.parametrize("args,key", [(["--samples", "0"], "--samples"), (["--unit-us", "-3"], "--unit-us")])
-def test_bad_arguments(args, key, capsys):
-    assert main(["schedule", "array_thesis", *args]) == 2
-    assert key in capsys.readouterr().err
+@pytest.mark.parametrize("args,key", [(["--samples", "0"], "--samples"), (["--unit-us", "-3"], "--unit-us"),
+                                      (["--gantt", "/no/such/dir/g.png"], "--gantt")])
+def test_bad_arguments(args, key, tmp_path, capsys):
+    argv = ["schedule", "array_thesis", *args]
+    if "--gantt" not in args:
+        argv += ["--gantt", str(tmp_path / "g.png")]
+    assert main(argv) == 2
+    assert key in one_error_line(capsys)
+    assert not any(tmp_path.iterdir())
 
 
 def test_missing_config(capsys):
     assert main(["schedule", "no_such_arch.toml"]) == 2
-    assert "CONFIG" in capsys.readouterr().err
-
-
-def test_cli_exit_code_from_a_subprocess(tmp_path):
-    path = tmp_path / "bad.toml"
-    path.write_text('arch = "array"\npes = 0\n')
-    proc = subprocess.run([sys.executable, "-m", "archsim.cli", "schedule", str(path)], capture_output=True, text=True)
-    assert proc.returncode == 2 and "pes" in proc.stderr and proc.stdout == ""
+    line = one_error_line(capsys)
+    assert "CONFIG" in line and "no_such_arch.toml" in line

@@ -1,34 +1,77 @@
-"""``archsim compare`` on the shipped array and pipeline configs (thesis Sect. 5.3.3, claim T9)."""
+"""``archsim compare`` on the shipped array and pipeline configs (thesis Sect. 5.3.3, claim T9).
 
+What the command prints and writes is checked against the same comparison
+through the Python API (:func:`archsim.experiments.compare.compare`, own store):
+the JSON rows, every file of ``--out`` and the data drawn in each plot.
+"""
+
+import io
 import json
 
+import numpy as np
 import pandas as pd
+import pytest
 
 from archsim.cli import main
-from archsim.experiments.compare import COLUMNS
-from archsim.loop.metrics import VERDICTS
+from archsim.experiments.compare import COLUMNS, DEFAULT_SPEEDS, SHOWN, TERMINAL_COLUMNS, compare
+from archsim.experiments.distributed import Executor
+from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.loop.metrics import THRESHOLDS, VERDICTS
+from archsim.loop.run import LoopConfig
+from archsim.report.tables import cell
+
+CONFIGS = ["array_thesis", "pipeline_thesis"]
 
 
-def test_compare_array_and_pipeline(tmp_path, capsys):
-    out = tmp_path / "out"
-    args = ["compare", "array_thesis", "pipeline_thesis", "--workers", "0", "--store", str(tmp_path / "store")]
+def _stable(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=list(VOLATILE_COLUMNS)).reset_index(drop=True)
+
+
+def _via_csv(df: pd.DataFrame) -> pd.DataFrame:
+    return pd.read_csv(io.StringIO(df.to_csv(index=False)))
+
+
+def _drawn_error(row) -> float:
+    """What the plots draw for a run: max |e|, or the divergence threshold for a run that diverged."""
+    return THRESHOLDS.divergence_error_rad if pd.notna(row["diverged_at_s"]) else row["max_abs_error_rad"]
+
+
+@pytest.fixture(scope="module")
+def api(tmp_path_factory):
+    """The comparison through the Python API, computed into its own store."""
+    store = tmp_path_factory.mktemp("api") / "store"
+    df = compare(CONFIGS, store, DEFAULT_SPEEDS, LoopConfig(), Executor(workers=0, progress=False), samples=100)
+    assert df.attrs["computed"] == len(CONFIGS) * len(DEFAULT_SPEEDS)
+    return df
+
+
+def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
+    out, store = tmp_path / "out", tmp_path / "store"
+    args = ["compare", *CONFIGS, "--workers", "0", "--quiet", "--store", str(store)]
     assert main(args + ["--format", "json", "--out", str(out)]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert len(rows) == 10 and list(rows[0]) == list(COLUMNS)
     assert [r["speed_m_s"] for r in rows[:5]] == [1.25, 1.5, 2.5, 3.5, 4.25]
-    assert {r["config"] for r in rows} == {"array_thesis", "pipeline_thesis"}
-    for name in ("compare.csv", "compare.md", "compare.parquet", "error_vs_speed.png", "verdicts.png",
-                 "vs_processors.png", "pareto.png"):
-        assert (out / name).stat().st_size > 0, name
-    df = pd.read_parquet(out / "compare.parquet")
-    assert list(df.columns[: len(COLUMNS)]) == list(COLUMNS)
-    assert len(json.loads(df["rms_error_rad"][0])) == 6
+    assert [r["config"] for r in rows] == ["array_thesis"] * 5 + ["pipeline_thesis"] * 5
+    assert rows == json.loads(api[list(COLUMNS)].to_json(orient="records"))
 
-    by = df.set_index(["config", "speed_m_s"])
+    # The files of --out hold the rows and values of that table.
+    api.to_parquet(tmp_path / "api.parquet", index=False)  # the same dtypes as read back from a file
+    pd.testing.assert_frame_equal(_stable(pd.read_parquet(out / "compare.parquet")),
+                                  _stable(pd.read_parquet(tmp_path / "api.parquet")))
+    pd.testing.assert_frame_equal(_stable(pd.read_csv(out / "compare.csv")), _stable(_via_csv(api)))
+    md = (out / "compare.md").read_text().splitlines()
+    assert md[0] == "| " + " | ".join(SHOWN) + " |" and len(md) == 2 + len(api)
+    for line, row in zip(md[2:], api[list(SHOWN)].itertuples(index=False)):
+        cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
+        assert cells == [cell(v, c) for c, v in zip(SHOWN, row)]
+
+    by = api.set_index(["config", "speed_m_s"])
     arr, pipe = by.loc["array_thesis"], by.loc["pipeline_thesis"]
     # The timings the two schedules hand the loop: the array waits for the fresh
     # Theta (lag 0), the pipeline's two modules give lag 3 (Fig. 5.2).
     assert (arr["lag_samples"] == 0).all() and (pipe["lag_samples"] == 3).all()
+    assert len(json.loads(arr["rms_error_rad"].iloc[0])) == 6
     rank = {v: i for i, v in enumerate(VERDICTS)}
     for speed in (3.5, 4.25):
         # T9: the array tracks at least as well as the pipeline at high speed.  Measured
@@ -37,7 +80,52 @@ def test_compare_array_and_pipeline(tmp_path, capsys):
         # docs/sweeps.md has the whole table.
         assert rank[arr.loc[speed, "verdict"]] <= rank[pipe.loc[speed, "verdict"]], speed
 
-    # The terminal table of the same run comes from the store (nothing recomputed).
+    _check_plots(out, figures, api)
+
+    # The terminal table of the same run comes from the store: nothing is recomputed or written.
+    parts = ResultStore(store).part_files()
     assert main(args + ["--format", "table"]) == 0
-    text = capsys.readouterr().out
-    assert "array_thesis" in text and "4.25 m/s" in text and ("FAILS" in text or "tracks" in text)
+    text = capsys.readouterr().out.splitlines()
+    assert ResultStore(store).part_files() == parts
+    assert text[0].split() == list(TERMINAL_COLUMNS)
+    for line, row in zip(text[2:12], api[list(TERMINAL_COLUMNS)].itertuples(index=False)):
+        assert line.split() == [cell(v, c) for c, v in zip(TERMINAL_COLUMNS, row)]
+    grid = {line.split()[0]: line for line in text[13:]}
+    for (config, speed), r in by.iterrows():
+        want = (f"div {r['diverged_at_s']:.2f} s" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}")
+        assert f"{want} {'FAILS' if r['verdict'] == 'fails' else r['verdict']}" in grid[config], (config, speed)
+
+
+def _check_plots(out, figures, api) -> None:
+    """Each PNG is the picture of the table: the points drawn are the runs' errors, verdicts and latencies."""
+    drawn = {(r["config"], r["speed_m_s"]): _drawn_error(r) for _, r in api.iterrows()}
+
+    (ax,) = figures.png(out / "error_vs_speed.png").axes
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    for config in CONFIGS:
+        line = lines[f"config {config}"]
+        np.testing.assert_array_equal(line.get_xdata(), DEFAULT_SPEEDS)
+        np.testing.assert_array_equal(line.get_ydata(), [drawn[(config, s)] for s in DEFAULT_SPEEDS])
+
+    ax = figures.png(out / "verdicts.png").axes[0]
+    (image,) = ax.get_images()
+    ranks = [[VERDICTS.index(api.set_index(["config", "speed_m_s"]).loc[(c, s), "verdict"]) for s in DEFAULT_SPEEDS]
+             for c in CONFIGS]
+    np.testing.assert_array_equal(np.asarray(image.get_array()), ranks)
+    texts = sorted(t.get_text() for t in ax.texts)
+    want = sorted("div" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}" for _, r in api.iterrows())
+    assert texts == want
+
+    ax_e, ax_l = figures.png(out / "vs_processors.png").axes
+    lines = {line.get_label(): line for line in ax_e.get_lines()}
+    for _, r in api.iterrows():
+        line = lines[f"speed (m/s) {r['speed_m_s']:g}, config {r['config']}"]
+        assert list(line.get_xdata()) == [r["processors"]] and list(line.get_ydata()) == [drawn[(r["config"], r["speed_m_s"])]]
+    latency = {line.get_label(): line for line in ax_l.get_lines()}
+    for config, grp in api.groupby("config"):
+        assert list(latency[f"config {config}"].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])
+
+    (ax,) = figures.png(out / "pareto.png").axes
+    points = sorted(tuple(p) for coll in ax.collections for p in coll.get_offsets())
+    worst = api.assign(err=[drawn[(r["config"], r["speed_m_s"])] for _, r in api.iterrows()]).groupby("config")
+    assert points == sorted((float(g["processors"].iloc[0]), g["err"].max()) for _, g in worst)

@@ -1,72 +1,224 @@
-"""``archsim reproduce thesis``: one entry per claim and identifier, explanations, the gain sweep against its bound."""
+"""``archsim reproduce thesis``: one entry per claim and identifier, its files, and the gain sweep against its bound.
 
+The gain sweep's expectations are those docs/reproduction.md ("The gain sweep")
+states: the lag limit predicted from the measured gain g and the bound
+g < 2 sin(pi / (2 (2N - 1))), the limit the closed loop shows, and how the two
+differ where they do.
+"""
+
+import contextlib
+import io
 import json
+from dataclasses import dataclass
+from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
+from matplotlib.colors import to_rgba
 
 from archsim.cli import main
+from archsim.experiments import claims, gainsweep
 from archsim.loop.metrics import lag_gain_bound
+from archsim.loop.run import LoopConfig, simulate
+from archsim.report.plots import VERDICT_COLOURS
+
+CLAIM_IDS = {f"T{i}" for i in range(1, 10)}
+
+
+@dataclass
+class Reproduction:
+    doc: dict           # the JSON printed
+    out: Path           # --out
+    figures: object     # the figures saved while it ran (conftest.SavedFigures)
 
 
 @pytest.fixture(scope="module")
-def doc(tmp_path_factory):
+def rep(tmp_path_factory, figure_recorder):
     out = tmp_path_factory.mktemp("thesis")
-    import contextlib
-    import io
-
     buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
+    with figure_recorder() as figures, contextlib.redirect_stdout(buf):
         assert main(["reproduce", "thesis", "--out", str(out), "--workers", "0", "--quiet", "--json"]) == 0
-    return json.loads(buf.getvalue()), out
+    return Reproduction(json.loads(buf.getvalue()), out, figures)
 
 
-def test_one_entry_per_claim_and_identifier(doc):
-    d, out = doc
+@pytest.fixture(scope="module")
+def sweep(rep):
+    return pd.read_csv(rep.out / "gain_sweep.csv")
+
+
+def _runs(sweep: pd.DataFrame, r: dict) -> pd.DataFrame:
+    """The gain sweep's runs of one setting (identifier, gain value, speed), by lag."""
+    sel = (sweep["identifier"] == r["identifier"]) & np.isclose(sweep["value"], r["value"], rtol=1e-9, atol=0.0) & (sweep["speed_m_s"] == r["speed_m_s"])
+    return sweep[sel].sort_values("lag")
+
+
+def test_one_entry_per_claim_and_identifier(rep):
+    d, out = rep.doc, rep.out
+    assert json.loads((out / "claims.json").read_text()) == d
     entries = d["claims"]
+    for ident in claims.IDENTIFIERS:
+        ids = [e["claim"] for e in entries if e["identifier"] == ident]
+        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7", "T8", "T9"]
     for e in entries:
-        for key in ("claim", "identifier", "thesis", "archsim", "agrees"):
-            assert key in e
-        assert e["claim"][:2] in {f"T{i}" for i in range(1, 10)}
-        assert isinstance(e["agrees"], bool)
+        c = claims.CLAIM_BY_ID[e["claim"][:2]]
+        assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, c.reading)
+        assert e["archsim"] and isinstance(e["agrees"], bool)
+        assert ("explanation" in e) == (not e["agrees"]), e["claim"]  # every disagreement is explained
         if not e["agrees"]:
-            assert e.get("explanation"), e["claim"]
-    for ident in ("thesis", "kalman"):
-        claims = {e["claim"][:2] for e in entries if e["identifier"] == ident}
-        assert claims == {f"T{i}" for i in range(1, 10)}
-    for name in ("claims.json", "report.md", "fig4_1_thesis.png", "fig4_2_kalman.png", "fig5_4_thesis.png", "gain_vs_lag.png"):
-        assert (out / name).stat().st_size > 0, name
+            assert e["explanation"], e["claim"]
+
+    # claims.csv and report.md hold the same entries.
+    table = pd.read_csv(out / "claims.csv", keep_default_na=False)
+    assert list(table["claim"]) == [e["claim"] for e in entries]
+    assert list(table["agrees"]) == [e["agrees"] for e in entries]
+    assert list(table["archsim"]) == [e["archsim"] for e in entries]
+    assert list(table["explanation"]) == [e.get("explanation", "") for e in entries]
+    report = (out / "report.md").read_text()
+    for e in entries:
+        assert (f"| {e['claim']} | {e['identifier']} | {e['thesis']} | {e['archsim']} | "
+                f"{'yes' if e['agrees'] else '**no**'} |") in report
+        if not e["agrees"]:
+            assert f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" in report
 
 
-def test_claims_archsim_reproduces(doc):
-    d, _ = doc
-    by = {(e["claim"], e["identifier"]): e for e in d["claims"]}
+def test_figures_are_the_runs_they_name(rep):
+    """Fig. 4.1, 4.2, 5.4 for each identifier: the per-joint error of the claim's run, drawn."""
+    names = [f"{fig}_{ident}.png" for ident in claims.IDENTIFIERS for fig in ("fig4_1", "fig4_2", "fig5_4")]
+    assert rep.doc["figures"] == names + ["gain_vs_lag.png"]
+    for ident in claims.IDENTIFIERS:
+        loops = claims.loop_runs(ident, LoopConfig())
+        for fig_name, label in (("fig4_1", "T1"), ("fig4_2", "T2"), ("fig5_4", "T3.N3")):
+            result = simulate(loops[label])
+            fig = rep.figures.png(rep.out / f"{fig_name}_{ident}.png")
+            lines = [line for ax in fig.axes for line in ax.get_lines()]
+            assert len(lines) == 6, fig_name
+            for j, line in enumerate(lines):
+                np.testing.assert_array_equal(line.get_ydata(), result.error_rad[:, j], err_msg=f"{fig_name}_{ident}")
+
+
+def test_gain_vs_lag_plot_draws_the_sweep(rep, sweep):
+    fig = rep.figures.png(rep.out / "gain_vs_lag.png")
+    panels = sorted({(r.identifier, r.speed_m_s) for r in sweep.itertuples()})
+    assert [ax.get_title() for ax in fig.axes] == [f"{i}, {s:g} m/s" for i, s in panels]
+    for ax, (ident, speed) in zip(fig.axes, panels):
+        drawn = sorted((float(x), float(y), tuple(np.round(c.get_facecolor()[0], 6)))
+                       for c in ax.collections for (x, y) in c.get_offsets())
+        runs = sweep[(sweep["identifier"] == ident) & (sweep["speed_m_s"] == speed)]
+        g = runs[runs["lag"] == 1].set_index("value")["gain_max"]  # every run at the gain of its unlagged run
+        want = sorted((float(r.lag), float(g[r.value]), tuple(np.round(to_rgba(VERDICT_COLOURS[r.verdict]), 6)))
+                      for r in runs.itertuples())
+        assert len(drawn) == len(want) == len(runs)
+        np.testing.assert_allclose([p[:2] for p in drawn], [p[:2] for p in want])
+        assert [p[2] for p in drawn] == [p[2] for p in want]
+
+
+def test_claims_archsim_reproduces_and_those_it_does_not(rep):
+    by = {(e["claim"], e["identifier"]): e for e in rep.doc["claims"]}
     # T6: Table 5.1's rows come out of the task graph (checked exactly in tests/test_taskgraph.py).
     assert by[("T6", "thesis")]["agrees"] and "every row equal" in by[("T6", "thesis")]["archsim"]
-    # Claims measured with the default identifier that archsim reproduces (DESIGN.md's prototype found the same).
-    assert by[("T1", "kalman")]["agrees"] and by[("T2", "kalman")]["agrees"]
+    # T7 (Sect. 5.3.1): 6 PEs + 1 control processor fit 16 ms at 25-30 us a unit; 5-8 PEs needed.
+    assert by[("T7", "thesis")]["agrees"] and "5 at 25 us, 6 at 30 us" in by[("T7", "thesis")]["archsim"]
+    # docs/reproduction.md, "Known disagreements": with the default identifier T1, T2 and T9 agree ...
+    for claim in ("T1", "T2", "T9"):
+        assert by[(claim, "kalman")]["agrees"], claim
+    # ... the thesis's RLS never tracks (T1-T3), the default identifier cannot take a lag (T3),
+    # the reduced-rate identifier does not fail for every M in either reading (T5), and under the
+    # array's delay the thesis's RLS fails on the array too (T9).
+    for claim, ident in [("T1", "thesis"), ("T2", "thesis"), ("T3", "thesis"), ("T3", "kalman"), ("T9", "thesis"),
+                         ("T5 (skip)", "thesis"), ("T5 (period)", "thesis"), ("T5 (skip)", "kalman"),
+                         ("T5 (period)", "kalman")]:
+        assert not by[(claim, ident)]["agrees"], (claim, ident)
+    # The thesis's lag pattern in stability terms (README): N = 3, 4, 5 do not diverge, N = 6, 7 do.
+    assert "the thesis's pattern holds: N = 3, 4, 5 do not diverge, N = 6, 7 do" in by[("T3", "thesis")]["explanation"]
 
 
-def test_gain_sweep_bound_against_measured_lag_limit(doc):
-    """The bound from the measured g, against the lag at which the closed loop first diverges.
-
-    Where they agree (within one sample): the settings whose g is far above every bound (the fast
-    Kalman filter, g ~ 1: predicted 2, measured 1) and those far below (predicted and measured = the
-    largest lag swept).  Where the loop diverges earlier than predicted, the report names how:
-    mostly a lagged covariance update losing positive definiteness, a mechanism the scalar
-    innovation analysis does not contain, and late slow divergence of the thesis's RLS.
-    Recorded, not asserted: the counts below are what this version measured.
-    """
-    d, _ = doc
-    limits = d["lag_limits"]
-    assert limits
+def test_lag_limits_follow_from_the_gain_sweep(rep, sweep):
+    """Each setting's predicted and measured limit, recomputed from gain_sweep.csv (not by gainsweep.lag_limits)."""
+    limits = rep.doc["lag_limits"]
+    assert len(limits) == 2 * (len(gainsweep.THESIS_ALPHAS) + len(gainsweep.KALMAN_R_FACTORS))
+    assert len(sweep) == len(limits) * len(gainsweep.LAGS)
+    on_disk = pd.read_csv(rep.out / "lag_limits.csv", keep_default_na=False)
+    pd.testing.assert_frame_equal(on_disk, pd.DataFrame(limits), rtol=1e-9)  # the JSON keeps 10 digits
     for r in limits:
-        predicted = max([n for n in range(1, r["max_lag_swept"] + 1) if r["gain_max"] < lag_gain_bound(n)] or [0])
-        if all(r["gain_max"] < lag_gain_bound(n) for n in range(1, predicted + 1)):
-            assert r["predicted_lag_limit"] == predicted
-        if not r["agree_within_one"] and r["measured_lag_limit"] < r["predicted_lag_limit"]:
-            assert r["first_failure"], r  # the loop diverged earlier than the bound says: the report says how
-        # measured > predicted: the bound was conservative (g's maximum is an early transient)
-    fast = [r for r in limits if r["identifier"] == "kalman" and r["gain_max"] > 0.9]
-    assert fast and all(r["agree_within_one"] for r in fast)
+        runs = _runs(sweep, r)
+        assert list(runs["lag"]) == list(gainsweep.LAGS)
+        g = float(runs["gain_max"].iloc[0])  # measured on the unlagged (N = 1) run
+        assert r["gain_max"] == pytest.approx(g)
+        diverged = list(runs.loc[runs["diverged_at_s"].notna(), "lag"])
+        measured = min(diverged) - 1 if diverged else max(gainsweep.LAGS)  # largest N with no lag 1..N diverging
+        predicted = 0
+        while predicted < max(gainsweep.LAGS) and g < lag_gain_bound(predicted + 1):
+            predicted += 1
+        assert (r["measured_lag_limit"], r["predicted_lag_limit"]) == (measured, predicted), r
+        assert r["agree_within_one"] == (abs(measured - predicted) <= 1)
+        assert bool(r["first_failure"]) == bool(diverged)
+
+
+def test_each_measured_lag_limit_against_its_bound_from_the_measured_gain(rep, sweep):
+    """docs/reproduction.md: the bound from the maximum g is a rough guide, not a prediction to one sample.
+
+    Where the loop diverges earlier than predicted, the first divergence is mostly a lagged
+    covariance update losing positive definiteness (outside the scalar analysis), otherwise the
+    late slow divergence of the thesis's RLS; where it diverges later, g's maximum is an early
+    transient the loop outlives: its typical (median) gain is inside the bound at the lag it takes.
+    And the limit falls as g grows, as the bound does.
+    """
+    limits = rep.doc["lag_limits"]
+    earlier, covariance = 0, 0
+    for r in limits:
+        measured, predicted = r["measured_lag_limit"], r["predicted_lag_limit"]
+        runs = _runs(sweep, r).set_index("lag")
+        if measured < predicted - 1:
+            earlier += 1
+            n = measured + 1
+            assert r["gain_max"] < lag_gain_bound(n) and r["first_failure"].startswith(f"N={n}: "), r
+            failure, at_s = runs.loc[n, "failure"], runs.loc[n, "diverged_at_s"]
+            if "positive definiteness" in failure:
+                covariance += 1
+            else:
+                assert r["identifier"] == "thesis" and failure.startswith("tracking error beyond") and at_s >= 1.0, r
+        elif measured > predicted + 1:
+            assert runs.loc[1, "gain_median"] < lag_gain_bound(measured), r
+    assert earlier > 0 and covariance > earlier / 2  # "mostly"
     agree = sum(r["agree_within_one"] for r in limits)
-    assert 0 < agree <= len(limits)
+    assert len(limits) / 4 <= agree <= 3 * len(limits) / 4  # "about half the settings agree within one"
+
+    for (ident, speed), grp in pd.DataFrame(limits).groupby(["identifier", "speed_m_s"]):
+        by_gain = grp.sort_values("gain_max")["measured_lag_limit"].tolist()
+        assert by_gain == sorted(by_gain, reverse=True), (ident, speed, by_gain)
+
+
+def test_gain_sweep_findings_of_the_docs(rep, sweep):
+    """The numbers docs/reproduction.md ("What it shows") and the README quote."""
+    limits = rep.doc["lag_limits"]
+    by = {(r["identifier"], r["value"], r["speed_m_s"]): r for r in limits}
+
+    # The fast default identifier (g ~ 1) diverges at N = 2: a lagged covariance update loses
+    # positive definiteness within 0.1 s; prediction (2: g < bound(2) = 1) and measurement agree.
+    fast = [r for r in limits if r["identifier"] == "kalman" and r["gain_max"] > 0.9]
+    assert {(r["value"], r["speed_m_s"]) for r in fast} >= {(1.0, 1.25), (1.0, 3.5)}
+    for r in fast:
+        assert (r["measured_lag_limit"], r["predicted_lag_limit"]) == (1, 2) and r["agree_within_one"], r
+        n2 = _runs(sweep, r).set_index("lag").loc[2]
+        assert "positive definiteness" in n2["failure"] and n2["diverged_at_s"] < 0.1, r
+    # Slowing it (R x 1e6 and more) buys lag tolerance at the cost of accuracy.
+    slow = [r for r in limits if r["identifier"] == "kalman" and r["value"] >= 1e6]
+    assert max(r["measured_lag_limit"] for r in slow) > 1
+    for r in slow:
+        assert r["error_no_lag_rad"] > by[("kalman", 1.0, r["speed_m_s"])]["error_no_lag_rad"], r
+
+    # The thesis's RLS at its P(0) = 4e-8 I and 1.25 m/s: no divergence for N <= 5, divergence at
+    # N = 6 and 7 (the thesis's pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
+    alpha = LoopConfig().option("identifier.thesis.alpha")
+    assert alpha == 4e-8
+    base = by[("thesis", alpha, 1.25)]
+    assert base["measured_lag_limit"] == 5 and base["first_failure"].startswith("N=6: ")
+    assert _runs(sweep, base).set_index("lag").loc[7, "diverged_at_s"] > 0
+    # Doubling alpha moves the limit to N = 2, halving it removes it (the largest lag swept).
+    assert by[("thesis", 2 * alpha, 1.25)]["measured_lag_limit"] == 2
+    assert by[("thesis", alpha / 2, 1.25)]["measured_lag_limit"] == max(gainsweep.LAGS)
+    # At 3.5 m/s the same alpha diverges at N = 2 (T4's mechanism: g grows with the torques, hence with speed).
+    assert by[("thesis", alpha, 3.5)]["measured_lag_limit"] == 1
+    for value in gainsweep.THESIS_ALPHAS:
+        assert by[("thesis", value, 3.5)]["gain_max"] > by[("thesis", value, 1.25)]["gain_max"], value

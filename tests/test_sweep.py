@@ -1,5 +1,6 @@
 """Sweep grids, the sweep command's errors and files, and resuming a sweep killed part-way."""
 
+import io
 import os
 import signal
 import subprocess
@@ -7,13 +8,27 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
 from archsim.cli import main
 from archsim.errors import ConfigError
 from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
-from archsim.experiments.sweep import DIMENSIONS, parse_grid, parse_values, points, sweep_jobs
+from archsim.experiments.sweep import dimensions, parse_grid, parse_values, points, sweep_jobs
+from archsim.loop.metrics import THRESHOLDS, VERDICTS
+from archsim.loop.run import LoopConfig, simulate
+from archsim.loop.timing import Timing
+from archsim.report.tables import cell
+
+DIMENSIONS = {short: dimensions()[key] for short, key in {
+    "lag": "timing.lag_samples", "speed": "speed_m_s", "noise": "plant.noise_rad", "identifier": "identifier",
+    "id_every": "timing.id_every", "seed": "seed"}.items()}
+
+
+def grid(**texts):
+    """parse_grid from {key: text}, each as given by its flag."""
+    return parse_grid({key: (dimensions()[key].flag, text) for key, text in texts.items()})
 
 
 def test_ranges_include_both_ends_and_are_exact_decimals():
@@ -38,21 +53,22 @@ def test_bad_values_name_the_argument(dim, text):
 
 
 def test_grid_order_is_fixed_whatever_the_argument_order():
-    a = points(parse_grid({"speed": "1,2", "lag": "0:1"}))
-    b = points(parse_grid({"lag": "0:1", "speed": "1,2"}))
-    assert a == b == [{"lag": 0, "speed": 1.0}, {"lag": 0, "speed": 2.0}, {"lag": 1, "speed": 1.0},
-                      {"lag": 1, "speed": 2.0}]
+    a = points(grid(speed_m_s="1,2", **{"timing.lag_samples": "0:1"}))
+    b = points(grid(**{"timing.lag_samples": "0:1"}, speed_m_s="1,2"))
+    assert a == b == [{"timing.lag_samples": 0, "speed_m_s": 1.0}, {"timing.lag_samples": 0, "speed_m_s": 2.0},
+                      {"timing.lag_samples": 1, "speed_m_s": 1.0}, {"timing.lag_samples": 1, "speed_m_s": 2.0}]
     with pytest.raises(ConfigError, match="temperature"):
-        parse_grid({"temperature": "1:2"})
+        parse_grid({"temperature": ("--set temperature", "1:2")})
 
 
 def test_sweep_jobs_set_each_dimension():
-    jobs = sweep_jobs(parse_grid({"lag": "2", "id_every": "3", "payload": "5", "noise": "0.001", "seed": "7",
-                                  "speed": "2.5", "identifier": "thesis", "id_mode": "period"}))
+    jobs = sweep_jobs(grid(**{"timing.lag_samples": "2", "timing.id_every": "3", "plant.payload_kg": "5",
+                              "plant.noise_rad": "0.001", "seed": "7", "speed_m_s": "2.5", "identifier": "thesis",
+                              "timing.id_mode": "period"}))
     (c,) = [j.loop for j in jobs]
     assert (c.timing.lag_samples, c.timing.id_every, c.timing.id_mode) == (2, 3, "period")
     assert (c.payload_kg, c.noise_rad, c.seed, c.speed_m_s, c.identifier) == (5.0, 0.001, 7, 2.5, "thesis")
-    arch = sweep_jobs(parse_grid({"processors": "4,6", "unit_us": "10"}), arch="array_thesis")
+    arch = sweep_jobs(grid(processors="4,6", unit_us="10"), arch="array_thesis")
     assert [j.arch_columns["arch_width"] for j in arch] == [4, 6]
     assert arch[0].arch_columns["processors"] < arch[1].arch_columns["processors"]
     assert len({j.key for j in arch}) == 2
@@ -78,9 +94,11 @@ def test_bad_sweeps_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, arg
         code = main(["sweep", *args, *engine, "--store", str(store), "--out", str(out)])
     except SystemExit as exc:  # argparse's own usage errors
         code = exc.code
-    err = capsys.readouterr().err.strip().splitlines()
+    got = capsys.readouterr()
+    err = got.err.splitlines()
     assert code == 2
-    assert len(err) == 1 and name in err[0], err
+    assert len(err) == 1 and err[0].startswith("archsim: error: ") and name in err[0], err
+    assert got.out == ""
     assert not store.exists() and not out.exists()
 
 
@@ -88,21 +106,59 @@ SWEEP = ["--lag", "0,1", "--speed", "1.25,2.5", "--noise", "0.001", "--seed", "0
 N_SWEEP = 64
 
 
-def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys):
+def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, figures):
     store, out = tmp_path / "store", tmp_path / "out"
-    args = ["sweep", "--lag", "0,2", "--speed", "1.25,3.5", "--workers", "0", "--store", str(store), "--out", str(out)]
+    args = ["sweep", "--lag", "0,2", "--speed", "1.25,3.5", "--workers", "0", "--quiet", "--store", str(store),
+            "--out", str(out)]
     assert main(args) == 0
     captured = capsys.readouterr()
-    assert "4 computed" in captured.err and "verdict" in captured.out
+    assert "4 runs (4 computed, 0 from" in captured.err and "2 tracks, 0 degraded, 2 fails" in captured.err
     table = pd.read_parquet(out / "table.parquet")
-    assert len(table) == 4 and list(table["lag_samples"]) == [0, 0, 2, 2]
+    assert list(table["lag_samples"]) == [0, 0, 2, 2] and list(table["speed_m_s"]) == [1.25, 3.5, 1.25, 3.5]
     for col in ("key", "config_json", "seed", "archsim_version", "max_error_j6", "rms_error_j1"):
         assert table[col].notna().all(), col
-    for png in ("error_vs_speed.png", "verdicts.png"):
-        assert (out / png).stat().st_size > 5_000
-    assert {"table.csv", "table.md"} <= {p.name for p in out.iterdir()}
+    # Each row is the run simulate() gives for that point (the default identifier: lag 2 against
+    # its gain near 1 diverges, docs/reproduction.md).
+    for _, row in table.iterrows():
+        s = simulate(LoopConfig(speed_m_s=row["speed_m_s"], timing=Timing(lag_samples=int(row["lag_samples"])))).summary()
+        assert (row["verdict"], row["max_abs_error_rad"], row["gain_max"]) == (s["verdict"], s["max_abs_error_rad"], s["gain_max"])
+        assert (pd.isna(row["diverged_at_s"]), row["failure"] if pd.notna(row["failure"]) else None) == (
+            s["diverged_at_s"] is None, s["failure"])
+    assert list(table["verdict"]) == ["tracks", "tracks", "fails", "fails"]
+
+    # table.csv holds the same rows and values; stdout and table.md the shown columns of them.
+    reread = pd.read_csv(out / "table.csv")
+    pd.testing.assert_frame_equal(reread, pd.read_csv(io.StringIO(table.to_csv(index=False))))
+    shown = ["lag_samples", "speed_m_s", "max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict"]
+    text = captured.out.splitlines()
+    assert text[0].split() == shown and len(text) == 2 + len(table)
+    md = (out / "table.md").read_text().splitlines()
+    assert md[0] == "| " + " | ".join(shown) + " |" and len(md) == 2 + len(table)
+    for line, md_line, row in zip(text[2:], md[2:], table[shown].itertuples(index=False)):
+        cells = [cell(v, c) for c, v in zip(shown, row)]
+        assert line.split() == cells
+        assert [c.strip().strip("*") for c in md_line.strip("|").split("|")] == cells
+
+    # The plots draw those rows: error against speed per lag (a diverged run at the 1 rad
+    # threshold) and the verdict of each (lag, speed) cell.
+    drawn = np.where(table["diverged_at_s"].notna(), THRESHOLDS.divergence_error_rad, table["max_abs_error_rad"])
+    (ax,) = figures.png(out / "error_vs_speed.png", min_bytes=5_000).axes
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    for i, lag in enumerate((0, 2)):
+        np.testing.assert_array_equal(lines[f"lag {lag}"].get_xdata(), [1.25, 3.5])
+        np.testing.assert_array_equal(lines[f"lag {lag}"].get_ydata(), drawn[2 * i : 2 * i + 2])
+    ax = figures.png(out / "verdicts.png", min_bytes=5_000).axes[0]
+    np.testing.assert_array_equal(np.asarray(ax.get_images()[0].get_array()),
+                                  np.reshape([VERDICTS.index(v) for v in table["verdict"]], (2, 2)))
+    assert sorted(t.get_text() for t in ax.texts) == sorted(["div", "div"] + [f"{e:.3f}" for e in table["max_abs_error_rad"][:2]])
+    assert sorted(p.name for p in out.iterdir()) == ["error_vs_speed.png", "table.csv", "table.md", "table.parquet",
+                                                     "verdicts.png"]
+
+    # Again: everything from the store, the same table.
     assert main(args + ["--format", "none"]) == 0
-    assert "0 computed, 4 from" in capsys.readouterr().err
+    again = capsys.readouterr()
+    assert "0 computed, 4 from" in again.err and again.out == ""
+    pd.testing.assert_frame_equal(_stable(pd.read_parquet(out / "table.parquet")), _stable(table))
 
 
 def _stable(df):

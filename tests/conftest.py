@@ -1,0 +1,78 @@
+"""Shared test helpers: which matplotlib figure a PNG on disk came from.
+
+A plot test that only checks that a file exists passes for an empty or a wrong
+picture.  :func:`recording_figures` records every figure saved while it is
+active, keyed by the bytes of the file written (so it does not matter whether
+the writer saves to a temporary name and renames it); ``figures.png(path)``
+checks that ``path`` is a PNG of that figure's pixel size and hands the figure
+back, so the test can compare the drawn data with the table it came from.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import struct
+from pathlib import Path
+
+import pytest
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+class SavedFigures:
+    """The figures saved while recording, by the SHA-256 of the file each wrote."""
+
+    def __init__(self) -> None:
+        self._by_digest: dict[str, tuple[object, float]] = {}
+
+    def record(self, fig, path, dpi: float) -> None:
+        self._by_digest[hashlib.sha256(Path(path).read_bytes()).hexdigest()] = (fig, dpi)
+
+    def png(self, path: str | Path, min_bytes: int = 10_000):
+        """Assert ``path`` is a PNG of at least ``min_bytes`` drawn from a recorded figure; return the figure."""
+        data = Path(path).read_bytes()
+        assert data[:8] == PNG_SIGNATURE, f"{path} is not a PNG"
+        assert len(data) >= min_bytes, f"{path}: {len(data)} bytes, a blank picture?"
+        found = self._by_digest.get(hashlib.sha256(data).hexdigest())
+        assert found is not None, f"{path} was not written by a figure saved during the test"
+        fig, dpi = found
+        width_px, height_px = struct.unpack(">II", data[16:24])  # the IHDR chunk follows the signature
+        want = [round(x * dpi) for x in fig.get_size_inches()]
+        assert [width_px, height_px] == want, (path, (width_px, height_px), want)
+        return fig
+
+
+@contextlib.contextmanager
+def recording_figures():
+    """Record every ``Figure.savefig`` to a file path while the block runs."""
+    from matplotlib.figure import Figure
+
+    saved = SavedFigures()
+    original = Figure.savefig
+
+    def savefig(fig, fname, *args, **kwargs):
+        out = original(fig, fname, *args, **kwargs)
+        dpi = kwargs.get("dpi")
+        if isinstance(fname, (str, Path)):
+            saved.record(fig, fname, dpi if isinstance(dpi, (int, float)) else fig.dpi)
+        return out
+
+    Figure.savefig = savefig
+    try:
+        yield saved
+    finally:
+        Figure.savefig = original
+
+
+@pytest.fixture(scope="session")
+def figure_recorder():
+    """:func:`recording_figures`, for fixtures wider than one test."""
+    return recording_figures
+
+
+@pytest.fixture
+def figures():
+    """The figures saved during this test (:class:`SavedFigures`)."""
+    with recording_figures() as saved:
+        yield saved
