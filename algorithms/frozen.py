@@ -19,7 +19,7 @@ class FrozenIdentifier:
     def initial_state(self, theta0: np.ndarray):
         return (theta0.copy(),)
 
-    def update(self, prev, lag, psi, y):
+    def update(self, prev, lag, psi, y, n_lag=1):
         return prev, 0.0, True, ""
 
     @staticmethod
@@ -28,7 +28,7 @@ class FrozenIdentifier:
 
 
 @njit(cache=True)
-def frozen_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+def frozen_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     """The compiled update: the state carried over, gain 0."""
     rows_out[:] = rows_prev
     return 0.0, True
@@ -52,4 +52,5 @@ IDENTIFIER = Identifier(
     setup=_setup,
     step=frozen_step,
     theta=frozen_theta,
+    lag_modes=("literal", "compensated"),  # no lag to handle: both are the same
 )

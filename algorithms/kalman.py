@@ -17,8 +17,15 @@ path + the change a rated payload causes)^2, ``Q`` = (rms per-sample change of t
 nominal parameters along the path)^2, ``R`` = mean-square one-step residual of
 the exact nominal model in a nominal closed-loop run.
 
-Lag (Sect. 5.3.2) is applied as for the thesis's RLS: innovation and gain from
-the state N samples old, the correction added to the newest state.
+Lag (Sect. 5.3.2), ``literal`` mode: as for the thesis's RLS, innovation and
+gain from the state N samples old, the correction added to the newest state
+(its covariance update then loses positive definiteness for N >= 2 on this
+plant).  ``compensated`` mode (the default, docs/algorithms.md "Lag modes"):
+the innovation corrected to the newest rows (:func:`compensated_dy`), and P
+updated from the P the gain came from with N Q of random walk,
+``P(k) = (P(k-N) + N Q)_posterior``: N interleaved filters, each seeing every
+N-th sample, whose parameters walk N samples between their updates.  At
+N <= 1 both modes are the same arithmetic (bit for bit).
 """
 
 from __future__ import annotations
@@ -173,6 +180,7 @@ class KalmanIdentifier:
     """The default identifier (module docstring); ``settings`` from :func:`settings_rule`."""
 
     settings: KalmanSettings
+    lag_mode: str = "literal"
     name: str = "kalman"
 
     def phi_scale(self) -> np.ndarray:
@@ -184,16 +192,21 @@ class KalmanIdentifier:
         p0 = np.stack([np.diag(d) for d in self.settings.p0_diag])
         return (rows.copy(), p0)
 
-    def update(self, prev, lag, psi: np.ndarray, y: np.ndarray):
+    def update(self, prev, lag, psi: np.ndarray, y: np.ndarray, n_lag: int = 1):
         th_prev, p_prev = prev
         th_lag, p_lag = lag
         n = th_prev.shape[0]
         phi = psi[n:] * self.phi_scale()
         dy = y - psi[:n]
+        q_diag = self.settings.q_diag
+        if self.lag_mode == "compensated":
+            target = np.empty(n)
+            compensated_dy(th_prev, th_lag, phi, dy, target)
+            dy, p_prev, q_diag = target, p_lag, float(n_lag) * q_diag
         th = np.empty_like(th_prev)
         p_new = np.empty_like(p_prev)
         work = np.empty(th_prev.shape[1])
-        gain, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, self.settings.q_diag, self.settings.r_var, th, p_new, work)
+        gain, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, self.settings.r_var, th, p_new, work)
         ok = s_min > 0.0 and np.isfinite(gain)
         return (th, p_new), gain, ok, ("" if ok else "Kalman covariance lost positive definiteness")
 
@@ -205,8 +218,20 @@ class KalmanIdentifier:
         return np.vstack([np.eye(n), unscaled.T])
 
 
+@njit(cache=True)
+def compensated_dy(th_prev, th_lag, phi, dy, out):
+    """``dy - (rows(k-1) - rows(k-N)) phi`` per output: the lagged prediction then gives the newest rows' innovation."""
+    nout, m = th_prev.shape
+    for j in range(nout):
+        acc = 0.0
+        for a in range(m):
+            acc += (th_prev[j, a] - th_lag[j, a]) * phi[a]
+        out[j] = dy[j] - acc
+
+
 # The plug-in (archsim.loop.plugins): state rows = the scaled per-output rows (n, m), covariance
-# stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n)]; work = phi, dy, P phi.
+# stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n), compensated (0 or 1)];
+# work = phi (m), dy (n), P phi (m), corrected dy (n), N Q (n m).
 
 @njit(cache=True)
 def kalman_theta(rows, consts, out):
@@ -224,8 +249,8 @@ def kalman_theta(rows, consts, out):
 
 
 @njit(cache=True)
-def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
-    """The compiled update of the plug-in: scaled regressors, then :func:`kf_step`."""
+def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
+    """The compiled update of the plug-in: scaled regressors, then :func:`kf_step` in its lag mode."""
     n, m = rows_prev.shape
     q_diag = consts[m:m + n * m].reshape((n, m))
     r_var = consts[m + n * m:m + n * m + n]
@@ -235,7 +260,18 @@ def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out
         phi[a] = psi[n + a] * consts[a]
     for i in range(n):
         dy[i] = y[i] - psi[i]
-    gain, s_min = kf_step(rows_prev, cov_prev, rows_lag, cov_lag, phi, dy, q_diag, r_var, rows_out, cov_out,
+    p_base = cov_prev
+    if consts[m + n * m + n] > 0.5:  # compensated: corrected innovation, P(k-N) + N Q
+        target = work[2 * m + n:2 * m + 2 * n]
+        compensated_dy(rows_prev, rows_lag, phi, dy, target)
+        dy = target
+        p_base = cov_lag
+        q_n = work[2 * m + 2 * n:2 * m + 2 * n + n * m].reshape((n, m))
+        for j in range(n):
+            for a in range(m):
+                q_n[j, a] = n_lag * q_diag[j, a]
+        q_diag = q_n
+    gain, s_min = kf_step(rows_prev, p_base, rows_lag, cov_lag, phi, dy, q_diag, r_var, rows_out, cov_out,
                           work[m + n:m + n + m])
     return gain, s_min > 0.0 and np.isfinite(gain)
 
@@ -339,12 +375,13 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     if unit > 1:  # the identifier's model at unit * T: covariances scale (docs/algorithms.md)
         settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag * unit**2,
                                   settings.q_diag * unit**3, settings.r_var * unit)
-    ident = KalmanIdentifier(settings)
+    ident = KalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode())
     rows, p0 = ident.initial_state(theta0)
     n, m = rows.shape
     consts = np.concatenate([ident.phi_scale(), np.ascontiguousarray(settings.q_diag, dtype=float).ravel(),
-                             np.ascontiguousarray(settings.r_var, dtype=float)])
-    return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + n,
+                             np.ascontiguousarray(settings.r_var, dtype=float),
+                             [1.0 if ident.lag_mode == "compensated" else 0.0]])
+    return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + 2 * n + n * m,
                            q_trace=float(np.sum(settings.q_diag)), reference=ident)
 
 
@@ -356,4 +393,5 @@ IDENTIFIER = Identifier(
     setup=_setup,
     step=kalman_step,
     theta=kalman_theta,
+    lag_modes=("compensated", "literal"),  # compensated first: the default identifier takes a lag
 )

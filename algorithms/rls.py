@@ -10,6 +10,15 @@ Pipelining (Sect. 5.3.2) changes steps 1-2 only: they use Theta(k-N) and
 P(k-N), while steps 6-7 still add to the newest Theta(k-1), P(k-1).  The
 caller passes both.  Nothing else is added: no bound, no reset.  What this
 literal RLS does on the PUMA 600 is a result archsim reports (docs/algorithms.md).
+
+The ``compensated`` lag mode is what an engineer would build on a pipeline
+(docs/algorithms.md, "Lag modes"): the last stage corrects the innovation to
+the newest Theta, ``e = y - Theta(k-N)^T psi - (Theta(k-1) - Theta(k-N))^T psi``
+(:func:`compensated_target`: n p multiplications, 2 n p additions), and P is
+updated from the P the gain came from, ``P(k) = (P(k-N) - L PHI^T) / lambda``:
+N interleaved recursions, each a standard RLS on every N-th sample, so P
+stays positive definite whatever N.  At N <= 1 both modes are the same
+arithmetic (bit for bit).
 """
 
 from __future__ import annotations
@@ -91,16 +100,21 @@ class ThesisRLS:
 
     alpha: float = 4e-8
     lam: float = 1.0
+    lag_mode: str = "literal"
     name: str = "thesis"
 
     def initial_state(self, theta0: np.ndarray):
         p = theta0.shape[0]
         return (theta0.copy(), self.alpha * np.eye(p))
 
-    def update(self, prev, lag, psi: np.ndarray, y: np.ndarray):
-        """(state, gain, ok): one recursion with steps 1-2 on ``lag`` and 6-7 on ``prev``."""
+    def update(self, prev, lag, psi: np.ndarray, y: np.ndarray, n_lag: int = 1):
+        """(state, gain, ok, why): one recursion with steps 1-2 on ``lag``, 6-7 on ``prev`` (module docstring)."""
         theta_prev, p_prev = prev
         theta_lag, p_lag = lag
+        if self.lag_mode == "compensated":
+            target = np.empty(theta_prev.shape[1])
+            compensated_target(theta_prev, theta_lag, psi, y, target)
+            y, p_prev = target, p_lag
         theta = np.empty_like(theta_prev)
         p_new = np.empty_like(p_prev)
         phi = np.empty(theta_prev.shape[0])
@@ -114,14 +128,32 @@ class ThesisRLS:
         return state[0]
 
 
+@njit(cache=True)
+def compensated_target(theta_prev, theta_lag, psi, y, out):
+    """``y - (Theta(k-1) - Theta(k-N))^T psi``: with it as the measurement, step 1 on Theta(k-N) gives the
+    innovation of the newest Theta (the compensated mode's correction; exactly y when the two are one)."""
+    npar, nout = theta_prev.shape
+    for j in range(nout):
+        acc = 0.0
+        for i in range(npar):
+            acc += (theta_prev[i, j] - theta_lag[i, j]) * psi[i]
+        out[j] = y[j] - acc
+
+
 # The plug-in (archsim.loop.plugins): state rows = Theta (p, n), covariance stack = P as (1, p, p),
-# consts = [lambda], work = PHI (p) and the innovation (n).
+# consts = [lambda, compensated (0 or 1)], work = PHI (p), the innovation (n), the corrected target (n).
 
 @njit(cache=True)
-def thesis_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
-    """The compiled update of the plug-in: :func:`rls_step` on the ring buffers' views."""
+def thesis_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
+    """The compiled update of the plug-in: :func:`rls_step` on the ring buffers' views, in its lag mode."""
     npar, nout = rows_prev.shape
-    temp, gain = rls_step(rows_prev, cov_prev[0], rows_lag, cov_lag[0], psi, y, consts[0], rows_out, cov_out[0],
+    p_base = cov_prev[0]
+    if consts[1] > 0.5:  # compensated: corrected innovation, P from the P the gain came from
+        target = work[npar + nout:npar + 2 * nout]
+        compensated_target(rows_prev, rows_lag, psi, y, target)
+        y = target
+        p_base = cov_lag[0]
+    temp, gain = rls_step(rows_prev, p_base, rows_lag, cov_lag[0], psi, y, consts[0], rows_out, cov_out[0],
                           work[:npar], work[npar:npar + nout])
     return gain, temp > 0.0 and np.isfinite(gain)
 
@@ -142,11 +174,13 @@ PARAMS = (
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    ident = ThesisRLS(alpha=cfg.option("identifier.thesis.alpha"), lam=cfg.option("identifier.thesis.lambda"))
+    ident = ThesisRLS(alpha=cfg.option("identifier.thesis.alpha"), lam=cfg.option("identifier.thesis.lambda"),
+                      lag_mode=cfg.resolved_lag_mode())
     theta, p0 = ident.initial_state(theta0)
     npar, nout = theta.shape
-    return IdentifierSetup(rows0=theta, cov0=p0[None], consts=np.array([float(ident.lam)]),
-                           work_size=npar + nout, q_trace=0.0, reference=ident)
+    consts = np.array([float(ident.lam), 1.0 if ident.lag_mode == "compensated" else 0.0])
+    return IdentifierSetup(rows0=theta, cov0=p0[None], consts=consts, work_size=npar + 2 * nout, q_trace=0.0,
+                           reference=ident)
 
 
 IDENTIFIER = Identifier(
@@ -157,4 +191,5 @@ IDENTIFIER = Identifier(
     setup=_setup,
     step=thesis_step,
     theta=thesis_theta,
+    lag_modes=("literal", "compensated"),  # literal first: the thesis's RLS as written
 )

@@ -102,7 +102,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
                 regressor(y_meas[k - unit], u_id[k - unit], psi)
                 n_id = max(timing.lag_at(k), 1)
                 lag_state = hist[max(k - n_id, 0)]
-                state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm)
+                state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm, n_id)
                 gain[k] = g
                 code = kernel.OK
                 if cfg.identifier != "frozen":

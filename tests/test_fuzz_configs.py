@@ -125,7 +125,7 @@ def test_random_valid_sweep_point_keeps_its_oracle_agreement():
         COUNTS["oracle pairs"] += 1
 
     prop()
-    print(f"\noracle pairs: {COUNTS['engine pairs']}")
+    print(f"\noracle pairs: {COUNTS['oracle pairs']}")
     assert COUNTS["oracle pairs"] >= 12
 
 

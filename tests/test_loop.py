@@ -40,7 +40,7 @@ def test_exact_model_yardstick_beats_adaptation_beats_no_adaptation(nominal):
 
 
 def test_a_large_lag_does_not_track():
-    s = simulate(LoopConfig(timing=Timing(lag_samples=10))).summary()
+    s = simulate(LoopConfig(lag_mode="literal", timing=Timing(lag_samples=10))).summary()
     assert s["verdict"] == "fails"
     s = simulate(LoopConfig(identifier="thesis", speed_m_s=1.25, timing=Timing(lag_samples=10))).summary()
     assert s["verdict"] == "fails"

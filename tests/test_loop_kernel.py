@@ -59,6 +59,13 @@ CASES = {
     "thesis-lag3": LoopConfig(**P3, identifier="thesis", timing=Timing(lag_samples=3)),
     "thesis-lag-pattern": LoopConfig(**P3, identifier="thesis", timing=Timing(lag_samples=3, lag_per_sample=(0, 1, 3, 2))),
     "kalman-lag-pattern": LoopConfig(**P3, timing=Timing(lag_samples=1, lag_per_sample=(0, 1, 1, 0))),
+    # lag modes: the default identifier is compensated by default, the thesis's literal
+    "kalman-lag3-literal": LoopConfig(**P3, lag_mode="literal", timing=Timing(lag_samples=3)),
+    "thesis-lag3-compensated": LoopConfig(**P3, identifier="thesis", lag_mode="compensated", timing=Timing(lag_samples=3)),
+    "kalman-lag-pattern-compensated": LoopConfig(**P3, timing=Timing(lag_samples=3, lag_per_sample=(0, 3, 1, 2))),
+    "thesis-every3-period-lag2-compensated": LoopConfig(**P3, identifier="thesis", lag_mode="compensated",
+                                                         timing=Timing(id_every=3, id_mode="period", lag_samples=2)),
+    "puma600-kalman-lag4-delay": LoopConfig(speed_m_s=3.5, timing=Timing(lag_samples=4, control_delay_s=0.0113)),
     "frozen-lag-pattern-beyond-lag-samples": LoopConfig(**P3, identifier="frozen", timing=Timing(lag_per_sample=(0, 4, 2))),
     # reduced-rate identifier, both readings
     "kalman-every3-skip": LoopConfig(**P3, timing=Timing(id_every=3, id_mode="skip")),
@@ -100,7 +107,7 @@ def test_compiled_loop_equals_the_reference(name):
 FAILING = {
     "tracking error beyond 1 rad": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1.0),)),
     "torque beyond 1e5 N m": LoopConfig(controller="pid"),
-    "Kalman covariance lost positive definiteness": LoopConfig(timing=Timing(lag_samples=10)),
+    "Kalman covariance lost positive definiteness": LoopConfig(lag_mode="literal", timing=Timing(lag_samples=10)),
     "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e-6),), timing=Timing(lag_samples=2)),
     # Stiff viscous friction (h b / D_ii >> 1) makes RK4 overflow within one sample; it would also
     # amplify the ~1e-13 difference between fastdyn's and Pinocchio's gravity, hence pid, not ct.

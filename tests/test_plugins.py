@@ -28,7 +28,7 @@ P3 = {"robot": "puma560", "trajectory": "puma560"}
 
 
 @njit(cache=True)
-def toy_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+def toy_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     npar, nout = rows_prev.shape  # rows 0..n-1 are the known identity block (4.18): kept
     norm = 1.0
     for i in range(nout, npar):
@@ -57,9 +57,9 @@ class ToyReference:
     def initial_state(self, theta0):
         return (theta0.copy(), np.zeros((1, 1, 1)))
 
-    def update(self, prev, lag, psi, y):
+    def update(self, prev, lag, psi, y, n_lag=1):
         rows = np.empty_like(prev[0])
-        g, ok = toy_step(prev[0], prev[1], lag[0], lag[1], psi, y, np.array([self.mu]), rows, prev[1], np.zeros(1))
+        g, ok = toy_step(prev[0], prev[1], lag[0], lag[1], psi, y, n_lag, np.array([self.mu]), rows, prev[1], np.zeros(1))
         return (rows, prev[1]), g, ok, ""
 
     @staticmethod

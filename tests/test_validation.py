@@ -292,7 +292,7 @@ def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
         LoopConfig(**P3),                                                     # tracks
         LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5),  # covariance blows up
         LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),            # non-finite state
-        LoopConfig(**P3, timing=Timing(lag_samples=10)),                      # Kalman covariance lost
+        LoopConfig(**P3, lag_mode="literal", timing=Timing(lag_samples=10)),  # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound
     ]
     df = run_configs(configs, tmp_path / "store", Executor(workers=0, progress=False))

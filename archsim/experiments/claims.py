@@ -66,7 +66,7 @@ CLAIM_BY_ID = {c.id: c for c in CLAIMS}
 
 def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, LoopConfig]:
     """The closed-loop runs of claims T1-T5 for one identifier, keyed by a label."""
-    base = base or LoopConfig()
+    base = base or LoopConfig(lag_mode="literal")  # Sect. 5.3.2 as written
     cfg = replace(base, controller="actc", identifier=identifier)
     runs = {
         "T1": replace(cfg, speed_m_s=1.5),

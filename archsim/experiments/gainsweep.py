@@ -39,7 +39,7 @@ def sweep_configs(
     base: LoopConfig | None = None,
 ) -> list[tuple[dict, LoopConfig]]:
     """(meta, config) pairs of the gain sweep of one identifier."""
-    base = replace(base or LoopConfig(), controller="actc", identifier=identifier)
+    base = replace(base or LoopConfig(lag_mode="literal"), controller="actc", identifier=identifier)
     if identifier == "thesis":
         values = THESIS_ALPHAS if values is None else values
         param, key = "alpha", "identifier.thesis.alpha"

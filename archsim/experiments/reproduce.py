@@ -49,7 +49,8 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     store = Path(store) if store is not None else out / "store"
-    base = base or LoopConfig()
+    # The thesis as written: Sect. 5.3.2's lagged recursion (lag_mode literal) for both identifiers.
+    base = base or LoopConfig(lag_mode="literal")
     ref = claims.thesis_numbers()
 
     # 1. Every closed loop of T1-T5, T9 and the gain sweep, on the executor.

@@ -28,7 +28,7 @@ import archsim.dynamics
 from archsim.loop import kernel as template
 from archsim.loop import registry
 
-_IDENT_ARGS = "rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work"
+_IDENT_ARGS = "rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work"
 _CTRL_ARGS = "k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u"
 
 

@@ -37,6 +37,7 @@ class LoopConfig:
     omega_rad_s: float = _DEFAULT["servo.omega_rad_s"]
     substep_s: float = _DEFAULT["plant.substep_s"]
     id_input: str = _DEFAULT["identifier.input"]
+    lag_mode: str | None = _DEFAULT["identifier.lag_mode"]   # None: the identifier's own default
     options: tuple[tuple[str, object], ...] = ()   # (key, value) of plug-in parameters, sorted by key
 
     def get(self, key: str):
@@ -87,6 +88,18 @@ class LoopConfig:
         for p in table.values():
             if p.attr is None or not p.attr.startswith("timing."):  # the Timing checks its own fields
                 p.check(self.get(p.key))
+        self.resolved_lag_mode()
+
+    def resolved_lag_mode(self) -> str | None:
+        """The lag mode the run uses: the one given, else its identifier's default (None without an identifier)."""
+        if not registry.controller(self.controller).uses_identifier:
+            return None
+        modes = registry.identifier(self.identifier).lag_modes
+        if self.lag_mode is None:
+            return modes[0]
+        if self.lag_mode not in modes:
+            raise ConfigError("--lag-mode", self.lag_mode, f"one of {', '.join(modes)} for --identifier {self.identifier}")
+        return self.lag_mode
 
     def active_options(self) -> dict:
         """The options of this run's controller and identifier (defaults filled in), and any other set."""
@@ -102,6 +115,7 @@ class LoopConfig:
         d = asdict(self)
         d["timing"] = self.timing.to_dict()
         d["options"] = self.active_options()
+        d["lag_mode"] = self.resolved_lag_mode()  # as run: the default spelt out, so both spellings are one key
         return d
 
 

@@ -126,7 +126,7 @@ def _hold_step(plant_arm, q, qd, tau, hold, j, h_s, steps, u_id_k, weight, id_ap
     return q, qd
 
 
-def identify(kind, rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work):
+def identify(kind, rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     """Placeholder: the generated module defines the dispatch over the registry (module docstring)."""
     raise NotImplementedError("archsim.loop.kernel.run_loop runs only as compiled by archsim.loop.build")
 
@@ -192,7 +192,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 n_id = max(sim.lags[k % n_lags], 1)
                 lag = max(k - n_id, 0) % ring
                 g, ok = identify(ident.kind, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
-                                 psi, qdm, ident.consts, ident.rows[slot], ident.cov[slot], ident.work)
+                                 psi, qdm, n_id, ident.consts, ident.rows[slot], ident.cov[slot], ident.work)
                 code = identifier_code(ok, g, ident.rows[slot], ident.cov[slot], ident.p_limit)
                 out.gain[k] = g
                 if code != OK:

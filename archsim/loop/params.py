@@ -89,6 +89,8 @@ class Param:
         """``value`` if it is allowed, else a ConfigError naming ``flag`` (or ``where``)."""
         name = where or self.flag
         if self.kind == "choice":
+            if value is None and self.default is None:
+                return None
             if not isinstance(value, str) or value not in self.choices:
                 raise ConfigError(name, value, self.allowed)
             return value
@@ -167,6 +169,11 @@ CORE: tuple[Param, ...] = (
     _p("timing.model_every", "int", 1, "samples", "Model terms refreshed every sample (Craig 10.5: dual rate).",
        "--model-every", low=1, attr="timing.model_every",
        allowed_text="an integer >= 1"),
+    _p("identifier.lag_mode", "choice", None, "", "Each identifier's own default: compensated for kalman (it "
+       "takes a lag), literal for thesis (Sect. 5.3.2 as written). literal = steps 1-2 on the state N samples "
+       "old, 6-7 on the newest; compensated = innovation corrected to the newest Theta, P from P(k-N) "
+       "(docs/algorithms.md, Lag modes).", "--lag-mode", choices=("literal", "compensated"), attr="lag_mode",
+       allowed_text="one of literal, compensated"),
     _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
        "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
        attr="id_input"),

@@ -11,10 +11,12 @@ covariance stack ``(c, d, d)``, kept by the loop in ring buffers
 ``(L, a, b)`` and ``(L, c, d, d)``; a 1-D array of constants (``consts``) that
 the identifier packs once per run; a 1-D work array.  The compiled step is::
 
-    gain, ok = step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts, rows_out, cov_out, work)
+    gain, ok = step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work)
 
-with ``psi`` the regressor (4.17) and ``y`` the measured velocity; steps 1-2 of
-the recursion on the lagged state, 6-7 on the newest (Sect. 5.3.2).  ``ok``
+with ``psi`` the regressor (4.17), ``y`` the measured velocity and ``n_lag`` = N'
+the samples between the lagged state and now; how the lag enters is the
+identifier's ``lag_modes`` (``literal``: Sect. 5.3.2 as written, steps 1-2 on
+the lagged state, 6-7 on the newest; ``compensated``: docs/algorithms.md).  ``ok``
 False means the covariance lost positive definiteness (the identifier's own
 ``failure`` text); the loop classifies non-finite and blown-up states itself.
 ``theta(rows, consts, out)`` writes Theta (p x n) of (4.18) for the controller.
@@ -79,6 +81,8 @@ class Identifier:
         (``unit`` samples per model step, reduced rate "period").
     step, theta : numba dispatchers
         The compiled update and Theta (module docstring).
+    lag_modes : tuple of str
+        The lag handlings it implements (``--lag-mode``), its default first.
     """
 
     name: str
@@ -88,6 +92,7 @@ class Identifier:
     setup: Callable
     step: object
     theta: object
+    lag_modes: tuple[str, ...] = ("literal",)
 
 
 @dataclass(frozen=True)
