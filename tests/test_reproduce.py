@@ -87,7 +87,7 @@ def test_figures_are_the_runs_they_name(rep):
     names = [f"{fig}_{ident}.png" for ident in claims.IDENTIFIERS for fig in ("fig4_1", "fig4_2", "fig5_4")]
     assert rep.doc["figures"] == names + ["gain_vs_lag.png"]
     for ident in claims.IDENTIFIERS:
-        loops = claims.loop_runs(ident, LoopConfig())
+        loops = claims.loop_runs(ident, LoopConfig(lag_mode="literal"))  # the thesis as written (Sect. 5.3.2)
         for fig_name, label in (("fig4_1", "T1"), ("fig4_2", "T2"), ("fig5_4", "T3.N3")):
             result = simulate(loops[label])
             fig = rep.figures.png(rep.out / f"{fig_name}_{ident}.png")

@@ -112,19 +112,19 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
             "--out", str(out)]
     assert main(args) == 0
     captured = capsys.readouterr()
-    assert "4 runs (4 computed, 0 from" in captured.err and "2 tracks, 0 degraded, 2 fails" in captured.err
+    assert "4 runs (4 computed, 0 from" in captured.err and "3 tracks, 1 degraded, 0 fails" in captured.err
     table = pd.read_parquet(out / "table.parquet")
     assert list(table["lag_samples"]) == [0, 0, 2, 2] and list(table["speed_m_s"]) == [1.25, 3.5, 1.25, 3.5]
     for col in ("key", "config_json", "seed", "archsim_version", "max_error_j6", "rms_error_j1"):
         assert table[col].notna().all(), col
-    # Each row is the run simulate() gives for that point (the default identifier: lag 2 against
-    # its gain near 1 diverges, docs/reproduction.md).
+    # Each row is the run simulate() gives for that point (the default identifier, lag-compensated:
+    # lag 2 still tracks at 1.25 m/s and degrades at 3.5 m/s, docs/algorithms.md "Lag modes").
     for _, row in table.iterrows():
         s = simulate(LoopConfig(speed_m_s=row["speed_m_s"], timing=Timing(lag_samples=int(row["lag_samples"])))).summary()
         assert (row["verdict"], row["max_abs_error_rad"], row["gain_max"]) == (s["verdict"], s["max_abs_error_rad"], s["gain_max"])
         assert (pd.isna(row["diverged_at_s"]), row["failure"] if pd.notna(row["failure"]) else None) == (
             s["diverged_at_s"] is None, s["failure"])
-    assert list(table["verdict"]) == ["tracks", "tracks", "fails", "fails"]
+    assert list(table["verdict"]) == ["tracks", "tracks", "tracks", "degraded"]
 
     # table.csv holds the same rows and values; stdout and table.md the shown columns of them.
     reread = pd.read_csv(out / "table.csv")
