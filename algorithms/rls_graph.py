@@ -5,11 +5,18 @@ symmetric, with p = 2n + 1 + n(n+1)/2 (34 for n = 6).  Counts follow the
 steps exactly as written; step 7 computes only one triangle of the symmetric
 p x p matrices (p(p+1)/2 elements), as the thesis says, while step 2 uses the
 full matrix-vector product P psi (p^2 multiplications), as Table 5.1 prints.
+
+The ``compensated`` lag mode (:func:`archsim.algorithms.rls.compensated_target`)
+adds step 1c before step 1, the measurement corrected to the newest Theta,
+and starts step 7ii from P(k-N); ``literal`` is the thesis's graph.
 """
 
 from __future__ import annotations
 
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
+
+#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".
+LAG_MODES = ("literal", "compensated")
 
 
 def n_params(n: int) -> int:
@@ -17,22 +24,51 @@ def n_params(n: int) -> int:
     return 2 * n + 1 + n * (n + 1) // 2
 
 
-def rls_graph(n: int) -> TaskGraph:
-    """Steps 1-7 of Sect. 5.1 for an n-joint arm.
+def regressor_ops(n: int) -> Ops:
+    """psi(k) of (4.19), formed by the loop before each update (``regressor``): n(n+1)/2 products, each negated.
+
+    Not a step of the RLS or Kalman graph (Table 5.1 has none); negations count as additions.
+    """
+    m = n * (n + 1) // 2
+    return Ops(mult=m, add=m)
+
+
+def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
+    """Steps 1-7 of Sect. 5.1 for an n-joint arm (and step 1c in the compensated lag mode).
 
     Parameters
     ----------
     n : int
         Number of joints (outputs of the multivariable model).
+    lag_mode : {"literal", "compensated"}
+        ``literal``: the thesis's steps as written (Table 5.1).  ``compensated``:
+        step 1c, ``y' = y - (Theta(k-1) - Theta(k-N))^T psi``, before step 1, which
+        then reads y'; step 7ii starts from P(k-N), the P step 2 read.
     """
     if n < 1:
         raise ValueError("n must be >= 1")
+    if lag_mode not in LAG_MODES:
+        raise ValueError(f"lag_mode {lag_mode!r} not in {LAG_MODES}")
+    comp = lag_mode == "compensated"
     p = n_params(n)
     tri = p * (p + 1) // 2
-    steps = (
-        Step("1", "e(k) = y(k) - Theta^T(k-1) psi(k)", "n", n,
-             per_item=Ops(mult=p, add=p),  # p-term dot product (p-1 adds) + 1 subtraction
-             inputs=("y", "psi", "theta"), outputs=("e",), prev=("theta",)),
+    if comp:
+        first = (
+            Step("1c", "y'(k) = y(k) - (Theta(k-1) - Theta(k-N))^T psi(k)", "n", n,
+                 per_item=Ops(mult=p, add=2 * p),  # p differences, p-term dot product (p-1 adds), 1 subtraction
+                 inputs=("y", "psi", "theta"), outputs=("target",), prev=("theta",),
+                 note="reads the newest Theta(k-1) (step 6 of the previous update) and Theta(k-N) (as step 1)"),
+            Step("1", "e(k) = y'(k) - Theta^T(k-N) psi(k)", "n", n,
+                 per_item=Ops(mult=p, add=p),
+                 inputs=("target", "psi", "theta"), outputs=("e",), after=("1c",), prev=("theta",)),
+        )
+    else:
+        first = (
+            Step("1", "e(k) = y(k) - Theta^T(k-1) psi(k)", "n", n,
+                 per_item=Ops(mult=p, add=p),  # p-term dot product (p-1 adds) + 1 subtraction
+                 inputs=("y", "psi", "theta"), outputs=("e",), prev=("theta",)),
+        )
+    steps = first + (
         Step("2", "PHI = P(k-1) psi(k)", "p", p,
              per_item=Ops(mult=p, add=p - 1),  # full row of P times psi
              inputs=("P", "psi"), outputs=("phi",), prev=("P",)),
@@ -53,9 +89,10 @@ def rls_graph(n: int) -> TaskGraph:
         Step("7i", "LPHI = L(k) PHI^T (one triangle)", "tri", tri,
              per_item=Ops(mult=1),
              inputs=("L", "phi"), outputs=("LPHI",), after=("2", "4")),
-        Step("7ii", "P(k) = P(k-1) - LPHI (one triangle)", "tri", tri,
+        Step("7ii", f"P(k) = P(k-{'N' if comp else '1'}) - LPHI (one triangle)", "tri", tri,
              per_item=Ops(add=1),
-             inputs=("P", "LPHI"), outputs=("P",), after=("7i",)),
+             inputs=("P", "LPHI"), outputs=("P",), after=("7i",), prev=("P",) if comp else (),
+             note="starts from P(k-N), the P step 2 read" if comp else ""),
         Step("7iii", "P(k) = P(k) / lambda (one triangle)", "tri", tri,
              per_item=Ops(div=1),
              inputs=("P",), outputs=("P",), after=("7ii",),
@@ -63,9 +100,15 @@ def rls_graph(n: int) -> TaskGraph:
     )
     sizes = {"y": n, "psi": p, "theta": n * p, "P": tri, "e": n, "phi": p, "temp": 1,
              "L": p, "EL": n * p, "LPHI": tri}
+    if comp:
+        sizes["target"] = n
     notes = (
         "Steps 4 and 7iii are divisions (PHI/TEMP, P/lambda); Table 5.1 counts them as multiplications.",
         "Table 5.1 prints a multiplication total of 2882 for n = 6, but its own column sums to 2822 "
         "(= our mult + div); the addition total 2159 agrees.",
+        f"The kernel (rls.rls_step) performs {p + 1} divisions more than this graph: it recomputes "
+        f"L = PHI / TEMP in its step-7 loop ({p}) and returns the gain psi^T PHI / TEMP (1); its other "
+        "operations are the graph's (tests/test_graph_counts.py).",
     )
-    return TaskGraph("rls", "Waknis 1988, Sect. 5.1 steps 1-7, Table 5.1", n, steps, sizes, notes)
+    name = "rls.compensated" if comp else "rls"
+    return TaskGraph(name, "Waknis 1988, Sect. 5.1 steps 1-7, Table 5.1", n, steps, sizes, notes)

@@ -1,4 +1,6 @@
-"""Task graphs: Table 5.1 from the RLS graph, counts by hand for n = 3, the control's ~500 (Sect. 5.2)."""
+"""Task graphs: Table 5.1 from the RLS graph, counts by hand for n = 3, the control's ~500 (Sect. 5.2);
+the lag modes, the Kalman graph's correspondence with the RLS graph, the loop's controllers' graphs
+(their counts against the kernels: tests/test_graph_counts.py)."""
 
 from __future__ import annotations
 
@@ -6,8 +8,15 @@ import json
 
 import pytest
 
-from archsim.algorithms.control_graph import control_graph, inversion_ops
+from archsim.algorithms.control_graph import (ACTC_MODEL_STEPS, ACTC_SERVO_STEPS, MODEL_STEPS, SERVO_STEPS,
+                                              actc_graph, control_graph, inversion_ops)
+from archsim.algorithms.ct_graph import MODEL_STEPS as CT_MODEL_STEPS
+from archsim.algorithms.ct_graph import SERVO_STEPS as CT_SERVO_STEPS
+from archsim.algorithms.ct_graph import ct_graph
+from archsim.algorithms.kalman_graph import kalman_graph, n_filter_params
+from archsim.algorithms.pid_graph import pid_graph, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.rls_graph import n_params, rls_graph
+from archsim.algorithms.taskgraph import Ops
 from archsim.cli import main
 
 # Waknis 1988, Table 5.1 (n = 6, p = 34): (multiplications, additions) as printed.
@@ -105,3 +114,103 @@ def test_optable_json_and_csv(capsys):
 def test_optable_bad_joints(capsys):
     assert main(["optable", "--joints", "0"]) == 2
     assert "--joints" in capsys.readouterr().err
+
+
+# --- the loop's algorithms: lag modes, the Kalman graph's correspondence with RLS, the controllers ----
+
+
+def all_graphs(n):
+    return [rls_graph(n), rls_graph(n, "compensated"), kalman_graph(n, "literal"), kalman_graph(n, "compensated"),
+            control_graph(n), actc_graph(n), ct_graph(n), pid_loop_graph(n), pid_gravity_graph(n)]
+
+
+def test_literal_rls_graph_is_the_thesis_graph():
+    for n in (1, 3, 6):
+        assert rls_graph(n, "literal").steps == rls_graph(n).steps
+        assert rls_graph(n, "literal").name == "rls"
+    with pytest.raises(ValueError, match="lag_mode"):
+        rls_graph(6, "newest")
+    with pytest.raises(ValueError, match="lag_mode"):
+        kalman_graph(6, "thesis")
+
+
+def test_compensated_rls_adds_step_1c():
+    lit, comp = rls_graph(6), rls_graph(6, "compensated")
+    assert comp.names == ("1c",) + lit.names
+    # rls.py: the correction costs n p multiplications and 2 n p additions (n = 6, p = 34)
+    assert comp.total == lit.total + Ops(mult=204, add=408)
+    c1 = comp.step("1c")
+    assert (c1.split, c1.extent, c1.outputs) == ("n", 6, ("target",))
+    assert "theta" in c1.inputs and comp.step("1").after == ("1c",) and "target" in comp.step("1").inputs
+    assert comp.step("7ii").prev == ("P",) and lit.step("7ii").prev == ()  # P(k-N), the P step 2 read
+    for s in lit.steps:
+        assert comp.step(s.name).ops == s.ops, s.name
+
+
+def test_kalman_counts_by_hand_for_n1():
+    # n = 1: m = 3 parameters per filter, a 6-element triangle; literal mode
+    g = kalman_graph(1, "literal")
+    assert n_filter_params(1) == 3
+    hand = {"0": (3, 0, 0), "1": (3, 4, 0), "2": (12, 9, 0), "3": (3, 3, 1), "4": (0, 0, 6), "5": (3, 0, 0),
+            "6": (0, 3, 0), "7i": (6, 0, 0), "7ii": (0, 6, 0), "7iii": (0, 3, 0)}
+    assert {r["step"]: (r["mult"], r["add"], r["div"]) for r in g.rows()} == hand
+
+
+def test_kalman_graph_has_the_rls_graph_shape():
+    for mode in ("literal", "compensated"):
+        rls, kf = rls_graph(6, mode), kalman_graph(6, mode)
+        assert kf.names == ("0",) + rls.names
+        for s in rls.steps:
+            k = kf.step(s.name)
+            assert set(s.after) <= set(k.after) <= set(s.after) | {"0", "1c"}, s.name
+            assert k.split == s.split or (s.name == "7iii" and k.split == "p"), s.name
+            assert set(k.outputs) <= set(s.outputs) | {"NQ"}, s.name
+        assert {s.extent for s in kf.steps if s.split == "p"} == {n_filter_params(6)}
+
+
+def test_controller_graphs_are_tagged_and_end_in_apply():
+    for g, model, servo in ((control_graph(6), MODEL_STEPS, SERVO_STEPS),
+                            (actc_graph(6), ACTC_MODEL_STEPS, ACTC_SERVO_STEPS),
+                            (ct_graph(6), CT_MODEL_STEPS, CT_SERVO_STEPS)):
+        assert sorted(model + servo) == sorted(g.names), g.name
+        assert g.steps[-1].name == "apply" and g.steps[-1].outputs == ("U",)
+    for g in (pid_loop_graph(6), pid_gravity_graph(6)):
+        assert g.steps[-1].name == "apply" and g.steps[-1].outputs == ("tau",)
+
+
+def test_loop_pid_is_the_joint_cycle_without_interpolation_or_differencing():
+    loop, joint = pid_loop_graph(1), pid_graph()
+    for name in ("error", "integral"):
+        assert loop.step(name).ops == joint.step(name).ops
+    assert loop.step("apply").ops == joint.step("law").ops
+    assert joint.step("rate").ops == loop.step("rate").ops + Ops(mult=1)  # the difference quotient's 1/T
+    assert pid_gravity_graph(6).total == pid_loop_graph(6).total + pid_gravity_graph(6).step("gravity").ops + Ops(add=6)
+
+
+@pytest.mark.parametrize("n", [1, 2, 6])
+def test_every_graph_reads_what_it_waits_for(n):
+    """A step's ``after`` lists exactly the latest earlier producer of each datum it reads; all data have sizes."""
+    for g in all_graphs(n):
+        for i, s in enumerate(g.steps):
+            wanted = set()
+            for d in s.inputs:
+                producers = [e.name for e in g.steps[:i] if d in e.outputs]
+                if producers:
+                    wanted.add(producers[-1])
+            assert set(s.after) == wanted, (g.name, s.name)
+            assert set(s.inputs + s.outputs) <= set(g.sizes), (g.name, s.name)
+
+
+@pytest.mark.parametrize("n", [1, 6])
+def test_every_graphs_split_parts_add_up(n):
+    from archsim.arch.partition import block_split
+
+    for g in all_graphs(n):
+        for k in range(1, 9):
+            for s in g.steps:
+                if s.split == "none":
+                    continue
+                parts = block_split(s.extent, k)
+                used = sum(1 for i in parts if i)
+                total = sum((s.part_ops(i) for i in parts), start=Ops()) + s.reduce_ops(used)
+                assert total == s.ops, (g.name, s.name, k)
