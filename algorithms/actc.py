@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
 from archsim.algorithms.regressor import n_params, product_pairs, products
 from archsim.loop.kernel import FAIL_SINGULAR, OK
 from archsim.loop.plugins import Controller, ControllerSetup
@@ -193,6 +194,8 @@ CONTROLLER = Controller(
     uses_identifier=True,
     setup=_setup,
     step=actc_step,
+    graph=actc_graph,              # what actc_step computes (elimination, not the thesis's inverse)
+    model_steps=ACTC_MODEL_STEPS,
 )
 
 

@@ -15,7 +15,9 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from archsim.algorithms import ct_graph as ct_graphs
 from archsim.algorithms.actc import critically_damped_gains
+from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.dynamics.fastdyn import bias, mass_matrix
 from archsim.loop.kernel import OK
 from archsim.loop.plugins import Controller, ControllerSetup
@@ -92,8 +94,10 @@ def _pid_setup(cfg, ctx, nominal) -> ControllerSetup:
 
 
 CT = Controller(name="ct", summary="computed torque with the fixed nominal model (the exact model: the yardstick)",
-                params=(), uses_identifier=False, setup=_ct_setup, step=ct_step)
+                params=(), uses_identifier=False, setup=_ct_setup, step=ct_step, graph=ct_graphs.ct_graph,
+                model_steps=ct_graphs.MODEL_STEPS)
 PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", params=(), uses_identifier=False,
-                 setup=_pid_setup, step=pid_step)
+                 setup=_pid_setup, step=pid_step, graph=pid_loop_graph, model_steps=LOOP_MODEL_STEPS)
 PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
-                         params=(), uses_identifier=False, setup=_pid_setup, step=pid_gravity_step)
+                         params=(), uses_identifier=False, setup=_pid_setup, step=pid_gravity_step,
+                         graph=pid_gravity_graph, model_steps=LOOP_MODEL_STEPS)

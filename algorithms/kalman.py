@@ -37,6 +37,7 @@ import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
+from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import build_model
@@ -394,4 +395,5 @@ IDENTIFIER = Identifier(
     step=kalman_step,
     theta=kalman_theta,
     lag_modes=("compensated", "literal"),  # compensated first: the default identifier takes a lag
+    graph=kalman_graph,
 )

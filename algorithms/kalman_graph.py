@@ -80,19 +80,16 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
              per_item=Ops(mult=1 + (n if comp else 0)),  # one scale per parameter (+ N Q_ja for every filter)
              inputs=("psi",), outputs=("x",) + q_in),
     ]
+    steps.append(Step("1", "e_j = y_j - y_j(k-1) - rows_j(k-N) x", "n", n,
+                      per_item=Ops(mult=m, add=m + 1),  # dy, m-term dot (m-1 adds), 1 subtraction
+                      inputs=("y", "psi", "theta", "x"), outputs=("e",), after=("0",), prev=("theta",)))
     if comp:
-        steps.append(Step("1c", "dy'_j = y_j - y_j(k-1) - (rows_j(k-1) - rows_j(k-N)) x", "n", n,
-                          per_item=Ops(mult=m, add=2 * m + 1),  # dy; m differences, m-term dot, 1 subtraction
-                          inputs=("y", "psi", "theta", "x"), outputs=("target",), after=("0",), prev=("theta",),
-                          note="reads the newest rows(k-1) (step 6 of the previous update) and rows(k-N) "
-                               "(as step 1); dy = y - y(k-1) is computed here"))
-        steps.append(Step("1", "e_j = dy'_j - rows_j(k-N) x", "n", n,
-                          per_item=Ops(mult=m, add=m),  # m-term dot (m-1 adds) + 1 subtraction
-                          inputs=("target", "theta", "x"), outputs=("e",), after=("0", "1c"), prev=("theta",)))
-    else:
-        steps.append(Step("1", "e_j = y_j - y_j(k-1) - rows_j(k-N) x", "n", n,
-                          per_item=Ops(mult=m, add=m + 1),  # dy, m-term dot (m-1 adds), 1 subtraction
-                          inputs=("y", "psi", "theta", "x"), outputs=("e",), after=("0",), prev=("theta",)))
+        # After step 1, before step 5: where the newest rows are (a pipeline's last stage).  The kernel
+        # corrects dy before the prediction (kalman.compensated_dy): the same arithmetic and count.
+        steps.append(Step("1c", "e_j = e_j - (rows_j(k-1) - rows_j(k-N)) x", "n", n,
+                          per_item=Ops(mult=m, add=2 * m),  # m differences, m-term dot (m-1 adds), 1 subtraction
+                          inputs=("e", "theta", "x"), outputs=("e",), after=("0", "1"), prev=("theta",),
+                          note="reads the newest rows(k-1) (step 6 of the previous update) and rows(k-N) (as step 1)"))
     p_base = "P_j(k-N)" if comp else "P_j(k-1)"
     q_term = "N Q_j" if comp else "Q_j"
     steps += [
@@ -110,7 +107,7 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
              note="kf_step divides PHI_j by s_j twice, for the rows update and again for the covariance "
                   "update: both counted here"),
         Step("5", "EL_j = K_j e_j", "n", n,
-             per_item=Ops(mult=m), inputs=("L", "e"), outputs=("EL",), after=("1", "4")),
+             per_item=Ops(mult=m), inputs=("L", "e"), outputs=("EL",), after=("1c", "4") if comp else ("1", "4")),
         Step("6", "rows_j(k) = rows_j(k-1) + EL_j", "n", n,
              per_item=Ops(add=m), inputs=("theta", "EL"), outputs=("theta",), after=("5",)),
         Step("7i", "LPHI_j = K_j PHI_j^T (one triangle), every j", "tri", tri,
@@ -126,7 +123,7 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
     sizes = {"y": n, "psi": n_params(n), "x": m, "theta": n * m, "P": n * tri, "e": n, "phi": n * m, "temp": n,
              "L": n * m, "EL": n * m, "LPHI": n * tri}
     if comp:
-        sizes.update({"target": n, "NQ": n * m})
+        sizes.update({"NQ": n * m})
     notes = (
         "Counts are kalman_step's as it executes (checked by tests/test_graph_counts.py): a sum of K terms "
         "the code starts at 0.0 costs K - 1 additions (Table 5.1's convention); no negations, no square roots.",

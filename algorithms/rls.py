@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.loop.params import Param
 from archsim.loop.plugins import Identifier, IdentifierSetup
 
@@ -192,4 +193,5 @@ IDENTIFIER = Identifier(
     step=thesis_step,
     theta=thesis_theta,
     lag_modes=("literal", "compensated"),  # literal first: the thesis's RLS as written
+    graph=rls_graph,
 )

@@ -42,8 +42,8 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
         Number of joints (outputs of the multivariable model).
     lag_mode : {"literal", "compensated"}
         ``literal``: the thesis's steps as written (Table 5.1).  ``compensated``:
-        step 1c, ``y' = y - (Theta(k-1) - Theta(k-N))^T psi``, before step 1, which
-        then reads y'; step 7ii starts from P(k-N), the P step 2 read.
+        step 1c, ``e = e - (Theta(k-1) - Theta(k-N))^T psi``, after step 1 and before
+        step 5 (it needs the newest Theta); step 7ii starts from P(k-N), the P step 2 read.
     """
     if n < 1:
         raise ValueError("n must be >= 1")
@@ -52,21 +52,20 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
     comp = lag_mode == "compensated"
     p = n_params(n)
     tri = p * (p + 1) // 2
+    first = (
+        Step("1", "e(k) = y(k) - Theta^T(k-N) psi(k)", "n", n,
+             per_item=Ops(mult=p, add=p),  # p-term dot product (p-1 adds) + 1 subtraction
+             inputs=("y", "psi", "theta"), outputs=("e",), prev=("theta",)),
+    )
     if comp:
-        first = (
-            Step("1c", "y'(k) = y(k) - (Theta(k-1) - Theta(k-N))^T psi(k)", "n", n,
+        # The correction runs where the newest Theta is: after step 1, before step 5 (in a
+        # pipeline, the last stage).  The kernel applies it to y before step 1 (rls.compensated_target):
+        # the same arithmetic, e - c = (y - c) - Theta(k-N)^T psi, and the same count.
+        first += (
+            Step("1c", "e(k) = e(k) - (Theta(k-1) - Theta(k-N))^T psi(k)", "n", n,
                  per_item=Ops(mult=p, add=2 * p),  # p differences, p-term dot product (p-1 adds), 1 subtraction
-                 inputs=("y", "psi", "theta"), outputs=("target",), prev=("theta",),
+                 inputs=("e", "psi", "theta"), outputs=("e",), after=("1",), prev=("theta",),
                  note="reads the newest Theta(k-1) (step 6 of the previous update) and Theta(k-N) (as step 1)"),
-            Step("1", "e(k) = y'(k) - Theta^T(k-N) psi(k)", "n", n,
-                 per_item=Ops(mult=p, add=p),
-                 inputs=("target", "psi", "theta"), outputs=("e",), after=("1c",), prev=("theta",)),
-        )
-    else:
-        first = (
-            Step("1", "e(k) = y(k) - Theta^T(k-1) psi(k)", "n", n,
-                 per_item=Ops(mult=p, add=p),  # p-term dot product (p-1 adds) + 1 subtraction
-                 inputs=("y", "psi", "theta"), outputs=("e",), prev=("theta",)),
         )
     steps = first + (
         Step("2", "PHI = P(k-1) psi(k)", "p", p,
@@ -82,7 +81,7 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
              note="p divisions; Table 5.1 lists them under multiplications"),
         Step("5", "EL = L(k) e^T(k)", "n", n,
              per_item=Ops(mult=p),
-             inputs=("L", "e"), outputs=("EL",), after=("1", "4")),
+             inputs=("L", "e"), outputs=("EL",), after=("1c", "4") if comp else ("1", "4")),
         Step("6", "Theta(k) = Theta(k-1) + EL", "n", n,
              per_item=Ops(add=p),
              inputs=("theta", "EL"), outputs=("theta",), after=("5",)),
@@ -100,8 +99,6 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
     )
     sizes = {"y": n, "psi": p, "theta": n * p, "P": tri, "e": n, "phi": p, "temp": 1,
              "L": p, "EL": n * p, "LPHI": tri}
-    if comp:
-        sizes["target"] = n
     notes = (
         "Steps 4 and 7iii are divisions (PHI/TEMP, P/lambda); Table 5.1 counts them as multiplications.",
         "Table 5.1 prints a multiplication total of 2882 for n = 6, but its own column sums to 2822 "

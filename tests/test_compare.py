@@ -18,7 +18,7 @@ from archsim.experiments.distributed import Executor
 from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 from archsim.loop.run import LoopConfig
-from archsim.report.tables import cell
+from archsim.report.tables import cell, row_cells
 
 CONFIGS = ["array_thesis", "pipeline_thesis"]
 
@@ -53,7 +53,12 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
     assert len(rows) == 10 and list(rows[0]) == list(COLUMNS)
     assert [r["speed_m_s"] for r in rows[:5]] == [1.25, 1.5, 2.5, 3.5, 4.25]
     assert [r["config"] for r in rows] == ["array_thesis"] * 5 + ["pipeline_thesis"] * 5
-    assert rows == json.loads(api[list(COLUMNS)].to_json(orient="records"))
+    expected = json.loads(api[list(COLUMNS)].to_json(orient="records"))
+    for rec in expected:  # per-joint values and the scheduled graphs are lists in JSON (stored as JSON text)
+        rec["rms_error_rad"], rec["scheduled"] = json.loads(rec["rms_error_rad"]), json.loads(rec["scheduled"])
+    assert rows == expected
+    assert rows[0]["scheduled"] == ["identifier", "control"] and rows[0]["algorithm"] == "actc/thesis"
+    assert [r["lag_mode"] for r in rows[::5]] == ["literal", "literal"]
 
     # The files of --out hold the rows and values of that table.
     api.to_parquet(tmp_path / "api.parquet", index=False)  # the same dtypes as read back from a file
@@ -62,9 +67,16 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
     pd.testing.assert_frame_equal(_stable(pd.read_csv(out / "compare.csv")), _stable(_via_csv(api)))
     md = (out / "compare.md").read_text().splitlines()
     assert md[0] == "| " + " | ".join(SHOWN) + " |" and len(md) == 2 + len(api)
-    for line, row in zip(md[2:], api[list(SHOWN)].itertuples(index=False)):
+    for line, row, want in zip(md[2:], api[list(SHOWN)].itertuples(index=False), row_cells(api, list(SHOWN))):
         cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
-        assert cells == [cell(v, c) for c, v in zip(SHOWN, row)]
+        assert cells == want
+        # the cells are the values; a run that stopped has its error marked with the stop time
+        stopped = pd.notna(row.diverged_at_s)
+        for c, v, text in zip(SHOWN, row, cells):
+            if c in ("max_abs_error_rad",) and stopped:
+                assert text == f"{cell(v, c)} to {row.diverged_at_s:.2f} s"
+            else:
+                assert text == cell(v, c)
 
     by = api.set_index(["config", "speed_m_s"])
     arr, pipe = by.loc["array_thesis"], by.loc["pipeline_thesis"]
@@ -88,8 +100,8 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
     text = capsys.readouterr().out.splitlines()
     assert ResultStore(store).part_files() == parts
     assert text[0].split() == list(TERMINAL_COLUMNS)
-    for line, row in zip(text[2:12], api[list(TERMINAL_COLUMNS)].itertuples(index=False)):
-        assert line.split() == [cell(v, c) for c, v in zip(TERMINAL_COLUMNS, row)]
+    for line, cells in zip(text[2:12], row_cells(api, list(TERMINAL_COLUMNS))):
+        assert line.split() == " ".join(cells).split()
     grid = {line.split()[0]: line for line in text[13:]}
     for (config, speed), r in by.iterrows():
         want = (f"div {r['diverged_at_s']:.2f} s" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}")
@@ -97,13 +109,15 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
 
 
 def _check_plots(out, figures, api) -> None:
-    """Each PNG is the picture of the table: the points drawn are the runs' errors, verdicts and latencies."""
+    """Each PNG is the picture of the table: the points drawn are the runs' errors, verdicts and latencies;
+    each series is named by its configuration and the algorithm it ran."""
     drawn = {(r["config"], r["speed_m_s"]): _drawn_error(r) for _, r in api.iterrows()}
+    named = {r["config"]: f"{r['config']} ({r['algorithm']}, {r['lag_mode']})" for _, r in api.iterrows()}
 
     (ax,) = figures.png(out / "error_vs_speed.png").axes
     lines = {line.get_label(): line for line in ax.get_lines()}
     for config in CONFIGS:
-        line = lines[f"config {config}"]
+        line = lines[f"config {named[config]}"]
         np.testing.assert_array_equal(line.get_xdata(), DEFAULT_SPEEDS)
         np.testing.assert_array_equal(line.get_ydata(), [drawn[(config, s)] for s in DEFAULT_SPEEDS])
 
@@ -119,11 +133,11 @@ def _check_plots(out, figures, api) -> None:
     ax_e, ax_l = figures.png(out / "vs_processors.png").axes
     lines = {line.get_label(): line for line in ax_e.get_lines()}
     for _, r in api.iterrows():
-        line = lines[f"speed (m/s) {r['speed_m_s']:g}, config {r['config']}"]
+        line = lines[f"speed (m/s) {r['speed_m_s']:g}, config {named[r['config']]}"]
         assert list(line.get_xdata()) == [r["processors"]] and list(line.get_ydata()) == [drawn[(r["config"], r["speed_m_s"])]]
     latency = {line.get_label(): line for line in ax_l.get_lines()}
     for config, grp in api.groupby("config"):
-        assert list(latency[f"config {config}"].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])
+        assert list(latency[f"config {named[config]}"].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])
 
     (ax,) = figures.png(out / "pareto.png").axes
     points = sorted(tuple(p) for coll in ax.collections for p in coll.get_offsets())

@@ -449,7 +449,7 @@ def test_kalman_steps_are_its_kernels(n):
             assert kf + Ops(add=n) + g.step("0").ops == g.total
         else:
             comp = count(kalman.compensated_dy, C(args[0]), C(args[2]), C(args[4][n:]), C(args[5]), E(n)).ops
-            assert comp + Ops(add=n) == g.step("1c").ops
+            assert comp == g.step("1c").ops  # the correction; the dy subtraction stays in step 1
             assert kf + comp + Ops(add=n) + g.step("0").ops == g.total
 
 

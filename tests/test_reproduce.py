@@ -119,8 +119,8 @@ def test_claims_archsim_reproduces_and_those_it_does_not(rep):
     assert by[("T6", "thesis")]["agrees"] and "every row equal" in by[("T6", "thesis")]["archsim"]
     # T7 (Sect. 5.3.1): 6 PEs + 1 control processor fit 16 ms at 25-30 us a unit; 5-8 PEs needed.
     assert by[("T7", "thesis")]["agrees"] and "5 at 25 us, 6 at 30 us" in by[("T7", "thesis")]["archsim"]
-    # docs/reproduction.md, "Known disagreements": with the default identifier T1, T2 and T9 agree ...
-    for claim in ("T1", "T2", "T9"):
+    # docs/reproduction.md, "Known disagreements": with the default identifier T1 and T2 agree ...
+    for claim in ("T1", "T2"):
         assert by[(claim, "kalman")]["agrees"], claim
     # ... the thesis's RLS never tracks (T1-T3), the default identifier cannot take a lag (T3),
     # the reduced-rate identifier does not fail for every M in either reading (T5), and under the

@@ -136,12 +136,14 @@ def test_literal_rls_graph_is_the_thesis_graph():
 
 def test_compensated_rls_adds_step_1c():
     lit, comp = rls_graph(6), rls_graph(6, "compensated")
-    assert comp.names == ("1c",) + lit.names
+    assert comp.names == ("1", "1c") + lit.names[1:]
     # rls.py: the correction costs n p multiplications and 2 n p additions (n = 6, p = 34)
     assert comp.total == lit.total + Ops(mult=204, add=408)
     c1 = comp.step("1c")
-    assert (c1.split, c1.extent, c1.outputs) == ("n", 6, ("target",))
-    assert "theta" in c1.inputs and comp.step("1").after == ("1c",) and "target" in comp.step("1").inputs
+    assert (c1.split, c1.extent, c1.outputs) == ("n", 6, ("e",))
+    # after step 1 and before step 5: where the newest Theta is (a pipeline's last stage)
+    assert "theta" in c1.inputs and c1.after == ("1",) and comp.step("5").after == ("1c", "4")
+    assert comp.step("1").inputs == lit.step("1").inputs
     assert comp.step("7ii").prev == ("P",) and lit.step("7ii").prev == ()  # P(k-N), the P step 2 read
     for s in lit.steps:
         assert comp.step(s.name).ops == s.ops, s.name

@@ -34,8 +34,29 @@ def run_plan(plan: Plan, cfg: ArchConfig, samples: int) -> ScheduleResult:
     raw = Simulation(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
     source = f"{cfg.where} ({plan.name}, unit {cfg.ops.t_mul_us + cfg.ops.t_add_us:g} us)"
     res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), source)
+    res.scheduled = scheduled_graphs(plan, cfg)
     res.wall_s = time.perf_counter() - t0
     return res
+
+
+def scheduled_graphs(plan: Plan, cfg: ArchConfig) -> dict[str, list[str]]:
+    """The algorithm's task graphs the plan schedules, and which of their steps: ``{"identifier": [...], ...}``.
+
+    Read from the plan's tasks (their ``step``; a task may also stand for a whole
+    graph, named by it, as a joint processor's PID cycle does).
+    """
+    steps = {t.step for st in plan.stages for t in st.tasks}
+    alg = cfg.algorithm
+    graphs = (("identifier", alg.identifier_graph(cfg.n)), ("control", alg.control_graph(cfg.n)))
+    out = {}
+    for kind, g in graphs:
+        if g is None:
+            continue
+        if g.name in steps:
+            out[kind] = list(g.names)
+        elif any(name in steps for name in g.names):
+            out[kind] = [name for name in g.names if name in steps]
+    return out
 
 
 def schedule(cfg: ArchConfig | str, samples: int | None = None, unit_us: float | None = None) -> ScheduleResult:

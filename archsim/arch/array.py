@@ -27,20 +27,20 @@ its step 2 for all of P(k-1) (its full rows, both triangles).
 from __future__ import annotations
 
 from archsim.algorithms.control_graph import n_params_ctl
-from archsim.algorithms.rls_graph import rls_graph
+from archsim.algorithms.taskgraph import TaskGraph
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.interconnect import Link
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split, triangle_assignment
 from archsim.arch.processor import OpTimes
-from archsim.arch.programs import THETA_CTL, control_tasks
+from archsim.arch.programs import THETA_CTL, control_program, identifier_graph
 from archsim.schema import MAX_PROCESSORS, Key
 
 
-def array_identifier(n: int, k: int, ops: OpTimes, link: Link, *, prefix: str = "array", every: int = 1,
+def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str = "array", every: int = 1,
                      theta_datum: str = THETA_CTL) -> tuple[dict[str, str], list[Task]]:
-    """Resources and tasks of Sets 1-4 on a CU and k PEs (one identifier update)."""
-    g = rls_graph(n)
+    """Resources and tasks of Sets 1-4 on a CU and k PEs (one update of the RLS graph ``g``)."""
+    n = g.n
     p = g.sizes["psi"]
     cu, bus = f"{prefix}.cu", f"{prefix}.bus"
     pes = [f"{prefix}.pe{i + 1}" for i in range(k)]
@@ -99,14 +99,57 @@ def array_identifier(n: int, k: int, ops: OpTimes, link: Link, *, prefix: str = 
     return resources, T
 
 
+def identifier_on_array(g: TaskGraph, k: int, ops: OpTimes, link: Link, **kw) -> tuple[dict[str, str], list[Task]]:
+    """The identifier ``g`` on a CU and k PEs: Sets 1-4 for the RLS; a filter bank for per-output filters."""
+    if g.name.startswith("rls"):
+        return array_identifier(g, k, ops, link, **kw)
+    return filter_bank(g, k, ops, link, **kw)
+
+
+def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str = "array", every: int = 1,
+                theta_datum: str = THETA_CTL) -> tuple[dict[str, str], list[Task]]:
+    """Independent per-output filters (the default identifier) on a CU and k PEs.
+
+    The CU broadcasts psi (p words); PE i runs every step for its block of the
+    n outputs (each output's filter is independent, so nothing else moves) and
+    sends its rows of Theta to the control processor.  More PEs than outputs
+    stay idle: the filter bank splits by output only (docs/architectures.md).
+    """
+    n = g.n
+    p = g.sizes["psi"]
+    cu, bus = f"{prefix}.cu", f"{prefix}.bus"
+    pes = [f"{prefix}.pe{i + 1}" for i in range(k)]
+    resources = {cu: "cu", **{pe: "pe" for pe in pes}, bus: "bus"}
+    outs = block_split(n, k)
+    last = {d: s.name for s in g.steps for d in s.outputs}
+    T: list[Task] = [Task("psi.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast", step=g.steps[0].name)]
+    ctl_rows = n_params_ctl(n)
+    for i, pe in enumerate(pes):
+        if not outs[i]:
+            continue
+        tag = f"{prefix}.pe{i + 1}"
+        for s in g.steps:
+            share = s.ops.scale(outs[i]) if s.split == "none" else s.part_ops(s.extent * outs[i] // n)
+            T.append(Task(f"step{s.name}.pe{i + 1}", (pe,), ops.cost_us(share),
+                          after=("psi.bcast",) + tuple(f"step{a}.pe{i + 1}" for a in s.after),
+                          waits=tuple((f"{tag}.{d}", -every) for d in s.prev),
+                          provides=tuple(f"{tag}.{d}" for d in s.outputs if d in ("theta", "P") and last[d] == s.name),
+                          step=s.name))
+        T.append(Task(f"theta.send.pe{i + 1}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), kind="transfer",
+                      after=(f"step{last['theta']}.pe{i + 1}",), provides=(theta_datum,), step="theta"))
+    return resources, T
+
+
 def build(cfg: ArchConfig) -> Plan:
+    """An identifier on the PEs, the control law on ``control.cpu``."""
     n, k = cfg.n, cfg.opts["pes"]
     mode = cfg.opts["controller_theta"]
-    resources, ident = array_identifier(n, k, cfg.ops, cfg.link)
+    g = identifier_graph(cfg, "its PEs compute the identifier")
+    resources, ident = identifier_on_array(g, k, cfg.ops, cfg.link)
     resources["control.cpu"] = "cpu"
-    ctl = control_tasks(n, "control.cpu", cfg.ops, mode=mode)
+    ctl = control_program(cfg, "control.cpu", mode=mode)
     stages = (Stage("identifier", tuple(ident)), Stage("control", tuple(ctl), skippable=False))
-    rows = block_split(rls_graph(n).sizes["psi"], k)
+    rows = block_split(g.sizes["psi"], k)
     return Plan(f"array.k{k}", cfg.period_s, resources, stages, output_stage="control", output_tasks=("apply",),
                 lag_stage="control", lag_datum=THETA_CTL, counted=cfg.count,
                 meta={"pes": k, "rows_per_pe": rows, "controller_theta": mode})

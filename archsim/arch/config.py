@@ -76,6 +76,22 @@ def load_config(name_or_path: str) -> ArchConfig:
     opts = {k: data[k] for k in kind.keys if k in data}
     if kind.check is not None:
         opts = kind.check(opts, period_s, where)
+    algorithm = file_algorithm(data, where)
     return ArchConfig(kind, str(data.get("name", path.stem)), str(data.get("source", "")), where, int(n), robot,
                       float(period_s), int(data["samples"]), data["overrun"], float(data["jitter_frac"]),
-                      int(data["seed"]), ops, link, tuple(data["count"]), opts, dict(raw))
+                      int(data["seed"]), ops, link, tuple(data["count"]), opts, dict(raw), algorithm,
+                      data.get("trajectory"))
+
+
+def file_algorithm(data: dict, where: str):
+    """The algorithm a file says it was built for: ``controller`` and ``identifier`` (default: the thesis's,
+    actc with its RLS: what an architecture that names none was designed around), ``lag_mode``."""
+    from archsim.loop.algorithm import Algorithm  # noqa: PLC0415 - the loop's registry, only when reading a file
+
+    controller = data.get("controller", "actc")
+    identifier = data.get("identifier", "thesis" if "controller" not in data else None)
+    try:
+        return Algorithm(controller, identifier, data.get("lag_mode"))
+    except ConfigError as exc:
+        key = {"--controller": "controller", "--identifier": "identifier", "--lag-mode": "lag_mode"}.get(exc.key, "controller")
+        raise ConfigError(key, data.get(key), exc.allowed, where) from None

@@ -9,21 +9,22 @@ M periods hold one identifier update, from a one-sample schedule.  The
 identifier updates at samples 0, M, 2M, ...
 
 ``variant = "model"`` (Craig Sect. 10.5, Fig. 10.7): a fast servo on
-``servo.cpu`` (servo error, rhs, U = A'^-1 r) every ``period_s``, the model
-terms (y_c, B' + C' y_c, A'^-1) on ``model.cpu`` every M servo periods
-(``model_every``, ``"auto"`` as above), sent to the servo over ``bus``.  The
-model is not identified here (Craig's non-adaptive computed torque).
+``servo.cpu`` every ``period_s``, the model terms of the control law (its
+``model_steps``: D(q) and h(q, qd) for computed torque) on ``model.cpu``
+every M servo periods (``model_every``, ``"auto"`` as above), sent to the
+servo over ``bus``.  The model is not identified here (Craig's non-adaptive
+computed torque): an algorithm with an identifier cannot be hosted.
 """
 
 from __future__ import annotations
 
 import math
 
-from archsim.algorithms.control_graph import MODEL_STEPS, SERVO_STEPS
-from archsim.arch.array import array_identifier
+from archsim.arch.array import identifier_on_array
 from archsim.arch.des import Plan, Simulation, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
-from archsim.arch.programs import THETA_CTL, control_tasks, identifier_on_cpu, insert_after, theta_transfer
+from archsim.arch.programs import (THETA_CTL, cannot_host, control_program, control_tasks, identifier_graph,
+                                   identifier_on_cpu, insert_after, theta_transfer)
 from archsim.schema import MAX_PROCESSORS, Key
 
 MODEL_DATUM = "model->servo"
@@ -40,14 +41,15 @@ def _slots_needed(plan: Plan, stage: str) -> int:
 def _identifier_plan(cfg: ArchConfig, every: int) -> Plan:
     n, ops, T = cfg.n, cfg.ops, cfg.period_s
     q = cfg.opts["id_pes"]
+    g = identifier_graph(cfg, "its slow processors compute the identifier")
     if q == 1:
         resources = {"identifier.cpu": "cpu", "bus": "bus", "control.cpu": "cpu"}
-        ident = identifier_on_cpu(n, "identifier.cpu", ops, tag="id", every=every)
+        ident = identifier_on_cpu(g, "identifier.cpu", ops, tag="id", every=every)
         ident = insert_after(ident, "step6", theta_transfer(n, "identifier.cpu", "bus", cfg.link, after="step6"))
     else:
-        resources, ident = array_identifier(n, q, ops, cfg.link, prefix="identifier", every=every)
+        resources, ident = identifier_on_array(g, q, ops, cfg.link, prefix="identifier", every=every)
         resources["control.cpu"] = "cpu"
-    ctl = control_tasks(n, "control.cpu", ops, mode="newest")
+    ctl = control_program(cfg, "control.cpu", mode="newest")
     stages = (Stage("identifier", tuple(ident), every=every), Stage("control", tuple(ctl), skippable=False))
     return Plan(f"dual-rate.identifier.every{every}", T, resources, stages, output_stage="control",
                 output_tasks=("apply",), lag_stage="control", lag_datum=THETA_CTL, counted=cfg.count,
@@ -55,16 +57,25 @@ def _identifier_plan(cfg: ArchConfig, every: int) -> Plan:
 
 
 def _model_plan(cfg: ArchConfig, every: int) -> Plan:
-    n, ops, T = cfg.n, cfg.ops, cfg.period_s
+    n, T = cfg.n, cfg.period_s
+    alg = cfg.algorithm
+    if alg.identifier_graph(n) is not None:
+        raise cannot_host(cfg, f"a fixed model (no processor for {alg.label}'s identifier)")
+    graph = alg.control_graph(n)
+    model_steps = tuple(s for s in graph.names if s in alg.model_steps)
+    if not model_steps:
+        raise cannot_host(cfg, f"a law with model terms to refresh ({alg.label} has none)")
     resources = {"servo.cpu": "cpu", "model.cpu": "cpu", "bus": "bus"}
-    model = control_tasks(n, "model.cpu", ops, mode="none", steps=MODEL_STEPS)
-    words = n * n + n  # A'^-1 and b = B' + C' y_c
+    model = control_program(cfg, "model.cpu", mode="none", steps=model_steps)
+    words = n * n + n  # the n x n matrix of the law (A'^-1 or D) and its n-vector (B' + C' y_c or h)
     model.append(Task("model.send", ("model.cpu", "bus"), cfg.link.transfer_us(words), kind="transfer",
                       after=tuple(t.name for t in model), provides=(MODEL_DATUM,), step="model"))
-    servo = control_tasks(n, "servo.cpu", ops, mode="newest", theta=MODEL_DATUM, steps=SERVO_STEPS)
+    servo_steps = tuple(s for s in graph.names if s not in model_steps)
+    servo = control_tasks(graph, model_steps, "servo.cpu", cfg.ops, mode="newest", theta=MODEL_DATUM,
+                          steps=servo_steps)
     stages = (Stage("model", tuple(model), every=every), Stage("servo", tuple(servo), skippable=False))
     return Plan(f"dual-rate.model.every{every}", T, resources, stages, output_stage="servo",
-                output_tasks=("apply",), id_lag=(("servo", MODEL_DATUM),), counted=cfg.count,
+                output_tasks=(servo[-1].name,), id_lag=(("servo", MODEL_DATUM),), counted=cfg.count,
                 meta={"model_every": every})
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 from archsim.algorithms.pid_graph import pid_graph
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
+from archsim.arch.programs import cannot_host
 from archsim.errors import ConfigError
 from archsim.schema import Key
 
@@ -22,6 +23,10 @@ SETPOINT = "setpoint"
 
 
 def build(cfg: ArchConfig) -> Plan:
+    """The joint processors run PID, one per joint: the algorithm must be ``pid``."""
+    if cfg.algorithm.name != "pid":
+        raise cannot_host(cfg, f"pid (one PID per joint processor; {cfg.algorithm.label} needs a central model"
+                               + (" and an identifier)" if cfg.algorithm.identifier else ")"))
     n, T = cfg.n, cfg.period_s
     every = int(round(cfg.opts["master_period_s"] / T))
     joints = [f"hierarchy.joint{i + 1}" for i in range(n)]
@@ -33,7 +38,10 @@ def build(cfg: ArchConfig) -> Plan:
              provides=(SETPOINT,), step="setpoint"),
     )
     pid_us = cfg.ops.cost_us(pid_graph().total)
-    servo = tuple(Task(f"pid.j{i + 1}", (j,), pid_us, latches=(SETPOINT,), step="pid") for i, j in enumerate(joints))
+    # Each joint processor's cycle (pid_graph: set-point interpolation + the PID law) stands for the
+    # loop's PID of that joint (the algorithm's graph, named by it).
+    law = cfg.algorithm.control_graph(n).name
+    servo = tuple(Task(f"pid.j{i + 1}", (j,), pid_us, latches=(SETPOINT,), step=law) for i, j in enumerate(joints))
     stages = (Stage("master", master, every=every), Stage("joints", servo, skippable=False))
     return Plan("hierarchy", T, resources, stages, output_stage="joints", output_tasks=tuple(t.name for t in servo),
                 id_lag=(("joints", SETPOINT),), counted=cfg.count,

@@ -81,11 +81,17 @@ class ArchConfig:
     count: tuple[str, ...]
     opts: dict = field(default_factory=dict)
     raw: dict = field(default_factory=dict)
+    algorithm: object = None      # archsim.loop.algorithm.Algorithm: what it schedules
+    trajectory: str | None = None  # the move its loop runs (None: the loop's default)
 
     @property
     def arch(self) -> str:
         """The kind's name (``"array"``)."""
         return self.kind.name
+
+    def with_algorithm(self, algorithm) -> "ArchConfig":
+        """The same architecture scheduling another algorithm (``--algorithm``, ``--set``)."""
+        return replace(self, algorithm=algorithm)
 
     def with_unit(self, unit_us: float) -> "ArchConfig":
         """The same config with every processor's op times from one unit (``--unit-us``)."""
@@ -99,5 +105,10 @@ class ArchConfig:
                  t_mul_us=self.ops.t_mul_us, t_add_us=self.ops.t_add_us, t_div_us=self.ops.t_div_us,
                  bus_word_us=self.link.bus_word_us, broadcast_word_us=self.link.broadcast_word_us,
                  file=self.where)
+        if self.algorithm is not None:
+            d.update(algorithm=self.algorithm.name, controller=self.algorithm.controller,
+                     identifier=self.algorithm.identifier, lag_mode=self.algorithm.lag_mode)
+        if self.trajectory is not None:
+            d.update(trajectory=self.trajectory)
         d.update(self.kind.record(self.opts))
         return d

@@ -33,7 +33,7 @@ from archsim.algorithms.taskgraph import Step
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split
-from archsim.arch.programs import THETA_CTL, control_tasks
+from archsim.arch.programs import THETA_CTL, control_program, identifier_graph
 from archsim.errors import ConfigError
 from archsim.schema import MAX_PROCESSORS, Key
 
@@ -72,11 +72,27 @@ def _parts(step: Step, q: int) -> list[int]:
     return block_split(step.extent, q)
 
 
+def place_extra_steps(g, modules: tuple) -> tuple:
+    """Modules with the steps of ``g`` that no ``[[module.group]]`` names (the compensated mode's
+    correction ``1c``) placed in the group of the first step that uses them, right before it:
+    the last stage for the correction, where the newest Theta is (docs/algorithms.md, Lag modes)."""
+    named = {s for _, groups in modules for steps, _ in groups for s in steps}
+    out = [[name, [[list(steps), q] for steps, q in groups]] for name, groups in modules]
+    for extra in [s.name for s in g.steps if s.name not in named]:
+        user = next(s.name for s in g.steps if extra in s.after and s.name in named)
+        for _, groups in out:
+            for grp in groups:
+                if user in grp[0]:
+                    grp[0].insert(grp[0].index(user), extra)
+        named.add(extra)
+    return tuple((name, tuple((tuple(steps), q) for steps, q in groups)) for name, groups in out)
+
+
 def build(cfg: ArchConfig) -> Plan:
     n, ops, link, T = cfg.n, cfg.ops, cfg.link, cfg.period_s
     latched = cfg.opts["handoff"] == "latched"
-    g = rls_graph(n)
-    modules = cfg.opts["modules"]
+    g = identifier_graph(cfg, "its modules compute the identifier's steps")
+    modules = place_extra_steps(g, cfg.opts["modules"])
     resources: dict[str, str] = {}
     groups: list[_Group] = []
     for mi, (mname, gspecs) in enumerate(modules):
@@ -211,9 +227,10 @@ def build(cfg: ArchConfig) -> Plan:
         stages.append(Stage(f"pipeline.{mname}", tuple(module_tasks[mi]), release_s=(mi * T if latched else 0.0)))
         if relay_tasks[mi]:
             stages.append(Stage(f"pipeline.{mname}.out", tuple(relay_tasks[mi]), deadline=False, relay=True))
-    stages.append(Stage("control", tuple(control_tasks(n, "control.cpu", ops, mode="newest")), skippable=False))
+    ctl = control_program(cfg, "control.cpu", mode="newest")
+    stages.append(Stage("control", tuple(ctl), skippable=False))
     return Plan(f"pipeline.{len(modules)}modules.{cfg.opts['handoff']}", T, resources, tuple(stages),
-                output_stage="control", output_tasks=("apply",), lag_stage="control", lag_datum=THETA_CTL,
+                output_stage="control", output_tasks=(ctl[-1].name,), lag_stage="control", lag_datum=THETA_CTL,
                 id_lag=tuple(latches_id), counted=cfg.count,
                 meta={"handoff": cfg.opts["handoff"], "modules": [m for m, _ in modules]})
 

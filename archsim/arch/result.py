@@ -78,6 +78,7 @@ class ScheduleResult:
     n_events: int
     end_s: float
     wall_s: float = 0.0
+    scheduled: dict = field(default_factory=dict)  # graph kind -> its steps the plan schedules (arch.scheduled_graphs)
     source: str = ""
     actions: list[dict] = field(default_factory=list)
 
@@ -193,6 +194,9 @@ class ScheduleResult:
         return {
             "architecture": self.plan.name,
             "source": self.source,
+            "algorithm": self.config.get("algorithm"),
+            "scheduled": list(self.scheduled),
+            "scheduled_steps": self.scheduled,
             "samples": self.samples,
             "period_s": float(self.period_s),
             "latency_s": float(max(lat)) if lat else None,

@@ -27,6 +27,16 @@ def add_arguments(p):
     add_executor_arguments(p)
 
 
+def with_algorithm_labels(df):
+    """The table with each row's ``config`` naming its algorithm too, for the plots' legends."""
+    def label(config, algorithm, lag_mode):
+        mode = f", {lag_mode}" if isinstance(lag_mode, str) else ""
+        return f"{config} ({algorithm}{mode})" if isinstance(algorithm, str) else config
+
+    return df.assign(config=[label(c, a, m) for c, a, m in zip(df["config"], df.get("algorithm", [None] * len(df)),
+                                                              df.get("lag_mode", [None] * len(df)))])
+
+
 def run(args) -> int:
     from archsim.experiments.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
     from archsim.report.tables import render, text_table, use_colour, write_tables
@@ -36,16 +46,17 @@ def run(args) -> int:
     from archsim.loop.config import LoopConfig
 
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
-    base = LoopConfig().with_values(values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",)))
+    values = values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",))
+    base = LoopConfig().with_values(values)
     samples = samples_from_args(args)
     executor = executor_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
-    df = compare(args.configs, args.store, speeds, base, executor, samples)
+    df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)
     report_store(df)
     if args.format == "table":
         print(text_table(df, TERMINAL_COLUMNS, colour=use_colour(sys.stdout)))
         print()
-        grid = verdict_grid(df)
+        grid = verdict_grid(with_algorithm_labels(df))
         print(text_table(grid, list(grid.columns)))
     else:
         sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
@@ -53,6 +64,6 @@ def run(args) -> int:
         from archsim.report.sweep_plots import plot_all
 
         files = write_tables(df, args.out, "compare", SHOWN)
-        plots = plot_all(df, args.out, series="config")
+        plots = plot_all(with_algorithm_labels(df), args.out, series="config")
         sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
     return 0

@@ -32,6 +32,9 @@ def add_loop_arguments(parser, skip: tuple[str, ...] = (), values: bool = False)
             continue
         g.add_argument(p.flag, *p.aliases, dest=dest(p.key), default=None,
                        metavar="VALUES" if values and p.sweepable else p.kind.upper(), help=_help(p, values))
+    g.add_argument("--algorithm", default=None, metavar="NAME",
+                   help="controller[/identifier], e.g. actc/thesis, ct, pid (= --controller and --identifier); with "
+                        "an architecture, the algorithm mapped onto it instead of the one its file names")
     g.add_argument("--set", dest="set_values", action="append", default=[], metavar="KEY=VALUE",
                    help="any parameter by its dotted key (repeatable), e.g. --set plant.payload_kg=2"
                         + ("; sweeps take value lists: --set plant.payload_kg=0:5:1" if values else ""))
@@ -60,5 +63,23 @@ def given(args, skip: tuple[str, ...] = ()) -> dict[str, tuple[str, str]]:
 
 
 def values_from_args(args, skip: tuple[str, ...] = ()) -> dict:
-    """The given parameters parsed and checked: ``{key: value}``."""
-    return {key: registry.param(key).parse(text, where) for key, (where, text) in given(args, skip).items()}
+    """The given parameters parsed and checked: ``{key: value}`` (``--algorithm`` as its controller and identifier)."""
+    values = {key: registry.param(key).parse(text, where) for key, (where, text) in given(args, skip).items()}
+    return {**values, **algorithm_values(args, values)}
+
+
+def algorithm_values(args, values: dict) -> dict:
+    """``--algorithm CONTROLLER[/IDENTIFIER]`` as loop parameters; given with --controller/--identifier it is an error."""
+    text = getattr(args, "algorithm", None)
+    if text is None:
+        return {}
+    from archsim.loop.algorithm import Algorithm
+
+    clash = [k for k in ("controller", "identifier") if k in values]
+    if clash:
+        raise ConfigError("--algorithm", text, f"either --algorithm or --{clash[0]}, not both")
+    alg = Algorithm.parse(text, values.get("identifier.lag_mode"))
+    out = {"controller": alg.controller}
+    if alg.identifier is not None:
+        out["identifier"] = alg.identifier
+    return out

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-from dataclasses import replace
 
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.errors import ConfigError
@@ -19,7 +18,8 @@ TIMING_KEYS = ("timing.lag_samples", "timing.id_every", "timing.id_mode", "timin
 
 def add_arguments(p):
     p.add_argument("--arch", default=None, metavar="CONFIG.toml",
-                   help="take the Timing from this architecture's schedule (then no timing.* parameter may be given)")
+                   help="take the Timing from this architecture's schedule of the algorithm it was built for (or "
+                        "of --algorithm; then no timing.* parameter may be given)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the per-joint tracking error over time (like thesis Fig. 4.1)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the text summary")
     add_loop_arguments(p)
@@ -51,9 +51,8 @@ def config_from_args(args):
     values = values_from_args(args)
     cfg = LoopConfig().with_values(values)
     if args.arch:
-        from archsim.arch import timing_for
         from archsim.arch.config import resolve_path
-        from archsim.experiments.jobs import check_arch_joints
+        from archsim.experiments.jobs import ArchSpec, make_job
         from archsim.loop import registry
 
         arch_path(args.arch, resolve_path)
@@ -61,9 +60,8 @@ def config_from_args(args):
         if fixed:
             p = registry.param(fixed[0])
             raise ConfigError(p.flag, values[fixed[0]], "no value with --arch (the architecture's schedule fixes the timing)")
-        timing, sched = timing_for(args.arch)
-        check_arch_joints(cfg.robot, sched.to_dict()["config"].get("n"), args.arch)
-        cfg = replace(cfg, timing=timing)
+        # The architecture's algorithm, arm and Timing (make_job), unless given here.
+        cfg = make_job(cfg, ArchSpec(args.arch).with_overrides(values)).loop
     cfg.validate()
     return cfg
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, given
+from archsim.commands.loop_args import add_loop_arguments, algorithm_values, given
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
@@ -18,8 +18,8 @@ HELP = "Run a grid of closed loops (e.g. --lag 0:8 --speed 0.5:4.5:0.5) on Dask 
 FORMATS = ("table", "csv", "md", "json", "none")
 
 #: Metric columns of the printed table (after the swept dimensions' columns).
-METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict")
-ARCH_COLUMNS = ("processors", "unit_us", "latency_s", "lag_samples", "deadline_met")
+METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict", "diverged_at_s", "failure")
+ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met")
 
 
 def add_arguments(p):
@@ -52,14 +52,14 @@ def run(args) -> int:
     swept.update({key: (dim.flag, getattr(args, f"dim_{key}")) for key, dim in ARCH_PARAMS.items()
                   if getattr(args, f"dim_{key}") is not None})
     grid = parse_grid(swept)
-    base = LoopConfig().with_values(fixed)
+    base = LoopConfig().with_values({**fixed, **algorithm_values(args, fixed)})
     samples = samples_from_args(args)
     executor = executor_from_args(args)
     if args.arch:
         from archsim.arch.config import resolve_path
 
         arch_path(args.arch, resolve_path)
-    jobs = sweep_jobs(grid, base, args.arch, samples)  # every point checked before anything runs
+    jobs = sweep_jobs(grid, base, args.arch, samples, overrides={**fixed, **algorithm_values(args, fixed)})  # every point checked before anything runs
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
     df = run_jobs(jobs, ResultStore(args.store), executor, label="sweep")

@@ -1,9 +1,12 @@
 """Comparing architectures: each config's schedule, then its closed loop at each speed.
 
-One row per (configuration, speed).  The Timing of each configuration comes
-from its DES schedule (:func:`archsim.experiments.jobs.resolve_arch`); the closed loop is
-otherwise the same for all (``base``), so the differences in tracking are what
-the architectures' timings do.
+One row per (configuration, speed).  Each configuration runs the algorithm
+its file names (or the one given, ``overrides``): the DES schedules that
+algorithm's task graphs and its Timing drives the loop that runs it
+(:func:`archsim.experiments.jobs.make_job`); the rest of the closed loop is
+the same for all (``base``).  The rows say which algorithm and which graphs
+(``algorithm``, ``controller``, ``identifier``, ``lag_mode``, ``scheduled``),
+so a table of two architectures doing different work says so.
 """
 
 from __future__ import annotations
@@ -16,21 +19,24 @@ import pandas as pd
 
 from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.jobs import ArchSpec, Job, make_job
-from archsim.loop.run import LoopConfig
+from archsim.loop.config import LoopConfig
 from archsim.experiments.store import ResultStore
 
 #: The thesis's speeds (Sect. 4.1.3, 5.3.2) and 2.5 m/s between them.
 DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
 
 #: The documented columns of ``archsim compare``, in order.
-COLUMNS = ("config", "architecture", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met",
-           "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict")
+COLUMNS = ("config", "architecture", "robot", "algorithm", "controller", "identifier", "lag_mode", "scheduled",
+           "processors", "unit_us", "latency_s", "lag_samples", "deadline_met", "speed_m_s", "max_abs_error_rad",
+           "rms_error_rad", "verdict", "diverged_at_s", "failure")
 
-#: Shown with them in the Markdown table: a diverged run's max error is only that of its last samples.
-SHOWN = COLUMNS + ("diverged_at_s",)
+#: Shown in the Markdown table (a diverged run's max error is only that of the samples before it stopped).
+SHOWN = COLUMNS
 
-#: The terminal table: the per-joint RMS list is replaced by its largest entry to keep lines short.
-TERMINAL_COLUMNS = tuple("rms_worst_rad" if c == "rms_error_rad" else c for c in SHOWN)
+#: The terminal table: short columns only (the algorithm says controller/identifier; the worst RMS, not the list).
+TERMINAL_COLUMNS = ("config", "algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples",
+                    "deadline_met", "speed_m_s", "max_abs_error_rad", "rms_worst_rad", "verdict", "diverged_at_s",
+                    "failure")
 
 
 def labels_for(configs: Sequence[str]) -> list[str]:
@@ -40,20 +46,25 @@ def labels_for(configs: Sequence[str]) -> list[str]:
 
 
 def compare_jobs(configs: Sequence[str], speeds: Sequence[float] = DEFAULT_SPEEDS, base: LoopConfig = LoopConfig(),
-                 samples: int = 100) -> list[Job]:
-    """One job per (config, speed), configurations outer; the label ``config`` names the file."""
+                 samples: int = 100, overrides: dict | None = None) -> list[Job]:
+    """One job per (config, speed), configurations outer; the label ``config`` names the file.
+
+    ``overrides``: loop parameters given explicitly that choose the algorithm or the arm
+    (controller, identifier, identifier.lag_mode, robot, trajectory); the files' own otherwise.
+    """
     jobs = []
     for path, name in zip(configs, labels_for(configs)):
-        spec = ArchSpec(path, samples=samples)
+        spec = ArchSpec(path, samples=samples).with_overrides(overrides or {})
         for speed in speeds:
             jobs.append(make_job(replace(base, speed_m_s=float(speed)), spec, {"config": name}))
     return jobs
 
 
 def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[float] = DEFAULT_SPEEDS,
-            base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100) -> pd.DataFrame:
+            base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100,
+            overrides: dict | None = None) -> pd.DataFrame:
     """The compare table (:data:`COLUMNS` first, then every stored column)."""
-    df = run_jobs(compare_jobs(configs, speeds, base, samples), store, executor, label="compare")
+    df = run_jobs(compare_jobs(configs, speeds, base, samples, overrides), store, executor, label="compare")
     front = [c for c in COLUMNS if c in df.columns]
     return df[front + [c for c in df.columns if c not in front]]
 

@@ -257,13 +257,26 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
 
 def jobs_for(configs: Sequence[LoopConfig], arch: ArchSpec | Sequence[ArchSpec | None] | None = None,
              labels: Sequence[dict] | None = None) -> list[Job]:
-    """Jobs for a list of configs: one architecture for all, one per config, or none."""
+    """Jobs for a list of configs: one architecture for all, one per config, or none.
+
+    Each config is explicit: its algorithm and arm are mapped onto the architecture
+    (:meth:`ArchSpec.with_overrides`), not replaced by the file's.
+    """
     n = len(configs)
     archs = list(arch) if isinstance(arch, (list, tuple)) else [arch] * n
     labs = list(labels) if labels is not None else [{}] * n
     if len(archs) != n or len(labs) != n:
         raise ValueError("arch and labels need one entry per config")
-    return [make_job(c, a, lab) for c, a, lab in zip(configs, archs, labs)]
+    return [make_job(c, None if a is None else a.with_overrides(explicit_values(c)), lab)
+            for c, a, lab in zip(configs, archs, labs)]
+
+
+def explicit_values(cfg: LoopConfig) -> dict:
+    """A config's algorithm and arm as the loop parameters :meth:`ArchSpec.with_overrides` takes."""
+    values = {"controller": cfg.controller, "robot": cfg.robot, "trajectory": cfg.trajectory}
+    if cfg.resolved_lag_mode() is not None:
+        values.update({"identifier": cfg.identifier, "identifier.lag_mode": cfg.resolved_lag_mode()})
+    return values
 
 
 def run_configs(configs: Sequence[LoopConfig], store: ResultStore | str | os.PathLike, executor: Executor = Executor(),

@@ -22,6 +22,7 @@ from functools import lru_cache
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.loop import registry
+from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
@@ -43,12 +44,32 @@ class ArchSpec:
         One unit of computation (multiply + add), for every processor.  None keeps the file's.
     samples : int
         Samples the DES schedules to derive the Timing.
+    controller, identifier, lag_mode : str, optional
+        The algorithm mapped onto the architecture instead of the one its file
+        names (``--algorithm``, ``--controller``, ``--identifier``, ``--lag-mode``);
+        None keeps the file's.  The DES schedules that algorithm's task graphs and
+        the loop runs it (:func:`algorithm_of`).
+    robot, trajectory : str, optional
+        The arm and move the loop runs instead of the file's (its op counts must
+        be for as many joints).
     """
 
     path: str
     processors: int | None = None
     unit_us: float | None = None
     samples: int = 100
+    controller: str | None = None
+    identifier: str | None = None
+    lag_mode: str | None = None
+    robot: str | None = None
+    trajectory: str | None = None
+
+    def with_overrides(self, values: dict) -> "ArchSpec":
+        """This spec with the loop parameters given explicitly (``run``/``compare``/``sweep``) that choose
+        the algorithm or the arm: they override the file's."""
+        keys = {"controller": "controller", "identifier": "identifier", "identifier.lag_mode": "lag_mode",
+                "robot": "robot", "trajectory": "trajectory"}
+        return replace(self, **{field: values[k] for k, field in keys.items() if k in values})
 
 
 @dataclass(frozen=True)
@@ -71,22 +92,40 @@ class ResolvedArch:
     timing: object            # archsim.loop.timing.Timing
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
+    loop_values: dict         # what the loop takes from it: the algorithm, and the file's robot and trajectory
 
 
 def resolve_arch(spec: ArchSpec) -> ResolvedArch:
     """Schedule an architecture (with overrides) once per spec and process."""
-    return _resolve_arch(spec.path, spec.processors, spec.unit_us, spec.samples)
+    return _resolve_arch(spec)
+
+
+def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
+    """The file's algorithm with the spec's overrides; an identifier asked of a controller without one is an error."""
+    controller = spec.controller or file_algorithm.controller
+    uses = registry.controller(controller).uses_identifier
+    if spec.identifier is not None and not uses:
+        raise ConfigError("--identifier", spec.identifier, f"an algorithm with an identifier: {controller} (of "
+                          f"{where if spec.controller is None else '--controller'}) identifies nothing; "
+                          f"use --algorithm actc/{spec.identifier}")
+    identifier = spec.identifier or (file_algorithm.identifier if file_algorithm.identifier else None)
+    same_identifier = identifier == file_algorithm.identifier
+    lag_mode = spec.lag_mode or (file_algorithm.lag_mode if same_identifier else None)
+    return Algorithm(controller, identifier, lag_mode if uses else None)
 
 
 @lru_cache(maxsize=256)
-def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samples: int) -> ResolvedArch:
+def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     from archsim.arch import build_plan, load_config, run_plan
     from archsim.arch.config import resolve_path
     from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
+    path, processors, unit_us, samples = spec.path, spec.processors, spec.unit_us, spec.samples
     file = resolve_path(path)
     content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
     cfg = load_config(str(file))
+    algorithm = algorithm_of(cfg.algorithm, spec, file.name)
+    cfg = cfg.with_algorithm(algorithm)
     if unit_us is not None:
         if not (isinstance(unit_us, (int, float)) and math.isfinite(unit_us) and unit_us > 0):
             raise ConfigError("--unit-us", unit_us, "a time > 0 us")
@@ -126,8 +165,15 @@ def _resolve_arch(path: str, processors: int | None, unit_us: float | None, samp
     }
     if width_key:
         columns["arch_width"] = int(cfg.opts[width_key])
-    key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples}
-    return ResolvedArch(timing, key_part, columns)
+    columns["algorithm"] = algorithm.name
+    columns["scheduled"] = canonical_json(summary.get("scheduled", []))
+    key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
+                "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
+    loop_values = dict(algorithm.loop_values())
+    for key, override, from_file in (("robot", spec.robot, cfg.robot), ("trajectory", spec.trajectory, cfg.trajectory)):
+        if override is not None or from_file is not None:
+            loop_values[key] = override if override is not None else from_file
+    return ResolvedArch(timing, key_part, columns, loop_values)
 
 
 def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None = None) -> Job:
@@ -140,8 +186,8 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
     key_arch = None
     if arch is not None:
         resolved = resolve_arch(arch)
+        loop = replace(loop.with_values(resolved.loop_values), timing=resolved.timing)
         check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
-        loop = replace(loop, timing=resolved.timing)
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
     loop.validate()
@@ -180,7 +226,8 @@ def check_lags(jobs: list[Job]) -> None:
 #: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.
 PARAM_COLUMNS = {
     "robot": "robot", "trajectory": "trajectory", "speed_m_s": "speed_m_s", "seed": "seed",
-    "controller": "controller", "identifier": "identifier", "plant.payload_kg": "payload_kg",
+    "controller": "controller", "identifier": "identifier", "identifier.lag_mode": "lag_mode",
+    "plant.payload_kg": "payload_kg",
     "plant.noise_rad": "noise_rad", "timing.period_s": "period_s", "timing.lag_samples": "lag_samples",
     "timing.id_every": "id_every", "timing.id_mode": "id_mode", "timing.control_delay_s": "control_delay_s",
     "timing.model_every": "model_every",
@@ -218,8 +265,10 @@ def flatten(summary: dict, job: Job) -> dict:
         "gain_median": summary["gain_median"],
         "gain_max": summary["gain_max"],
         "gain_bound": summary["gain_bound"],
+        "algorithm": Algorithm.of(cfg).name,
         "controller": summary["controller"],
         "identifier": summary["identifier"],
+        "lag_mode": cfg.resolved_lag_mode(),
         "robot": summary["robot"],
         "trajectory": cfg.trajectory,
         "payload_kg": cfg.payload_kg,

@@ -77,6 +77,9 @@ COLUMNS: dict[str, str] = {
     "payload_kg": "float64",
     "noise_rad": "float64",
     "period_s": "float64",
+    "algorithm": "object",           # controller[/identifier] (archsim.loop.algorithm)
+    "lag_mode": "object",
+    "scheduled": "object",           # JSON list: the task graphs the DES scheduled
     "id_every": "int64",
     "id_mode": "object",
     "control_delay_s": "float64",

@@ -151,12 +151,13 @@ def points(grid: dict[str, list]) -> list[dict]:
 
 
 def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str | None = None,
-               samples: int = 100) -> list[Job]:
+               samples: int = 100, overrides: dict | None = None) -> list[Job]:
     """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given.
 
     Raises :class:`ConfigError` for a key that does not fit (``processors``
     without ``arch``, a ``timing.*`` key with it) or a value
-    :func:`archsim.loop.run.simulate` would reject.
+    :func:`archsim.loop.run.simulate` would reject.  With ``arch``, the algorithm and arm are the
+    file's unless ``overrides`` or the point give them (:meth:`ArchSpec.with_overrides`).
     """
     dims = dimensions()
     for key in ARCH_PARAMS:
@@ -172,7 +173,8 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
         cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
         spec = None
         if arch is not None:
-            spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples)
+            spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples).with_overrides(
+                {**(overrides or {}), **point})
         jobs.append(make_job(cfg, spec))
     return jobs
 

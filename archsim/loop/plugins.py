@@ -83,6 +83,10 @@ class Identifier:
         The compiled update and Theta (module docstring).
     lag_modes : tuple of str
         The lag handlings it implements (``--lag-mode``), its default first.
+    graph : callable, optional
+        ``graph(n, lag_mode) -> TaskGraph``: what one update computes, op counts from n
+        (:mod:`archsim.algorithms.taskgraph`); what an architecture schedules.  None: it
+        computes nothing per sample (frozen) or is not modelled; no architecture can schedule it.
     """
 
     name: str
@@ -93,6 +97,7 @@ class Identifier:
     step: object
     theta: object
     lag_modes: tuple[str, ...] = ("literal",)
+    graph: Callable | None = None
 
 
 @dataclass(frozen=True)
@@ -116,6 +121,11 @@ class Controller:
         controller's Pinocchio model (mass scale, no payload, no friction).
     step : numba dispatcher
         The compiled control law (module docstring).
+    graph : callable, optional
+        ``graph(n) -> TaskGraph`` of its per-sample computation, what an architecture schedules.
+    model_steps : tuple of str
+        The graph's steps that need the model (Theta for ACTC, D and h for computed torque):
+        what a dual-rate architecture refreshes every ``model_every`` samples; the rest is the servo.
     """
 
     name: str
@@ -124,3 +134,5 @@ class Controller:
     uses_identifier: bool
     setup: Callable
     step: object
+    graph: Callable | None = None
+    model_steps: tuple[str, ...] = ()

@@ -28,12 +28,17 @@ def cell(value, column: str = "") -> str:
         return "-"
     if column == "verdict":
         return "FAILS" if value == "fails" else str(value)
+    if column == "scheduled" and isinstance(value, str):
+        try:
+            return "+".join(json.loads(value))
+        except (TypeError, ValueError):
+            return value
     if column.endswith("_json") or column in ("max_error_rad", "rms_error_rad", "peak_torque_nm"):
         try:
             return " ".join(f"{v:.3g}" for v in json.loads(value))
         except (TypeError, ValueError):
             return str(value)
-    if isinstance(value, bool) or type(value).__name__ == "bool_":
+    if isinstance(value, bool) or type(value).__name__ in ("bool_", "bool"):
         return "yes" if value else "no"
     if isinstance(value, float):
         if value == 0:
@@ -42,10 +47,28 @@ def cell(value, column: str = "") -> str:
     return str(value)
 
 
+#: Error columns of a run that stopped early (diverged, or its identifier failed): the error of the
+#: samples before the stop only, so they are shown with the stop time (``0.0075 to 0.08 s``).
+STOPPED_ERROR_COLUMNS = ("max_abs_error_rad", "rms_worst_rad")
+
+
+def row_cells(df: pd.DataFrame, cols: list[str]) -> list[list[str]]:
+    """Each row's cells; the error of a run that stopped is marked with its stop time."""
+    stops = df["diverged_at_s"].tolist() if "diverged_at_s" in df.columns else [None] * len(df)
+    body = []
+    for row, stop in zip(df[cols].itertuples(index=False), stops):
+        cells = [cell(v, c) for c, v in zip(cols, row)]
+        if stop is not None and not (isinstance(stop, float) and math.isnan(stop)) and stop is not pd.NA:
+            cells = [f"{t} to {float(stop):.2f} s" if c in STOPPED_ERROR_COLUMNS and t != "-" else t
+                     for c, t in zip(cols, cells)]
+        body.append(cells)
+    return body
+
+
 def text_table(df: pd.DataFrame, columns: Sequence[str], colour: bool = False) -> str:
     """Aligned columns with a header rule; numbers right-aligned."""
     cols = [c for c in columns if c in df.columns]
-    body = [[cell(v, c) for c, v in zip(cols, row)] for row in df[cols].itertuples(index=False)]
+    body = row_cells(df, cols)
     widths = [max([len(c)] + [len(r[i]) for r in body]) for i, c in enumerate(cols)]
     numeric = [pd.api.types.is_numeric_dtype(df[c]) and not pd.api.types.is_bool_dtype(df[c]) for c in cols]
 
@@ -69,18 +92,24 @@ def markdown_table(df: pd.DataFrame, columns: Sequence[str]) -> str:
     """A GitHub Markdown table; verdicts in bold when the run fails."""
     cols = [c for c in columns if c in df.columns]
     lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
-    for row in df[cols].itertuples(index=False):
-        cells = []
-        for c, v in zip(cols, row):
-            text = cell(v, c)
-            cells.append(f"**{text}**" if c == "verdict" and text == "FAILS" else text)
+    for row in row_cells(df, cols):
+        cells = [f"**{text}**" if c == "verdict" and text == "FAILS" else text for c, text in zip(cols, row)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
+#: Columns stored as JSON text (per-joint lists, the scheduled graphs): lists again in JSON output.
+JSON_LIST_COLUMNS = ("max_error_rad", "rms_error_rad", "peak_torque_nm", "scheduled")
+
+
 def json_records(df: pd.DataFrame, columns: Sequence[str] | None = None) -> str:
     cols = [c for c in (columns or df.columns) if c in df.columns]
-    return df[cols].to_json(orient="records", indent=2)
+    records = json.loads(df[cols].to_json(orient="records"))
+    for rec in records:
+        for c in JSON_LIST_COLUMNS:
+            if isinstance(rec.get(c), str):
+                rec[c] = json.loads(rec[c])
+    return json.dumps(records, indent=2)
 
 
 def render(df: pd.DataFrame, columns: Sequence[str], fmt: str, colour: bool = False) -> str:

@@ -1,0 +1,112 @@
+"""An algorithm: what the closed loop computes each sample, and so what an architecture must schedule.
+
+An :class:`Algorithm` is a controller plus, for an adaptive one, an identifier
+and its lag handling.  Its task graphs (the plug-ins' ``graph``, op counts
+derived from n) are what the architecture models schedule (:mod:`archsim.arch`),
+and its plug-ins' compiled steps are what the loop then runs: one job, one
+algorithm (docs/architectures.md, "Algorithm and architecture").
+
+Names: ``actc/kalman``, ``actc/thesis``, ``actc/frozen``, ``ct``, ``pid``,
+``pid-gravity`` (``CONTROLLER[/IDENTIFIER]``); the lag mode is
+``--lag-mode`` (default: the identifier's own).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from archsim.errors import ConfigError
+from archsim.loop import registry
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    controller: str
+    identifier: str | None = None   # None for a controller that identifies nothing
+    lag_mode: str | None = None     # resolved: the identifier's own default if not given
+
+    def __post_init__(self):
+        ctrl = registry.controller(self.controller)
+        if not ctrl.uses_identifier:
+            object.__setattr__(self, "identifier", None)
+            object.__setattr__(self, "lag_mode", None)
+            return
+        ident = registry.identifier(self.identifier or registry.DEFAULT_IDENTIFIER)
+        object.__setattr__(self, "identifier", ident.name)
+        mode = self.lag_mode or ident.lag_modes[0]
+        if mode not in ident.lag_modes:
+            raise ConfigError("--lag-mode", mode, f"one of {', '.join(ident.lag_modes)} for --identifier {ident.name}")
+        object.__setattr__(self, "lag_mode", mode)
+
+    @property
+    def name(self) -> str:
+        """``actc/kalman`` or ``ct``: the algorithm's name on the command line and in tables."""
+        return self.controller if self.identifier is None else f"{self.controller}/{self.identifier}"
+
+    @property
+    def label(self) -> str:
+        """The name with the lag mode: ``actc/kalman (compensated)``."""
+        return self.name if self.lag_mode is None else f"{self.name} ({self.lag_mode})"
+
+    @classmethod
+    def parse(cls, text: str, lag_mode: str | None = None, where: str = "--algorithm") -> "Algorithm":
+        """``CONTROLLER[/IDENTIFIER]`` -> Algorithm; a ConfigError naming ``where`` otherwise."""
+        controller, _, identifier = str(text).partition("/")
+        names = ", ".join(known_names())
+        try:
+            return cls(controller, identifier or None, lag_mode)
+        except ConfigError as exc:
+            if exc.key == "--lag-mode":
+                raise
+            raise ConfigError(where, text, f"one of {names}") from None
+
+    @classmethod
+    def of(cls, cfg) -> "Algorithm":
+        """The algorithm a :class:`~archsim.loop.config.LoopConfig` runs."""
+        return cls(cfg.controller, cfg.identifier, cfg.lag_mode)
+
+    def loop_values(self) -> dict:
+        """The loop parameters that make a LoopConfig run this algorithm."""
+        out = {"controller": self.controller}
+        if self.identifier is not None:
+            out.update({"identifier": self.identifier, "identifier.lag_mode": self.lag_mode})
+        return out
+
+    def identifier_graph(self, n: int):
+        """The identifier's task graph (None without one); a ConfigError if it has none to schedule."""
+        if self.identifier is None:
+            return None
+        ident = registry.identifier(self.identifier)
+        if ident.graph is None:
+            return None
+        return ident.graph(n, self.lag_mode)
+
+    def control_graph(self, n: int):
+        ctrl = registry.controller(self.controller)
+        if ctrl.graph is None:
+            raise ConfigError("--algorithm", self.name, "an algorithm with a task graph (its controller has none)")
+        return ctrl.graph(n)
+
+    @property
+    def model_steps(self) -> tuple[str, ...]:
+        return registry.controller(self.controller).model_steps
+
+    @property
+    def reads_theta(self) -> bool:
+        """Whether the control law reads an identified Theta (ACTC) rather than a fixed model."""
+        return registry.controller(self.controller).uses_identifier
+
+    def graph_names(self) -> list[str]:
+        """What the DES schedules for it: ``["identifier", "control"]`` or ``["control"]``."""
+        has_identifier = self.identifier is not None and registry.identifier(self.identifier).graph is not None
+        return (["identifier"] if has_identifier else []) + ["control"]
+
+
+def known_names() -> list[str]:
+    out = []
+    for ctrl in registry.controllers():
+        if ctrl.uses_identifier:
+            out += [f"{ctrl.name}/{i.name}" for i in registry.identifiers()]
+        else:
+            out.append(ctrl.name)
+    return out
