@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 # The main job on its built-in default: every shipped architecture at the thesis's speeds.
 demo: $(STAMP)
-	$(BIN)/archsim compare archsim.workloads/architectures/*.toml --speeds 1.25,1.5,2.5,3.5,4.25 --out results/demo
+	$(BIN)/archsim compare workloads/architectures/*.toml --speeds 1.25,1.5,2.5,3.5,4.25 --out results/demo
 
 # Regenerate the committed reference copy of the thesis reproduction.
 reference: $(STAMP)

@@ -1,8 +1,8 @@
 """Architecture models: SimPy schedules of the identifier and controller, and the Timing they produce.
 
->>> timing, result = timing_for("archsim.workloads/architectures/array_thesis.toml")   # doctest: +SKIP
+>>> timing, result = timing_for("workloads/architectures/array_thesis.toml")   # doctest: +SKIP
 
-``load_config`` reads a TOML file of ``archsim.workloads/architectures/``;
+``load_config`` reads a TOML file of ``workloads/architectures/``;
 ``build_plan`` compiles it into resources and per-sample tasks (its kind's
 ``build``, :mod:`archsim.arch.kinds`); ``schedule`` runs the DES and returns a
 :class:`ScheduleResult`.
@@ -77,7 +77,7 @@ def timing_for(config_path: str, samples: int = 100, unit_us: float | None = Non
     Parameters
     ----------
     config_path : str
-        A TOML file (or the stem of one in ``archsim.workloads/architectures/``).
+        A TOML file (or the stem of one in ``workloads/architectures/``).
     samples : int
         Samples to schedule (K).
     unit_us : float, optional

@@ -1,4 +1,4 @@
-"""Architecture configs: one flat TOML file per architecture in ``archsim.workloads/architectures/``.
+"""Architecture configs: one flat TOML file per architecture in ``workloads/architectures/``.
 
 ``arch`` names the kind (:data:`archsim.arch.kinds.ARCH_KINDS`); every key is
 checked against :func:`archsim.arch.kinds.architecture_table` (the common keys
@@ -25,7 +25,7 @@ ARCH_DIR = WORKLOADS / "architectures"
 
 
 def resolve_path(name_or_path: str) -> Path:
-    """A config by path, or by shipped name (``array_thesis`` -> archsim.workloads/architectures/array_thesis.toml)."""
+    """A config by path, or by shipped name (``array_thesis`` -> workloads/architectures/array_thesis.toml)."""
     path = Path(name_or_path)
     if path.exists():
         return path

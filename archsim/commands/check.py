@@ -14,7 +14,7 @@ HELP = ("Validate robot, trajectory, architecture and experiment files (kind fro
 
 
 def add_arguments(p):
-    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (archsim.workloads/*/*.toml and your own)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (workloads/*/*.toml and your own)")
     p.add_argument("--kind", default=None, choices=schema.KINDS, help="the files' kind (default: detected per file)")
     p.add_argument("--robot", default=None,
                    help="robot a trajectory is checked against (default: every shipped robot with its number of joints)")

@@ -17,7 +17,7 @@ FORMATS = ("table", "csv", "md", "json")
 
 def add_arguments(p):
     p.add_argument("configs", nargs="+", metavar="CONFIG.toml",
-                   help="architecture configs (files, or names in archsim.workloads/architectures/)")
+                   help="architecture configs (files, or names in workloads/architectures/)")
     p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")

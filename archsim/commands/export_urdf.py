@@ -8,7 +8,7 @@ from archsim.dynamics.robot import load_robot
 from archsim.dynamics.urdf import write_urdf
 
 NAME = "export-urdf"
-HELP = "Write a robot of archsim.workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
+HELP = "Write a robot of workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
 
 
 def add_arguments(p):

@@ -14,7 +14,7 @@ NAME = "optable"
 HELP = "Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints."
 
 def thesis_notes() -> list[str]:
-    """Where our derived counts (n = 6) differ from the numbers the thesis prints (archsim.workloads/experiments/thesis.toml)."""
+    """Where our derived counts (n = 6) differ from the numbers the thesis prints (workloads/experiments/thesis.toml)."""
     from archsim.algorithms.control_graph import control_graph
     from archsim.experiments.claims import thesis_numbers
 

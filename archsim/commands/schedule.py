@@ -10,7 +10,7 @@ from archsim.arch import schedule
 from archsim.errors import ConfigError
 
 NAME = "schedule"
-HELP = "Schedule K samples of an architecture (archsim.workloads/architectures/*.toml) and report its Timing."
+HELP = "Schedule K samples of an architecture (workloads/architectures/*.toml) and report its Timing."
 
 
 def add_arguments(p):
@@ -40,6 +40,9 @@ def run(args) -> int:
     tim = res.timing()
     print(f"{d['architecture']}  ({d['source']})")
     print(f"  period            {d['period_s'] * 1e3:.3f} ms, {d['samples']} samples, overrun policy '{d['overrun']}'")
+    alg = d["config"].get("algorithm")
+    mode = d["config"].get("lag_mode")
+    print(f"  algorithm         {alg}{f' ({mode})' if mode else ''}; scheduled {' + '.join(d['scheduled'])}")
     print(f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)")
     print(f"  lag N             {d['lag_samples']}" + (f"  per sample {list(tim.lag_per_sample)}" if tim.lag_per_sample else ""))
     print(f"  control delay     {d['control_delay_s'] * 1e3:.3f} ms")

@@ -1,4 +1,4 @@
-"""Robots as data: a DH table with mass properties (``archsim.workloads/robots/*.toml``) and its Pinocchio model.
+"""Robots as data: a DH table with mass properties (``workloads/robots/*.toml``) and its Pinocchio model.
 
 The spec is constant; each run builds (or shares) a ``pin.Model`` and creates
 its own ``pin.Data``.  Convention (docs/plant.md): standard (Paul) DH,

@@ -212,7 +212,7 @@ def load_experiment(name_or_path: str = "thesis") -> dict:
 
 
 def thesis_numbers() -> dict:
-    """The thesis's own numbers (archsim.workloads/experiments/thesis.toml), validated."""
+    """The thesis's own numbers (workloads/experiments/thesis.toml), validated."""
     return load_experiment("thesis")
 
 

@@ -36,7 +36,7 @@ class ArchSpec:
     Attributes
     ----------
     path : str
-        A TOML file, or the stem of one in ``archsim.workloads/architectures/``.
+        A TOML file, or the stem of one in ``workloads/architectures/``.
     processors : int, optional
         The architecture's parallel width: the array's PEs (``pes``) or the
         dual-rate identifier's processors (``id_pes``).  None keeps the file's.
