@@ -56,8 +56,10 @@ def test_newest_controller_uses_previous_theta():
     res = schedule(array(6, controller_theta="newest"), 10)
     tim = res.timing()
     assert tim.lag_samples == 1 and res.lag[1:] == [1] * 9
-    # the control law alone: (436 + 51 + 421) ops at 12.5 us
-    assert tim.control_delay_s == pytest.approx((436 + 51 + 421) * 12.5e-6)
+    # the control law alone, actc_graph(6) (m = 21): servo 18m+24a, yc 21m, bias 126m+126a, rhs 6a,
+    # eliminate (5*6 + 4*5 + 3*4 + 2*3 + 1*2 = 70 mult-adds, 15 + 1 div) 70m+70a+16d,
+    # apply (15 mult-adds, 6 div) 15m+15a+6d: (250 + 241 + 22) ops at 12.5 us = 6.4125 ms
+    assert tim.control_delay_s == pytest.approx((250 + 241 + 22) * 12.5e-6)
 
 
 def test_sweep_over_k():

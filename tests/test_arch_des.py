@@ -1,7 +1,9 @@
 """The DES against hand computation: whole (task, resource, start, finish) traces of small cases.
 
 Op times are 1 us per multiplication, 2 per addition, 4 per division, so each
-duration below can be checked from the n = 1 task graphs (p = 4, triangle 10).
+duration below can be checked from the n = 1 task graphs (p = 4, triangle 10).  A file
+naming no algorithm schedules actc with the thesis's RLS (literal): rls_graph(1) and
+actc_graph(1), the law as actc_step computes it (Gaussian elimination of [A' | rhs]).
 """
 
 from __future__ import annotations
@@ -57,28 +59,32 @@ def test_uniprocessor_separate_trace(tmp_path):
     # identifier (n = 1, p = 4): step1 4m+4a = 12; step2 16m+12a = 40; step3 4m+4a = 12; step4 4d = 16;
     # step5 4m = 4; step6 4a = 8; Theta to control: n(n+1+m) = 3 words * 2 us = 6; 7i 10m = 10;
     # 7ii 10a = 20; 7iii 10d = 40.
-    # control: servo 3m+4a = 11; yc 1m = 1; bias (waits for Theta(k)) 1m+1a = 3; invert (n = 1: 1 div) = 4;
-    # rhs 1a = 2; apply 1m = 1.
+    # control (actc_graph, n = 1, m = n(n+1)/2 = 1): servo 3m+4a = 11; yc 1m = 1; bias (waits for Theta(k))
+    # 1m+1a = 3; rhs 1a = 2; eliminate (n = 1: no row below the pivot, 0m+0a; 1 div, the singularity
+    # test) = 4; apply (back substitution: n(n-1)/2 = 0 mult-adds, n = 1 div) = 4.
     want = [("step1", "identifier.cpu", 0, 12), ("step2", "identifier.cpu", 12, 52), ("step3", "identifier.cpu", 52, 64),
             ("step4", "identifier.cpu", 64, 80), ("step5", "identifier.cpu", 80, 84), ("step6", "identifier.cpu", 84, 92),
             ("theta.send", "identifier.cpu", 92, 98), ("theta.send", "bus", 92, 98),
             ("step7i", "identifier.cpu", 98, 108), ("step7ii", "identifier.cpu", 108, 128),
             ("step7iii", "identifier.cpu", 128, 168),
             ("servo", "control.cpu", 0, 11), ("yc", "control.cpu", 11, 12), ("bias", "control.cpu", 98, 101),
-            ("invert", "control.cpu", 101, 105), ("rhs", "control.cpu", 105, 107), ("apply", "control.cpu", 107, 108)]
+            ("rhs", "control.cpu", 101, 103), ("eliminate", "control.cpu", 103, 107),
+            ("apply", "control.cpu", 107, 111)]
     assert trace_us(res, 0) == sorted((a, b, float(c), float(d)) for a, b, c, d in want)
     assert trace_us(res, 1) == sorted((a, b, c + 200.0, d + 200.0) for a, b, c, d in want)
     tim = res.timing()
-    assert tim.lag_samples == 0 and tim.control_delay_s == pytest.approx(108e-6)
+    # Theta(k) at 98 us, then bias + rhs + eliminate + apply = 3 + 2 + 4 + 4 = 13 us
+    assert tim.lag_samples == 0 and tim.control_delay_s == pytest.approx(111e-6)
     assert res.deadline_met
 
 
 def test_uniprocessor_shared_is_the_sum_of_all_work(tmp_path):
     cfg = write(tmp_path, "s", 'arch = "uniprocessor"\ncontrol_cpu = "shared"\n')
     res = schedule(cfg, 2)
-    # one CPU never idle within a sample: 162 us identifier + 22 us control
-    assert res.latency_s == pytest.approx([184e-6, 184e-6])
-    assert res.utilization["cpu"] == pytest.approx(2 * 184 / 400)
+    # one CPU never idle within a sample: identifier 12 + 40 + 12 + 16 + 4 + 8 + 10 + 20 + 40 = 162 us,
+    # control 11 + 1 + 3 + 2 + 4 + 4 = 25 us (trace above)
+    assert res.latency_s == pytest.approx([187e-6, 187e-6])
+    assert res.utilization["cpu"] == pytest.approx(2 * 187 / 400)
 
 
 def test_array_two_pes_trace(tmp_path):
@@ -105,11 +111,13 @@ def test_array_two_pes_trace(tmp_path):
         ("step7i.pe2", "array.pe2", 63, 68), ("step7ii.pe2", "array.pe2", 68, 78), ("step7iii.pe2", "array.pe2", 78, 98),
         ("P.mirror.pe2", "array.pe2", 98, 100), ("P.mirror.pe2", "array.bus", 98, 100),
         ("P.mirror.pe1", "array.pe1", 113, 115), ("P.mirror.pe1", "array.bus", 113, 115),
+        # actc_graph(1) as on the uniprocessor; bias waits for Theta(k) from PE1 (78 us)
         ("servo", "control.cpu", 0, 11), ("yc", "control.cpu", 11, 12), ("bias", "control.cpu", 78, 81),
-        ("invert", "control.cpu", 81, 85), ("rhs", "control.cpu", 85, 87), ("apply", "control.cpu", 87, 88),
+        ("rhs", "control.cpu", 81, 83), ("eliminate", "control.cpu", 83, 87), ("apply", "control.cpu", 87, 91),
     ]
     assert trace_us(res) == sorted((a, b, float(c), float(d)) for a, b, c, d in want)
     assert res.stage_latency_s("identifier") == pytest.approx(115e-6)
+    assert res.timing().control_delay_s == pytest.approx(91e-6)
 
 
 def test_bus_cost_adds_exactly_the_theta_words(tmp_path):

@@ -3,8 +3,8 @@
 For random configs of every architecture kind (array with 1-12 PEs, pipelines
 of 1-4 modules with any grouping of their steps on 1-3 processors each, uniprocessors, dual-rate with random or derived
 M, the hierarchy; random op and bus times, jitter, both overrun
-policies), checked from the trace against the plan, never against the simulation's
-own bookkeeping:
+policies; each with an algorithm it can host, docs/architectures.md), checked from the trace against the plan,
+never against the simulation's own bookkeeping:
 
 - an exclusive resource (every CPU, PE, CU and bus is a capacity-1 resource)
   never runs two tasks at once;
@@ -18,6 +18,9 @@ own bookkeeping:
   duration (times 1 + jitter for compute);
 - the schedule's lag N_k, derived from the latches, is never negative: the
   controller never uses a Theta later than its own sample.
+
+And an algorithm a kind cannot host is a ConfigError naming the file, never a
+schedule of something else.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from hypothesis import strategies as st
 from archsim.arch import build_plan, load_config
 from archsim.arch.des import Plan, Simulation
 from archsim.arch.result import ScheduleResult
+from archsim.errors import ConfigError
 
 EPS = 1e-12  # s; times are sums of a few hundred durations of >= 1e-9 s
 
@@ -41,6 +45,45 @@ RLS_STEPS = ["1", "2", "3", "4", "5", "6", "7i", "7ii", "7iii"]
 
 
 # -- configs ------------------------------------------------------------------------------
+
+def _keys(controller: str | None = None, identifier: str | None = None, lag_mode: str | None = None) -> tuple:
+    return tuple(f'{k} = "{v}"' for k, v in (("controller", controller), ("identifier", identifier),
+                                            ("lag_mode", lag_mode)) if v is not None)
+
+
+#: The algorithm keys a file may carry: none (actc/thesis, literal), actc alone (actc/kalman,
+#: compensated), each identifier with a graph in each lag mode, and the fixed-model laws.
+ADAPTIVE = (_keys(), _keys("actc"), *(_keys("actc", i, m) for i in ("thesis", "kalman")
+                                      for m in (None, "literal", "compensated")))
+FIXED = (_keys("ct"), _keys("pid"), _keys("pid-gravity"))
+FROZEN = _keys("actc", "frozen")   # actc with a fixed Theta: no identifier update to schedule
+ALGORITHMS = (*ADAPTIVE, *FIXED, FROZEN)
+#: What each kind (dual-rate: each variant) hosts (docs/architectures.md, "What each kind can host").
+#: The uniprocessor hosts every algorithm; actc/frozen is left out of it here: with controller_theta =
+#: "fresh" its bias waits for a Theta nothing sends (a ValueError from the simulation, not a schedule).
+HOSTS = {
+    "uniprocessor": (*ADAPTIVE, *FIXED),
+    "array": ADAPTIVE,
+    "pipeline": ADAPTIVE,
+    "dual-rate.identifier": ADAPTIVE,
+    "dual-rate.model": (_keys("ct"), FROZEN),
+    "hierarchy": (_keys("pid"),),
+}
+CANNOT_HOST = {kind: tuple(a for a in ALGORITHMS if a not in hosted)
+               for kind, hosted in HOSTS.items() if kind != "uniprocessor"}
+
+
+def algorithm_keys(text: str) -> tuple:
+    """The algorithm lines of a config, as in :data:`ALGORITHMS`."""
+    return tuple(x for x in text.splitlines() if x.split(" = ")[0] in ("controller", "identifier", "lag_mode"))
+
+
+def _id(x) -> str:
+    """``actc/thesis/literal`` for the keys of a test case (``default`` for none)."""
+    if not isinstance(x, tuple):
+        return x
+    return "/".join(v.split('"')[1] for v in x) or "default"
+
 
 def _time(lo: float, hi: float):
     return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
@@ -72,9 +115,11 @@ def _chunks(draw, items: list, most: int) -> list[list]:
 
 
 @st.composite
-def architecture(draw, kind: str) -> tuple[str, int]:
-    """(TOML text, samples to schedule)."""
+def architecture(draw, kind: str, variant: str | None = None, algorithms: tuple | None = None) -> tuple[str, int]:
+    """(TOML text, samples to schedule) with one of ``algorithms`` (default: those the kind hosts, :data:`HOSTS`);
+    ``variant`` fixes a dual-rate's."""
     lines = [f'arch = "{kind}"', *draw(common())]
+    host = kind
     if kind == "uniprocessor":
         lines += [f'control_cpu = "{draw(st.sampled_from(["shared", "separate"]))}"',
                   f'controller_theta = "{draw(st.sampled_from(["fresh", "newest"]))}"']
@@ -82,9 +127,10 @@ def architecture(draw, kind: str) -> tuple[str, int]:
         lines += [f"pes = {draw(st.integers(1, 12))}",
                   f'controller_theta = "{draw(st.sampled_from(["fresh", "newest"]))}"']
     elif kind == "dual-rate":
-        variant = draw(st.sampled_from(["identifier", "model"]))
+        variant = variant or draw(st.sampled_from(["identifier", "model"]))
         every = draw(st.one_of(st.just('"auto"'), st.integers(1, 5).map(str)))
         lines.append(f'variant = "{variant}"')
+        host = f"dual-rate.{variant}"
         if variant == "identifier":
             lines += [f"id_pes = {draw(st.integers(1, 6))}", f"id_every = {every}",
                       f'id_mode = "{draw(st.sampled_from(["skip", "period"]))}"']
@@ -104,6 +150,9 @@ def architecture(draw, kind: str) -> tuple[str, int]:
                 group = sorted(group, key=RLS_STEPS.index)
                 lines += ["[[module.group]]", "steps = [" + ", ".join(f'"{s}"' for s in group) + "]",
                           f"processors = {draw(st.integers(1, 3))}"]
+    algorithm = draw(st.sampled_from(HOSTS[host] if algorithms is None else algorithms))
+    top = lines.index("") if "" in lines else len(lines)  # top-level keys before a pipeline's [[module]]s
+    lines[top:top] = algorithm
     return "\n".join(lines) + "\n", draw(st.integers(1, 5))
 
 
@@ -249,6 +298,7 @@ EXAMPLES = {"uniprocessor": 150, "array": 200, "pipeline": 250, "dual-rate": 200
 @pytest.mark.parametrize("kind", KINDS)
 def test_schedules_respect_resources_and_data(kind):
     seen = {"examples": 0, "tasks": 0, "with misses": 0, "with skips": 0, "with latches": 0, "jitter": 0}
+    algorithms = set()
 
     @settings(max_examples=EXAMPLES[kind], deadline=None, derandomize=True,
               suppress_health_check=[HealthCheck.too_slow])
@@ -264,12 +314,39 @@ def test_schedules_respect_resources_and_data(kind):
         seen["with skips"] += bool(res.jobs.skipped.any())
         seen["with latches"] += counts["latches"] > 0
         seen["jitter"] += cfg.jitter_frac > 0
+        algorithms.add(algorithm_keys(text))
 
     prop()
     print(f"\n{kind}: {seen}")
     # the properties were exercised, on schedules that keep up and on ones that do not
     assert seen["examples"] >= EXAMPLES[kind] and seen["with misses"] > 0 and seen["jitter"] > 0
     assert seen["with latches"] > 0
+    # ... and with every algorithm the kind hosts
+    assert algorithms == {a for h, algs in HOSTS.items() if h.split(".")[0] == kind for a in algs}
+
+
+@pytest.mark.parametrize("host, keys", [(h, a) for h, algs in CANNOT_HOST.items() for a in algs], ids=_id)
+def test_an_algorithm_a_kind_cannot_host_is_a_config_error_naming_the_file(host, keys):
+    kind, _, variant = host.partition(".")
+
+    @settings(max_examples=10, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @given(architecture(kind, variant or None, (keys,)))
+    def prop(arch):
+        text, _ = arch
+        path = Path(tempfile.mkstemp(suffix=".toml", dir=_DIR)[1])
+        path.write_text(text)
+        try:
+            cfg = load_config(str(path))
+            with pytest.raises(ConfigError) as err:
+                build_plan(cfg)
+        finally:
+            path.unlink()
+        assert err.value.key == "--algorithm" and err.value.where == cfg.where
+        message = str(err.value)
+        assert message.startswith(f"{path}: ") and f"{path.stem} ({kind})" in message
+        assert cfg.algorithm.label in message   # what it was given, resolved: actc/thesis (literal)
+
+    prop()
 
 
 def test_the_shipped_architectures_satisfy_the_properties():
@@ -320,7 +397,7 @@ def test_checker_rejects_a_task_before_its_input():
     cfg, plan, raw, _ = _tiny()
     # the controller's bias waits for Theta(k): start it before theta.send has finished
     for row in raw.trace:
-        if row["task"] in ("bias", "invert", "rhs", "apply") and row["sample"] == 1:
+        if row["task"] in ("bias", "rhs", "eliminate", "apply") and row["sample"] == 1:
             row["start_s"] -= 20e-6
             row["finish_s"] -= 20e-6
     with pytest.raises(AssertionError, match="theta->ctl"):
