@@ -116,3 +116,33 @@ def test_run_arch_runs_the_files_algorithm_and_arm(capsys):
     s = json.loads(capsys.readouterr().out)
     assert (s["controller"], s["identifier"], s["config"]["lag_mode"]) == ("actc", "kalman", "compensated")
     assert s["config"]["timing"]["lag_samples"] > 1  # the filter bank does not keep up: the lag the schedule gives
+
+
+MAPPED = [(name, None) for name in SHIPPED if name != "hierarchy_puma560"] + [
+    ("array_thesis", "actc/kalman"), ("array_thesis", "actc/kalman:literal"), ("array_thesis", "actc/thesis:compensated"),
+    ("pipeline_thesis", "actc/kalman"), ("uniprocessor", "ct"), ("uniprocessor", "actc/frozen"),
+    ("uniprocessor_separate", "pid-gravity"), ("dual_rate_identifier", "actc/kalman"), ("dual_rate_craig", "actc/frozen"),
+]
+
+
+@pytest.mark.parametrize("name, algorithm", MAPPED)
+def test_the_processors_do_all_of_the_algorithms_work_and_no_more(name, algorithm):
+    """Summed over processors, one sample's compute tasks cost exactly the graphs' totals (no step dropped,
+    no share rounded away): the identifier's stages, and the control law's (servo + model for the dual rate)."""
+    from archsim.arch import build_plan
+
+    cfg = load_config(name)
+    if algorithm is not None:
+        text, _, mode = algorithm.partition(":")
+        cfg = cfg.with_algorithm(Algorithm.parse(text, mode or None))
+    plan = build_plan(cfg)
+    alg = cfg.algorithm
+    control_stages = {"control", "servo", "model"}
+    work = {"identifier": 0.0, "control": 0.0}
+    for st in plan.stages:
+        for t in st.tasks:
+            if t.kind == "compute":
+                work["control" if st.name in control_stages else "identifier"] += t.duration_us
+    g_id = alg.identifier_graph(cfg.n)
+    assert work["identifier"] == pytest.approx(cfg.ops.cost_us(g_id.total) if g_id is not None else 0.0, rel=1e-12)
+    assert work["control"] == pytest.approx(cfg.ops.cost_us(alg.control_graph(cfg.n).total), rel=1e-12)

@@ -59,10 +59,9 @@ FIXED = (_keys("ct"), _keys("pid"), _keys("pid-gravity"))
 FROZEN = _keys("actc", "frozen")   # actc with a fixed Theta: no identifier update to schedule
 ALGORITHMS = (*ADAPTIVE, *FIXED, FROZEN)
 #: What each kind (dual-rate: each variant) hosts (docs/architectures.md, "What each kind can host").
-#: The uniprocessor hosts every algorithm; actc/frozen is left out of it here: with controller_theta =
-#: "fresh" its bias waits for a Theta nothing sends (a ValueError from the simulation, not a schedule).
+#: The uniprocessor hosts every algorithm (actc/frozen reads no Theta: nothing identifies one).
 HOSTS = {
-    "uniprocessor": (*ADAPTIVE, *FIXED),
+    "uniprocessor": (*ADAPTIVE, *FIXED, FROZEN),
     "array": ADAPTIVE,
     "pipeline": ADAPTIVE,
     "dual-rate.identifier": ADAPTIVE,

@@ -27,7 +27,7 @@ its step 2 for all of P(k-1) (its full rows, both triangles).
 from __future__ import annotations
 
 from archsim.algorithms.control_graph import n_params_ctl
-from archsim.algorithms.taskgraph import TaskGraph
+from archsim.algorithms.taskgraph import Ops, TaskGraph
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.interconnect import Link
 from archsim.arch.kind import ArchConfig, ArchKind
@@ -53,11 +53,15 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
     T: list[Task] = []
     T.append(Task("psi.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast", step="1"))
     with_rows = [i for i in range(k) if rows[i] > 0]
-    # Set 1
+    # Set 1 (and, lag-compensated, the innovation's correction 1c on the PE's own newest Theta columns)
     for i, pe in enumerate(pes):
         if outs[i]:
             T.append(Task(f"step1.pe{i + 1}", (pe,), cost(s["1"].part_ops(outs[i])), after=("psi.bcast",),
                           waits=((f"{prefix}.theta.pe{i + 1}", -every),), step="1"))
+            if "1c" in s:
+                T.append(Task(f"step1c.pe{i + 1}", (pe,), cost(s["1c"].part_ops(outs[i])),
+                              after=(f"step1.pe{i + 1}",), waits=((f"{prefix}.theta.pe{i + 1}", -every),),
+                              step="1c"))
         if rows[i]:
             T.append(Task(f"step2.pe{i + 1}", (pe,), cost(s["2"].part_ops(rows[i])), after=("psi.bcast",),
                           waits=((f"{prefix}.P", -every),), step="2"))
@@ -80,7 +84,7 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
     for i, pe in enumerate(pes):
         if outs[i]:
             T.append(Task(f"step5.pe{i + 1}", (pe,), cost(s["5"].part_ops(outs[i])),
-                          after=("L.bcast", f"step1.pe{i + 1}"), step="5"))
+                          after=("L.bcast", f"step{'1c' if '1c' in s else '1'}.pe{i + 1}"), step="5"))
             T.append(Task(f"step6.pe{i + 1}", (pe,), cost(s["6"].part_ops(outs[i])), after=(f"step5.pe{i + 1}",),
                           provides=(f"{prefix}.theta.pe{i + 1}",), step="6"))
             T.append(Task(f"theta.send.pe{i + 1}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), kind="transfer",
@@ -110,9 +114,10 @@ def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str =
                 theta_datum: str = THETA_CTL) -> tuple[dict[str, str], list[Task]]:
     """Independent per-output filters (the default identifier) on a CU and k PEs.
 
-    The CU broadcasts psi (p words); PE i runs every step for its block of the
-    n outputs (each output's filter is independent, so nothing else moves) and
-    sends its rows of Theta to the control processor.  More PEs than outputs
+    The CU scales the regressor once (step 0) and broadcasts it with y(k-1)
+    (p words, as psi); PE i runs every step for its block of the n outputs
+    (each output's filter is independent, so nothing else moves: 1/n of each
+    step's work per output) and sends its rows of Theta to the control processor.  More PEs than outputs
     stay idle: the filter bank splits by output only (docs/architectures.md).
     """
     n = g.n
@@ -122,22 +127,41 @@ def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str =
     resources = {cu: "cu", **{pe: "pe" for pe in pes}, bus: "bus"}
     outs = block_split(n, k)
     last = {d: s.name for s in g.steps for d in s.outputs}
-    T: list[Task] = [Task("psi.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast", step=g.steps[0].name)]
+    first, rest = g.steps[0], g.steps[1:]
+    # Step 0 (the scaled regressor, shared by every filter) on the CU, which broadcasts it with
+    # y(k-1): p words, as psi.  Its per-filter part (compensated: N Q) goes to the filters' PEs.
+    shared = Ops(mult=g.sizes["x"]) if first.name == "0" else first.ops
+    T: list[Task] = [Task(f"step{first.name}.cu", (cu,), ops.cost_us(shared), step=first.name),
+                     Task("x.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast", after=(f"step{first.name}.cu",),
+                          step=first.name)]
+    per_filter = {first.name: first.ops + Ops(mult=-shared.mult, add=-shared.add, div=-shared.div)}
+    per_filter.update({s.name: s.ops for s in rest})
     ctl_rows = n_params_ctl(n)
     for i, pe in enumerate(pes):
         if not outs[i]:
             continue
         tag = f"{prefix}.pe{i + 1}"
         for s in g.steps:
-            share = s.ops.scale(outs[i]) if s.split == "none" else s.part_ops(s.extent * outs[i] // n)
+            total = per_filter[s.name]
+            if total.is_zero():
+                continue
+            share = _share(total, outs[i], n)
             T.append(Task(f"step{s.name}.pe{i + 1}", (pe,), ops.cost_us(share),
-                          after=("psi.bcast",) + tuple(f"step{a}.pe{i + 1}" for a in s.after),
+                          after=("x.bcast",) + tuple(f"step{a}.pe{i + 1}" for a in s.after if a != first.name),
                           waits=tuple((f"{tag}.{d}", -every) for d in s.prev),
                           provides=tuple(f"{tag}.{d}" for d in s.outputs if d in ("theta", "P") and last[d] == s.name),
                           step=s.name))
         T.append(Task(f"theta.send.pe{i + 1}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), kind="transfer",
                       after=(f"step{last['theta']}.pe{i + 1}",), provides=(theta_datum,), step="theta"))
     return resources, T
+
+
+def _share(total: Ops, outputs: int, n: int) -> Ops:
+    """The part of a step's work for ``outputs`` of the n filters (each filter does 1/n of it)."""
+    parts = (total.mult * outputs, total.add * outputs, total.div * outputs)
+    if any(x % n for x in parts):
+        raise ValueError(f"a per-filter step's work {total} is not n = {n} equal parts")
+    return Ops(*(x // n for x in parts))
 
 
 def build(cfg: ArchConfig) -> Plan:

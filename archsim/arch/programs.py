@@ -107,7 +107,9 @@ def identifier_graph(cfg, why: str) -> TaskGraph:
 
 def control_program(cfg, cpu: str, *, mode: str = "fresh", theta: str = THETA_CTL,
                     steps: tuple[str, ...] | None = None) -> list[Task]:
-    """The algorithm's control law on ``cpu``; a fixed-model law reads no Theta (mode ``none``)."""
+    """The algorithm's control law on ``cpu``; a law whose model nothing identifies (a fixed model, or
+    ACTC with a frozen Theta) reads no Theta (mode ``none``)."""
     alg = cfg.algorithm
+    identified = alg.reads_theta and alg.identifier_graph(cfg.n) is not None
     return control_tasks(alg.control_graph(cfg.n), alg.model_steps, cpu, cfg.ops, theta=theta,
-                         mode=mode if alg.reads_theta else "none", steps=steps)
+                         mode=mode if identified else "none", steps=steps)
