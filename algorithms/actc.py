@@ -152,14 +152,17 @@ def critically_damped_gains(n: int, omega_rad_s: float) -> tuple[np.ndarray, np.
 # The plug-in (archsim.loop.plugins): consts = [K1 (n), K2 (n)]; state = A' (n n), B' + C' y_c (n),
 # y_c (n(n+1)/2), servo term (n), right-hand side (n), elimination work (n (n+1)).
 
-def _state_size(n: int) -> int:
+@njit(cache=True)
+def state_size(n):
+    """Length of the law's state array (its layout: :func:`actc_solve`)."""
     return n * n + 3 * n + n * (n + 1) // 2 + n * (n + 1)
 
 
 @njit(cache=True)
-def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
-    """The compiled control law: model terms from Theta(k-N) when due, servo term, solve ``A' U = rhs``."""
-    n = qm.shape[0]
+def actc_solve(refresh, consts, state, q, qd, q_d, qd_d, qdd_d, theta, period_s, u):
+    """The ACTC law for a state (q, qd) and a reference (q_d, qd_d, qdd_d): model terms from Theta
+    when due, servo term, solve ``A' U = rhs`` into ``u``; ``OK`` or ``FAIL_SINGULAR``."""
+    n = q.shape[0]
     m = n * (n + 1) // 2
     k1 = consts[:n]
     k2 = consts[n:2 * n]
@@ -171,8 +174,8 @@ def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
     rhs = state[o + 2 * n + m:o + 3 * n + m]
     gauss_work = state[o + 3 * n + m:o + 3 * n + m + n * (n + 1)].reshape((n, n + 1))
     if refresh:
-        model_terms(theta, qdm, a_mat, b_vec, yc_work)
-    servo_term(qm, qdm, path.q[k], path.qd[k], path.qdd[k], k1, k2, period_s, servo)
+        model_terms(theta, qd, a_mat, b_vec, yc_work)
+    servo_term(q, qd, q_d, qd_d, qdd_d, k1, k2, period_s, servo)
     for i in range(n):
         rhs[i] = servo[i] + b_vec[i]
         u[i] = 0.0
@@ -182,9 +185,15 @@ def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
     return OK
 
 
+@njit(cache=True)
+def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+    """The compiled control law: :func:`actc_solve` on the measurement and the path's sample k."""
+    return actc_solve(refresh, consts, state, qm, qdm, path.q[k], path.qd[k], path.qdd[k], theta, period_s, u)
+
+
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
     k1, k2 = critically_damped_gains(ctx.spec.n, cfg.omega_rad_s)
-    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=_state_size(ctx.spec.n))
+    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=state_size(ctx.spec.n))
 
 
 CONTROLLER = Controller(

@@ -8,6 +8,7 @@ checks that ``path`` is a PNG of that figure's pixel size and hands the figure
 back, so the test can compare the drawn data with the table it came from.
 """
 
+
 from __future__ import annotations
 
 import contextlib
@@ -16,6 +17,12 @@ import struct
 from pathlib import Path
 
 import pytest
+from hypothesis import settings as _hypothesis_settings
+
+# Every property test is derandomized and replays no stored examples: the same examples on every run,
+# so a test that asserts what its examples covered cannot pass on one run and fail on the next.
+_hypothesis_settings.register_profile("archsim", database=None, derandomize=True)
+_hypothesis_settings.load_profile("archsim")
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -320,8 +320,25 @@ def test_schedules_respect_resources_and_data(kind):
     # the properties were exercised, on schedules that keep up and on ones that do not
     assert seen["examples"] >= EXAMPLES[kind] and seen["with misses"] > 0 and seen["jitter"] > 0
     assert seen["with latches"] > 0
-    # ... and with every algorithm the kind hosts
-    assert algorithms == {a for h, algs in HOSTS.items() if h.split(".")[0] == kind for a in algs}
+    # which hosted algorithms the draws covered depends on hypothesis's choices; each is also
+    # scheduled on its own (test_every_hosted_algorithm_schedules_within_the_properties)
+    assert algorithms
+
+
+@pytest.mark.parametrize("host, keys", [(h, a) for h, algs in HOSTS.items() for a in algs], ids=_id)
+def test_every_hosted_algorithm_schedules_within_the_properties(host, keys):
+    kind, _, variant = host.partition(".")
+
+    @settings(max_examples=3, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+    @given(architecture(kind, algorithms=(keys,), variant=variant or None))
+    def prop(arch):
+        text, samples = arch
+        cfg, plan, raw, res = schedule_of(text, samples)
+        check_schedule(plan, raw, samples, cfg.jitter_frac)
+        check_result(res, plan, samples)
+        assert algorithm_keys(text) == keys
+
+    prop()
 
 
 @pytest.mark.parametrize("host, keys", [(h, a) for h, algs in CANNOT_HOST.items() for a in algs], ids=_id)

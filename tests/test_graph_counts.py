@@ -400,7 +400,7 @@ def test_counting_values_equal_the_compiled_kernels():
         np.testing.assert_allclose(V(got), want, rtol=1e-12, atol=1e-12)
 
     consts = np.full(2 * n, 3.0)
-    for step, state_size, theta in ((actc.actc_step, actc._state_size(n), actc_theta(n)),
+    for step, state_size, theta in ((actc.actc_step, actc.state_size(n), actc_theta(n)),
                                     (baselines.ct_step, n * n + 2 * n, None)):
         c, u_c = run_controller(step, n, consts, C(np.zeros(state_size)), True, theta)
         code, u = run_controller(step, n, consts, np.zeros(state_size), True, theta, counting=False)
@@ -490,7 +490,7 @@ def test_regressor_and_kalman_theta(n):
 def test_actc_graph_is_actc_step(n):
     g = actc_graph(n)
     consts = np.full(2 * n, 3.0)
-    state = C(np.zeros(actc._state_size(n)))
+    state = C(np.zeros(actc.state_size(n)))
     full, _ = run_controller(actc.actc_step, n, consts, state, True, actc_theta(n))
     servo, _ = run_controller(actc.actc_step, n, consts, state, False, actc_theta(n))
     assert full.result == servo.result == 0  # A' not singular: the whole elimination ran
@@ -542,3 +542,35 @@ def test_pid_graphs_are_the_loops_pid(n):
     # The joint processor's cycle (pid_graph) per joint: + interpolation, and a difference quotient for the rate.
     joint = pid_graph()
     assert pid_loop_graph(n).total + (joint.step("interp").ops + Ops(mult=1)).scale(n) == joint.total.scale(n)
+
+
+@pytest.mark.parametrize("n", NS)
+def test_predict_graph_is_predict_step(n):
+    """actc-predict's graph against its kernel's arithmetic: the law (actc_graph) plus the prediction and the
+    reference.  The delay and the step counts are plain floats here, so the index arithmetic on them (per
+    piece: the time of the torque acting, 1 mult 2 add 1 div; d / PIECES, 1 div; the reference's index and
+    weight, 1 div 2 add) is not counted by the harness: it is added back by hand."""
+    from archsim.algorithms import predict
+
+    g = predict.predict_graph(n)
+    m = n * (n + 1) // 2
+    delay, period = 0.02, 0.016  # longer than a period: the first piece acts under the hold torque, the second U(0)
+    hist_len = 3
+    consts = np.concatenate([np.full(2 * n, 3.0), [delay, float(hist_len)], np.linspace(1.0, 2.0, n)])
+    size = actc.state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n
+    state = C(np.zeros(size))
+    arm, q, qd = arm_inputs(n, 0)
+    path = path_inputs(n, 1)
+    u = E(n)
+    args = (1, True, counting_arm(arm), consts, state, C(q), C(qd), Path(*(C(x) for x in path)),
+            C(actc_theta(n)), period, u)
+    c = count(predict.predict_step, *args)
+    assert c.result == 0
+    index = Ops(mult=1, add=2, div=1).scale(predict.PIECES) + Ops(div=1) + Ops(add=2, div=1)
+    assert c.ops + index == g.total
+    assert g.total == actc_graph(n).total + g.step("predict").ops + g.step("reference").ops
+    # compiled on floats it gives the same torque
+    code, u_float = run_controller(predict.predict_step, n, consts, np.zeros(size), True, actc_theta(n),
+                                   counting=False)
+    assert code == 0
+    np.testing.assert_allclose(u_float, V(u), rtol=1e-12)

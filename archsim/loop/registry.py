@@ -9,7 +9,7 @@ compiled loop is its position in its list.
 
 from __future__ import annotations
 
-from archsim.algorithms import actc, baselines, frozen, kalman, rls
+from archsim.algorithms import actc, baselines, frozen, kalman, predict, rls
 from archsim.errors import ConfigError
 from archsim.loop.params import CORE, Param
 from archsim.loop.plugins import Controller, Identifier
@@ -21,6 +21,7 @@ _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
 )}
 _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
     actc.CONTROLLER,        # adaptive computed torque (Sect. 5.2)
+    predict.CONTROLLER,     # ACTC on the state predicted at the instant its torque acts
     baselines.CT,           # computed torque with the fixed nominal model
     baselines.PID,
     baselines.PID_GRAVITY,
@@ -43,7 +44,7 @@ def register_controller(plugin: Controller) -> None:
 
 def unregister(name: str) -> None:
     """Remove a plug-in added by :func:`register_identifier` or :func:`register_controller` (not a shipped one)."""
-    shipped = ("kalman", "thesis", "frozen", "actc", "ct", "pid", "pid-gravity")
+    shipped = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
     if name in shipped:
         raise ValueError(f"{name} is shipped; it cannot be removed")
     _IDENTIFIERS.pop(name, None)
