@@ -66,7 +66,7 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
     """Max tracking error against speed, one line per value of ``series`` (lag by default)."""
     plt = _pyplot()
     w = worst(df, [series, "speed_m_s"])
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 4.5))
     for value, grp in w.groupby(series, sort=True):
         grp = grp.sort_values("speed_m_s")
         (line,) = ax.plot(grp["speed_m_s"], grp["error"], marker="o", ms=4, label=f"{_label(series)} {value}")
@@ -78,7 +78,8 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
     ax.set_ylabel("max |e| over joints (rad); x = diverged")
     ax.set_title(_title("Max tracking error against speed", df, [series, "speed_m_s"]), fontsize=10)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, ncol=2)
+    # beside the axes, not over the data: a compare's labels name the algorithm too
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
