@@ -127,7 +127,9 @@ def _check_plots(out, figures, api) -> None:
              for c in CONFIGS]
     np.testing.assert_array_equal(np.asarray(image.get_array()), ranks)
     texts = sorted(t.get_text() for t in ax.texts)
-    want = sorted("div" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}" for _, r in api.iterrows())
+    # a stopped run is labelled by what stopped it: its identifier ("id") or the loop diverging ("div")
+    want = sorted(("id" if r["stopped_by"] == "identifier" else "div") if pd.notna(r["diverged_at_s"])
+                  else f"{r['max_abs_error_rad']:.3f}" for _, r in api.iterrows())
     assert texts == want
 
     ax_e, ax_l = figures.png(out / "vs_processors.png").axes

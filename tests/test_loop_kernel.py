@@ -126,6 +126,9 @@ def test_each_failure_stops_at_the_same_sample_for_the_same_reason(reason):
     fast, ref = run_both(cfg)
     assert ref.failure == reason
     assert ref.diverged_at_s is not None
+    # what stopped it, for the tables and plots: the identifier's update, or the loop diverging
+    identifier_reasons = ("covariance", "identifier")
+    assert fast.stopped_by == ("identifier" if any(w in reason for w in identifier_reasons) else "loop")
     # pid touches no dynamics model, so it too is bitwise.
     assert_same_run(fast, ref, bitwise=cfg.controller in ("actc", "pid"))
 

@@ -151,7 +151,8 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     ax = figures.png(out / "verdicts.png", min_bytes=5_000).axes[0]
     np.testing.assert_array_equal(np.asarray(ax.get_images()[0].get_array()),
                                   np.reshape([VERDICTS.index(v) for v in table["verdict"]], (2, 2)))
-    labels = ["div" if pd.notna(d) else f"{e:.3f}" for d, e in zip(table["diverged_at_s"], table["max_abs_error_rad"])]
+    labels = [("id" if b == "identifier" else "div") if pd.notna(d) else f"{e:.3f}"
+              for d, e, b in zip(table["diverged_at_s"], table["max_abs_error_rad"], table["stopped_by"])]
     assert sorted(t.get_text() for t in ax.texts) == sorted(labels)
     assert sorted(p.name for p in out.iterdir()) == ["error_vs_speed.png", "table.csv", "table.md", "table.parquet",
                                                      "verdicts.png"]

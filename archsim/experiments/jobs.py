@@ -262,6 +262,7 @@ def flatten(summary: dict, job: Job) -> dict:
         "duration_s": summary["duration_s"],
         "diverged_at_s": summary["diverged_at_s"],
         "failure": summary["failure"],
+        "stopped_by": summary["stopped_by"],
         "gain_median": summary["gain_median"],
         "gain_max": summary["gain_max"],
         "gain_bound": summary["gain_bound"],

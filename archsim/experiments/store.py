@@ -80,6 +80,7 @@ COLUMNS: dict[str, str] = {
     "algorithm": "object",           # controller[/identifier] (archsim.loop.algorithm)
     "lag_mode": "object",
     "scheduled": "object",           # JSON list: the task graphs the DES scheduled
+    "stopped_by": "object",          # "identifier" (its update failed), "loop" (diverged), or null
     "id_every": "int64",
     "id_mode": "object",
     "control_delay_s": "float64",

@@ -63,6 +63,7 @@ class RunResult:
     failure: str
     wall_s: float
     theta: np.ndarray | None = None  # (K', p, n) newest identified Theta per sample, if recorded
+    stopped_by: str | None = None    # "identifier" (its update failed) or "loop" (diverged); None: completed
 
     @property
     def error_rad(self) -> np.ndarray:
@@ -82,6 +83,7 @@ class RunResult:
             "duration_s": float(self.t_s[-1]) if len(self.t_s) else 0.0,
             "diverged_at_s": self.diverged_at_s,
             "failure": self.failure or None,
+            "stopped_by": self.stopped_by,
             "gain_median": float(np.median(finite_gain)) if finite_gain.size else None,
             "gain_max": float(np.max(finite_gain)) if finite_gain.size else None,
             "gain_bound": float(lag_gain_bound(n_lag)),
@@ -173,6 +175,7 @@ def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
         failure=out.failure,
         wall_s=0.0,
         theta=out.theta,
+        stopped_by=out.stopped_by,
     )
     result.wall_s = time.perf_counter() - wall0
     return result
@@ -210,6 +213,7 @@ class LoopOutput:
     stop: int                # sample index of diverged_at_s, -1 if the run completed
     failure: str
     theta: np.ndarray | None = None  # (K', p, n) newest Theta per sample, if recorded
+    stopped_by: str | None = None    # RunResult.stopped_by
 
 
 def setup(cfg: LoopConfig) -> Run:
@@ -316,7 +320,8 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
     # Theta is logged after the identifier's update of each sample: also in the sample whose control
     # solve then failed (a singular A'), not in one whose update failed.
     theta = out.theta_log[: n_tau + (1 if code == kernel.FAIL_SINGULAR else 0)] if log_theta else None
-    return LoopOutput(out.q_log, out.qd_log, out.tau, out.gain, n_states, n_tau, stop, failure_text(code, cfg), theta)
+    return LoopOutput(out.q_log, out.qd_log, out.tau, out.gain, n_states, n_tau, stop, failure_text(code, cfg), theta,
+                      stopped_by(code))
 
 
 #: Why a run stopped, by the kernel's code (the identifier's own reason for a lost covariance).
@@ -330,6 +335,17 @@ FAILURES = {
     kernel.FAIL_BLOWUP: f"identifier covariance blew up (trace P beyond {THRESHOLDS.covariance_growth:.0e}"
                         " x trace P(0) + trace Q)".replace("e+", "e"),
 }
+
+
+#: The kernel's codes of an identifier update that failed (not the loop diverging).
+IDENTIFIER_CODES = (kernel.FAIL_COVARIANCE, kernel.FAIL_ID_NONFINITE, kernel.FAIL_BLOWUP)
+
+
+def stopped_by(code: int) -> str | None:
+    """What stopped a run: its identifier's update (``"identifier"``), the loop diverging (``"loop"``), or nothing."""
+    if code == kernel.OK:
+        return None
+    return "identifier" if code in IDENTIFIER_CODES else "loop"
 
 
 def failure_text(code: int, cfg: LoopConfig) -> str:

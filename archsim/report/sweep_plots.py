@@ -30,9 +30,12 @@ def effective_error(df: pd.DataFrame) -> pd.Series:
 
 def worst(df: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     """Per group of ``by``: the largest effective error, the worst verdict, whether any diverged."""
-    d = df.assign(_err=effective_error(df), _rank=df["verdict"].map(_RANK), _div=df["diverged_at_s"].notna())
+    ident = df["stopped_by"].eq("identifier") if "stopped_by" in df.columns else pd.Series(False, index=df.index)
+    d = df.assign(_err=effective_error(df), _rank=df["verdict"].map(_RANK), _div=df["diverged_at_s"].notna(),
+                  _id=ident.fillna(False).astype(bool))
     g = d.groupby(by, dropna=False, sort=True)
-    out = g.agg(error=("_err", "max"), rank=("_rank", "max"), diverged=("_div", "any")).reset_index()
+    out = g.agg(error=("_err", "max"), rank=("_rank", "max"), diverged=("_div", "any"),
+                identifier_failed=("_id", "any")).reset_index()
     out["verdict"] = [VERDICTS[int(r)] for r in out["rank"]]
     return out
 
@@ -57,6 +60,15 @@ def _title(main: str, df: pd.DataFrame, plotted: list[str]) -> str:
     return main + (f"\n(worst over {', '.join(_label(c) for c in rest)})" if rest else "")
 
 
+def _stops(ax, grp: pd.DataFrame, x: str, colour) -> None:
+    """Runs that stopped, at the divergence threshold: x where the loop diverged, a diamond where the identifier failed."""
+    ident = grp["identifier_failed"]
+    loop = grp[grp["diverged"] & ~ident]
+    ax.plot(loop[x], loop["error"], ls="none", marker="x", ms=9, mew=2, color=colour)
+    failed = grp[grp["diverged"] & ident]
+    ax.plot(failed[x], failed["error"], ls="none", marker="D", ms=7, mfc="none", mew=1.5, color=colour)
+
+
 def _thresholds(ax) -> None:
     ax.axhline(THRESHOLDS.tracks_rad, color=_VERDICT_COLOUR["tracks"], ls="--", lw=0.8, label="tracks limit")
     ax.axhline(THRESHOLDS.fails_rad, color=_VERDICT_COLOUR["fails"], ls="--", lw=0.8, label="fails limit")
@@ -70,12 +82,11 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
     for value, grp in w.groupby(series, sort=True):
         grp = grp.sort_values("speed_m_s")
         (line,) = ax.plot(grp["speed_m_s"], grp["error"], marker="o", ms=4, label=f"{_label(series)} {value}")
-        div = grp[grp["diverged"]]
-        ax.plot(div["speed_m_s"], div["error"], ls="none", marker="x", ms=9, mew=2, color=line.get_color())
+        _stops(ax, grp, "speed_m_s", line.get_color())
     _thresholds(ax)
     ax.set_yscale("log")
     ax.set_xlabel("peak tool speed (m/s)")
-    ax.set_ylabel("max |e| over joints (rad); x = diverged")
+    ax.set_ylabel("max |e| over joints (rad)\nx = diverged, diamond = identifier failed")
     ax.set_title(_title("Max tracking error against speed", df, [series, "speed_m_s"]), fontsize=10)
     ax.grid(alpha=0.3, which="both")
     # beside the axes, not over the data: a compare's labels name the algorithm too
@@ -86,7 +97,8 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
 
 
 def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples", cols: str = "speed_m_s") -> None:
-    """Verdict of each (rows, cols) cell, coloured, annotated with max |e| (or 'div')."""
+    """Verdict of each (rows, cols) cell, coloured, annotated with max |e| (or 'div' for a run that diverged,
+    'id' for one whose identifier's update failed)."""
     plt = _pyplot()
     from matplotlib.colors import ListedColormap
 
@@ -98,7 +110,7 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
     for _, r in w.iterrows():
         i, j = row_vals.index(r[rows]), col_vals.index(r[cols])
         grid[i, j] = r["rank"]
-        text = "div" if r["diverged"] else f"{r['error']:.3f}"
+        text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.3f}"
         ax.text(j, i, text, ha="center", va="center", fontsize=7, color="white" if r["rank"] == 2 else "black")
     cmap = ListedColormap([_VERDICT_COLOUR[v] for v in VERDICTS])
     ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(VERDICTS) - 0.5, aspect="auto", origin="lower")
@@ -107,7 +119,11 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
     ax.set_xlabel(_label(cols))
     ax.set_ylabel(_label(rows))
     handles = [plt.Rectangle((0, 0), 1, 1, color=_VERDICT_COLOUR[v]) for v in VERDICTS]
-    ax.legend(handles, VERDICTS, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    names = list(VERDICTS)
+    if w["diverged"].any():  # say what the cell texts of stopped runs mean
+        handles += [plt.Rectangle((0, 0), 1, 1, fill=False, lw=0)] * 2
+        names += ["div: diverged", "id: identifier failed"]
+    ax.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title(_title("Verdicts", df, [rows, cols]), fontsize=10)
     fig.tight_layout()
     _save(fig, path)
@@ -128,11 +144,10 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
         value = value if isinstance(value, tuple) else (value,)
         name = ", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(series, value))
         (line,) = ax_e.plot(grp[x], grp["error"], marker="o", ms=4, label=name)
-        div = grp[grp["diverged"]]
-        ax_e.plot(div[x], div["error"], ls="none", marker="x", ms=9, mew=2, color=line.get_color())
+        _stops(ax_e, grp, x, line.get_color())
     _thresholds(ax_e)
     ax_e.set_yscale("log")
-    ax_e.set_ylabel("max |e| (rad); x = diverged")
+    ax_e.set_ylabel("max |e| (rad)\nx = diverged, diamond = identifier failed")
     ax_e.grid(alpha=0.3, which="both")
     ax_e.legend(fontsize=7, ncol=2)
     ax_e.set_title(_title("Error and latency against processor count", df, series + [x]), fontsize=10)
