@@ -117,7 +117,3 @@ class LoopConfig:
         d["options"] = self.active_options()
         d["lag_mode"] = self.resolved_lag_mode()  # as run: the default spelt out, so both spellings are one key
         return d
-
-
-def with_timing(cfg: LoopConfig, timing: Timing) -> LoopConfig:
-    return replace(cfg, timing=timing)
