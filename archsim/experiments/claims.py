@@ -48,7 +48,8 @@ CLAIMS = (
     Claim("T3", "5.3.2, Fig. 5.4", "pipelining with N = 3, 4, 5 tracks satisfactorily up to 1.25 m/s; N = 6 and 7 fail to track",
           "at 1.25 m/s: N = 3, 4, 5 track and N = 6, 7 fail"),
     Claim("T4", "5.3.2", "above 3.5 m/s tracking degrades even with N = 2",
-          "with N = 2 the verdict at 3.5 and 4.25 m/s is degraded or fails, and the error exceeds that at 1.25 m/s"),
+          "N = 2 does not fail at 1.25 m/s; at 3.5 and 4.25 m/s it is degraded or fails and worse than no lag at "
+          "the same speed"),
     Claim("T5", "5.3.2", "identifier updated every N samples, controller every sample at 60 Hz: unsuccessful",
           "with the identifier every M = 2, 3, 5 samples at the nominal speed, every run fails"),
     Claim("T6", "5.1, 5.2, Table 5.1", "Table 5.1 operation counts; control ~500 multiplications + ~500 additions",
@@ -77,6 +78,7 @@ def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, Loop
         runs[f"T3.N{n}"] = replace(cfg, speed_m_s=1.25, timing=Timing(lag_samples=n))
     for speed in (1.25, 3.5, 4.25):
         runs[f"T4.v{speed}"] = replace(cfg, speed_m_s=speed, timing=Timing(lag_samples=2))
+        runs[f"T4.N0.v{speed}"] = replace(cfg, speed_m_s=speed)  # the same speed, no lag
     runs["T5.base"] = cfg
     for mode in ("skip", "period"):
         for m in REDUCED_RATES:
@@ -127,17 +129,23 @@ def judge_t3(runs: dict[str, dict]) -> tuple[str, bool, str]:
 
 
 def judge_t4(runs: dict[str, dict]) -> tuple[str, bool, str]:
+    """T4, read as written: N = 2 is fine at 1.25 m/s (it must not fail there), and above 3.5 m/s N = 2
+    degrades tracking: at 3.5 and 4.25 m/s it is degraded or fails and does worse than no lag at the same
+    speed.  Three failing runs are not agreement: a claim about N = 2 at high speed needs N = 2 to work at
+    low speed, and a comparison with no lag to say the lag is what degrades."""
     low = runs["T4.v1.25"]
     high = [runs["T4.v3.5"], runs["T4.v4.25"]]
-    measured = "N=2: " + "; ".join(f"{s['speed_m_s']:.2f} m/s {_fmt(s)}" for s in [low, *high])
-    agrees = all(s["verdict"] in ("degraded", "fails") for s in high) and all(
-        s["max_abs_error_rad"] > low["max_abs_error_rad"] or s["verdict"] == "fails" for s in high
-    )
-    if agrees:
-        return measured, True, ""
+    base = {s["speed_m_s"]: s for s in (runs["T4.N0.v3.5"], runs["T4.N0.v4.25"])}
+    measured = ("N=2: " + "; ".join(f"{s['speed_m_s']:.2f} m/s {_fmt(s)}" for s in [low, *high])
+                + " (no lag: " + "; ".join(f"{v:.2f} m/s {_fmt(s)}" for v, s in base.items()) + ")")
     if low["verdict"] == "fails":
         return measured, False, "N = 2 already fails at 1.25 m/s: " + _why_not_tracking(low)
-    return measured, False, "with N = 2 the high-speed runs still track: " + measured
+    worse = [s for s in high if s["verdict"] in ("degraded", "fails") and _rank(s) > _rank(base[s["speed_m_s"]])]
+    if len(worse) == len(high):
+        return measured, True, ""
+    fine = [s for s in high if s not in worse]
+    return measured, False, ("with N = 2 at " + ", ".join(f"{s['speed_m_s']:.2f} m/s" for s in fine)
+                             + " tracking is not worse than without the lag (or still tracks)")
 
 
 def judge_t5(runs: dict[str, dict], mode: str) -> tuple[str, bool, str]:
