@@ -45,7 +45,9 @@ def test_schedule_text_and_unit_override(capsys):
     d = schedule("array_thesis", 10, unit_us=40.0).to_dict()
     assert "unit 40 us" in out[0]
     assert f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)" in out
-    assert f"  deadline met      False  ({d['misses']} misses, {d['actions_total']} policy actions)" in out
+    assert (f"  throughput        missed: every processor's work of a sample within a period ({d['misses']} misses, "
+            f"{d['actions_total']} policy actions)") in out
+    assert f"  latency           {d['latency_s'] * 1e3:.2f} ms > T (the torque after the next sample)" in out
     assert f"  processors        7  ({', '.join(d['processor_names'])})" in out
     assert d["processor_names"] == [f"array.pe{i}" for i in range(1, 7)] + ["control.cpu"]
     # 40 us a unit is past the thesis's 25-30 us (Sect. 5.3.1): six PEs no longer fit 16 ms.

@@ -75,11 +75,15 @@ def test_one_entry_per_claim_and_identifier(rep):
     assert list(table["archsim"]) == [e["archsim"] for e in entries]
     assert list(table["explanation"]) == [e.get("explanation", "") for e in entries]
     report = (out / "report.md").read_text()
+    esc = lambda t: str(t).replace("|", "\\|")  # noqa: E731 - a Markdown cell's pipes are escaped
     for e in entries:
-        assert (f"| {e['claim']} | {e['identifier']} | {e['thesis']} | {e['archsim']} | "
+        assert (f"| {esc(e['claim'])} | {esc(e['identifier'])} | {esc(e['thesis'])} | {esc(e['archsim'])} | "
                 f"{'yes' if e['agrees'] else '**no**'} |") in report
         if not e["agrees"]:
             assert f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" in report
+    # every row of the claims table has its 5 cells (an unescaped |e| used to split one)
+    rows = [line for line in report.splitlines() if line.startswith("| T")]
+    assert rows and all(len(line.replace("\\|", "").split("|")) == 7 for line in rows)
 
 
 def test_figures_are_the_runs_they_name(rep):

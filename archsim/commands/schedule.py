@@ -18,6 +18,10 @@ def add_arguments(p):
     p.add_argument("--samples", type=int, default=None, metavar="K", help="samples to schedule (default: config, 100)")
     p.add_argument("--unit-us", type=float, default=None, metavar="U",
                    help="one unit of computation (1 mult + 1 add) in us, for every processor")
+    p.add_argument("--algorithm", default=None, metavar="NAME",
+                   help="schedule this algorithm (controller[/identifier], e.g. actc/kalman) instead of the file's")
+    p.add_argument("--lag-mode", default=None, metavar="MODE", help="literal | compensated (default: the file's, "
+                   "else the identifier's own)")
     p.add_argument("--gantt", metavar="PNG", default=None, help="draw the first samples as a Gantt chart")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -28,7 +32,17 @@ def run(args) -> int:
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
     if args.gantt is not None and not Path(args.gantt).parent.exists():
         raise ConfigError("--gantt", args.gantt, "a path in an existing directory")
-    res = schedule(args.config, args.samples, args.unit_us)
+    cfg = args.config
+    if args.algorithm is not None or args.lag_mode is not None:
+        from archsim.arch import load_config
+        from archsim.loop.algorithm import Algorithm
+
+        if args.lag_mode is not None and args.lag_mode not in ("literal", "compensated"):
+            raise ConfigError("--lag-mode", args.lag_mode, "one of literal, compensated")
+        cfg = load_config(args.config)
+        text = args.algorithm or cfg.algorithm.name
+        cfg = cfg.with_algorithm(Algorithm.parse(text, args.lag_mode))
+    res = schedule(cfg, args.samples, args.unit_us)
     if args.gantt:
         from archsim.report.gantt import plot_gantt
 
@@ -47,7 +61,12 @@ def run(args) -> int:
     print(f"  lag N             {d['lag_samples']}" + (f"  per sample {list(tim.lag_per_sample)}" if tim.lag_per_sample else ""))
     print(f"  control delay     {d['control_delay_s'] * 1e3:.3f} ms")
     print(f"  id_every          {tim.id_every}   model_every {tim.model_every}")
-    print(f"  deadline met      {d['deadline_met']}  ({d['misses']} misses, {d['actions_total']} policy actions)")
+    throughput = "met" if d["deadline_met"] else "missed"
+    late = d["latency_s"] is not None and d["latency_s"] > d["period_s"]
+    latency = (f"{d['latency_s'] * 1e3:.2f} ms > T" if late else "within T") if d["latency_s"] is not None else "-"
+    print(f"  throughput        {throughput}: every processor's work of a sample within a period "
+          f"({d['misses']} misses, {d['actions_total']} policy actions)")
+    print(f"  latency           {latency} (the torque {'after' if late else 'before'} the next sample)")
     print(f"  processors        {d['processors']}  ({', '.join(d['processor_names'])})")
     for name, st in d["stages"].items():
         span = st["max_span_s"]

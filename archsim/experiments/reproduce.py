@@ -155,6 +155,11 @@ def _judge_t8(ident: str, base: LoopConfig):
     return claims.judge_t8(claims.parameter_error(clean), claims.parameter_error(noisy), clean.summary()["gain_median"])
 
 
+def _md(text) -> str:
+    """A table cell's text with its pipes escaped (``max |e|`` would otherwise split the cell)."""
+    return str(text).replace("|", "\\|")
+
+
 def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
     lines = [
         "# archsim reproduction of Waknis 1988",
@@ -167,7 +172,8 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
         "| --- | --- | --- | --- | --- |",
     ]
     for e in doc["claims"]:
-        lines.append(f"| {e['claim']} | {e['identifier']} | {e['thesis']} | {e['archsim']} | {'yes' if e['agrees'] else '**no**'} |")
+        cells = (e["claim"], e["identifier"], e["thesis"], e["archsim"])
+        lines.append("| " + " | ".join(_md(c) for c in cells) + f" | {'yes' if e['agrees'] else '**no**'} |")
     lines += ["", "## Where archsim disagrees, and why", ""]
     for e in doc["claims"]:
         if not e["agrees"]:
@@ -187,6 +193,6 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
         for _, r in limits.iterrows():
             lines.append(f"| {r['identifier']} | {r['param']} = {r['value']:g} | {r['speed_m_s']:g} | {r['gain_max']:.3f} | "
                          f"{r['predicted_lag_limit']} | {r['measured_lag_limit']} | {'yes' if r['agree_within_one'] else 'no'} | "
-                         f"{r['error_no_lag_rad']:.3f} | {r['first_failure'] or '-'} |")
+                         f"{r['error_no_lag_rad']:.3f} | {_md(r['first_failure'] or '-')} |")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in doc["figures"]]
     return "\n".join(lines) + "\n"
