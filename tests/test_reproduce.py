@@ -95,8 +95,13 @@ def test_figures_are_the_runs_they_name(rep):
         for fig_name, label in (("fig4_1", "T1"), ("fig4_2", "T2"), ("fig5_4", "T3.N3")):
             result = simulate(loops[label])
             fig = rep.figures.png(rep.out / f"{fig_name}_{ident}.png")
-            lines = [line for ax in fig.axes for line in ax.get_lines()]
+            lines = [line for ax in fig.axes for line in ax.get_lines() if not line.get_label().startswith("stopped")]
             assert len(lines) == 6, fig_name
+            stops = [line for ax in fig.axes for line in ax.get_lines() if line.get_label().startswith("stopped")]
+            # a run that stopped says where, on every panel
+            assert len(stops) == (len(fig.axes) if result.diverged_at_s is not None else 0), fig_name
+            for line in stops:
+                assert list(line.get_xdata()) == [result.diverged_at_s] * 2
             for j, line in enumerate(lines):
                 np.testing.assert_array_equal(line.get_ydata(), result.error_rad[:, j], err_msg=f"{fig_name}_{ident}")
 

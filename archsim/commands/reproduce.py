@@ -47,10 +47,11 @@ def run(args) -> int:
 
 
 def format_table(doc: dict) -> str:
-    rows = [("claim", "identifier", "agrees", "archsim")]
+    """claim, identifier, agrees, then what the thesis says and what archsim measured (one line each)."""
+    lines = []
+    width = max(len(e["claim"]) for e in doc["claims"])
     for e in doc["claims"]:
-        rows.append((e["claim"], e["identifier"], "yes" if e["agrees"] else "NO", e["archsim"]))
-    w0 = max(len(r[0]) for r in rows)
-    w1 = max(len(r[1]) for r in rows)
-    lines = [f"{r[0]:<{w0}}  {r[1]:<{w1}}  {r[2]:<6}  {r[3]}" for r in rows]
+        lines.append(f"{e['claim']:<{width}}  {e['identifier']:<6}  {'yes' if e['agrees'] else 'NO':<3}  "
+                     f"thesis: {e['thesis']}")
+        lines.append(f"{'':<{width}}  {'':<6}  {'':<3}  archsim: {e['archsim']}")
     return "\n".join(lines)

@@ -139,6 +139,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         "lag_limits": json.loads(limits.to_json(orient="records")) if len(limits) else [],
         "figures": figures,
         "simulations": int(len(table)),
+        "distinct_simulations": int(table["key"].nunique()) if "key" in table.columns else int(len(table)),
         "computed": int(table.attrs.get("computed", 0)),
         "wall_s": round(time.perf_counter() - t0, 2),
     }
@@ -164,7 +165,9 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
     lines = [
         "# archsim reproduction of Waknis 1988",
         "",
-        f"archsim {doc['archsim_version']}; {doc['simulations']} closed-loop simulations; {doc['wall_s']} s.",
+        f"archsim {doc['archsim_version']}; {doc['simulations']} closed-loop runs asked for by the claims, "
+        f"{doc['distinct_simulations']} distinct (the store runs each once; {doc['computed']} computed this time); "
+        f"{doc['wall_s']} s.",
         "Verdicts from one set of thresholds (docs/verdicts.md): tracks <= 0.05 rad, fails > 0.2 rad or diverged.",
         "Each claim is run with the thesis's RLS exactly as written (`thesis`) and with archsim's default identifier (`kalman`).",
         "",

@@ -34,6 +34,8 @@ def plot_tracking_error(result, path: str, title: str | None = None) -> None:
     for ax, joints in zip(axes[:, 0], groups):
         for j in joints:
             ax.plot(result.t_s, err[:, j], label=f"joint {j + 1}")
+        if result.diverged_at_s is not None:  # the run stopped here: the figure says so, not only the title
+            ax.axvline(result.diverged_at_s, color="k", ls=":", lw=1, label=f"stopped at {result.diverged_at_s:.2f} s")
         ax.set_ylabel("position error (rad)")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=8)
