@@ -166,7 +166,7 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
         "# archsim reproduction of Waknis 1988",
         "",
         f"archsim {doc['archsim_version']}; {doc['simulations']} closed-loop runs asked for by the claims, "
-        f"{doc['distinct_simulations']} distinct (the store runs each once; {doc['computed']} computed this time); "
+        f"{doc['distinct_simulations']} distinct (the store runs each once); "
         f"{doc['wall_s']} s.",
         "Verdicts from one set of thresholds (docs/verdicts.md): tracks <= 0.05 rad, fails > 0.2 rad or diverged.",
         "Each claim is run with the thesis's RLS exactly as written (`thesis`) and with archsim's default identifier (`kalman`).",
