@@ -59,7 +59,8 @@ def test_one_entry_per_claim_and_identifier(rep):
     entries = d["claims"]
     for ident in claims.IDENTIFIERS:
         ids = [e["claim"] for e in entries if e["identifier"] == ident]
-        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7", "T8", "T9"]
+        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7", "T8", "T9 (thesis timing)",
+                       "T9 (DES timing)"]
     for e in entries:
         c = claims.CLAIM_BY_ID[e["claim"][:2]]
         assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, c.reading)
@@ -134,7 +135,7 @@ def test_claims_archsim_reproduces_and_those_it_does_not(rep):
     # ... the thesis's RLS never tracks (T1-T3), the default identifier cannot take a lag (T3),
     # the reduced-rate identifier does not fail for every M in either reading (T5), and under the
     # array's delay the thesis's RLS fails on the array too (T9).
-    for claim, ident in [("T1", "thesis"), ("T2", "thesis"), ("T3", "thesis"), ("T3", "kalman"), ("T9", "thesis"),
+    for claim, ident in [("T1", "thesis"), ("T2", "thesis"), ("T3", "thesis"), ("T3", "kalman"), ("T9 (DES timing)", "thesis"),
                          ("T5 (skip)", "thesis"), ("T5 (period)", "thesis"), ("T5 (skip)", "kalman"),
                          ("T5 (period)", "kalman")]:
         assert not by[(claim, ident)]["agrees"], (claim, ident)

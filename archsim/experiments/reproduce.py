@@ -68,6 +68,12 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             for kind in ("array", "pipeline"):
                 cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
                 add(cfg, {"label": f"{ident}:T9.{kind}.v{speed}"}, ArchSpec(ref[kind]["config"]))
+            # T9 under the thesis's own conditions (Sect. 5.3.3): the array with no lag and no delay,
+            # the pipeline with its lag N and no delay
+            cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
+            add(cfg, {"label": f"{ident}:T9t.array.v{speed}"})
+            add(replace(cfg, timing=Timing(lag_samples=int(ref["pipeline"]["lag"]))),
+                {"label": f"{ident}:T9t.pipeline.v{speed}"})
         if gain_sweep:
             for meta, cfg in gainsweep.sweep_configs(ident, base=base):
                 add(cfg, {"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
@@ -93,7 +99,11 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             "T6": t6,
             "T7": t7,
             "T8": _judge_t8(ident, base),
-            "T9": claims.judge_t9(
+            "T9 (thesis timing)": claims.judge_t9(
+                [r[f"T9t.array.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
+                [r[f"T9t.pipeline.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
+            ),
+            "T9 (DES timing)": claims.judge_t9(
                 [r[f"T9.array.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
                 [r[f"T9.pipeline.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
             ),
