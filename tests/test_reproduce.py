@@ -60,7 +60,11 @@ def test_one_entry_per_claim_and_identifier(rep):
     for ident in claims.IDENTIFIERS:
         ids = [e["claim"] for e in entries if e["identifier"] == ident]
         assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7", "T8", "T9 (thesis timing)",
-                       "T9 (DES timing)"]
+                       "T9 (DES timing)", "T3 (compensated)", "T4 (compensated)",
+                       "T9 (thesis timing, compensated)", "T9 (DES timing, compensated)"]
+    # the lag claims are judged in both lag modes, and every entry says which
+    assert {e["lag_mode"] for e in entries if "compensated" in e["claim"]} == {"compensated"}
+    assert {e["lag_mode"] for e in entries if "compensated" not in e["claim"]} == {"literal"}
     for e in entries:
         c = claims.CLAIM_BY_ID[e["claim"][:2]]
         assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, c.reading)

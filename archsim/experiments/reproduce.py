@@ -64,16 +64,21 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     for ident in identifiers:
         for label, cfg in claims.loop_runs(ident, base).items():
             add(cfg, {"label": f"{ident}:{label}"})
-        for speed in ref["pipeline"]["high_speeds_m_s"]:
-            for kind in ("array", "pipeline"):
-                cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
-                add(cfg, {"label": f"{ident}:T9.{kind}.v{speed}"}, ArchSpec(ref[kind]["config"]))
-            # T9 under the thesis's own conditions (Sect. 5.3.3): the array with no lag and no delay,
-            # the pipeline with its lag N and no delay
-            cfg = replace(base, controller="actc", identifier=ident, speed_m_s=float(speed))
-            add(cfg, {"label": f"{ident}:T9t.array.v{speed}"})
-            add(replace(cfg, timing=Timing(lag_samples=int(ref["pipeline"]["lag"]))),
-                {"label": f"{ident}:T9t.pipeline.v{speed}"})
+        # The lag claims (T3, T4, T9) once more with the lag-compensated identifier (docs/algorithms.md).
+        comp = replace(base, lag_mode="compensated")
+        for label, cfg in claims.loop_runs(ident, comp).items():
+            if label.startswith(("T3", "T4")):
+                add(cfg, {"label": f"{ident}:C.{label}"})
+        for prefix, mode_base in (("", base), ("C.", comp)):
+            for speed in ref["pipeline"]["high_speeds_m_s"]:
+                cfg = replace(mode_base, controller="actc", identifier=ident, speed_m_s=float(speed))
+                for kind in ("array", "pipeline"):
+                    add(cfg, {"label": f"{ident}:{prefix}T9.{kind}.v{speed}"}, ArchSpec(ref[kind]["config"]))
+                # T9 under the thesis's own conditions (Sect. 5.3.3): the array with no lag and no delay,
+                # the pipeline with its lag N and no delay
+                add(cfg, {"label": f"{ident}:{prefix}T9t.array.v{speed}"})
+                add(replace(cfg, timing=Timing(lag_samples=int(ref["pipeline"]["lag"]))),
+                    {"label": f"{ident}:{prefix}T9t.pipeline.v{speed}"})
         if gain_sweep:
             for meta, cfg in gainsweep.sweep_configs(ident, base=base):
                 add(cfg, {"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
@@ -99,19 +104,20 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             "T6": t6,
             "T7": t7,
             "T8": _judge_t8(ident, base),
-            "T9 (thesis timing)": claims.judge_t9(
-                [r[f"T9t.array.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
-                [r[f"T9t.pipeline.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
-            ),
-            "T9 (DES timing)": claims.judge_t9(
-                [r[f"T9.array.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
-                [r[f"T9.pipeline.v{s}"] for s in ref["pipeline"]["high_speeds_m_s"]],
-            ),
+            **_t9(r, "", ref, ""),
         }
+        c = {k[2:]: v for k, v in r.items() if k.startswith("C.")}
+        compensated = {
+            "T3 (compensated)": claims.judge_t3(c),
+            "T4 (compensated)": claims.judge_t4(c),
+            **_t9(r, "C.", ref, ", compensated"),
+        }
+        results.update(compensated)
         for claim_id, (measured, agrees, why) in results.items():
             c = claims.CLAIM_BY_ID[claim_id.split()[0]]
             entry = {"claim": claim_id, "identifier": ident, "section": c.section, "thesis": c.thesis,
-                     "reading": c.reading, "archsim": measured, "agrees": bool(agrees)}
+                     "reading": c.reading, "lag_mode": "compensated" if "compensated" in claim_id else "literal",
+                     "archsim": measured, "agrees": bool(agrees)}
             if not agrees:
                 entry["explanation"] = why or "see archsim column"
             entries.append(entry)
@@ -164,6 +170,17 @@ def _judge_t8(ident: str, base: LoopConfig):
     clean = simulate(cfg, record_theta=True)
     noisy = simulate(replace(cfg, noise_rad=0.001, seed=base.seed), record_theta=True)
     return claims.judge_t8(claims.parameter_error(clean), claims.parameter_error(noisy), clean.summary()["gain_median"])
+
+
+def _t9(r: dict, prefix: str, ref: dict, tag: str) -> dict:
+    """T9 judged twice, under the thesis's own timing and under the DES's (docs/reproduction.md)."""
+    speeds = ref["pipeline"]["high_speeds_m_s"]
+    return {
+        f"T9 (thesis timing{tag})": claims.judge_t9([r[f"{prefix}T9t.array.v{s}"] for s in speeds],
+                                                    [r[f"{prefix}T9t.pipeline.v{s}"] for s in speeds]),
+        f"T9 (DES timing{tag})": claims.judge_t9([r[f"{prefix}T9.array.v{s}"] for s in speeds],
+                                                 [r[f"{prefix}T9.pipeline.v{s}"] for s in speeds]),
+    }
 
 
 def _md(text) -> str:
