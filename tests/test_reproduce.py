@@ -59,7 +59,8 @@ def test_one_entry_per_claim_and_identifier(rep):
     entries = d["claims"]
     for ident in claims.IDENTIFIERS:
         ids = [e["claim"] for e in entries if e["identifier"] == ident]
-        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7", "T8", "T9 (thesis timing)",
+        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7 (throughput)", "T7 (latency)", "T8",
+                       "T9 (thesis timing)",
                        "T9 (DES timing)", "T3 (compensated)", "T4 (compensated)",
                        "T9 (thesis timing, compensated)", "T9 (DES timing, compensated)"]
     # the lag claims are judged in both lag modes, and every entry says which
@@ -131,8 +132,12 @@ def test_claims_archsim_reproduces_and_those_it_does_not(rep):
     by = {(e["claim"], e["identifier"]): e for e in rep.doc["claims"]}
     # T6: Table 5.1's rows come out of the task graph (checked exactly in tests/test_taskgraph.py).
     assert by[("T6", "thesis")]["agrees"] and "every row equal" in by[("T6", "thesis")]["archsim"]
-    # T7 (Sect. 5.3.1): 6 PEs + 1 control processor fit 16 ms at 25-30 us a unit; 5-8 PEs needed.
-    assert by[("T7", "thesis")]["agrees"] and "5 at 25 us, 6 at 30 us" in by[("T7", "thesis")]["archsim"]
+    # T7 (Sect. 5.3.1): 6 PEs + 1 control processor fit 16 ms at 25-30 us a unit; 5-8 PEs needed.  Both
+    # readings need 5 PEs at 25 us and 6 at 30 us (inside 5-8), but their break-even units, 35.8 us
+    # (throughput) and 31.1 us (latency), lie outside 25-30 us, and no tolerance widens that range.
+    for reading, unit in (("throughput", "35.8"), ("latency", "31.1")):
+        e = by[(f"T7 ({reading})", "thesis")]
+        assert not e["agrees"] and "5 at 25 us, 6 at 30 us" in e["archsim"] and f"up to a unit of {unit} us" in e["archsim"]
     # docs/reproduction.md, "Known disagreements": with the default identifier T1 and T2 agree ...
     for claim in ("T1", "T2"):
         assert by[(claim, "kalman")]["agrees"], claim

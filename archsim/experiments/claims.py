@@ -260,31 +260,40 @@ def _array_meets(path: str, pes: int, unit_us: float, samples: int = 4) -> tuple
     return bool(res.deadline_met), float(res.to_dict()["latency_s"])
 
 
-def judge_t7() -> tuple[str, bool, str]:
-    """The largest unit time for 6 PEs + 1 control processor, and the fewest PEs at 25-30 us."""
+def _fits(path: str, pes: int, unit_us: float, reading: str) -> bool:
+    """T7's two readings of "all the computations must be done within 16 ms" (Sect. 5.2, 5.3.1):
+    ``throughput``, every processor's work of a sample within a period (the schedule's deadline);
+    ``latency``, the torque out within T of its sample as well."""
+    met, latency_s = _array_meets(path, pes, unit_us)
+    return met if reading == "throughput" else met and latency_s <= load_config(path).period_s + 1e-12
+
+
+def judge_t7(reading: str = "throughput") -> tuple[str, bool, str]:
+    """The largest unit time for 6 PEs + 1 control processor, and the fewest PEs at 25-30 us, in one reading."""
     ref = thesis_numbers()["array"]
     path, pes = ref["config"], ref["pes"]
     lo, hi = 1.0, 200.0
-    if not _array_meets(path, pes, lo)[0]:
+    if not _fits(path, pes, lo, reading):
         return f"{pes} PEs miss 16 ms even at {lo} us", False, "the array cannot meet its period at any unit time tried"
-    while hi - lo > 0.05:  # bisection on the unit time (deadline_met is monotone in it)
+    while hi - lo > 0.05:  # bisection on the unit time (both readings are monotone in it)
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _array_meets(path, pes, mid)[0] else (lo, mid)
+        lo, hi = (mid, hi) if _fits(path, pes, mid, reading) else (lo, mid)
     fewest = {}
     for unit in ref["unit_us"]:
-        fewest[unit] = next((k for k in range(1, 35) if _array_meets(path, k, unit)[0]), None)
+        fewest[unit] = next((k for k in range(1, 35) if _fits(path, k, unit, reading)), None)
     u_lo, u_hi = ref["unit_us"]
     tol = ref["unit_tolerance"]
     p_lo, p_hi = ref["processors"]
     unit_ok = (1 - tol) * u_lo <= lo <= (1 + tol) * u_hi
     count_ok = all(v is not None and p_lo <= v <= p_hi for v in fewest.values())
-    measured = (f"{pes} PEs + 1 control processor meet 16 ms up to a unit of {lo:.1f} us; fewest PEs that meet it: "
-                + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
+    what = "every processor's work within 16 ms" if reading == "throughput" else "the torque within 16 ms of its sample"
+    measured = (f"{reading}: {pes} PEs + 1 control processor fit ({what}) up to a unit of {lo:.1f} us; fewest PEs "
+                "that fit: " + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
     reasons = []
     if not unit_ok:
-
         ops = rls_graph(6).total
-        reasons.append(f"the break-even unit {lo:.1f} us is outside {u_lo:g}-{u_hi:g} us +-{tol:.0%}: archsim's derived op counts "
+        band = f"{u_lo:g}-{u_hi:g} us" + (f" +-{tol:.0%}" if tol else "")
+        reasons.append(f"the break-even unit {lo:.1f} us is outside {band}: archsim's derived op counts "
                        f"({ops.mult + ops.div} mult incl. div + {ops.add} add) and bus costs are its own, "
                        "the thesis's timing assumptions are not given")
     if not count_ok:

@@ -91,7 +91,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     # 2. Judge each claim, per identifier.
     entries = []
     t6 = claims.judge_t6()
-    t7 = claims.judge_t7()
+    t7 = {reading: claims.judge_t7(reading) for reading in ("throughput", "latency")}
     for ident in identifiers:
         r = {k.split(":", 1)[1]: v for k, v in runs.items() if k.startswith(ident + ":")}
         results = {
@@ -102,7 +102,8 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             "T5 (skip)": claims.judge_t5(r, "skip"),
             "T5 (period)": claims.judge_t5(r, "period"),
             "T6": t6,
-            "T7": t7,
+            "T7 (throughput)": t7["throughput"],
+            "T7 (latency)": t7["latency"],
             "T8": _judge_t8(ident, base),
             **_t9(r, "", ref, ""),
         }
