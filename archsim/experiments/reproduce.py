@@ -19,6 +19,7 @@ import pandas as pd
 from archsim import __version__
 from archsim.experiments import claims
 from archsim.experiments import gainsweep
+from archsim.experiments import windows as lag_windows
 from archsim.experiments.distributed import Executor, run_configs
 from archsim.experiments.jobs import ArchSpec
 from archsim.loop.run import LoopConfig, simulate
@@ -79,6 +80,8 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
                 add(cfg, {"label": f"{ident}:{prefix}T9t.array.v{speed}"})
                 add(replace(cfg, timing=Timing(lag_samples=int(ref["pipeline"]["lag"]))),
                     {"label": f"{ident}:{prefix}T9t.pipeline.v{speed}"})
+        for label, cfg in lag_windows.window_configs(ident, base):
+            add(cfg, {"label": f"{ident}:{label}"})
         if gain_sweep:
             for meta, cfg in gainsweep.sweep_configs(ident, base=base):
                 add(cfg, {"label": f"{ident}:G.{meta['value']:g}.v{meta['speed_m_s']}.N{meta['lag']}",
@@ -88,8 +91,8 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         sys.stderr.write(f"archsim: store: {line}\n")
     runs = _summaries(table)
 
-    # 2. Judge each claim, per identifier.
-    entries = []
+    # 2. Judge each claim, per identifier; and where the lag claims hold over the gain setting.
+    entries, windows = [], []
     t6 = claims.judge_t6()
     t7 = {reading: claims.judge_t7(reading) for reading in ("throughput", "latency")}
     for ident in identifiers:
@@ -114,6 +117,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             **_t9(r, "C.", ref, ", compensated"),
         }
         results.update(compensated)
+        windows += lag_windows.windows(ident, r)
         for claim_id, (measured, agrees, why) in results.items():
             c = claims.CLAIM_BY_ID[claim_id.split()[0]]
             entry = {"claim": claim_id, "identifier": ident, "section": c.section, "thesis": c.thesis,
@@ -155,6 +159,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         "claims": entries,
         "lag_limits": json.loads(limits.to_json(orient="records")) if len(limits) else [],
         "figures": figures,
+        "windows": windows,
         "simulations": int(len(table)),
         "distinct_simulations": int(table["key"].nunique()) if "key" in table.columns else int(len(table)),
         "computed": int(table.attrs.get("computed", 0)),
@@ -205,6 +210,13 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
     for e in doc["claims"]:
         cells = (e["claim"], e["identifier"], e["thesis"], e["archsim"])
         lines.append("| " + " | ".join(_md(c) for c in cells) + f" | {'yes' if e['agrees'] else '**no**'} |")
+    if doc.get("windows"):
+        lines += ["", "## Where the lag claims hold: the window of the identifier's gain setting", "",
+                  "The thesis gives no P(0) for Chapter 5; each lag claim judged as written at every setting tried",
+                  "(docs/reproduction.md).", "",
+                  "| identifier | lag mode | claim | where it holds |", "| --- | --- | --- | --- |"]
+        for w in doc["windows"]:
+            lines.append(f"| {w['identifier']} | {w['lag_mode']} | {w['claim']} | {_md(w['window'])} |")
     lines += ["", "## Where archsim disagrees, and why", ""]
     for e in doc["claims"]:
         if not e["agrees"]:
