@@ -38,11 +38,12 @@ def plot_tracking_error(result, path: str, title: str | None = None) -> None:
             ax.axvline(result.diverged_at_s, color="k", ls=":", lw=1, label=f"stopped at {result.diverged_at_s:.2f} s")
         ax.set_ylabel("position error (rad)")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
     s = result.summary()
     head = title or f"{s['controller']} / {s['identifier'] or '-'}: {s['speed_m_s']:.2f} m/s, lag {s['lag_samples']}"
-    sub = f"max |e| {s['max_abs_error_rad']:.4f} rad, {s['verdict']}"
+    mode = s["config"].get("lag_mode")
+    sub = (f"{mode} lag, " if mode else "") + f"max |e| {s['max_abs_error_rad']:.4f} rad, {s['verdict']}"
     if s["diverged_at_s"] is not None:
         sub += f" (diverged at {s['diverged_at_s']:.2f} s: {s['failure']})"
     axes[0, 0].set_title(f"{head}\n{sub}", fontsize=10)

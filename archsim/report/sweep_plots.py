@@ -55,9 +55,22 @@ def _label(column: str) -> str:
             "payload_kg": "payload (kg)", "noise_rad": "noise (rad)", "processors": "processors"}.get(column, column)
 
 
+def _conditions(df: pd.DataFrame) -> str:
+    """What every run of the plot shares: algorithm and lag mode, robot, noise (the stated conditions)."""
+    parts = []
+    for col, fmt in (("algorithm", "{}"), ("lag_mode", "{}"), ("robot", "{}"), ("noise_rad", "noise {:g} rad")):
+        if col in df.columns:
+            vals = df[col].dropna().unique()
+            if len(vals) == 1:
+                parts.append(fmt.format(vals[0]))
+    return ", ".join(parts)
+
+
 def _title(main: str, df: pd.DataFrame, plotted: list[str]) -> str:
     rest = others(df, plotted)
-    return main + (f"\n(worst over {', '.join(_label(c) for c in rest)})" if rest else "")
+    cond = _conditions(df)
+    return (main + (f"\n(worst over {', '.join(_label(c) for c in rest)})" if rest else "")
+            + (f"\n{cond}" if cond else ""))
 
 
 def _stops(ax, grp: pd.DataFrame, x: str, colour) -> None:
@@ -138,18 +151,34 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     x = "processors"
     series = ["speed_m_s"] + [c for c in ("unit_us", "config") if c in df.columns and df[c].nunique(dropna=True) > 1]
     w = worst(df.assign(processors=df[x].astype(float)), series + [x])
-    fig, (ax_e, ax_l) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True)
+    fig, (ax_e, ax_l) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    # One line per series; drawn in the colour of its non-speed part (unit time, config) and the marker of
+    # its speed, so the legend needs one entry per colour and one per marker, not one per line.
+    rest = series[1:]
+    keys = [tuple(r) for r in w[rest].drop_duplicates().sort_values(rest).itertuples(index=False)] if rest else [()]
+    speeds = sorted(w["speed_m_s"].dropna().unique())
+    markers = dict(zip(speeds, "osD^vP*Xh<>p"))
+    colour = {k: f"C{i % 10}" for i, k in enumerate(keys)}
+    by_speed = {v: f"C{i % 10}" for i, v in enumerate(speeds)}  # with nothing but speed varying, colour it too
     for value, grp in w.groupby(series, sort=True):
         grp = grp.sort_values(x)
         value = value if isinstance(value, tuple) else (value,)
         name = ", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(series, value))
-        (line,) = ax_e.plot(grp[x], grp["error"], marker="o", ms=4, label=name)
-        _stops(ax_e, grp, x, line.get_color())
+        c = colour[tuple(value[1:])] if rest else by_speed[value[0]]
+        ax_e.plot(grp[x], grp["error"], marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
+        _stops(ax_e, grp, x, c)
     _thresholds(ax_e)
     ax_e.set_yscale("log")
     ax_e.set_ylabel("max |e| (rad)\nx = diverged, diamond = identifier failed")
     ax_e.grid(alpha=0.3, which="both")
-    ax_e.legend(fontsize=7, ncol=2)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=colour[k], lw=2,
+                      label=", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(rest, k)) or "all")
+               for k in keys] if rest else []
+    handles += [Line2D([], [], color="0.4" if rest else by_speed[v], marker=markers[v], ls="none" if rest else "-",
+                       label=f"{_label('speed_m_s')} {_tick(v)}") for v in speeds]
+    ax_e.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_e.set_title(_title("Error and latency against processor count", df, series + [x]), fontsize=10)
     ax_l.xaxis.set_major_locator(MaxNLocator(integer=True))
     lat_by = [c for c in ("unit_us", "config") if c in df.columns and df[c].nunique(dropna=True) > 1]
@@ -157,12 +186,16 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     if not lat.empty:
         for value, grp in (lat.groupby(lat_by, sort=True) if lat_by else [("", lat)]):
             g = grp.groupby(grp[x].astype(float))["latency_s"].max().sort_index()
-            name = "latency" if not lat_by else f"{_label(lat_by[0])} {_tick(value[0] if isinstance(value, tuple) else value)}"
-            ax_l.plot(g.index, g.values * 1e3, marker="s", ms=4, label=name)
+            value = value if isinstance(value, tuple) else (value,)
+            name = "latency" if not lat_by else ", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(lat_by, value))
+            ax_l.plot(g.index, g.values * 1e3, marker="s", ms=4, label=name,
+                      color=colour.get(tuple(value), None) if lat_by == rest else None)
         period = df["period_s"].dropna()
         if not period.empty:
             ax_l.axhline(period.max() * 1e3, color="k", ls=":", lw=1, label="period T")
-        ax_l.legend(fontsize=7)
+        if lat["latency_s"].max() > 100 * lat["latency_s"].min() > 0:  # one slow machine would flatten the rest
+            ax_l.set_yscale("log")
+        ax_l.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax_l.set_ylabel("sample-to-torque latency (ms)")
     ax_l.set_xlabel("processors (counted by the DES)")
     ax_l.grid(alpha=0.3)
