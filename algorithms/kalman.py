@@ -360,9 +360,9 @@ PARAMS = (
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    settings = kalman_settings(ctx, cfg.model_scale, cfg.option("identifier.kalman.rated_payload_kg"),
-                               cfg.omega_rad_s, cfg.substep_s, cfg.option("identifier.kalman.q_factor"))
-    r_factor = cfg.option("identifier.kalman.r_factor")
+    settings = kalman_settings(ctx, cfg.model_scale, cfg.get("identifier.kalman.rated_payload_kg"),
+                               cfg.omega_rad_s, cfg.substep_s, cfg.get("identifier.kalman.q_factor"))
+    r_factor = cfg.get("identifier.kalman.r_factor")
     if r_factor != 1.0:
         # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
         settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag,

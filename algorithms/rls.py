@@ -175,7 +175,7 @@ PARAMS = (
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    ident = ThesisRLS(alpha=cfg.option("identifier.thesis.alpha"), lam=cfg.option("identifier.thesis.lambda"),
+    ident = ThesisRLS(alpha=cfg.get("identifier.thesis.alpha"), lam=cfg.get("identifier.thesis.lambda"),
                       lag_mode=cfg.resolved_lag_mode())
     theta, p0 = ident.initial_state(theta0)
     npar, nout = theta.shape

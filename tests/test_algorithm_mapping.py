@@ -6,16 +6,13 @@ and one it cannot host is a clear error naming both.
 """
 
 import json
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from archsim.arch import load_config, schedule
+from archsim.arch import load_config
 from archsim.cli import main
 from archsim.errors import ConfigError
 from archsim.experiments.jobs import ArchSpec, make_job, resolve_arch
-from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate
@@ -43,7 +40,7 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
     sched = json.loads(job.arch_columns["schedule_json"])
     alg = Algorithm.of(job.loop)
     assert alg.name == BUILT_FOR[name] == job.arch_columns["algorithm"]
-    n = registry.controller(job.loop.controller) and load_config(name).n
+    n = load_config(name).n
     # The DES side: every step of each of the algorithm's graphs is a task of the plan, nothing else is.
     expected = {"control": list(alg.control_graph(n).names)}
     if alg.identifier_graph(n) is not None:
@@ -51,7 +48,7 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
     got = sched["scheduled_steps"]
     assert set(got) == set(expected) and sched["scheduled"] == alg.graph_names()
     for kind, steps in expected.items():
-        assert got[kind] == steps or got[kind] == list(alg.control_graph(n).names), (kind, got[kind])
+        assert got[kind] == steps, (kind, got[kind])
     # The loop side: the run's controller and identifier are those plug-ins; the identifier updated
     # (finite gains) exactly when its graph was scheduled.
     run = simulate(job.loop)

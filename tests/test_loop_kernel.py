@@ -9,13 +9,10 @@ not meet 1e-9 either.  The baselines use fastdyn's mass matrix and bias where
 the reference calls Pinocchio: 1e-9 relative.
 """
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
 from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
-from archsim.errors import ConfigError
 from archsim.algorithms.kalman import kalman_theta
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate

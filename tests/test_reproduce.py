@@ -229,7 +229,7 @@ def test_gain_sweep_findings_of_the_docs(rep, sweep):
 
     # The thesis's RLS at its P(0) = 4e-8 I and 1.25 m/s: no divergence for N <= 5, divergence at
     # N = 6 and 7 (the thesis's pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
-    alpha = LoopConfig().option("identifier.thesis.alpha")
+    alpha = LoopConfig().get("identifier.thesis.alpha")
     assert alpha == 4e-8
     base = by[("thesis", alpha, 1.25)]
     assert base["measured_lag_limit"] == 5 and base["first_failure"].startswith("N=6: ")

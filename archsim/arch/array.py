@@ -166,7 +166,7 @@ def _share(total: Ops, outputs: int, n: int) -> Ops:
 
 def build(cfg: ArchConfig) -> Plan:
     """An identifier on the PEs, the control law on ``control.cpu``."""
-    n, k = cfg.n, cfg.opts["pes"]
+    k = cfg.opts["pes"]
     mode = cfg.opts["controller_theta"]
     g = identifier_graph(cfg, "its PEs compute the identifier")
     resources, ident = identifier_on_array(g, k, cfg.ops, cfg.link)

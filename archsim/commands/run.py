@@ -92,8 +92,8 @@ def format_summary(s: dict) -> str:
         f"max |e|            {s['max_abs_error_rad']:.4f} rad"
         + (f" (up to {s['diverged_at_s']:.3f} s, when it stopped)" if s["diverged_at_s"] is not None else ""),
         f"max |e| per joint  {joints}",
-        f"rms e per joint    " + "  ".join(f"{e:.4f}" for e in s["rms_error_rad"]),
-        f"peak |tau|         " + "  ".join(f"{t:.4g}" for t in s["peak_torque_nm"]) + " N m",
+        "rms e per joint    " + "  ".join(f"{e:.4f}" for e in s["rms_error_rad"]),
+        "peak |tau|         " + "  ".join(f"{t:.4g}" for t in s["peak_torque_nm"]) + " N m",
         f"speed              {s['speed_m_s']:.3f} m/s (peak tool speed)",
         f"lag                {s['lag_samples']} samples",
     ]

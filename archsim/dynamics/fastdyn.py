@@ -57,8 +57,6 @@ __all__ = [
     "bias",
     "mass_matrix",
     "forward_dynamics",
-    "rk4_zoh",
-    "rk4_zoh_pin",
 ]
 
 

@@ -49,10 +49,6 @@ class LoopConfig:
             return getattr(self.timing, p.attr.split(".", 1)[1])
         return getattr(self, p.attr)
 
-    def option(self, key: str):
-        """A plug-in's parameter (``identifier.kalman.q_factor``), its default if not set."""
-        return self.get(key)
-
     def set(self, key: str, value) -> "LoopConfig":
         """This config with one parameter changed (checked by :meth:`validate`)."""
         return self.with_values({key: value})

@@ -30,16 +30,22 @@ DEFAULT_IDENTIFIER = "kalman"
 DEFAULT_CONTROLLER = "actc"
 
 
+#: The parameter table, built once per registry state (every config check reads it).
+_TABLE: dict[str, Param] = {}
+
+
 def register_identifier(plugin: Identifier) -> None:
     """Add an identifier (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "identifier")
     _IDENTIFIERS[plugin.name] = plugin
+    _TABLE.clear()
 
 
 def register_controller(plugin: Controller) -> None:
     """Add a controller (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "controller")
     _CONTROLLERS[plugin.name] = plugin
+    _TABLE.clear()
 
 
 def unregister(name: str) -> None:
@@ -49,6 +55,7 @@ def unregister(name: str) -> None:
         raise ValueError(f"{name} is shipped; it cannot be removed")
     _IDENTIFIERS.pop(name, None)
     _CONTROLLERS.pop(name, None)
+    _TABLE.clear()
 
 
 def _check_params(plugin, kind: str) -> None:
@@ -89,7 +96,13 @@ def controller_code(name: str) -> int:
 
 
 def params() -> dict[str, Param]:
-    """Every parameter of the loop, by key: the core table and each plug-in's own."""
+    """Every parameter of the loop, by key: the core table and each plug-in's own (a copy; built once)."""
+    if not _TABLE:
+        _TABLE.update(_build_table())
+    return dict(_TABLE)
+
+
+def _build_table() -> dict[str, Param]:
     table = {p.key: p for p in CORE}
     table["controller"] = Param("controller", "choice", DEFAULT_CONTROLLER, "",
                                 "Adaptive computed torque, the thesis's controller (Sect. 5.2).", "--controller",
@@ -105,9 +118,11 @@ def params() -> dict[str, Param]:
 
 def param(key: str) -> Param:
     """One parameter by dotted key; a ConfigError listing the closest keys if there is none."""
-    table = params()
-    if key in table:
-        return table[key]
+    if not _TABLE:
+        params()
+    if key in _TABLE:
+        return _TABLE[key]
+    table = _TABLE
     import difflib  # noqa: PLC0415 - only for the error
 
     close = difflib.get_close_matches(key, table, n=3, cutoff=0.5)
