@@ -18,7 +18,7 @@ def dest(key: str) -> str:
 
 
 def _help(p: Param, values: bool) -> str:
-    default = "the trajectory's own" if p.default is None else f"{p.default:g}" if isinstance(p.default, float) else p.default
+    default = p.default_shown
     unit = f" {p.unit}" if p.unit and p.default is not None and p.kind in ("float", "int") else ""
     what = f"{p.allowed}" + (" (values: a:b, a:b:step or a comma list)" if values and p.sweepable else "")
     return f"{p.key}: {what}; default {default}{unit}"

@@ -22,7 +22,7 @@ def rows() -> list[dict]:
     out = []
     for p in registry.params().values():
         out.append({"key": p.key, "flag": " / ".join((p.flag,) + p.aliases), "type": p.kind,
-                    "default": p.default, "unit": p.unit, "allowed": p.allowed,
+                    "default": p.default, "default_shown": p.default_shown, "unit": p.unit, "allowed": p.allowed,
                     "sweepable": p.sweepable, "reason": p.reason})
     return out
 
@@ -31,7 +31,7 @@ def markdown() -> str:
     """The table as Markdown: docs/parameters.md's reference section is exactly this."""
     lines = ["| key | flag | type | default | unit | allowed | sweep | reason |", "|---|---|---|---|---|---|---|---|"]
     for r in rows():
-        default = "the trajectory's own" if r["default"] is None else f"`{r['default']}`"
+        default = r["default_shown"] if r["default"] is None else f"`{r['default']}`"
         cells = [f"`{r['key']}`", f"`{r['flag']}`", r["type"], default, r["unit"], r["allowed"],
                  "yes" if r["sweepable"] else "no", r["reason"]]
         lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
@@ -50,7 +50,8 @@ def run(args) -> int:
         table = rows()
         width = max(len(r["key"]) for r in table)
         fwidth = max(len(r["flag"]) for r in table)
+        dwidth = max(len(r["default_shown"]) for r in table)
+        sys.stdout.write(f"{'key':<{width}}  {'flag':<{fwidth}}  {'default':<{dwidth}}  allowed\n")
         for r in table:
-            default = "(trajectory's)" if r["default"] is None else str(r["default"])
-            sys.stdout.write(f"{r['key']:<{width}}  {r['flag']:<{fwidth}}  {default:<10} {r['allowed']}\n")
+            sys.stdout.write(f"{r['key']:<{width}}  {r['flag']:<{fwidth}}  {r['default_shown']:<{dwidth}}  {r['allowed']}\n")
     return 0

@@ -34,7 +34,7 @@ class Param:
     kind : {"float", "int", "choice", "str"}
         Value type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
     default
-        Value when not given (None only for ``speed_m_s``: the trajectory's own).
+        Value when not given; None: decided by something else, said by ``default_text``.
     unit : str
         SI unit, or "" for a pure number.
     reason : str
@@ -66,6 +66,14 @@ class Param:
     attr: str | None = None
     sweepable: bool = True
     allowed_text: str = ""
+    default_text: str = ""    # what a None default means (help, docs)
+
+    @property
+    def default_shown(self) -> str:
+        """The default as the help and the docs print it."""
+        if self.default is None:
+            return self.default_text or "none"
+        return f"{self.default:g}" if isinstance(self.default, float) else str(self.default)
 
     @property
     def allowed(self) -> str:
@@ -138,7 +146,8 @@ CORE: tuple[Param, ...] = (
     _p("trajectory", "str", "thesis", "", "The thesis's coordinated move (Sect. 3.10).", "--trajectory",
        attr="trajectory", sweepable=False),
     _p("speed_m_s", "float", None, "m/s", "None = the trajectory file's own speed (about 1.45 m/s for the thesis's).",
-       "--speed", low=0, low_open=True, attr="speed_m_s", allowed_text="a peak tool speed > 0 m/s"),
+       "--speed", low=0, low_open=True, attr="speed_m_s", allowed_text="a peak tool speed > 0 m/s",
+       default_text="the trajectory's own"),
     _p("seed", "int", 0, "", "Seeds every random number of a run (encoder noise).", "--seed", low=0, attr="seed", allowed_text="an integer >= 0"),
     _p("plant.payload_kg", "float", 0.0, "kg", "No payload: the thesis's runs (Sect. 3.10).", "--payload-kg",
        aliases=("--payload",), low=0, attr="payload_kg",
@@ -173,7 +182,7 @@ CORE: tuple[Param, ...] = (
        "takes a lag), literal for thesis (Sect. 5.3.2 as written). literal = steps 1-2 on the state N samples "
        "old, 6-7 on the newest; compensated = innovation corrected to the newest Theta, P from P(k-N) "
        "(docs/algorithms.md, Lag modes).", "--lag-mode", choices=("literal", "compensated"), attr="lag_mode",
-       allowed_text="one of literal, compensated"),
+       allowed_text="one of literal, compensated", default_text="the identifier's own"),
     _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
        "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
        attr="id_input"),
