@@ -37,9 +37,23 @@ def with_algorithm_labels(df):
                                                               df.get("lag_mode", [None] * len(df)))])
 
 
+def terminal_report(df, colour: bool = False) -> str:
+    """What ``--format table`` prints: the conditions line, one row per configuration, the verdict grid."""
+    from archsim.experiments.compare import TERMINAL_COLUMNS, per_config, stop_notes, verdict_grid
+    from archsim.report.conditions import conditions_line, wrapped
+    from archsim.report.tables import text_table
+
+    grid = verdict_grid(df)
+    parts = [wrapped(conditions_line(df)), "", text_table(per_config(df), TERMINAL_COLUMNS), "",
+             text_table(grid, list(grid.columns), colour=colour)]
+    notes = stop_notes(df)
+    return "\n".join(parts + ([""] + notes if notes else []))
+
+
 def run(args) -> int:
-    from archsim.experiments.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
-    from archsim.report.tables import render, text_table, use_colour, write_tables
+    from archsim.experiments.compare import COLUMNS, SHOWN, compare
+    from archsim.report.conditions import conditions_line
+    from archsim.report.tables import render, use_colour, write_tables
 
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
@@ -53,17 +67,16 @@ def run(args) -> int:
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
     df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)
     report_store(df)
+    conditions = conditions_line(df)
     if args.format == "table":
-        print(text_table(df, TERMINAL_COLUMNS, colour=use_colour(sys.stdout)))
-        print()
-        grid = verdict_grid(with_algorithm_labels(df))
-        print(text_table(grid, list(grid.columns)))
-    else:
+        print(terminal_report(df, colour=use_colour(sys.stdout)))
+    else:  # the rows carry their conditions as columns; the line goes to stderr, off the data
+        sys.stderr.write(f"archsim: {conditions}\n")
         sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
     if args.out:
         from archsim.report.sweep_plots import plot_all
 
-        files = write_tables(df, args.out, "compare", SHOWN)
+        files = write_tables(df, args.out, "compare", SHOWN, conditions)
         plots = plot_all(with_algorithm_labels(df), args.out, series="config")
         sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
     return 0

@@ -25,7 +25,11 @@ ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "
 def add_arguments(p):
     g = p.add_argument_group("architecture dimensions (need --arch; values: a:b, a:b:step, or a comma list)")
     for dim in ARCH_PARAMS.values():
-        g.add_argument(dim.flag, dest=f"dim_{dim.key}", default=None, metavar="VALUES", help=dim.allowed)
+        pes = dim.key == "processors"  # the PEs (column pes); the processors column counts them all
+        g.add_argument(dim.flag, *(("--pes",) if pes else ()), dest=f"dim_{dim.key}", default=None, metavar="VALUES",
+                       help=dim.allowed + ("; the architecture's PEs (array pes, dual-rate id_pes), column pes "
+                                           "(the processors column counts every processor, control included)"
+                                           if pes else ""))
     add_loop_arguments(p, values=True)
     p.add_argument("--arch", default=None, metavar="CONFIG.toml",
                    help="take each point's Timing from this architecture's schedule (needed by --processors, --unit-us)")
@@ -62,19 +66,28 @@ def run(args) -> int:
     jobs = sweep_jobs(grid, base, args.arch, samples, overrides={**fixed, **algorithm_values(args, fixed)})  # every point checked before anything runs
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
-    df = run_jobs(jobs, ResultStore(args.store), executor, label="sweep")
+    from archsim.report.conditions import conditions_line, per_row_columns, wrapped
+    from archsim.report.tables import SHOWN_AS, presented
+
+    df = presented(run_jobs(jobs, ResultStore(args.store), executor, label="sweep"))  # the tables' column names
     report_store(df)
 
-    shown = [column_of(n) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]
+    shown = [SHOWN_AS.get(column_of(n), column_of(n)) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]
     if args.arch:
         shown += list(ARCH_COLUMNS)
     shown = list(dict.fromkeys(shown + list(METRICS)))
-    files = write_tables(df, out, "table", shown)
+    conditions = conditions_line(df)
+    files = write_tables(df, out, "table", shown, conditions)
     series = "lag_samples" if "timing.lag_samples" in grid or not args.arch else (
-        "unit_us" if "unit_us" in varied(grid) else "arch_width")
+        "unit_us" if "unit_us" in varied(grid) else "pes")
     plots = [] if args.no_plots else plot(df, out, series)
+    if args.format == "table":
+        sys.stdout.write(wrapped(conditions) + "\n\n")
+    elif args.format != "none":
+        sys.stderr.write(f"archsim: {conditions}\n")
     if args.format != "none":
-        text = render(df, shown, args.format, colour=use_colour(sys.stdout) and args.format == "table")
+        cols = per_row_columns(df, shown) if args.format == "table" else shown  # the line states the rest
+        text = render(df, cols, args.format, colour=use_colour(sys.stdout) and args.format == "table")
         sys.stdout.write(text.rstrip("\n") + "\n")
     counts = df["verdict"].value_counts()
     tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ("tracks", "degraded", "fails"))

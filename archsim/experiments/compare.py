@@ -25,18 +25,21 @@ from archsim.experiments.store import ResultStore
 #: The thesis's speeds (Sect. 4.1.3, 5.3.2) and 2.5 m/s between them.
 DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
 
-#: The documented columns of ``archsim compare``, in order.
-COLUMNS = ("config", "architecture", "robot", "algorithm", "controller", "identifier", "lag_mode", "scheduled",
-           "processors", "unit_us", "latency_s", "lag_samples", "deadline_met", "speed_m_s", "max_abs_error_rad",
-           "rms_error_rad", "verdict", "diverged_at_s", "failure")
+#: The documented columns of ``archsim compare``, in order.  ``architecture`` is the config's own
+#: ``name``, ``plan`` what the DES built of it; ``processors`` counts every processor, ``pes`` is the
+#: parallel width ``sweep --processors`` sets (array, dual-rate identifier; empty for the others).
+COLUMNS = ("config", "architecture", "plan", "robot", "trajectory", "algorithm", "controller", "identifier",
+           "lag_mode", "scheduled", "period_s", "noise_rad", "payload_kg", "processors", "pes", "unit_us",
+           "latency_s", "lag_samples", "deadline_met", "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict",
+           "diverged_at_s", "failure")
 
 #: Shown in the Markdown table (a diverged run's max error is only that of the samples before it stopped).
 SHOWN = COLUMNS
 
-#: The terminal table: short columns only (the algorithm says controller/identifier; the worst RMS, not the list).
-TERMINAL_COLUMNS = ("config", "algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples",
-                    "deadline_met", "speed_m_s", "max_abs_error_rad", "rms_worst_rad", "verdict", "diverged_at_s",
-                    "failure")
+#: The terminal's first table, one row per configuration (what its schedule gives); the conditions all
+#: rows share are left out (the conditions line states them).  The runs are the grid below it.
+TERMINAL_COLUMNS = ("config", "architecture", "robot", "trajectory", "algorithm", "lag_mode", "period_ms",
+                    "noise_rad", "payload_kg", "processors", "unit_us", "latency_ms", "lag", "deadline")
 
 
 def labels_for(configs: Sequence[str]) -> list[str]:
@@ -64,15 +67,55 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
             base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100,
             overrides: dict | None = None) -> pd.DataFrame:
     """The compare table (:data:`COLUMNS` first, then every stored column)."""
-    df = run_jobs(compare_jobs(configs, speeds, base, samples, overrides), store, executor, label="compare")
+    from archsim.report.tables import presented  # noqa: PLC0415 - the table's column names
+
+    df = presented(run_jobs(compare_jobs(configs, speeds, base, samples, overrides), store, executor, label="compare"))
     front = [c for c in COLUMNS if c in df.columns]
     return df[front + [c for c in df.columns if c not in front]]
 
 
+def per_config(df: pd.DataFrame) -> pd.DataFrame:
+    """One row per configuration: what its schedule gives (:data:`TERMINAL_COLUMNS`, times in ms), the
+    conditions it does not share with every other row, and its ``architecture`` (the file's ``name``)
+    only where that is not the ``config`` label already."""
+    from archsim.report.conditions import per_row_columns  # noqa: PLC0415
+
+    first = df.drop_duplicates("config")
+    out = first.assign(period_ms=first["period_s"] * 1e3, latency_ms=first["latency_s"] * 1e3,
+                       lag=first["lag_samples"], deadline=first["deadline_met"])
+    cols = [c for c in per_row_columns(df, TERMINAL_COLUMNS) if c in out.columns]
+    if df["period_s"].nunique(dropna=False) == 1:
+        cols.remove("period_ms")
+    if "architecture" in cols and (out["architecture"] == out["config"]).all():
+        cols.remove("architecture")
+    return out[cols].reset_index(drop=True)
+
+
+def stop_code(stopped_by, diverged_at_s) -> str | None:
+    """How the grid marks a run that stopped: ``id`` (its identifier's update failed), ``div`` (diverged)."""
+    if pd.isna(diverged_at_s):
+        return None
+    return "id" if stopped_by == "identifier" else "div"
+
+
+def stop_notes(df: pd.DataFrame) -> list[str]:
+    """What the grid's ``id`` and ``div`` mean in this table: each code with the failures it stands for."""
+    codes: dict[str, list[str]] = {}
+    for by, d, failure in zip(df.get("stopped_by", [None] * len(df)), df["diverged_at_s"], df["failure"]):
+        code = stop_code(by, d)
+        if code is not None and isinstance(failure, str) and failure not in codes.setdefault(code, []):
+            codes[code].append(failure)
+    return [f"{code} T s = stopped at T s: {'; '.join(texts)} (max |e| up to then in the CSV)"
+            for code, texts in codes.items()]
+
+
 def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
-    """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or when it diverged)."""
-    cells = df.assign(cell=[(f"div {d:.2f} s" if pd.notna(d) else f"{e:.3f}") + f" {'FAILS' if v == 'fails' else v}"
-                            for e, v, d in zip(df["max_abs_error_rad"], df["verdict"], df["diverged_at_s"])])
+    """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or what stopped
+    the run and when: ``div 0.61 s``, ``id 1.57 s``, :func:`stop_code`)."""
+    stops = df["stopped_by"] if "stopped_by" in df.columns else [None] * len(df)
+    cells = df.assign(cell=[(f"{stop_code(b, d)} {d:.2f} s" if pd.notna(d) else f"{e:.3f}")
+                            + f" {'FAILS' if v == 'fails' else v}"
+                            for e, v, d, b in zip(df["max_abs_error_rad"], df["verdict"], df["diverged_at_s"], stops)])
     order = list(dict.fromkeys(df["config"]))
     wide = cells.pivot_table(index="config", columns="speed_m_s", values="cell", aggfunc="first")
     wide = wide.reindex(order)

@@ -112,15 +112,60 @@ def json_records(df: pd.DataFrame, columns: Sequence[str] | None = None) -> str:
     return json.dumps(records, indent=2)
 
 
+#: A stored column -> the name the tables show it under: the config's own ``name`` is its
+#: ``architecture``, what the DES built of it (``array.k6``) its ``plan``; the width ``--processors``
+#: sets is the architecture's PEs (``pes``), while ``processors`` counts every processor the DES does.
+SHOWN_AS = {"arch_width": "pes", "architecture": "plan", "arch_name": "architecture"}
+
+#: Per-joint JSON list column -> the stem of its per-joint columns (``max_error_rad_j1`` ...).
+JOINT_COLUMNS = {"max_error_rad": "max_error", "rms_error_rad": "rms_error", "peak_torque_nm": "peak_torque"}
+
+
+def presented(df: pd.DataFrame) -> pd.DataFrame:
+    """The result rows under the names the tables use (:data:`SHOWN_AS`); per-joint columns named with
+    their unit (``max_error_j1`` -> ``max_error_rad_j1``)."""
+    names = dict(SHOWN_AS)
+    for listed, stem in JOINT_COLUMNS.items():
+        names.update({c: listed + c[len(stem):] for c in joint_columns(df, stem)})
+    out = df.rename(columns={k: v for k, v in names.items() if k in df.columns})
+    out.attrs = dict(df.attrs)
+    return out
+
+
+def joint_columns(df: pd.DataFrame, column: str) -> list[str]:
+    """``column_j1``, ``column_j2``, ... of ``df`` (a per-joint list spread over columns), in joint order."""
+    found = [c for c in df.columns if c.startswith(column + "_j") and c[len(column) + 2:].isdigit()]
+    return sorted(found, key=lambda c: int(c[len(column) + 2:]))
+
+
+def flat_columns(df: pd.DataFrame, columns: Sequence[str]) -> list[str]:
+    """``columns`` with each per-joint list (stored as JSON text) replaced by its per-joint columns."""
+    out = []
+    for c in columns:
+        spread = joint_columns(df, c) if c in JOINT_COLUMNS else []
+        out += spread or ([c] if c in df.columns else [])
+    return list(dict.fromkeys(out))
+
+
+def flat(df: pd.DataFrame) -> pd.DataFrame:
+    """What CSV and Parquet hold: every column, per-joint values as columns (no ``"[...]"`` text),
+    and the verdict thresholds the rows were judged by (``tracks_limit_rad``, ``fails_limit_rad``)."""
+    from archsim.loop.metrics import THRESHOLDS  # noqa: PLC0415 - tables import nothing of the loop otherwise
+
+    out = df[flat_columns(df, list(df.columns))].copy()
+    out["tracks_limit_rad"] = THRESHOLDS.tracks_rad
+    out["fails_limit_rad"] = THRESHOLDS.fails_rad
+    return out
+
+
 def render(df: pd.DataFrame, columns: Sequence[str], fmt: str, colour: bool = False) -> str:
-    """The table in ``fmt``: table, csv, md or json."""
+    """The table in ``fmt``: table, csv, md or json (per-joint values: columns in CSV, lists in JSON)."""
     if fmt == "table":
         return text_table(df, columns, colour)
     if fmt == "md":
         return markdown_table(df, columns)
     if fmt == "csv":
-        cols = [c for c in columns if c in df.columns]
-        return df[cols].to_csv(index=False)
+        return df[flat_columns(df, columns)].to_csv(index=False)
     if fmt == "json":
         return json_records(df, columns)
     raise ValueError(fmt)
@@ -132,12 +177,28 @@ def _atomic_write(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def write_tables(df: pd.DataFrame, out_dir: str | os.PathLike, stem: str, md_columns: Sequence[str]) -> list[Path]:
-    """``stem.csv`` and ``stem.parquet`` with every column, ``stem.md`` with ``md_columns``; atomically."""
+def write_tables(df: pd.DataFrame, out_dir: str | os.PathLike, stem: str, md_columns: Sequence[str],
+                 conditions: str | None = None) -> list[Path]:
+    """``stem.csv`` and ``stem.parquet`` with every column (:func:`flat`), ``stem.md`` with ``md_columns``;
+    atomically.  ``conditions`` (:func:`archsim.report.conditions.conditions_line`) heads the Markdown and
+    is the Parquet's ``archsim.conditions`` metadata."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.csv", out / f"{stem}.md", out / f"{stem}.parquet"]
-    _atomic_write(paths[0], lambda p: df.to_csv(p, index=False))
-    _atomic_write(paths[1], lambda p: p.write_text(markdown_table(df, md_columns)))
-    _atomic_write(paths[2], lambda p: df.to_parquet(p, index=False, engine="pyarrow"))
+    rows = flat(df)
+    head = f"{conditions}\n\n" if conditions else ""
+    _atomic_write(paths[0], lambda p: rows.to_csv(p, index=False))
+    _atomic_write(paths[1], lambda p: p.write_text(head + markdown_table(df, md_columns)))
+    _atomic_write(paths[2], lambda p: _write_parquet(rows, p, conditions))
     return paths
+
+
+def _write_parquet(df: pd.DataFrame, path: Path, conditions: str | None) -> None:
+    import pyarrow as pa  # noqa: PLC0415
+    import pyarrow.parquet as pq  # noqa: PLC0415
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    if conditions:
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               b"archsim.conditions": conditions.encode()})
+    pq.write_table(table, path)

@@ -1,0 +1,116 @@
+"""The conditions a table or plot was made under, stated in one line (issue 11, item 4).
+
+Every result table (``compare``, ``sweep`` on stdout, their ``.md``, the Parquet's
+metadata) and every plot title names the robot, trajectory, speed, algorithm,
+noise, payload, model error, period and verdict thresholds of its runs.  A
+condition all rows share is written once, in the line; one that differs between
+rows is written ``per row`` (the table keeps its column, the plot its axis or
+panel).  A value equal to the parameter table's default is marked ``*``
+(``archsim params`` lists the defaults and their reasons): runs are noise-free
+unless asked, and the line says so.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from archsim.loop.metrics import THRESHOLDS
+
+#: (result column, label, format, parameter key whose default marks the value) in the line's order.
+CONDITIONS = (
+    ("robot", "robot", "{}", "robot"),
+    ("trajectory", "trajectory", "{}", "trajectory"),
+    ("speed_m_s", "speed", "{:g} m/s", None),
+    ("algorithm", "algorithm", "{}", None),
+    ("lag_mode", "lag mode", "{}", None),
+    ("noise_rad", "noise", "{:g} rad", "plant.noise_rad"),
+    ("payload_kg", "payload", "{:g} kg", "plant.payload_kg"),
+    ("model.scale", "model scale", "{:g}", "model.scale"),
+    ("period_s", "period", "{:g} ms", "timing.period_s"),
+)
+
+#: The columns :data:`CONDITIONS` reads (a table may drop those the line states once).
+CONDITION_COLUMNS = tuple(c for c, *_ in CONDITIONS)
+
+DEFAULT_MARK = "*"
+
+
+def _default(key: str | None):
+    if key is None:
+        return None
+    from archsim.loop import registry  # noqa: PLC0415 - the parameter table, only when a line is made
+
+    return registry.param(key).default
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        try:
+            return float(a) == float(b)
+        except (TypeError, ValueError):
+            return False
+    return a == b
+
+
+def _text(column: str, fmt: str, value) -> str:
+    if column == "period_s":
+        value = float(value) * 1e3
+    return fmt.format(value)
+
+
+def shared(df: pd.DataFrame) -> dict[str, object]:
+    """The condition columns of ``df`` with one value, the same in every row."""
+    out = {}
+    for column, *_ in CONDITIONS:
+        if column in df.columns and len(df) and df[column].notna().all():
+            values = df[column].unique()
+            if len(values) == 1:
+                out[column] = values[0]
+    return out
+
+
+def thresholds_text() -> str:
+    t = THRESHOLDS
+    return (f"verdict: tracks <= {t.tracks_rad:g} rad, fails > {t.fails_rad:g} rad or diverged "
+            f"(|e| > {t.divergence_error_rad:g} rad){DEFAULT_MARK}")
+
+
+def conditions_line(df: pd.DataFrame, varying: str = "per row", prefix: str = "conditions: ") -> str:
+    """``conditions: robot puma600*, trajectory thesis*, speed per row, ... (* = default)``.
+
+    ``varying`` is what a condition that differs between rows says (``None``: leave it out,
+    as a plot whose axes or panels show it does).
+    """
+    same = shared(df)
+    parts = []
+    for column, label, fmt, key in CONDITIONS:
+        if column not in df.columns or df[column].isna().all():
+            continue
+        if column in same:
+            value = same[column]
+            mark = DEFAULT_MARK if key is not None and _same(value, _default(key)) else ""
+            parts.append(f"{label} {_text(column, fmt, value)}{mark}")
+        elif varying is not None:
+            parts.append(f"{label} {varying}")
+    parts.append(thresholds_text())
+    return prefix + ", ".join(parts) + f" ({DEFAULT_MARK} = default)"
+
+
+def wrapped(line: str, width: int = 110, indent: str = "  ") -> str:
+    """The line folded at ``width`` columns for a terminal or a plot title, between its conditions
+    (never inside one; continuations indented)."""
+    lines, current = [], ""
+    for part in line.split(", "):
+        candidate = f"{current}, {part}" if current else part
+        if current and len(candidate) + 1 > width:
+            lines.append(current + ",")
+            current = indent + part
+        else:
+            current = candidate
+    return "\n".join(lines + [current])
+
+
+def per_row_columns(df: pd.DataFrame, columns) -> list[str]:
+    """``columns`` without the condition columns the line states once (those that do not vary)."""
+    same = shared(df)
+    return [c for c in columns if c not in same]
