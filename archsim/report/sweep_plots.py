@@ -1,9 +1,12 @@
 """Plots of a sweep or compare table (at the edge: no simulation layer imports this).
 
-Every plot takes the result DataFrame (archsim.experiments.store.COLUMNS).  A diverged run
-has no meaningful max error (it stopped early), so it is drawn as a cross at
-the divergence threshold (1 rad).  When dimensions other than those plotted
-vary, each point is the worst over them, and the title says over which.
+Every plot takes the result DataFrame (archsim.experiments.store.COLUMNS, under the tables' names:
+:func:`archsim.report.tables.presented`).  A run that stopped early (diverged, or its identifier
+failed) has no meaningful max error, so it is drawn apart: a cross (diamond) in a band above the
+divergence threshold (1 rad), never joined to the lines and never on a Pareto front.  Dimensions
+that vary but are not plotted become panels (one per value, up to :data:`MAX_PANELS`); only seeds,
+or what does not fit in the panels, are maximised over, and the title says so.  Every title ends
+with the conditions line (:mod:`archsim.report.conditions`).
 """
 
 from __future__ import annotations
@@ -12,14 +15,23 @@ import numpy as np
 import pandas as pd
 
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
+from archsim.report.conditions import conditions_line, wrapped
 from archsim.report.plots import _pyplot, _save
 
 _VERDICT_COLOUR = {"tracks": "#2ca02c", "degraded": "#ff9f1c", "fails": "#d62728"}
 _RANK = {v: i for i, v in enumerate(VERDICTS)}
 
-#: Columns that distinguish runs (a varied one that is not plotted is maximised over).
-DISTINGUISHING = ("config", "architecture", "controller", "identifier", "id_mode", "arch_width", "processors",
-                  "unit_us", "lag_samples", "id_every", "payload_kg", "noise_rad", "seed", "speed_m_s")
+#: Columns that distinguish runs (a varied one that is not plotted becomes panels, or is maximised over).
+DISTINGUISHING = ("config", "architecture", "plan", "controller", "identifier", "lag_mode", "id_mode", "pes",
+                  "processors", "unit_us", "lag_samples", "id_every", "payload_kg", "noise_rad", "model.scale",
+                  "seed", "speed_m_s")
+
+#: Most panels of one figure; the rest of what varies is maximised over (and the title says so).
+MAX_PANELS = 12
+#: Most columns of a verdict heatmap before its column values are binned (a page's width).
+MAX_HEAT_COLUMNS = 16
+#: Where stopped runs are drawn: this factor above the divergence threshold, one step per series.
+_STOP_BAND = 1.25
 
 
 def effective_error(df: pd.DataFrame) -> pd.Series:
@@ -50,162 +62,277 @@ def others(df: pd.DataFrame, plotted: list[str]) -> list[str]:
     return out
 
 
+def facets(df: pd.DataFrame, plotted: list[str], most: int = MAX_PANELS) -> tuple[list[str], list[str]]:
+    """(panel columns, columns maximised over): what varies beyond ``plotted`` becomes panels while
+    they number at most ``most``; seeds (repetitions, not a condition) and the rest are maximised over."""
+    panel, count = [], 1
+    for c in others(df, plotted):
+        k = df[c].nunique(dropna=True)
+        if c != "seed" and count * k <= most:
+            panel.append(c)
+            count *= k
+    rest = others(df, plotted + panel)
+    return panel, rest
+
+
+def panels_of(df: pd.DataFrame, panel: list[str]) -> list[tuple[str, pd.DataFrame]]:
+    """(panel title, rows) for each combination of the panel columns' values, in sorted order."""
+    if not panel:
+        return [("", df)]
+    out = []
+    for key, grp in df.groupby(panel, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        out.append((", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(panel, key)), grp))
+    return out
+
+
+def _grid(plt, n: int, width: float, height: float, most_cols: int = 3, **kw):
+    """A figure of ``n`` panels, at most ``most_cols`` a row; the axes as a flat list (extra axes hidden)."""
+    cols = max(1, min(n, most_cols))
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False, **kw)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
 def _label(column: str) -> str:
-    return {"lag_samples": "lag", "speed_m_s": "speed (m/s)", "arch_width": "width", "unit_us": "unit (us)",
-            "payload_kg": "payload (kg)", "noise_rad": "noise (rad)", "processors": "processors"}.get(column, column)
+    return {"lag_samples": "lag", "speed_m_s": "speed (m/s)", "pes": "PEs", "unit_us": "unit (us)",
+            "payload_kg": "payload (kg)", "noise_rad": "noise (rad)", "processors": "processors",
+            "model.scale": "model scale", "lag_mode": "lag mode"}.get(column, column)
 
 
-def _conditions(df: pd.DataFrame) -> str:
-    """What every run of the plot shares: algorithm and lag mode, robot, noise (the stated conditions)."""
-    parts = []
-    for col, fmt in (("algorithm", "{}"), ("lag_mode", "{}"), ("robot", "{}"), ("noise_rad", "noise {:g} rad")):
-        if col in df.columns:
-            vals = df[col].dropna().unique()
-            if len(vals) == 1:
-                parts.append(fmt.format(vals[0]))
-    return ", ".join(parts)
+def _title(main: str, df: pd.DataFrame, plotted: list[str], rest: list[str] | None = None, width: int = 90) -> str:
+    """The plot's title: what it shows, what it maximises over (if anything), the conditions line."""
+    rest = others(df, plotted) if rest is None else rest
+    over = ""
+    if rest:
+        seeds = f"{df['seed'].nunique()} seeds" if "seed" in rest else None
+        over = "\n(worst over " + ", ".join(seeds if c == "seed" else _label(c) for c in rest) + ")"
+    return main + over + "\n" + wrapped(conditions_line(df, varying=None), width, indent="")
 
 
-def _title(main: str, df: pd.DataFrame, plotted: list[str]) -> str:
-    rest = others(df, plotted)
-    cond = _conditions(df)
-    return (main + (f"\n(worst over {', '.join(_label(c) for c in rest)})" if rest else "")
-            + (f"\n{cond}" if cond else ""))
+def _stop_y(i: int) -> float:
+    """Where series ``i``'s stopped runs are drawn: in the band above the divergence threshold."""
+    return THRESHOLDS.divergence_error_rad * _STOP_BAND * (1.08 ** (i % 8))
 
 
-def _stops(ax, grp: pd.DataFrame, x: str, colour) -> None:
-    """Runs that stopped, at the divergence threshold: x where the loop diverged, a diamond where the identifier failed."""
+def _stops(ax, grp: pd.DataFrame, x: str, colour, i: int = 0) -> None:
+    """Runs that stopped, in the band above the divergence threshold: x where the loop diverged, a diamond
+    where the identifier failed (one height per series ``i``, so they do not hide each other)."""
     ident = grp["identifier_failed"]
+    y = _stop_y(i)
     loop = grp[grp["diverged"] & ~ident]
-    ax.plot(loop[x], loop["error"], ls="none", marker="x", ms=9, mew=2, color=colour)
+    ax.plot(loop[x], [y] * len(loop), ls="none", marker="x", ms=8, mew=2, color=colour)
     failed = grp[grp["diverged"] & ident]
-    ax.plot(failed[x], failed["error"], ls="none", marker="D", ms=7, mfc="none", mew=1.5, color=colour)
+    ax.plot(failed[x], [y] * len(failed), ls="none", marker="D", ms=6, mfc="none", mew=1.5, color=colour)
 
 
-def _thresholds(ax) -> None:
+def _thresholds(ax, stopped: bool = False) -> None:
     ax.axhline(THRESHOLDS.tracks_rad, color=_VERDICT_COLOUR["tracks"], ls="--", lw=0.8, label="tracks limit")
     ax.axhline(THRESHOLDS.fails_rad, color=_VERDICT_COLOUR["fails"], ls="--", lw=0.8, label="fails limit")
+    if stopped:  # the band of stopped runs: their error is not a result
+        ax.axhspan(THRESHOLDS.divergence_error_rad * 1.1, _stop_y(7) * 1.1, color="0.92", zorder=0,
+                   label="stopped runs: x diverged,\ndiamond identifier failed")
+
+
+def _series_name(series: str, value) -> str:
+    """A legend entry: the value alone for a configuration (its name says what it is), else 'lag 2'."""
+    return str(value) if series == "config" else f"{_label(series)} {_tick(value)}"
 
 
 def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples") -> None:
-    """Max tracking error against speed, one line per value of ``series`` (lag by default)."""
+    """Max tracking error against speed, one line per value of ``series`` (lag by default); a panel per
+    value of what else varies."""
     plt = _pyplot()
-    w = worst(df, [series, "speed_m_s"])
-    fig, ax = plt.subplots(figsize=(10, 4.5))
-    for value, grp in w.groupby(series, sort=True):
-        grp = grp.sort_values("speed_m_s")
-        (line,) = ax.plot(grp["speed_m_s"], grp["error"], marker="o", ms=4, label=f"{_label(series)} {value}")
-        _stops(ax, grp, "speed_m_s", line.get_color())
-    _thresholds(ax)
-    ax.set_yscale("log")
-    ax.set_xlabel("peak tool speed (m/s)")
-    ax.set_ylabel("max |e| over joints (rad)\nx = diverged, diamond = identifier failed")
-    ax.set_title(_title("Max tracking error against speed", df, [series, "speed_m_s"]), fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    # beside the axes, not over the data: a compare's labels name the algorithm too
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
+    plotted = [series, "speed_m_s"]
+    panel, rest = facets(df, plotted)
+    parts = panels_of(df, panel)
+    fig, axes = _grid(plt, len(parts), 10 if len(parts) == 1 else 4.6, 4.5 if len(parts) == 1 else 3.6,
+                      sharey=True)
+    values = sorted(df[series].dropna().unique(), key=_sort_key)
+    colour = {v: f"C{i % 10}" for i, v in enumerate(values)}
+    stopped = bool(df["diverged_at_s"].notna().any())
+    for ax, (name, sub) in zip(axes, parts):
+        w = worst(sub, plotted)
+        for value, grp in w.groupby(series, sort=True):
+            grp = grp.sort_values("speed_m_s")
+            i = values.index(value)
+            ran = grp[~grp["diverged"]]
+            ax.plot(ran["speed_m_s"], ran["error"], marker="o", ms=4, color=colour[value],
+                    label=_series_name(series, value))
+            _stops(ax, grp, "speed_m_s", colour[value], i)
+        _thresholds(ax, stopped)
+        ax.set_yscale("log")
+        ax.set_xlabel("peak tool speed (m/s)")
+        ax.grid(alpha=0.3, which="both")
+        if name:
+            ax.set_title(name, fontsize=9)
+    axes[0].set_ylabel("max |e| over joints (rad)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    room = 0.72 if len(parts) == 1 else 0.8  # the legend's share of the width, beside the axes
+    fig.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.88),
+               title=_label(series) if series != "config" else None, title_fontsize=7)
+    fig.suptitle(_title("Max tracking error against speed", df, plotted + panel, rest), fontsize=9)
+    fig.tight_layout(rect=(0, 0, room, 1))
     _save(fig, path)
     plt.close(fig)
+
+
+def _bins(values: list, most: int) -> list[list]:
+    """Consecutive values in at most ``most`` bins of (nearly) equal count."""
+    if len(values) <= most:
+        return [[v] for v in values]
+    edges = np.linspace(0, len(values), most + 1).round().astype(int)
+    return [values[a:b] for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _bin_label(values: list) -> str:
+    return _tick(values[0]) if len(values) == 1 else f"{_tick(values[0])}-{_tick(values[-1])}"
 
 
 def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples", cols: str = "speed_m_s") -> None:
     """Verdict of each (rows, cols) cell, coloured, annotated with max |e| (or 'div' for a run that diverged,
-    'id' for one whose identifier's update failed)."""
+    'id' for one whose identifier's update failed); a panel per value of what else varies.  More than
+    :data:`MAX_HEAT_COLUMNS` column values are binned (each cell the worst of its bin), so it fits a page."""
     plt = _pyplot()
     from matplotlib.colors import ListedColormap
 
-    w = worst(df, [rows, cols])
-    row_vals = sorted(w[rows].dropna().unique(), key=_sort_key)
-    col_vals = sorted(w[cols].dropna().unique(), key=_sort_key)
-    grid = np.full((len(row_vals), len(col_vals)), np.nan)
-    fig, ax = plt.subplots(figsize=(max(5.5, 2.5 + 0.75 * len(col_vals)), max(3.2, 1.6 + 0.5 * len(row_vals))))
-    for _, r in w.iterrows():
-        i, j = row_vals.index(r[rows]), col_vals.index(r[cols])
-        grid[i, j] = r["rank"]
-        text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.3f}"
-        ax.text(j, i, text, ha="center", va="center", fontsize=7, color="white" if r["rank"] == 2 else "black")
+    plotted = [rows, cols]
+    panel, rest = facets(df, plotted, most=6)
+    parts = panels_of(df, panel)
+    row_vals = sorted(df[rows].dropna().unique(), key=_sort_key)
+    col_bins = _bins(sorted(df[cols].dropna().unique(), key=_sort_key), MAX_HEAT_COLUMNS)
+    binned = any(len(b) > 1 for b in col_bins)
+    where = {v: j for j, b in enumerate(col_bins) for v in b}
+    label_in = max(len(_tick(v)) for v in row_vals) * 0.07 + 0.8
+    cell_w = 0.55 if not binned else 0.62
+    width = min(11.0, label_in + cell_w * len(col_bins) + 0.4)
+    fig, axes = _grid(plt, len(parts), width, max(2.6, 1.3 + 0.4 * len(row_vals)), most_cols=max(1, int(11 // width)))
     cmap = ListedColormap([_VERDICT_COLOUR[v] for v in VERDICTS])
-    ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(VERDICTS) - 0.5, aspect="auto", origin="lower")
-    ax.set_xticks(range(len(col_vals)), [_tick(v) for v in col_vals], fontsize=8)
-    ax.set_yticks(range(len(row_vals)), [_tick(v) for v in row_vals], fontsize=8)
-    ax.set_xlabel(_label(cols))
-    ax.set_ylabel(_label(rows))
+    any_stop = False
+    for ax, (name, sub) in zip(axes, parts):
+        w = worst(sub.assign(_bin=sub[cols].map(where)), [rows, "_bin"])
+        grid = np.full((len(row_vals), len(col_bins)), np.nan)
+        for _, r in w.iterrows():
+            i, j = row_vals.index(r[rows]), int(r["_bin"])
+            grid[i, j] = r["rank"]
+            any_stop |= bool(r["diverged"])
+            text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.2f}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
+                    color="white" if r["rank"] == 2 else "black")
+        ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(VERDICTS) - 0.5, aspect="auto", origin="lower")
+        ax.set_xticks(range(len(col_bins)), [_bin_label(b) for b in col_bins], fontsize=7,
+                      rotation=45 if binned else 0, ha="right" if binned else "center")
+        ax.set_yticks(range(len(row_vals)), [_tick(v) for v in row_vals], fontsize=7)
+        ax.set_xlabel(_label(cols) + (" (binned: worst of each bin)" if binned else ""), fontsize=8)
+        ax.set_ylabel(_label(rows), fontsize=8)
+        if name:
+            ax.set_title(name, fontsize=8)
     handles = [plt.Rectangle((0, 0), 1, 1, color=_VERDICT_COLOUR[v]) for v in VERDICTS]
     names = list(VERDICTS)
-    if w["diverged"].any():  # say what the cell texts of stopped runs mean
+    if any_stop:  # say what the cell texts of stopped runs mean
         handles += [plt.Rectangle((0, 0), 1, 1, fill=False, lw=0)] * 2
         names += ["div: diverged", "id: identifier failed"]
-    ax.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.set_title(_title("Verdicts", df, [rows, cols]), fontsize=10)
-    fig.tight_layout()
+    fig.set_figwidth(fig.get_figwidth() + 1.4)  # room for the legend beside the panels
+    room = 1 - 1.4 / fig.get_figwidth()
+    fig.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.9))
+    fig.suptitle(_title("Verdicts (cells: max |e| in rad)", df, plotted + panel, rest,
+                        width=max(50, int(fig.get_figwidth() * 11))), fontsize=8)
+    fig.tight_layout(rect=(0, 0, room, 1))
     _save(fig, path)
     plt.close(fig)
 
 
+def _determined(df: pd.DataFrame, columns: list[str]) -> list[str]:
+    """``columns`` without those an earlier one determines (a config fixes its unit time)."""
+    keep: list[str] = []
+    for c in columns:
+        if not any(df.groupby(o, dropna=False)[c].nunique(dropna=True).max() <= 1 for o in keep):
+            keep.append(c)
+    return keep
+
+
+def _dodge(keys: list, width: float = 0.3) -> dict:
+    """A small x offset per series key, so series at the same processor count do not hide each other."""
+    if len(keys) <= 1:
+        return {k: 0.0 for k in keys}
+    return {k: -width / 2 + width * i / (len(keys) - 1) for i, k in enumerate(keys)}
+
+
 def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
-    """Max error (one line per speed, and unit time or config if they vary) and latency against processor count."""
+    """Max error (a colour per unit time or config if they vary, a marker per speed) and latency against the
+    processor count; series at the same count are set slightly apart."""
     plt = _pyplot()
+    from matplotlib.lines import Line2D
     from matplotlib.ticker import MaxNLocator
 
     x = "processors"
-    series = ["speed_m_s"] + [c for c in ("unit_us", "config") if c in df.columns and df[c].nunique(dropna=True) > 1]
-    w = worst(df.assign(processors=df[x].astype(float)), series + [x])
-    fig, (ax_e, ax_l) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
-    # One line per series; drawn in the colour of its non-speed part (unit time, config) and the marker of
-    # its speed, so the legend needs one entry per colour and one per marker, not one per line.
-    rest = series[1:]
+    varying = [c for c in ("config", "unit_us") if c in df.columns and df[c].nunique(dropna=True) > 1]
+    rest = _determined(df, varying)
+    series = ["speed_m_s"] + rest
+    d = df.assign(processors=df[x].astype(float))
+    w = worst(d, series + [x])
     keys = [tuple(r) for r in w[rest].drop_duplicates().sort_values(rest).itertuples(index=False)] if rest else [()]
     speeds = sorted(w["speed_m_s"].dropna().unique())
     markers = dict(zip(speeds, "osD^vP*Xh<>p"))
     colour = {k: f"C{i % 10}" for i, k in enumerate(keys)}
     by_speed = {v: f"C{i % 10}" for i, v in enumerate(speeds)}  # with nothing but speed varying, colour it too
+    shift = _dodge(keys)
+    stopped = bool(w["diverged"].any())
+    fig, (ax_e, ax_l) = plt.subplots(2, 1, figsize=(12 if rest else 10, 6.5), sharex=True)
     for value, grp in w.groupby(series, sort=True):
         grp = grp.sort_values(x)
         value = value if isinstance(value, tuple) else (value,)
-        name = ", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(series, value))
-        c = colour[tuple(value[1:])] if rest else by_speed[value[0]]
-        ax_e.plot(grp[x], grp["error"], marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
-        _stops(ax_e, grp, x, c)
-    _thresholds(ax_e)
+        key = tuple(value[1:])
+        name = ", ".join(_series_name(c, v) for c, v in zip(series, value))
+        c = colour[key] if rest else by_speed[value[0]]
+        grp = grp.assign(**{x: grp[x] + shift.get(key, 0.0)})
+        ran = grp[~grp["diverged"]]
+        ax_e.plot(ran[x], ran["error"], marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
+        _stops(ax_e, grp, x, c, speeds.index(value[0]))
+    _thresholds(ax_e, stopped)
     ax_e.set_yscale("log")
-    ax_e.set_ylabel("max |e| (rad)\nx = diverged, diamond = identifier failed")
+    ax_e.set_ylabel("max |e| (rad)")
     ax_e.grid(alpha=0.3, which="both")
-    from matplotlib.lines import Line2D
-
-    handles = [Line2D([], [], color=colour[k], lw=2,
-                      label=", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(rest, k)) or "all")
+    handles = [Line2D([], [], color=colour[k], lw=2, label=", ".join(_series_name(c, v) for c, v in zip(rest, k)))
                for k in keys] if rest else []
     handles += [Line2D([], [], color="0.4" if rest else by_speed[v], marker=markers[v], ls="none" if rest else "-",
                        label=f"{_label('speed_m_s')} {_tick(v)}") for v in speeds]
-    ax_e.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax_e.set_title(_title("Error and latency against processor count", df, series + [x]), fontsize=10)
-    ax_l.xaxis.set_major_locator(MaxNLocator(integer=True))
-    lat_by = [c for c in ("unit_us", "config") if c in df.columns and df[c].nunique(dropna=True) > 1]
-    lat = df.dropna(subset=["latency_s"])
+    handles += [Line2D([], [], color="k", ls=":", label="period T")]
+    if stopped:
+        handles += [plt.Rectangle((0, 0), 1, 1, color="0.92", label="stopped runs: x diverged,\ndiamond identifier failed")]
+    room = 0.68 if rest else 0.8
+    fig.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.93))
+    ax_e.set_title(_title("Error and latency against processor count", df, series + [x] + varying), fontsize=9)
+    lat = d.dropna(subset=["latency_s"])
     if not lat.empty:
-        for value, grp in (lat.groupby(lat_by, sort=True) if lat_by else [("", lat)]):
-            g = grp.groupby(grp[x].astype(float))["latency_s"].max().sort_index()
-            value = value if isinstance(value, tuple) else (value,)
-            name = "latency" if not lat_by else ", ".join(f"{_label(c)} {_tick(v)}" for c, v in zip(lat_by, value))
-            ax_l.plot(g.index, g.values * 1e3, marker="s", ms=4, label=name,
-                      color=colour.get(tuple(value), None) if lat_by == rest else None)
-        period = df["period_s"].dropna()
-        if not period.empty:
-            ax_l.axhline(period.max() * 1e3, color="k", ls=":", lw=1, label="period T")
-        if lat["latency_s"].max() > 100 * lat["latency_s"].min() > 0:  # one slow machine would flatten the rest
+        for key in keys:
+            sel = lat if not rest else lat[np.logical_and.reduce([lat[c] == v for c, v in zip(rest, key)])]
+            g = sel.groupby(x)["latency_s"].max().sort_index()
+            ax_l.plot(g.index + shift.get(key, 0.0), g.values * 1e3, marker="s", ms=4,
+                      color=colour[key] if rest else "C0", label=", ".join(map(_tick, key)) or "latency")
+        for period in sorted(d["period_s"].dropna().unique()):
+            ax_l.axhline(period * 1e3, color="k", ls=":", lw=1)
+            ax_l.annotate(f"T = {period * 1e3:g} ms", (1.0, period * 1e3), xycoords=("axes fraction", "data"),
+                          xytext=(-2, 2), textcoords="offset points", ha="right", va="bottom", fontsize=7)
+        if lat["latency_s"].max() > 20 * lat["latency_s"].min() > 0:  # one slow machine would flatten the rest
             ax_l.set_yscale("log")
-        ax_l.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax_l.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax_l.set_ylabel("sample-to-torque latency (ms)")
-    ax_l.set_xlabel("processors (counted by the DES)")
-    ax_l.grid(alpha=0.3)
-    fig.tight_layout()
+    ax_l.set_xlabel("processors (all, counted by the DES)")
+    ax_l.grid(alpha=0.3, which="both")
+    fig.tight_layout(rect=(0, 0, room, 1))
     _save(fig, path)
     plt.close(fig)
 
 
 def pareto_front(points: pd.DataFrame, x: str = "processors", y: str = "error") -> pd.DataFrame:
-    """The points no other point beats on both: fewer-or-equal ``x`` and lower ``y``."""
+    """The points no other point beats on both: fewer-or-equal ``x`` and lower ``y``.  A run that stopped
+    (``diverged``) is never on it: its error is not a result."""
+    if "diverged" in points.columns:
+        points = points[~points["diverged"].astype(bool)]
     pts = points.sort_values([x, y], kind="stable")
     best = np.inf
     keep = []
@@ -216,36 +343,72 @@ def pareto_front(points: pd.DataFrame, x: str = "processors", y: str = "error") 
     return pts.loc[keep]
 
 
+def _spread(ys: list[float], gap: float = 1.12) -> list[float]:
+    """Label heights for points at ``ys`` (log axis), pushed apart by at least the factor ``gap``."""
+    order = np.argsort(ys)
+    out = list(ys)
+    last = None
+    for i in order:
+        y = ys[i] if last is None else max(ys[i], last * gap)
+        out[i] = last = y
+    return out
+
+
 def plot_pareto(df: pd.DataFrame, path: str) -> None:
-    """Worst error over speeds (and the rest) of each architecture variant against its processors; front drawn."""
+    """Error of each architecture variant against its processors, the front of those that ran drawn; a panel
+    per speed (and per value of what else varies); every point labelled."""
     plt = _pyplot()
-    by = [c for c in ("config", "architecture", "unit_us", "arch_width", "processors") if c in df.columns
-          and df[c].notna().any()]
-    w = worst(df.dropna(subset=["processors"]), by)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    for verdict, grp in w.groupby("verdict"):
-        ax.scatter(grp["processors"].astype(float), grp["error"], color=_VERDICT_COLOUR[verdict], label=verdict,
-                   zorder=3)
-    front = pareto_front(w.assign(processors=w["processors"].astype(float)))
-    ax.plot(front["processors"], front["error"], color="k", lw=1.2, drawstyle="steps-post", marker="o", ms=11,
-            mfc="none", label="Pareto front", zorder=2)
     from matplotlib.ticker import MaxNLocator
 
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    named = "config" if "config" in w.columns and w["config"].nunique() > 1 else (
-        "unit_us" if "unit_us" in w.columns and w["unit_us"].nunique() > 1 else None)
-    if named:
-        for _, r in front.iterrows():
-            ax.annotate(_tick(r[named]), (r["processors"], r["error"]), fontsize=7, xytext=(4, 4),
-                        textcoords="offset points")
-    _thresholds(ax)
-    ax.set_yscale("log")
-    ax.set_xlabel("processors (counted by the DES)")
-    ax.set_ylabel("worst max |e| (rad)")
-    ax.set_title(_title("Pareto front: error against processors", df, by), fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
+    by = [c for c in ("config", "architecture", "unit_us", "pes", "processors") if c in df.columns
+          and df[c].notna().any()]
+    data = df.dropna(subset=["processors"])
+    panel, rest = facets(data, by)
+    parts = panels_of(data, panel)
+    fig, axes = _grid(plt, len(parts), 7 if len(parts) == 1 else 4.0, 4.5 if len(parts) == 1 else 3.4, sharey=True)
+    fig.set_figwidth(fig.get_figwidth() * 1.3)  # and the key
+    named = next((c for c in ("config", "unit_us", "pes") if c in data.columns and data[c].nunique() > 1), None)
+    names = sorted(data[named].dropna().unique(), key=_sort_key) if named else []
+    number = {v: i + 1 for i, v in enumerate(names)}
+    for ax, (name, sub) in zip(axes, parts):
+        w = worst(sub, by)
+        w = w.assign(processors=w["processors"].astype(float))
+        ran = w[~w["diverged"]]
+        for verdict, grp in ran.groupby("verdict"):
+            ax.scatter(grp["processors"], grp["error"], color=_VERDICT_COLOUR[verdict], label=verdict, zorder=3)
+        stop = w[w["diverged"]]
+        ax.scatter(stop["processors"], [_stop_y(0)] * len(stop), marker="x", color="k", label="stopped (off the front)",
+                   zorder=3)
+        front = pareto_front(w)
+        ax.plot(front["processors"], front["error"], color="k", lw=1.2, drawstyle="steps-post", marker="o", ms=11,
+                mfc="none", label="Pareto front", zorder=2)
+        if named:  # every point by its number in the key beside the panels
+            shown = pd.concat([ran, stop.assign(error=_stop_y(0))])
+            for px, grp in shown.groupby("processors"):
+                heights = _spread(list(grp["error"]), gap=1.16)
+                for (_, r), h in zip(grp.iterrows(), heights):
+                    ax.annotate(str(number[r[named]]), (px, r["error"]), xytext=(px + 0.25, h), fontsize=6.5,
+                                va="center", arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6"))
+        _thresholds(ax, bool(len(stop)))
+        ax.set_yscale("log")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_xlim(w["processors"].min() - 0.5, w["processors"].max() + 1.0)
+        ax.set_xlabel("processors (all, counted by the DES)")
+        ax.grid(alpha=0.3, which="both")
+        if name:
+            ax.set_title(name, fontsize=9)
+    axes[0].set_ylabel("max |e| (rad)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    from matplotlib.lines import Line2D
+
+    handles += [Line2D([], [], ls="none", label=f"{i} {_label(named) + ' ' if named != 'config' else ''}{_tick(v)}")
+                for v, i in number.items()]
+    room = 0.7 if named == "config" else 0.8
+    fig.legend(handles, labels + [h.get_label() for h in handles[len(labels):]], fontsize=7, loc="upper left",
+               bbox_to_anchor=(room, 0.9))
+    fig.suptitle(_title("Pareto front: error against processors (stopped runs never on it)", data, by + panel, rest),
+                 fontsize=9)
+    fig.tight_layout(rect=(0, 0, room, 1))
     _save(fig, path)
     plt.close(fig)
 
