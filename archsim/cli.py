@@ -22,7 +22,9 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but its usage errors are our one-line errors with exit code 2."""
 
     def error(self, message: str):  # noqa: D102 - argparse API
-        sys.stderr.write(f"archsim: error: {message}\n")
+        from archsim.suggest import flag_hint  # "did you mean --speeds?" for a mistyped flag
+
+        sys.stderr.write(f"archsim: error: {message}{flag_hint(self, message, sys.argv[1:])}\n")
         sys.exit(2)
 
 

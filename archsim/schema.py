@@ -141,6 +141,7 @@ def validate(data: dict, table: Table, where: str | None, scope: str = "") -> di
     """
     if not isinstance(data, dict):
         raise ConfigError(scope or "file", data, "a table", where)
+    _suggest_key(data, table, scope, where)
     check_keys(data, frozenset(table), scope, where)
     out = {}
     for name, k in table.items():
@@ -153,6 +154,19 @@ def validate(data: dict, table: Table, where: str | None, scope: str = "") -> di
             continue
         out[name] = _value(data[name], k, dotted, where)
     return out
+
+
+def _suggest_key(data: dict, table: Table, scope: str, where: str | None) -> None:
+    """An unknown key that is close to a known one: the error says which (``did you mean unit_us?``)."""
+    from archsim.suggest import closest  # noqa: PLC0415 - only for the error
+
+    for key in data:
+        if key not in table:
+            match = closest(str(key), table)
+            if match:
+                name = f"{scope}.{key}" if scope else key
+                raise ConfigError(name, data[key], f"a known key: did you mean {match[0]}? (one of "
+                                  + ", ".join(sorted(table)) + ")", where)
 
 
 def _value(v, k: Key, dotted: str, where: str | None):
@@ -206,6 +220,20 @@ def shipped_or_path(name_or_path: str, directory: Path, flag: str, what: str) ->
     if not path.is_file():
         raise ConfigError(flag, name_or_path, f"an existing {what} .toml file")
     return path
+
+
+def relative_to(value: str, config: str | Path) -> str:
+    """A file named inside a config (``robot = "arm.toml"``): a relative path is the config's folder's,
+    not the current directory's.  Shipped names (no suffix) and absolute paths are returned as given;
+    the path is written relative to the current directory when it is below it (tables stay short)."""
+    path = Path(value)
+    if not path.suffix or path.is_absolute():
+        return value
+    resolved = (Path(config).parent / path).resolve()
+    try:
+        return str(resolved.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(resolved)
 
 
 _AT_LINE = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")

@@ -44,6 +44,9 @@ def load_config(name_or_path: str) -> ArchConfig:
     # The kind decides which keys are allowed, so it is checked first.
     kind = arch_kind(raw.get("arch"), where, required="arch" not in raw)
     data = schema.validate(raw, architecture_table(kind.name), where)
+    for key in ("robot", "trajectory"):  # a file named in the config: relative to the config's folder
+        if key in data:
+            data[key] = schema.relative_to(data[key], path)
     # robot / n
     if "robot" in data and "joints" in data:
         raise ConfigError("joints", data["joints"], "either robot or joints, not both", where)
