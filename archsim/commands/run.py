@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from pathlib import Path
 
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.errors import ConfigError
@@ -76,7 +77,7 @@ def run(args) -> int:
         from archsim.report.plots import plot_tracking_error
 
         plot_tracking_error(result, args.plot)
-        sys.stderr.write(f"archsim: wrote {args.plot}\n")
+        sys.stderr.write(f"archsim: wrote {Path(args.plot).resolve()}\n")
     if args.json:
         json.dump(summary, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -112,4 +113,7 @@ def format_summary(s: dict) -> str:
     if s["gain_median"] is not None:
         lines.append(f"identifier gain g  median {s['gain_median']:.3f}, max {s['gain_max']:.3f} (lag bound {s['gain_bound']:.3f})")
     lines.append(f"wall               {s['wall_s'] * 1e3:.1f} ms")
+    from archsim.report.conditions import conditions_line, summary_frame, wrapped
+
+    lines.append(wrapped(conditions_line(summary_frame(s)), 110))
     return "\n".join(lines)

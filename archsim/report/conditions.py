@@ -114,3 +114,14 @@ def per_row_columns(df: pd.DataFrame, columns) -> list[str]:
     """``columns`` without the condition columns the line states once (those that do not vary)."""
     same = shared(df)
     return [c for c in columns if c not in same]
+
+
+def summary_frame(summary: dict) -> pd.DataFrame:
+    """One run's summary (:meth:`archsim.loop.run.RunResult.summary`) as a one-row table of the condition
+    columns, for :func:`conditions_line`."""
+    c = summary["config"]
+    algorithm = c["controller"] + (f"/{c['identifier']}" if summary.get("identifier") else "")
+    return pd.DataFrame([{"robot": c["robot"], "trajectory": c["trajectory"], "speed_m_s": summary["speed_m_s"],
+                          "algorithm": algorithm, "lag_mode": c.get("lag_mode") if summary.get("identifier") else None,
+                          "noise_rad": c["noise_rad"], "payload_kg": c["payload_kg"], "model.scale": c["model_scale"],
+                          "period_s": c["timing"]["period_s"]}])

@@ -46,7 +46,9 @@ def plot_tracking_error(result, path: str, title: str | None = None) -> None:
     sub = (f"{mode} lag, " if mode else "") + f"max |e| {s['max_abs_error_rad']:.4f} rad, {s['verdict']}"
     if s["diverged_at_s"] is not None:
         sub += f" (diverged at {s['diverged_at_s']:.2f} s: {s['failure']})"
-    axes[0, 0].set_title(f"{head}\n{sub}", fontsize=10)
+    from archsim.report.conditions import conditions_line, summary_frame, wrapped
+
+    axes[0, 0].set_title(f"{head}\n{sub}\n{wrapped(conditions_line(summary_frame(s)), 100, indent='')}", fontsize=8)
     fig.tight_layout()
     _save(fig, path)
     plt.close(fig)
