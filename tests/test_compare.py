@@ -18,7 +18,8 @@ from archsim.experiments.distributed import Executor
 from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 from archsim.loop.run import LoopConfig
-from archsim.report.tables import cell, row_cells
+from archsim.report.conditions import conditions_line
+from archsim.report.tables import cell, flat, row_cells
 
 CONFIGS = ["array_thesis", "pipeline_thesis"]
 
@@ -61,11 +62,24 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
     assert [r["lag_mode"] for r in rows[::5]] == ["literal", "literal"]
 
     # The files of --out hold the rows and values of that table.
-    api.to_parquet(tmp_path / "api.parquet", index=False)  # the same dtypes as read back from a file
+    # (CSV and Parquet: per-joint values as columns, the thresholds too; the conditions line in the metadata)
+    flat(api).to_parquet(tmp_path / "api.parquet", index=False)  # the same dtypes as read back from a file
     pd.testing.assert_frame_equal(_stable(pd.read_parquet(out / "compare.parquet")),
                                   _stable(pd.read_parquet(tmp_path / "api.parquet")))
-    pd.testing.assert_frame_equal(_stable(pd.read_csv(out / "compare.csv")), _stable(_via_csv(api)))
+    pd.testing.assert_frame_equal(_stable(pd.read_csv(out / "compare.csv")), _stable(_via_csv(flat(api))))
+    import pyarrow.parquet as pq
+
+    line = conditions_line(api)
+    assert pq.read_schema(out / "compare.parquet").metadata[b"archsim.conditions"].decode() == line
+    csv = pd.read_csv(out / "compare.csv")
+    assert "rms_error_rad" not in csv.columns and "max_error_j1" not in csv.columns
+    for j in range(6):
+        assert list(csv[f"rms_error_rad_j{j + 1}"]) == pytest.approx([json.loads(v)[j] for v in api["rms_error_rad"]])
+        assert list(csv[f"max_error_rad_j{j + 1}"]) == pytest.approx([json.loads(v)[j] for v in api["max_error_rad"]])
+    assert (csv["tracks_limit_rad"] == THRESHOLDS.tracks_rad).all()
     md = (out / "compare.md").read_text().splitlines()
+    assert md[0] == line and md[1] == ""
+    md = md[2:]
     assert md[0] == "| " + " | ".join(SHOWN) + " |" and len(md) == 2 + len(api)
     for line, row, want in zip(md[2:], api[list(SHOWN)].itertuples(index=False), row_cells(api, list(SHOWN))):
         cells = [c.strip().strip("*") for c in line.strip("|").split("|")]
@@ -99,12 +113,22 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
     assert main(args + ["--format", "table"]) == 0
     text = capsys.readouterr().out.splitlines()
     assert ResultStore(store).part_files() == parts
-    assert text[0].split() == list(TERMINAL_COLUMNS)
-    for line, cells in zip(text[2:12], row_cells(api, list(TERMINAL_COLUMNS))):
-        assert line.split() == " ".join(cells).split()
-    grid = {line.split()[0]: line for line in text[13:]}
+    # The conditions the two share (robot, trajectory, algorithm, lag mode, noise, period...) head it, once.
+    assert text[0].startswith("conditions: robot puma600*, trajectory thesis*, speed per row, algorithm actc/thesis")
+    assert "noise 0 rad*" in " ".join(text[:3]) and "period 16 ms*" in " ".join(text[:3])
+    head = text.index("") + 1
+    # one row per configuration, only what differs between them (or is the schedule's)
+    shown = ["config", "processors", "unit_us", "latency_ms", "lag", "deadline"]
+    assert text[head].split() == shown
+    for line, config in zip(text[head + 2: head + 4], CONFIGS):
+        r = api[api["config"] == config].iloc[0]
+        assert line.split() == [config, str(r["processors"]), cell(r["unit_us"]), cell(r["latency_s"] * 1e3),
+                                str(r["lag_samples"]), "yes" if r["deadline_met"] else "no"]
+    assert max(len(t) for t in text) <= 120, max(len(t) for t in text)
+    grid = {line.split()[0]: line for line in text[head + 5:] if line}
     for (config, speed), r in by.iterrows():
-        want = (f"div {r['diverged_at_s']:.2f} s" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}")
+        code = "id" if r["stopped_by"] == "identifier" else "div"
+        want = (f"{code} {r['diverged_at_s']:.2f} s" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}")
         assert f"{want} {'FAILS' if r['verdict'] == 'fails' else r['verdict']}" in grid[config], (config, speed)
 
 
@@ -116,10 +140,13 @@ def _check_plots(out, figures, api) -> None:
 
     (ax,) = figures.png(out / "error_vs_speed.png").axes
     lines = {line.get_label(): line for line in ax.get_lines()}
-    for config in CONFIGS:
-        line = lines[f"config {named[config]}"]
-        np.testing.assert_array_equal(line.get_xdata(), DEFAULT_SPEEDS)
-        np.testing.assert_array_equal(line.get_ydata(), [drawn[(config, s)] for s in DEFAULT_SPEEDS])
+    for config in CONFIGS:  # the line joins the runs that ran to the end; a stopped run is a marker apart
+        line = lines[named[config]]
+        ran = [s for s in DEFAULT_SPEEDS if pd.isna(api.set_index(["config", "speed_m_s"]).loc[(config, s), "diverged_at_s"])]
+        np.testing.assert_array_equal(line.get_xdata(), ran)
+        np.testing.assert_array_equal(line.get_ydata(), [drawn[(config, s)] for s in ran])
+    stops = [y for line in ax.get_lines() if line.get_label().startswith("_") for y in line.get_ydata()]
+    assert len(stops) == api["diverged_at_s"].notna().sum() and min(stops) > THRESHOLDS.divergence_error_rad
 
     ax = figures.png(out / "verdicts.png").axes[0]
     (image,) = ax.get_images()
@@ -129,19 +156,34 @@ def _check_plots(out, figures, api) -> None:
     texts = sorted(t.get_text() for t in ax.texts)
     # a stopped run is labelled by what stopped it: its identifier ("id") or the loop diverging ("div")
     want = sorted(("id" if r["stopped_by"] == "identifier" else "div") if pd.notna(r["diverged_at_s"])
-                  else f"{r['max_abs_error_rad']:.3f}" for _, r in api.iterrows())
+                  else f"{r['max_abs_error_rad']:.2f}" for _, r in api.iterrows())
     assert texts == want
 
+    # vs_processors: both have 7 processors, so their series are set apart (array left, pipeline right);
+    # a run that stopped is not on the line.
     ax_e, ax_l = figures.png(out / "vs_processors.png").axes
     lines = {line.get_label(): line for line in ax_e.get_lines()}
+    shift = {"array_thesis": -0.15, "pipeline_thesis": 0.15}
     for _, r in api.iterrows():
-        line = lines[f"speed (m/s) {r['speed_m_s']:g}, config {named[r['config']]}"]
-        assert list(line.get_xdata()) == [r["processors"]] and list(line.get_ydata()) == [drawn[(r["config"], r["speed_m_s"])]]
+        line = lines[f"speed (m/s) {r['speed_m_s']:g}, {named[r['config']]}"]
+        ran = pd.isna(r["diverged_at_s"])
+        assert list(line.get_xdata()) == ([pytest.approx(r["processors"] + shift[r["config"]])] if ran else [])
+        assert list(line.get_ydata()) == ([drawn[(r["config"], r["speed_m_s"])]] if ran else [])
     latency = {line.get_label(): line for line in ax_l.get_lines()}
     for config, grp in api.groupby("config"):
-        assert list(latency[f"config {named[config]}"].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])
+        assert list(latency[named[config]].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])
+    assert np.all(np.diff(ax_l.get_xticks()) % 1 == 0)  # integer processor ticks
 
-    (ax,) = figures.png(out / "pareto.png").axes
-    points = sorted(tuple(p) for coll in ax.collections for p in coll.get_offsets())
-    worst = api.assign(err=[drawn[(r["config"], r["speed_m_s"])] for _, r in api.iterrows()]).groupby("config")
-    assert points == sorted((float(g["processors"].iloc[0]), g["err"].max()) for _, g in worst)
+    # Pareto: a panel per speed; the runs that ran at their error, the stopped ones in the band above
+    # 1 rad, and never on the front.
+    axes = figures.png(out / "pareto.png").axes
+    assert [ax.get_title() for ax in axes] == [f"speed (m/s) {s:g}" for s in DEFAULT_SPEEDS]
+    for ax, speed in zip(axes, DEFAULT_SPEEDS):
+        runs = api[api["speed_m_s"] == speed]
+        points = sorted(tuple(p) for coll in ax.collections for p in coll.get_offsets())
+        want = sorted((float(r["processors"]), r["max_abs_error_rad"] if pd.isna(r["diverged_at_s"]) else
+                       THRESHOLDS.divergence_error_rad * 1.25) for _, r in runs.iterrows())
+        assert np.allclose(points, want, rtol=1e-12, atol=0) and len(points) == len(want)
+        (front,) = [line for line in ax.get_lines() if line.get_label() == "Pareto front"]
+        ran = runs[runs["diverged_at_s"].isna()]
+        assert list(front.get_ydata()) == ([ran["max_abs_error_rad"].min()] if len(ran) else [])

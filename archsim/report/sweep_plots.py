@@ -87,13 +87,13 @@ def panels_of(df: pd.DataFrame, panel: list[str]) -> list[tuple[str, pd.DataFram
 
 
 def _grid(plt, n: int, width: float, height: float, most_cols: int = 3, **kw):
-    """A figure of ``n`` panels, at most ``most_cols`` a row; the axes as a flat list (extra axes hidden)."""
+    """A figure of ``n`` panels, at most ``most_cols`` a row; the axes as a flat list (no empty ones)."""
     cols = max(1, min(n, most_cols))
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(width * cols, height * rows), squeeze=False, **kw)
     flat = list(axes.ravel())
     for ax in flat[n:]:
-        ax.set_visible(False)
+        ax.remove()
     return fig, flat[:n]
 
 
@@ -266,7 +266,6 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     processor count; series at the same count are set slightly apart."""
     plt = _pyplot()
     from matplotlib.lines import Line2D
-    from matplotlib.ticker import MaxNLocator
 
     x = "processors"
     varying = [c for c in ("config", "unit_us") if c in df.columns and df[c].nunique(dropna=True) > 1]
@@ -319,13 +318,26 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
                           xytext=(-2, 2), textcoords="offset points", ha="right", va="bottom", fontsize=7)
         if lat["latency_s"].max() > 20 * lat["latency_s"].min() > 0:  # one slow machine would flatten the rest
             ax_l.set_yscale("log")
-    ax_l.xaxis.set_major_locator(MaxNLocator(integer=True))
+    _integer_ticks(ax_l, d[x])
     ax_l.set_ylabel("sample-to-torque latency (ms)")
     ax_l.set_xlabel("processors (all, counted by the DES)")
     ax_l.grid(alpha=0.3, which="both")
     fig.tight_layout(rect=(0, 0, room, 1))
     _save(fig, path)
     plt.close(fig)
+
+
+def _integer_ticks(ax, values: pd.Series, right: float = 0.5) -> None:
+    """Processor counts on the x axis: whole numbers only, even when every run has the same count
+    (matplotlib would tick 6.8, 6.84, ... around a single 7)."""
+    from matplotlib.ticker import MaxNLocator
+
+    lo, hi = float(values.min()), float(values.max())
+    ax.set_xlim(lo - 0.5, hi + right)
+    if hi - lo <= 12:
+        ax.set_xticks(range(int(np.floor(lo)), int(np.ceil(hi)) + 1))
+    else:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
 
 
 def pareto_front(points: pd.DataFrame, x: str = "processors", y: str = "error") -> pd.DataFrame:
@@ -358,7 +370,6 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
     """Error of each architecture variant against its processors, the front of those that ran drawn; a panel
     per speed (and per value of what else varies); every point labelled."""
     plt = _pyplot()
-    from matplotlib.ticker import MaxNLocator
 
     by = [c for c in ("config", "architecture", "unit_us", "pes", "processors") if c in df.columns
           and df[c].notna().any()]
@@ -391,8 +402,7 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
                                 va="center", arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6"))
         _thresholds(ax, bool(len(stop)))
         ax.set_yscale("log")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.set_xlim(w["processors"].min() - 0.5, w["processors"].max() + 1.0)
+        _integer_ticks(ax, w["processors"], right=1.0)
         ax.set_xlabel("processors (all, counted by the DES)")
         ax.grid(alpha=0.3, which="both")
         if name:
