@@ -156,7 +156,7 @@ def _check_plots(out, figures, api) -> None:
     texts = sorted(t.get_text() for t in ax.texts)
     # a stopped run is labelled by what stopped it: its identifier ("id") or the loop diverging ("div")
     want = sorted(("id" if r["stopped_by"] == "identifier" else "div") if pd.notna(r["diverged_at_s"])
-                  else f"{r['max_abs_error_rad']:.2f}" for _, r in api.iterrows())
+                  else f"{r['max_abs_error_rad']:.3f}" for _, r in api.iterrows())
     assert texts == want
 
     # vs_processors: both have 7 processors, so their series are set apart (array left, pipeline right);

@@ -115,7 +115,7 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     assert "4 runs (4 computed, 0 from" in captured.err and "3 tracks, 1 degraded, 0 fails" in captured.err
     table = pd.read_parquet(out / "table.parquet")
     assert list(table["lag_samples"]) == [0, 0, 2, 2] and list(table["speed_m_s"]) == [1.25, 3.5, 1.25, 3.5]
-    for col in ("key", "config_json", "seed", "archsim_version", "max_error_j6", "rms_error_j1"):
+    for col in ("key", "config_json", "seed", "archsim_version", "max_error_rad_j6", "rms_error_rad_j1"):
         assert table[col].notna().all(), col
     # Each row is the run simulate() gives for that point (the default identifier, lag-compensated:
     # lag 2 still tracks at 1.25 m/s and degrades at 3.5 m/s, docs/algorithms.md "Lag modes").
@@ -132,8 +132,12 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     shown = ["lag_samples", "speed_m_s", "max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict",
              "diverged_at_s", "failure"]
     text = captured.out.splitlines()
+    assert text[0].startswith("conditions: robot puma600*") and "noise 0 rad*" in " ".join(text[:3])
+    text = text[text.index("") + 1:]  # the conditions line (issue 11), then the table
     assert text[0].split() == shown and len(text) == 2 + len(table)
     md = (out / "table.md").read_text().splitlines()
+    assert md[0].startswith("conditions: ") and md[1] == ""
+    md = md[2:]
     assert md[0] == "| " + " | ".join(shown) + " |" and len(md) == 2 + len(table)
     for line, md_line, row in zip(text[2:], md[2:], table[shown].itertuples(index=False)):
         cells = [cell(v, c) for c, v in zip(shown, row)]

@@ -219,7 +219,7 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
             i, j = row_vals.index(r[rows]), int(r["_bin"])
             grid[i, j] = r["rank"]
             any_stop |= bool(r["diverged"])
-            text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.2f}"
+            text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.3f}"
             ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
                     color="white" if r["rank"] == 2 else "black")
         ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(VERDICTS) - 0.5, aspect="auto", origin="lower")
