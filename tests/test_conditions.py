@@ -1,0 +1,109 @@
+"""The conditions line (issue 11, item 4), did-you-mean for flags and keys, paths relative to a config,
+and `run --plot` naming its file (item 6)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from archsim.cli import main
+from archsim.report.conditions import conditions_line, per_row_columns, wrapped
+from archsim.report.tables import flat, presented, render
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _rows(**cols):
+    base = {"robot": ["puma600"] * 2, "trajectory": ["thesis"] * 2, "speed_m_s": [1.5, 3.5],
+            "algorithm": ["actc/kalman"] * 2, "lag_mode": ["compensated"] * 2, "noise_rad": [0.0, 0.0],
+            "payload_kg": [0.0, 0.0], "model.scale": [1.0, 1.0], "period_s": [0.016, 0.016]}
+    base.update(cols)
+    return pd.DataFrame(base)
+
+
+def test_the_line_states_shared_conditions_marks_defaults_and_says_what_varies():
+    line = conditions_line(_rows())
+    assert line.startswith("conditions: robot puma600*, trajectory thesis*, speed per row, algorithm actc/kalman, ")
+    for part in ("noise 0 rad*", "payload 0 kg*", "model scale 1*", "period 16 ms*", "tracks <= 0.05 rad",
+                 "fails > 0.2 rad", "(* = default)"):
+        assert part in line, part
+    noisy = conditions_line(_rows(noise_rad=[0.001, 0.001], payload_kg=[0.0, 2.0]))
+    assert "noise 0.001 rad," in noisy and "payload per row" in noisy  # not the default: no mark
+    assert "speed" not in conditions_line(_rows(), varying=None).split("verdict")[0]
+
+
+def test_a_table_keeps_only_the_conditions_that_vary():
+    cols = ["robot", "speed_m_s", "noise_rad", "max_abs_error_rad"]
+    assert per_row_columns(_rows(max_abs_error_rad=[0.1, 0.2]), cols) == ["speed_m_s", "max_abs_error_rad"]
+    mixed = _rows(lag_mode=["compensated", None])  # a ct row has no lag mode: the column stays
+    assert "lag_mode" in per_row_columns(mixed, ["lag_mode"])
+
+
+def test_wrapping_never_splits_a_condition():
+    line = conditions_line(_rows())
+    lines = wrapped(line, 60).splitlines()
+    assert len(lines) > 2 and all(len(x) <= 61 for x in lines)
+    assert " ".join(x.strip() for x in lines) == line
+
+
+def test_per_joint_values_are_columns_in_csv_and_lists_in_json():
+    df = presented(pd.DataFrame({"max_error_rad": ["[0.1, 0.2]"], "max_error_j1": [0.1], "max_error_j2": [0.2],
+                                 "arch_width": [6], "architecture": ["array.k6"], "arch_name": ["mine"]}))
+    assert list(df.columns) == ["max_error_rad", "max_error_rad_j1", "max_error_rad_j2", "pes", "plan",
+                                "architecture"]
+    assert render(df, ["max_error_rad", "pes"], "csv").splitlines()[0] == "max_error_rad_j1,max_error_rad_j2,pes"
+    assert '"max_error_rad": [\n      0.1,' in render(df, ["max_error_rad"], "json")
+    assert "max_error_rad" not in flat(df).columns and "tracks_limit_rad" in flat(df).columns
+
+
+@pytest.mark.parametrize("argv, hint", [
+    (["compare", "array_thesis", "--sped", "1.5"], "(did you mean --speeds?)"),
+    (["run", "--noize", "0.1", "--lagg", "2"], "(did you mean --noise for --noize, --lag for --lagg?)"),
+    (["sweep", "--speed", "1", "--proccessors", "3"], "(did you mean --processors?)"),
+])
+def test_a_mistyped_flag_gets_the_closest_one(argv, hint, capsys, monkeypatch):
+    monkeypatch.setattr("sys.argv", ["archsim", *argv])
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith(hint), err
+
+
+def test_a_flag_like_nothing_gets_no_guess(capsys, monkeypatch):
+    monkeypatch.setattr("sys.argv", ["archsim", "run", "--zzzzzz", "1"])
+    with pytest.raises(SystemExit):
+        main(["run", "--zzzzzz", "1"])
+    assert "did you mean" not in capsys.readouterr().err
+
+
+def test_a_mistyped_key_gets_the_closest_one(tmp_path, capsys):
+    path = tmp_path / "a.toml"
+    path.write_text('arch = "array"\npes = 4\ncontroler_theta = "newest"\n')
+    assert main(["check", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "controler_theta" in err and "did you mean controller_theta?" in err
+
+
+def test_paths_in_a_config_are_relative_to_its_folder(tmp_path, capsys, monkeypatch):
+    (tmp_path / "cfg" / "arms").mkdir(parents=True)
+    (tmp_path / "cfg" / "arms" / "arm.toml").write_text((ROOT / "workloads" / "robots" / "puma560.toml").read_text())
+    (tmp_path / "cfg" / "a.toml").write_text('arch = "hierarchy"\nrobot = "arms/arm.toml"\ncontroller = "pid"\n'
+                                             'trajectory = "puma560"\n')
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)  # not the config's folder: the robot is still found
+    assert main(["check", str(tmp_path / "cfg" / "a.toml")]) == 0
+    from archsim.arch.config import load_config
+
+    assert Path(load_config(str(tmp_path / "cfg" / "a.toml")).robot).resolve() == tmp_path / "cfg" / "arms" / "arm.toml"
+
+
+def test_run_plot_says_where_it_wrote(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--controller", "ct", "--speed", "1.5", "--plot", "err.png"]) == 0
+    out = capsys.readouterr()
+    assert f"archsim: wrote {tmp_path / 'err.png'}" in out.err and (tmp_path / "err.png").stat().st_size > 5000
+    assert "conditions: robot puma600*" in out.out
