@@ -71,6 +71,7 @@ def plot_gain_sweep(sweep, path: str) -> None:
     fine = np.linspace(1, lags[-1], 200)
     for ax, (ident, speed) in zip(axes[0], panels):
         sub = sweep[(sweep["identifier"] == ident) & (sweep["speed_m_s"] == speed)]
+        labels = []  # (text, gain): placed after the loop, pushed apart so close gains do not overlap
         for value, grp in sub.groupby("value"):
             first = grp[grp["lag"] == grp["lag"].min()]
             g = float(first["gain_max"].iloc[0]) if first["gain_max"].notna().any() else np.nan
@@ -78,7 +79,7 @@ def plot_gain_sweep(sweep, path: str) -> None:
                 diverged = "diverged_at_s" in grp and np.isfinite(float(r.diverged_at_s)) if r.diverged_at_s is not None else False
                 ax.scatter(r.lag, g, color=VERDICT_COLOURS[r.verdict], s=44 if diverged else 36,
                            marker="x" if diverged else "o", zorder=3)
-            ax.annotate(f"{grp['param'].iloc[0]}={value:g}", (lags[-1] + 0.15, g), fontsize=7, va="center")
+            labels.append((f"{grp['param'].iloc[0]}={value:g}", g))
         ax.plot(fine, [lag_gain_bound(x) for x in fine], color="k", lw=1.2, label="bound 2 sin(pi/(2(2N-1)))")
         ax.set_yscale("log")
         ax.set_xlabel("lag N (samples)")
@@ -86,10 +87,22 @@ def plot_gain_sweep(sweep, path: str) -> None:
         ax.set_title(f"{ident}, {speed:g} m/s", fontsize=10)
         ax.set_xlim(0.5, lags[-1] + 2.2)
         ax.grid(alpha=0.3, which="both")
+        finite = [(t, g) for t, g in labels if np.isfinite(g) and g > 0]
+        order = sorted(range(len(finite)), key=lambda i: finite[i][1])
+        lo, hi = ax.get_ylim()
+        gap = max(1.15, (hi / lo) ** 0.055)  # labels at least ~5 % of the axis height apart
+        last = None
+        for i in order:
+            text, g = finite[i]
+            y = g if last is None else max(g, last * gap)
+            last = y
+            ax.annotate(text, (lags[-1], g), xytext=(lags[-1] + 0.3, y), fontsize=7, va="center",
+                        arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6"))
     for verdict, colour in VERDICT_COLOURS.items():
         axes[0, 0].scatter([], [], color=colour, label=verdict)
     axes[0, 0].scatter([], [], color=VERDICT_COLOURS["fails"], marker="x", label="diverged")
-    axes[0, 0].legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
+    # below the panels, not over the points
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), fontsize=7, loc="lower center", ncol=5)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     _save(fig, path)
     plt.close(fig)
