@@ -107,3 +107,28 @@ def test_run_plot_says_where_it_wrote(tmp_path, capsys, monkeypatch):
     out = capsys.readouterr()
     assert f"archsim: wrote {tmp_path / 'err.png'}" in out.err and (tmp_path / "err.png").stat().st_size > 5000
     assert "conditions: robot puma600*" in out.out
+
+
+def test_a_configs_own_name_is_its_architecture_in_the_tables(tmp_path, capsys):
+    text = (ROOT / "workloads" / "architectures" / "array_thesis.toml").read_text()
+    cfg = tmp_path / "mine.toml"
+    cfg.write_text(text.replace('name = "array_thesis"', 'name = "six_pe_array"'))
+    args = ["compare", str(cfg), "--speeds", "1.5", "--workers", "0", "--quiet", "--store", str(tmp_path / "s")]
+    assert main(args + ["--format", "csv"]) == 0
+    out = capsys.readouterr()
+    rows = pd.read_csv(__import__("io").StringIO(out.out))
+    assert list(rows["config"]) == ["mine"] and list(rows["architecture"]) == ["six_pe_array"]
+    assert list(rows["plan"]) == ["array.k6"] and list(rows["pes"]) == [6] and list(rows["processors"]) == [7]
+    assert "rms_error_rad_j6" in rows.columns and "rms_error_rad" not in rows.columns
+    assert out.err.startswith("archsim: conditions: robot puma600*")  # off stdout, which stays CSV
+    assert main(args) == 0
+    table = capsys.readouterr().out.splitlines()
+    head = table.index("") + 1
+    assert table[head].split()[:2] == ["config", "architecture"] and table[head + 2].split()[:2] == ["mine", "six_pe_array"]
+
+
+def test_optable_and_check_name_what_they_describe(capsys):
+    assert main(["optable", "--robot", "puma560"]) == 0
+    assert capsys.readouterr().out.startswith("robot puma560: n = 3 joints")
+    assert main(["check", str(ROOT / "workloads" / "architectures" / "hierarchy_puma560.toml")]) == 0
+    assert "hierarchy 'hierarchy_puma560', robot puma560, pid" in capsys.readouterr().out

@@ -50,7 +50,8 @@ def check_file(path: str, kind: str | None = None, robot: str | None = None) -> 
 
         cfg = load_config(path)
         build_plan(cfg)
-        return kind, cfg.arch
+        arm = f"robot {cfg.robot}" if cfg.robot else f"{cfg.n} joints"
+        return kind, f"{cfg.arch} {cfg.name!r}, {arm}, {cfg.algorithm.name}"
     if kind == "experiment":
         from archsim.experiments.claims import load_experiment
 

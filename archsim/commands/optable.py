@@ -68,7 +68,8 @@ def run(args) -> int:
         w.writerows(rows)
         print(buf.getvalue(), end="")
         return 0
-    print(f"n = {n} joints, p = {n_params(n)} parameters")
+    arm = f"--joints {n}" if args.joints is not None else (f"robot {args.robot}" if args.robot else "robot puma600 (default)")
+    print(f"{arm}: n = {n} joints, p = {n_params(n)} parameters (op counts depend on n only)")
     for g in graphs:
         print(f"\n{g.name}: {g.source}")
         print(f"  {'step':<8}{'mult':>7}{'add':>7}{'div':>7}  {'split':<6} computation")
