@@ -142,9 +142,10 @@ def _check_plots(out, figures, api) -> None:
     lines = {line.get_label(): line for line in ax.get_lines()}
     for config in CONFIGS:  # the line joins the runs that ran to the end; a stopped run is a marker apart
         line = lines[named[config]]
-        ran = [s for s in DEFAULT_SPEEDS if pd.isna(api.set_index(["config", "speed_m_s"]).loc[(config, s), "diverged_at_s"])]
-        np.testing.assert_array_equal(line.get_xdata(), ran)
-        np.testing.assert_array_equal(line.get_ydata(), [drawn[(config, s)] for s in ran])
+        stopped = [pd.notna(api.set_index(["config", "speed_m_s"]).loc[(config, s), "diverged_at_s"]) for s in DEFAULT_SPEEDS]
+        np.testing.assert_array_equal(line.get_xdata(), DEFAULT_SPEEDS)
+        np.testing.assert_array_equal(line.get_ydata(), [np.nan if st else drawn[(config, s)]
+                                                         for s, st in zip(DEFAULT_SPEEDS, stopped)])
     stops = [y for line in ax.get_lines() if line.get_label().startswith("_") for y in line.get_ydata()]
     assert len(stops) == api["diverged_at_s"].notna().sum() and min(stops) > THRESHOLDS.divergence_error_rad
 
@@ -167,8 +168,8 @@ def _check_plots(out, figures, api) -> None:
     for _, r in api.iterrows():
         line = lines[f"speed (m/s) {r['speed_m_s']:g}, {named[r['config']]}"]
         ran = pd.isna(r["diverged_at_s"])
-        assert list(line.get_xdata()) == ([pytest.approx(r["processors"] + shift[r["config"]])] if ran else [])
-        assert list(line.get_ydata()) == ([drawn[(r["config"], r["speed_m_s"])]] if ran else [])
+        assert list(line.get_xdata()) == [pytest.approx(r["processors"] + shift[r["config"]])]
+        np.testing.assert_array_equal(line.get_ydata(), [drawn[(r["config"], r["speed_m_s"])] if ran else np.nan])
     latency = {line.get_label(): line for line in ax_l.get_lines()}
     for config, grp in api.groupby("config"):
         assert list(latency[named[config]].get_ydata()) == pytest.approx([grp["latency_s"].max() * 1e3])

@@ -56,7 +56,8 @@ def test_stopped_runs_are_drawn_apart_above_the_threshold(tmp_path, figures):
     plot_error_vs_speed(df, str(tmp_path / "e.png"))
     (ax,) = figures.png(tmp_path / "e.png").axes
     lines = {l.get_label(): l for l in ax.get_lines()}
-    assert list(lines["lag 1"].get_xdata()) == [1.0, 2.0]  # the line stops where the runs did
+    np.testing.assert_array_equal(lines["lag 1"].get_xdata(), [1.0, 2.0, 3.5, 4.0])
+    assert np.isnan(lines["lag 1"].get_ydata()).tolist() == [False, False, True, True]  # it breaks at the stops
     marks = [l for l in ax.get_lines() if l.get_label().startswith("_") and len(l.get_xdata())]
     assert [list(m.get_xdata()) for m in marks] == [[3.5, 4.0]]
     assert min(marks[0].get_ydata()) > THRESHOLDS.divergence_error_rad

@@ -75,16 +75,17 @@ def thresholds_text() -> str:
             f"(|e| > {t.divergence_error_rad:g} rad){DEFAULT_MARK}")
 
 
-def conditions_line(df: pd.DataFrame, varying: str = "per row", prefix: str = "conditions: ") -> str:
+def conditions_line(df: pd.DataFrame, varying: str | None = "per row", prefix: str = "conditions: ",
+                    shown=()) -> str:
     """``conditions: robot puma600*, trajectory thesis*, speed per row, ... (* = default)``.
 
-    ``varying`` is what a condition that differs between rows says (``None``: leave it out,
-    as a plot whose axes or panels show it does).
+    ``varying`` is what a condition that differs between rows says (``None``: leave it out);
+    ``shown`` are the columns a plot's axes, panels or legend show, left out when they vary.
     """
     same = shared(df)
     parts = []
     for column, label, fmt, key in CONDITIONS:
-        if column not in df.columns or df[column].isna().all():
+        if column not in df.columns or df[column].isna().all() or (column in shown and column not in same):
             continue
         if column in same:
             value = same[column]

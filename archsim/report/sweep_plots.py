@@ -110,7 +110,13 @@ def _title(main: str, df: pd.DataFrame, plotted: list[str], rest: list[str] | No
     if rest:
         seeds = f"{df['seed'].nunique()} seeds" if "seed" in rest else None
         over = "\n(worst over " + ", ".join(seeds if c == "seed" else _label(c) for c in rest) + ")"
-    return main + over + "\n" + wrapped(conditions_line(df, varying=None), width, indent="")
+    return main + over + "\n" + wrapped(conditions_line(df, "varies", shown=plotted), width, indent="")
+
+
+def _broken(grp: pd.DataFrame) -> np.ndarray:
+    """A series' errors with a gap (nan) at each run that stopped: the line breaks there instead of
+    joining the runs on either side as if the stopped one lay between them."""
+    return np.where(grp["diverged"].to_numpy(bool), np.nan, grp["error"].to_numpy(float))
 
 
 def _stop_y(i: int) -> float:
@@ -137,6 +143,19 @@ def _thresholds(ax, stopped: bool = False) -> None:
                    label="stopped runs: x diverged,\ndiamond identifier failed")
 
 
+def _beside(fig, legend, room: float) -> None:
+    """The legend beside the axes, its top level with the top of the highest panel (not over the title)."""
+    top = max(ax.get_position().y1 for ax in fig.axes)
+    legend.set_bbox_to_anchor((room, top), transform=fig.transFigure)
+
+
+def _legend_room(fig, labels) -> float:
+    """The share of the figure's width the axes may take, leaving the legend beside them room for its
+    longest label (7 pt text: about 0.06 in a character, plus the marker)."""
+    need = 0.7 + 0.062 * max((len(line) for t in labels for line in str(t).splitlines()), default=10)
+    return max(0.5, 1 - need / fig.get_figwidth())
+
+
 def _series_name(series: str, value) -> str:
     """A legend entry: the value alone for a configuration (its name says what it is), else 'lag 2'."""
     return str(value) if series == "config" else f"{_label(series)} {_tick(value)}"
@@ -159,8 +178,7 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
         for value, grp in w.groupby(series, sort=True):
             grp = grp.sort_values("speed_m_s")
             i = values.index(value)
-            ran = grp[~grp["diverged"]]
-            ax.plot(ran["speed_m_s"], ran["error"], marker="o", ms=4, color=colour[value],
+            ax.plot(grp["speed_m_s"], _broken(grp), marker="o", ms=4, color=colour[value],
                     label=_series_name(series, value))
             _stops(ax, grp, "speed_m_s", colour[value], i)
         _thresholds(ax, stopped)
@@ -171,11 +189,12 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
             ax.set_title(name, fontsize=9)
     axes[0].set_ylabel("max |e| over joints (rad)")
     handles, labels = axes[0].get_legend_handles_labels()
-    room = 0.72 if len(parts) == 1 else 0.8  # the legend's share of the width, beside the axes
-    fig.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.88),
+    room = _legend_room(fig, labels)
+    legend = fig.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.88),
                title=_label(series) if series != "config" else None, title_fontsize=7)
     fig.suptitle(_title("Max tracking error against speed", df, plotted + panel, rest), fontsize=9)
     fig.tight_layout(rect=(0, 0, room, 1))
+    _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
 
@@ -237,10 +256,11 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
         names += ["div: diverged", "id: identifier failed"]
     fig.set_figwidth(fig.get_figwidth() + 1.4)  # room for the legend beside the panels
     room = 1 - 1.4 / fig.get_figwidth()
-    fig.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.9))
+    legend = fig.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.9))
     fig.suptitle(_title("Verdicts (cells: max |e| in rad)", df, plotted + panel, rest,
                         width=max(50, int(fig.get_figwidth() * 11))), fontsize=8)
     fig.tight_layout(rect=(0, 0, room, 1))
+    _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
 
@@ -288,8 +308,7 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
         name = ", ".join(_series_name(c, v) for c, v in zip(series, value))
         c = colour[key] if rest else by_speed[value[0]]
         grp = grp.assign(**{x: grp[x] + shift.get(key, 0.0)})
-        ran = grp[~grp["diverged"]]
-        ax_e.plot(ran[x], ran["error"], marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
+        ax_e.plot(grp[x], _broken(grp), marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
         _stops(ax_e, grp, x, c, speeds.index(value[0]))
     _thresholds(ax_e, stopped)
     ax_e.set_yscale("log")
@@ -302,8 +321,8 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     handles += [Line2D([], [], color="k", ls=":", label="period T")]
     if stopped:
         handles += [plt.Rectangle((0, 0), 1, 1, color="0.92", label="stopped runs: x diverged,\ndiamond identifier failed")]
-    room = 0.68 if rest else 0.8
-    fig.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.93))
+    room = _legend_room(fig, [h.get_label() for h in handles])
+    legend = fig.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.93))
     ax_e.set_title(_title("Error and latency against processor count", df, series + [x] + varying), fontsize=9)
     lat = d.dropna(subset=["latency_s"])
     if not lat.empty:
@@ -323,6 +342,7 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     ax_l.set_xlabel("processors (all, counted by the DES)")
     ax_l.grid(alpha=0.3, which="both")
     fig.tight_layout(rect=(0, 0, room, 1))
+    _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
 
@@ -413,12 +433,14 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
 
     handles += [Line2D([], [], ls="none", label=f"{i} {_label(named) + ' ' if named != 'config' else ''}{_tick(v)}")
                 for v, i in number.items()]
-    room = 0.7 if named == "config" else 0.8
-    fig.legend(handles, labels + [h.get_label() for h in handles[len(labels):]], fontsize=7, loc="upper left",
+    labels = labels + [h.get_label() for h in handles[len(labels):]]
+    room = _legend_room(fig, labels)
+    legend = fig.legend(handles, labels, fontsize=7, loc="upper left",
                bbox_to_anchor=(room, 0.9))
     fig.suptitle(_title("Pareto front: error against processors (stopped runs never on it)", data, by + panel, rest),
                  fontsize=9)
     fig.tight_layout(rect=(0, 0, room, 1))
+    _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
 
