@@ -396,11 +396,13 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
     data = df.dropna(subset=["processors"])
     panel, rest = facets(data, by)
     parts = panels_of(data, panel)
-    fig, axes = _grid(plt, len(parts), 7 if len(parts) == 1 else 4.0, 4.5 if len(parts) == 1 else 3.4, sharey=True)
+    fig, axes = _grid(plt, len(parts), 7 if len(parts) == 1 else 4.0, 4.5 if len(parts) == 1 else 4.0, sharey=True)
     fig.set_figwidth(fig.get_figwidth() * 1.3)  # and the key
     named = next((c for c in ("config", "unit_us", "pes") if c in data.columns and data[c].nunique() > 1), None)
     names = sorted(data[named].dropna().unique(), key=_sort_key) if named else []
-    number = {v: i + 1 for i, v in enumerate(names)}
+    # a point's label: its configuration's number in the key, or its PEs / unit time itself
+    unit = {"unit_us": " us", "pes": " PEs"}.get(named, "")
+    number = {v: (i + 1 if named == "config" else f"{_tick(v)}{unit}") for i, v in enumerate(names)}
     for ax, (name, sub) in zip(axes, parts):
         w = worst(sub, by)
         w = w.assign(processors=w["processors"].astype(float))
@@ -413,10 +415,12 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
         front = pareto_front(w)
         ax.plot(front["processors"], front["error"], color="k", lw=1.2, drawstyle="steps-post", marker="o", ms=11,
                 mfc="none", label="Pareto front", zorder=2)
-        if named:  # every point by its number in the key beside the panels
+        if named:  # every point labelled, the labels of one count at least ~6 % of the axis apart
             shown = pd.concat([ran, stop.assign(error=_stop_y(0))])
+            low = min(float(shown["error"].min()), THRESHOLDS.tracks_rad) * 0.8
+            gap = max(1.16, (_stop_y(7) * 1.1 / low) ** 0.06)
             for px, grp in shown.groupby("processors"):
-                heights = _spread(list(grp["error"]), gap=1.16)
+                heights = _spread(list(grp["error"]), gap=gap)
                 for (_, r), h in zip(grp.iterrows(), heights):
                     ax.annotate(str(number[r[named]]), (px, r["error"]), xytext=(px + 0.25, h), fontsize=6.5,
                                 va="center", arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6"))
@@ -431,8 +435,8 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
     handles, labels = axes[0].get_legend_handles_labels()
     from matplotlib.lines import Line2D
 
-    handles += [Line2D([], [], ls="none", label=f"{i} {_label(named) + ' ' if named != 'config' else ''}{_tick(v)}")
-                for v, i in number.items()]
+    if named == "config":  # a name is too long to print at each point: a number there, the key here
+        handles += [Line2D([], [], ls="none", label=f"{i} {_tick(v)}") for v, i in number.items()]
     labels = labels + [h.get_label() for h in handles[len(labels):]]
     room = _legend_room(fig, labels)
     legend = fig.legend(handles, labels, fontsize=7, loc="upper left",
