@@ -407,7 +407,8 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
         w = worst(sub, by)
         w = w.assign(processors=w["processors"].astype(float))
         ran = w[~w["diverged"]]
-        for verdict, grp in ran.groupby("verdict"):
+        for verdict in VERDICTS:  # in the verdicts' order, every panel alike
+            grp = ran[ran["verdict"] == verdict]
             ax.scatter(grp["processors"], grp["error"], color=_VERDICT_COLOUR[verdict], label=verdict, zorder=3)
         stop = w[w["diverged"]]
         ax.scatter(stop["processors"], [_stop_y(0)] * len(stop), marker="x", color="k", label="stopped (off the front)",
