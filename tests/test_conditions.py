@@ -132,3 +132,17 @@ def test_optable_and_check_name_what_they_describe(capsys):
     assert capsys.readouterr().out.startswith("robot puma560: n = 3 joints")
     assert main(["check", str(ROOT / "workloads" / "architectures" / "hierarchy_puma560.toml")]) == 0
     assert "hierarchy 'hierarchy_puma560', robot puma560, pid" in capsys.readouterr().out
+
+
+def test_sweep_pes_and_processors_say_which(tmp_path, capsys):
+    """--pes (= --processors) sets the architecture's PEs: column pes; processors counts the control one too."""
+    args = ["sweep", "--arch", "array_thesis", "--pes", "5", "--speed", "1.5", "--workers", "0", "--quiet",
+            "--store", str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--no-plots", "--format", "csv"]
+    assert main(args) == 0
+    out = capsys.readouterr()
+    rows = pd.read_csv(__import__("io").StringIO(out.out))
+    assert list(rows["pes"]) == [5] and list(rows["processors"]) == [6]
+    assert "archsim: conditions: robot puma600*, trajectory thesis*, speed 1.5 m/s" in out.err
+    table = pd.read_parquet(tmp_path / "o" / "table.parquet")
+    assert list(table["architecture"]) == ["array_thesis"] and list(table["plan"]) == ["array.k5"]
+    assert "arch_width" not in table.columns and "max_error_rad_j6" in table.columns
