@@ -146,3 +146,12 @@ def test_sweep_pes_and_processors_say_which(tmp_path, capsys):
     table = pd.read_parquet(tmp_path / "o" / "table.parquet")
     assert list(table["architecture"]) == ["array_thesis"] and list(table["plan"]) == ["array.k5"]
     assert "arch_width" not in table.columns and "max_error_rad_j6" in table.columns
+
+
+def test_markdown_on_stdout_is_headed_by_the_conditions(tmp_path, capsys):
+    args = ["sweep", "--lag", "0", "--speed", "1.5", "--noise", "0.001", "--workers", "0", "--quiet", "--store",
+            str(tmp_path / "s"), "--out", str(tmp_path / "o"), "--no-plots", "--format", "md"]
+    assert main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("conditions: robot puma600*") and "noise 0.001 rad," in lines[0]
+    assert lines[1] == "" and lines[2].startswith("| lag_samples")

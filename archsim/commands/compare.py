@@ -70,8 +70,11 @@ def run(args) -> int:
     conditions = conditions_line(df)
     if args.format == "table":
         print(terminal_report(df, colour=use_colour(sys.stdout)))
-    else:  # the rows carry their conditions as columns; the line goes to stderr, off the data
-        sys.stderr.write(f"archsim: {conditions}\n")
+    else:  # Markdown is read: the line heads it; CSV and JSON carry the conditions as columns, the line on stderr
+        if args.format == "md":
+            sys.stdout.write(conditions + "\n\n")
+        else:
+            sys.stderr.write(f"archsim: {conditions}\n")
         sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
     if args.out:
         from archsim.report.sweep_plots import plot_all

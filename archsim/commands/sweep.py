@@ -81,8 +81,8 @@ def run(args) -> int:
     series = "lag_samples" if "timing.lag_samples" in grid or not args.arch else (
         "unit_us" if "unit_us" in varied(grid) else "pes")
     plots = [] if args.no_plots else plot(df, out, series)
-    if args.format == "table":
-        sys.stdout.write(wrapped(conditions) + "\n\n")
+    if args.format in ("table", "md"):
+        sys.stdout.write((wrapped(conditions) if args.format == "table" else conditions) + "\n\n")
     elif args.format != "none":
         sys.stderr.write(f"archsim: {conditions}\n")
     if args.format != "none":
