@@ -21,10 +21,15 @@ COMMANDS = ("run", "compare", "sweep", "reproduce", "schedule", "optable", "expo
 class _Parser(argparse.ArgumentParser):
     """argparse, but its usage errors are our one-line errors with exit code 2."""
 
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D102 - argparse API
+        self._argv = list(sys.argv[1:] if args is None else args)  # for error()'s hint
+        return super().parse_known_args(args, namespace)
+
     def error(self, message: str):  # noqa: D102 - argparse API
         from archsim.suggest import flag_hint  # "did you mean --speeds?" for a mistyped flag
 
-        sys.stderr.write(f"archsim: error: {message}{flag_hint(self, message, sys.argv[1:])}\n")
+        argv = getattr(self, "_argv", sys.argv[1:])
+        sys.stderr.write(f"archsim: error: {message}{flag_hint(self, message, argv)}\n")
         sys.exit(2)
 
 

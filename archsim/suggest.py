@@ -15,15 +15,17 @@ def _options(parser) -> set[str]:
     return {o for a in parser._actions for o in a.option_strings}
 
 
-def _subparser(parser, argv: list[str]):
-    """The subcommand's parser named in ``argv`` (argparse reports unknown flags from the top one)."""
+def _known(parser, argv: list[str]) -> set[str]:
+    """The flags of the subcommand named in ``argv`` (argparse reports unknown flags from the top
+    parser); of every subcommand if ``argv`` names none."""
     for action in parser._actions:
         choices = getattr(action, "choices", None)
         if isinstance(choices, dict):
             for word in argv:
                 if word in choices:
-                    return choices[word]
-    return parser
+                    return _options(choices[word])
+            return set().union(_options(parser), *(_options(p) for p in choices.values()))
+    return _options(parser)
 
 
 def flag_hint(parser, message: str, argv: list[str]) -> str:
@@ -31,7 +33,7 @@ def flag_hint(parser, message: str, argv: list[str]) -> str:
     m = re.search(r"unrecognized arguments: (.*)$", message)
     if not m:
         return ""
-    known = _options(_subparser(parser, argv))
+    known = _known(parser, argv)
     flags = [w.split("=", 1)[0] for w in m.group(1).split() if w.startswith("-")]
     pairs = [(f, closest(f, known)) for f in flags]
     pairs = [(f, match[0]) for f, match in pairs if match]

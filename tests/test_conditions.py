@@ -155,3 +155,10 @@ def test_markdown_on_stdout_is_headed_by_the_conditions(tmp_path, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith("conditions: robot puma600*") and "noise 0.001 rad," in lines[0]
     assert lines[1] == "" and lines[2].startswith("| lag_samples")
+
+
+def test_the_hint_reads_the_arguments_given_to_main_not_sys_argv(capsys, monkeypatch):
+    monkeypatch.setattr("sys.argv", ["python"])  # main(argv) called from Python: sys.argv names no command
+    with pytest.raises(SystemExit):
+        main(["compare", "array_thesis", "--sped", "1.5"])
+    assert capsys.readouterr().err.strip().endswith("(did you mean --speeds?)")
