@@ -125,7 +125,14 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
         assert line.split() == [config, str(r["processors"]), cell(r["unit_us"]), cell(r["latency_s"] * 1e3),
                                 str(r["lag_samples"]), "yes" if r["deadline_met"] else "no"]
     assert max(len(t) for t in text) <= 120, max(len(t) for t in text)
-    grid = {line.split()[0]: line for line in text[head + 5:] if line}
+    # what stopped a run, said once under the grid, with the failures of this table
+    notes = [t for t in text if t.startswith(("id T s", "div T s"))]
+    want_notes = {"identifier": "id T s", "loop": "div T s"}
+    assert sorted(n.split(" = ")[0].strip() for n in notes) == sorted(
+        {want_notes[b] for b in api["stopped_by"].dropna()})
+    for n in notes:
+        assert any(f in n for f in api["failure"].dropna())
+    grid = {line.split()[0]: line for line in text[head + 5:] if line and not line.startswith(("id T s", "div T s", "("))}
     for (config, speed), r in by.iterrows():
         code = "id" if r["stopped_by"] == "identifier" else "div"
         want = (f"{code} {r['diverged_at_s']:.2f} s" if pd.notna(r["diverged_at_s"]) else f"{r['max_abs_error_rad']:.3f}")

@@ -105,8 +105,9 @@ def stop_notes(df: pd.DataFrame) -> list[str]:
         code = stop_code(by, d)
         if code is not None and isinstance(failure, str) and failure not in codes.setdefault(code, []):
             codes[code].append(failure)
-    return [f"{code} T s = stopped at T s: {'; '.join(texts)} (max |e| up to then in the CSV)"
-            for code, texts in codes.items()]
+    what = {"id": "the identifier's update failed at T s", "div": "the loop diverged at T s"}
+    return [f"{code + ' T s':<8} = {what[code]} ({'; '.join(texts)})" for code, texts in codes.items()] + (
+        ["(the max |e| of a stopped run, up to its stop: --format csv)"] if codes else [])
 
 
 def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
