@@ -39,7 +39,7 @@ def with_algorithm_labels(df):
 
 def terminal_report(df, colour: bool = False) -> str:
     """What ``--format table`` prints: the conditions line, one row per configuration, the verdict grid."""
-    from archsim.experiments.compare import TERMINAL_COLUMNS, per_config, stop_notes, verdict_grid
+    from archsim.experiments.compare import TERMINAL_COLUMNS, verdict_grid
     from archsim.report.conditions import conditions_line, wrapped
     from archsim.report.tables import text_table
 
@@ -48,6 +48,38 @@ def terminal_report(df, colour: bool = False) -> str:
              text_table(grid, list(grid.columns), colour=colour)]
     notes = stop_notes(df)
     return "\n".join(parts + ([""] + notes if notes else []))
+
+
+def per_config(df):
+    """One row per configuration: what its schedule gives (:data:`TERMINAL_COLUMNS`, times in ms), the
+    conditions it does not share with every other row, and its ``architecture`` (the file's ``name``)
+    only where that is not the ``config`` label already."""
+    from archsim.experiments.compare import TERMINAL_COLUMNS
+    from archsim.report.conditions import per_row_columns
+
+    first = df.drop_duplicates("config")
+    out = first.assign(period_ms=first["period_s"] * 1e3, latency_ms=first["latency_s"] * 1e3,
+                       lag=first["lag_samples"], deadline=first["deadline_met"])
+    cols = [c for c in per_row_columns(df, TERMINAL_COLUMNS) if c in out.columns]
+    if df["period_s"].nunique(dropna=False) == 1:
+        cols.remove("period_ms")
+    if "architecture" in cols and (out["architecture"] == out["config"]).all():
+        cols.remove("architecture")
+    return out[cols].reset_index(drop=True)
+
+
+def stop_notes(df) -> list[str]:
+    """What the grid's ``id`` and ``div`` mean in this table: each code with the failures it stands for."""
+    from archsim.experiments.compare import stop_code
+
+    codes: dict[str, list[str]] = {}
+    for by, d, failure in zip(df.get("stopped_by", [None] * len(df)), df["diverged_at_s"], df["failure"]):
+        code = stop_code(by, d)
+        if code is not None and isinstance(failure, str) and failure not in codes.setdefault(code, []):
+            codes[code].append(failure)
+    what = {"id": "the identifier's update failed at T s", "div": "the loop diverged at T s"}
+    return [f"{code + ' T s':<8} = {what[code]} ({'; '.join(texts)})" for code, texts in codes.items()] + (
+        ["(the max |e| of a stopped run, up to its stop: --format csv)"] if codes else [])
 
 
 def run(args) -> int:

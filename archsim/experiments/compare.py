@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from archsim.experiments.columns import presented
 from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.jobs import ArchSpec, Job, make_job
 from archsim.loop.config import LoopConfig
@@ -67,28 +68,9 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
             base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100,
             overrides: dict | None = None) -> pd.DataFrame:
     """The compare table (:data:`COLUMNS` first, then every stored column)."""
-    from archsim.report.tables import presented  # noqa: PLC0415 - the table's column names
-
     df = presented(run_jobs(compare_jobs(configs, speeds, base, samples, overrides), store, executor, label="compare"))
     front = [c for c in COLUMNS if c in df.columns]
     return df[front + [c for c in df.columns if c not in front]]
-
-
-def per_config(df: pd.DataFrame) -> pd.DataFrame:
-    """One row per configuration: what its schedule gives (:data:`TERMINAL_COLUMNS`, times in ms), the
-    conditions it does not share with every other row, and its ``architecture`` (the file's ``name``)
-    only where that is not the ``config`` label already."""
-    from archsim.report.conditions import per_row_columns  # noqa: PLC0415
-
-    first = df.drop_duplicates("config")
-    out = first.assign(period_ms=first["period_s"] * 1e3, latency_ms=first["latency_s"] * 1e3,
-                       lag=first["lag_samples"], deadline=first["deadline_met"])
-    cols = [c for c in per_row_columns(df, TERMINAL_COLUMNS) if c in out.columns]
-    if df["period_s"].nunique(dropna=False) == 1:
-        cols.remove("period_ms")
-    if "architecture" in cols and (out["architecture"] == out["config"]).all():
-        cols.remove("architecture")
-    return out[cols].reset_index(drop=True)
 
 
 def stop_code(stopped_by, diverged_at_s) -> str | None:
@@ -96,18 +78,6 @@ def stop_code(stopped_by, diverged_at_s) -> str | None:
     if pd.isna(diverged_at_s):
         return None
     return "id" if stopped_by == "identifier" else "div"
-
-
-def stop_notes(df: pd.DataFrame) -> list[str]:
-    """What the grid's ``id`` and ``div`` mean in this table: each code with the failures it stands for."""
-    codes: dict[str, list[str]] = {}
-    for by, d, failure in zip(df.get("stopped_by", [None] * len(df)), df["diverged_at_s"], df["failure"]):
-        code = stop_code(by, d)
-        if code is not None and isinstance(failure, str) and failure not in codes.setdefault(code, []):
-            codes[code].append(failure)
-    what = {"id": "the identifier's update failed at T s", "div": "the loop diverged at T s"}
-    return [f"{code + ' T s':<8} = {what[code]} ({'; '.join(texts)})" for code, texts in codes.items()] + (
-        ["(the max |e| of a stopped run, up to its stop: --format csv)"] if codes else [])
 
 
 def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
