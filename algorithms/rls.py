@@ -94,12 +94,14 @@ def rls_step_ref(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam):
 class ThesisRLS:
     """RLS of Sect. 5.1 with ``P(0) = alpha I`` and forgetting factor ``lam``.
 
-    Defaults (docs/algorithms.md): ``lam = 1`` and ``alpha = 4e-8``, the value at
-    which an early prototype of archsim found the literal RLS stable on this plant
-    (alpha >= 1e-2 diverges; the stable window is about x1.3 wide).
+    Defaults (docs/algorithms.md): ``lam = 1`` and ``alpha = 1000``, the thesis's
+    only stated setting (Sect. 2.7, "P ... initialized to alpha I where alpha = 1000.0",
+    lambda = 1.0), taken as the rule because the thesis gives no other; never fitted
+    to a result.  Where each lag claim holds over alpha is reported separately
+    (:mod:`archsim.experiments.windows`).
     """
 
-    alpha: float = 4e-8
+    alpha: float = 1000.0
     lam: float = 1.0
     lag_mode: str = "literal"
     name: str = "thesis"
@@ -165,9 +167,10 @@ def thesis_theta(rows, consts, out):
 
 
 PARAMS = (
-    Param("identifier.thesis.alpha", "float", 4e-8, "", "P(0) = alpha I. The thesis gives none for Chapter 5 "
-          "(Sect. 2.7 uses 1000 I); 4e-8 is the value at which the literal RLS is stable on this plant "
-          "(alpha >= 1e-2 diverges; the stable window is about x1.3 wide): docs/parameters.md.",
+    Param("identifier.thesis.alpha", "float", 1000.0, "", "P(0) = alpha I. Rule: the thesis's only stated "
+          "setting, 1000 I with lambda = 1 (Sect. 2.7); it gives none for Chapters 4-5, and any other value would "
+          "be archsim's choice. Fixed before any run, never fitted; the reproduction reports the alpha windows "
+          "in which each lag claim holds (docs/reproduction.md).",
           "--alpha", low=0, low_open=True, allowed_text="P(0) scale > 0"),
     Param("identifier.thesis.lambda", "float", 1.0, "", "Forgetting factor; 1 = none, as Sect. 2.7.",
           "--lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),

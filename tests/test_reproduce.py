@@ -227,10 +227,11 @@ def test_gain_sweep_findings_of_the_docs(rep, sweep):
     for r in slow:
         assert r["error_no_lag_rad"] > by[("kalman", 1.0, r["speed_m_s"])]["error_no_lag_rad"], r
 
-    # The thesis's RLS at its P(0) = 4e-8 I and 1.25 m/s: no divergence for N <= 5, divergence at
-    # N = 6 and 7 (the thesis's pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
-    alpha = LoopConfig().get("identifier.thesis.alpha")
-    assert alpha == 4e-8
+    # The thesis's RLS at P(0) = 4e-8 I (a value of the sweep, not the default: that is the thesis's
+    # 1000 I, Sect. 2.7) and 1.25 m/s: no divergence for N <= 5, divergence at N = 6 and 7 (the thesis's
+    # pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
+    alpha = 4e-8
+    assert LoopConfig().get("identifier.thesis.alpha") == 1000.0  # Sect. 2.7
     base = by[("thesis", alpha, 1.25)]
     assert base["measured_lag_limit"] == 5 and base["first_failure"].startswith("N=6: ")
     assert _runs(sweep, base).set_index("lag").loc[7, "diverged_at_s"] > 0

@@ -1,4 +1,4 @@
-"""``archsim reproduce thesis``: the thesis's claims T1-T9, thesis vs archsim, with both identifiers."""
+"""``archsim reproduce thesis``: the thesis's claims T1-T12, thesis vs archsim."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from archsim.experiments.distributed import Executor
 from archsim.errors import ConfigError
 
 NAME = "reproduce"
-HELP = ("Reproduce the claims of Waknis 1988 (T1-T9): one table of thesis / archsim / agrees, "
-        "figures like Fig. 4.1, 4.2, 5.4, the gain-vs-lag sweep and a report.")
+HELP = ("Reproduce the claims of Waknis 1988 (T1-T12): one table of thesis / archsim / agrees, "
+        "figures like Fig. 4.1-4.4, 4.6, 5.4, the gain-vs-lag sweep and a report.")
 
 
 def add_arguments(p):
@@ -51,7 +51,7 @@ def format_table(doc: dict) -> str:
     lines = []
     width = max(len(e["claim"]) for e in doc["claims"])
     for e in doc["claims"]:
-        lines.append(f"{e['claim']:<{width}}  {e['identifier']:<6}  {'yes' if e['agrees'] else 'NO':<3}  "
+        lines.append(f"{e['claim']:<{width}}  {e['identifier']:<15}  {'yes' if e['agrees'] else 'NO':<3}  "
                      f"thesis: {e['thesis']}")
-        lines.append(f"{'':<{width}}  {'':<6}  {'':<3}  archsim: {e['archsim']}")
+        lines.append(f"{'':<{width}}  {'':<15}  {'':<3}  archsim: {e['archsim']}")
     return "\n".join(lines)

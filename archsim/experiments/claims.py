@@ -1,11 +1,13 @@
-"""The thesis's claims T1-T9 (docs/reproduction.md), the runs that test them, and how each is judged.
+"""The thesis's claims T1-T12 (docs/reproduction.md), the runs that test them, and how each is judged.
 
 Every judgement uses the one set of verdict thresholds of :mod:`archsim.loop.metrics`
 (tracks <= 0.05 rad, fails > 0.2 rad or diverged), fixed before any result was
 seen; the reading of each claim's words as a condition on verdicts is written
 down here and in docs/reproduction.md, once, for both identifiers.  A claim
 that archsim does not reproduce gets an ``explanation`` built from the
-measured numbers.
+measured numbers.  The Chapter 4 claims (T8, T10-T12) judge identified
+parameters instead of tracking errors, with one threshold of their own
+(:data:`archsim.experiments.openloop.TRACKS_REL`, a relative error of 0.1).
 """
 
 from __future__ import annotations
@@ -13,9 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
-from archsim.algorithms.actc import nominal_blocks
 from archsim.algorithms.control_graph import control_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
@@ -23,7 +22,6 @@ from archsim.arch import build_plan, load_config, run_plan
 from archsim.errors import ConfigError
 from archsim.loop.run import LoopConfig
 from archsim.loop.metrics import THRESHOLDS, lag_gain_bound
-from archsim.dynamics.robot import build_model, load_robot
 from archsim.loop.timing import Timing
 from archsim.workloads import ROOT
 
@@ -56,10 +54,23 @@ CLAIMS = (
           "the task graph's per-step counts for n = 6 equal Table 5.1's rows; the control law's counts are within 20% of 500"),
     Claim("T7", "5.3.1", "array: 5-8 processors needed; with 6 PEs + 1 control processor a unit of computation must take 25-30 us to fit 16 ms",
           "the largest unit time at which 6 PEs + 1 control processor meet 16 ms lies in 25-30 us (+-20%); at 25-30 us the fewest PEs that meet 16 ms lies in 5-8"),
-    Claim("T8", "4.3", "with encoder noise sigma = 0.001 rad the RLS estimates do not track the true parameters",
-          "with sigma = 0.001 rad the median relative error of the identified A' against the true A'(q) is at least twice the noise-free one"),
+    Claim("T8", "4.3, Fig. 4.4", "with measurement noise sigma = 0.001 rad the RLS estimates of the position-output model "
+          "(4.31), identified open loop on the three-joint PUMA 560, do not track the actual parameters",
+          "with sigma = 0.001 rad the median relative error of D or P over the run's second half is above 0.1 "
+          "while the noise-free run's is at most 0.1 (the noise is what spoils it)"),
     Claim("T9", "5.3.3", "the array processor tracks better than the pipeline at high speed",
           "at 3.5 and 4.25 m/s the array's max |e| is below the pipeline's (both under the Timing their DES produces)"),
+    Claim("T10", "4.2, Fig. 4.3", "noise-free, the position-output model (4.22)-(4.35) identified open loop on the "
+          "three-joint PUMA 560 tracks the actual parameters",
+          "noise-free, the median relative error of each of D, Q and P over the run's second half is at most 0.1"),
+    Claim("T11", "4.4, Fig. 4.6", "the Koivo-Guo model (3.7), which neglects Coriolis and centrifugal terms, identified "
+          "open loop on the PUMA 560, does not track the actual parameters",
+          "noise-free, the Koivo-Guo model's D errs more than 0.1 (median, second half) while the position model's "
+          "errs at most 0.1 (neglecting the Coriolis terms is what biases it)"),
+    Claim("T12", "4.3.1", "the model-reference technique (Landau 1976) gives asymptotically unbiased estimates under "
+          "measurement noise",
+          "with sigma = 0.001 rad the model-reference identifier's median relative error of each of D, Q, P over the "
+          "second half is at most 0.1; its bias against the RLS's under the same noise is reported"),
 )
 
 CLAIM_BY_ID = {c.id: c for c in CLAIMS}
@@ -178,24 +189,6 @@ def _why_not_tracking(s: dict) -> str:
     return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the {THRESHOLDS.tracks_rad:g} rad 'tracks' threshold"
 
 
-def parameter_error(result) -> float:
-    """Median over samples of ||A'_id - A'_true(q)||_F / ||A'_true(q)||_F (claim T8).
-
-    A'_true is T D(q)^-1 of the true arm (the plant, payload included) at the
-    true q of each sample; A'_id the identifier's newest estimate then.
-    """
-    cfg = result.config
-    model = build_model(load_robot(cfg.robot), payload_kg=cfg.payload_kg)
-    data = model.createData()
-    n = result.q_rad.shape[1]
-    errs = []
-    for k in range(len(result.theta)):
-        a_true = nominal_blocks(model, data, result.q_rad[k], cfg.timing.period_s)[0]
-        a_id = result.theta[k][n : 2 * n].T
-        errs.append(np.linalg.norm(a_id - a_true) / np.linalg.norm(a_true))
-    return float(np.median(errs))
-
-
 def load_experiment(name_or_path: str = "thesis") -> dict:
     """An experiment file (shipped name or path), checked against :data:`archsim.schema.EXPERIMENT`.
 
@@ -301,14 +294,65 @@ def judge_t7(reading: str = "throughput") -> tuple[str, bool, str]:
     return measured, unit_ok and count_ok, "; ".join(reasons)
 
 
-def judge_t8(err_clean: float, err_noisy: float, gain_clean: float | None) -> tuple[str, bool, str]:
-    measured = f"median relative error of A': {err_clean:.3f} noise-free, {err_noisy:.3f} with sigma = 0.001 rad"
-    agrees = err_noisy >= 2.0 * err_clean
-    if agrees:
+def _errs(e: dict) -> str:
+    return ", ".join(f"{k} {v:.3f}" for k, v in e.items())
+
+
+def judge_t8(clean: dict, noisy: dict, tracks: float) -> tuple[str, bool, str]:
+    """T8: the noise turns D or P (the elements Fig. 4.4 plots) from tracking to not tracking."""
+    measured = f"median relative error, noise-free: {_errs(clean)}; sigma = 0.001 rad: {_errs(noisy)}"
+    spoiled = [k for k in ("D", "P") if clean[k] <= tracks < noisy[k]]
+    if spoiled:
         return measured, True, ""
-    why = f"the noisy estimate is not twice as far off ({err_noisy / err_clean:.2f}x)"
-    if gain_clean is not None and gain_clean < 0.1:
-        why += f": this identifier's per-sample gain is ~{gain_clean:.2f}, so it hardly moves from its initial Theta with or without noise"
+    already = [k for k in ("D", "P") if clean[k] > tracks]
+    if already:
+        return measured, False, (f"noise-free, {', '.join(already)} already err(s) more than {tracks:g}, so the "
+                                 "noise cannot be what keeps them from tracking; "
+                                 + _noise_effect(clean, noisy))
+    return measured, False, f"with the noise D and P still err at most {tracks:g}; " + _noise_effect(clean, noisy)
+
+
+def _noise_effect(clean: dict, noisy: dict) -> str:
+    return "the noise changes the errors by " + ", ".join(f"{k} x{noisy[k] / clean[k]:.2f}" for k in clean if k in noisy)
+
+
+def judge_t10(clean: dict, tracks: float, variation: dict) -> tuple[str, bool, str]:
+    """T10: noise-free, every one of D, Q, P within ``tracks``."""
+    measured = f"median relative error, noise-free: {_errs(clean)}"
+    off = [k for k, v in clean.items() if v > tracks]
+    if not off:
+        return measured, True, ""
+    return measured, False, (f"{', '.join(off)} err(s) more than {tracks:g}; along the run the actual parameters "
+                             f"themselves vary by {_errs(variation)} (median distance from their mean), the floor "
+                             "for an identifier with lambda = 1, whose memory is the whole run")
+
+
+def judge_t11(position: dict, koivo: dict, tracks: float) -> tuple[str, bool, str]:
+    """T11: the Koivo-Guo model's D does not track where the position model's does."""
+    measured = f"D's median relative error, noise-free: Koivo-Guo {koivo['D']:.3f}, position model {position['D']:.3f}"
+    if position["D"] <= tracks < koivo["D"]:
+        return measured, True, ""
+    if koivo["D"] <= tracks:
+        return measured, False, f"the Koivo-Guo model's D errs at most {tracks:g}: neglecting the Coriolis terms does not bias it here"
+    return measured, False, (f"the position model's D errs more than {tracks:g} too, so the neglected Coriolis terms "
+                             "are not what keeps the Koivo-Guo model from tracking")
+
+
+def judge_t12(rls_noisy: dict, mr_noisy: dict, mr_clean: dict, tracks: float) -> tuple[str, bool, str]:
+    """T12: under the noise the model-reference identifier tracks D, Q and P; its bias against the RLS's is reported."""
+    bias = ", ".join(f"{k} {rls_noisy[k] - mr_noisy[k]:+.3f}" for k in mr_noisy)
+    measured = (f"median relative error with sigma = 0.001 rad: model reference {_errs(mr_noisy)}, RLS {_errs(rls_noisy)} "
+                f"(RLS minus model reference: {bias}); model reference noise-free: {_errs(mr_clean)}")
+    off = [k for k, v in mr_noisy.items() if v > tracks]
+    if not off:
+        return measured, True, ""
+    worse = [k for k in mr_noisy if mr_noisy[k] > rls_noisy[k]]
+    why = f"under the noise the model-reference estimates of {', '.join(off)} err more than {tracks:g}"
+    if worse:
+        why += f"; for {', '.join(worse)} more than the RLS's"
+    clean_off = [k for k in off if mr_clean[k] > tracks]
+    if clean_off:
+        why += f"; noise-free they do too ({', '.join(f'{k} {mr_clean[k]:.3f}' for k in clean_off)}), so the noise is not the cause"
     return measured, False, why
 
 

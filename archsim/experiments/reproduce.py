@@ -1,4 +1,8 @@
-"""``archsim reproduce thesis``: run claims T1-T9 with both identifiers, the gain sweep, and write the report.
+"""``archsim reproduce thesis``: run claims T1-T12, the gain sweep, and write the report.
+
+T1-T7 and T9 are closed loops on the PUMA 600, run with both identifiers; T8 and
+T10-T12 are the open-loop identification experiments of Chapter 4 on the
+three-joint PUMA 560 (:mod:`archsim.experiments.openloop`).
 
 The closed-loop runs go through the executor (:func:`archsim.experiments.distributed.run_configs`:
 Dask, result store, resume); the few runs whose time series are drawn or whose
@@ -14,11 +18,12 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from archsim import __version__
 from archsim.experiments import claims
-from archsim.experiments import gainsweep
+from archsim.experiments import gainsweep, openloop
 from archsim.experiments import windows as lag_windows
 from archsim.experiments.distributed import Executor, run_configs
 from archsim.experiments.jobs import ArchSpec
@@ -107,7 +112,6 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             "T6": t6,
             "T7 (throughput)": t7["throughput"],
             "T7 (latency)": t7["latency"],
-            "T8": _judge_t8(ident, base),
             **_t9(r, "", ref, ""),
         }
         c = {k[2:]: v for k, v in r.items() if k.startswith("C.")}
@@ -119,13 +123,20 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         results.update(compensated)
         windows += lag_windows.windows(ident, r)
         for claim_id, (measured, agrees, why) in results.items():
-            c = claims.CLAIM_BY_ID[claim_id.split()[0]]
-            entry = {"claim": claim_id, "identifier": ident, "section": c.section, "thesis": c.thesis,
-                     "reading": c.reading, "lag_mode": "compensated" if "compensated" in claim_id else "literal",
-                     "archsim": measured, "agrees": bool(agrees)}
-            if not agrees:
-                entry["explanation"] = why or "see archsim column"
-            entries.append(entry)
+            entries.append(_entry(claim_id, ident, base.robot, "compensated" if "compensated" in claim_id else "literal",
+                                  measured, agrees, why))
+
+    # 2b. Chapter 4: open-loop identification on the three-joint PUMA 560 (T8, T10-T12).
+    ch4 = openloop.run_chapter4()
+    s4 = {label: run.summary() for label, run in ch4.items()}
+    tracks = openloop.TRACKS_REL
+    for claim_id, ident, (measured, agrees, why) in (
+        ("T10", "thesis", claims.judge_t10(s4["position.clean"], tracks, openloop.variation(ch4["position.clean"]))),
+        ("T8", "thesis", claims.judge_t8(s4["position.clean"], s4["position.noisy"], tracks)),
+        ("T11", "thesis", claims.judge_t11(s4["position.clean"], s4["koivo-guo.clean"], tracks)),
+        ("T12", "model-reference", claims.judge_t12(s4["position.noisy"], s4["mr.noisy"], s4["mr.clean"], tracks)),
+    ):
+        entries.append(_entry(claim_id, ident, openloop.ROBOT, "none (open loop)", measured, agrees, why))
 
     # 3. Gain sweep: measured against predicted lag limits.
     limits = pd.DataFrame()
@@ -149,6 +160,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
             path = out / f"{name}_{ident}.png"
             plots.plot_tracking_error(simulate(loops[label]), str(path), title=f"{caption}, identifier {ident}")
             figures.append(path.name)
+    figures += _chapter4_figures(ch4, out)
     if gain_sweep:
         path = out / "gain_vs_lag.png"
         plots.plot_gain_sweep(pd.read_csv(out / "gain_sweep.csv"), str(path))
@@ -160,6 +172,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         "lag_limits": json.loads(limits.to_json(orient="records")) if len(limits) else [],
         "figures": figures,
         "windows": windows,
+        "chapter4": _chapter4_doc(ch4),
         "simulations": int(len(table)),
         "distinct_simulations": int(table["key"].nunique()) if "key" in table.columns else int(len(table)),
         "computed": int(table.attrs.get("computed", 0)),
@@ -171,11 +184,53 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     return doc
 
 
-def _judge_t8(ident: str, base: LoopConfig):
-    cfg = replace(base, controller="actc", identifier=ident, timing=Timing())
-    clean = simulate(cfg, record_theta=True)
-    noisy = simulate(replace(cfg, noise_rad=0.001, seed=base.seed), record_theta=True)
-    return claims.judge_t8(claims.parameter_error(clean), claims.parameter_error(noisy), clean.summary()["gain_median"])
+def _entry(claim_id: str, ident: str, robot: str, lag_mode: str, measured: str, agrees: bool, why: str) -> dict:
+    c = claims.CLAIM_BY_ID[claim_id.split()[0]]
+    entry = {"claim": claim_id, "identifier": ident, "robot": robot, "section": c.section, "thesis": c.thesis,
+             "reading": c.reading, "lag_mode": lag_mode, "archsim": measured, "agrees": bool(agrees)}
+    if not agrees:
+        entry["explanation"] = why or "see archsim column"
+    return entry
+
+
+#: The elements the reproduced Fig. 4.3/4.4 plot (the thesis's P(2,1), P(2,2), P(2,4), P(3,1), P(3,4) among them)
+#: and Fig. 4.6's elements of D; 0-based (row, column).
+FIG4_ELEMENTS = [("D", (0, 0)), ("D", (1, 1)), ("D", (1, 2)), ("Q", (1,)), ("P", (1, 0)), ("P", (1, 1)),
+                 ("P", (1, 3)), ("P", (2, 0)), ("P", (2, 3))]
+FIG4_6_ELEMENTS = [("D", (0, 0)), ("D", (1, 1)), ("D", (1, 2))]
+
+
+def _chapter4_figures(ch4: dict, out: Path) -> list[str]:
+    from archsim.report import parameter_plots
+
+    cond = (f"open loop on the three-joint PUMA 560, T = {openloop.PERIOD_S * 1e3:g} ms, P(0) = 1000 I, lambda = 1, "
+            f"excitation seed {openloop.SEED}")
+    figs = {
+        "fig4_3.png": (["position.clean"], FIG4_ELEMENTS, "Fig. 4.3: position-output model (4.31), RLS, noise-free"),
+        "fig4_4.png": (["position.noisy", "mr.noisy"], FIG4_ELEMENTS,
+                       "Fig. 4.4: measurement noise sigma = 0.001 rad, RLS and model reference (Sect. 4.3.1)"),
+        "fig4_6.png": (["koivo-guo.clean"], FIG4_6_ELEMENTS, "Fig. 4.6: Koivo-Guo model (3.7), RLS, noise-free"),
+    }
+    names = []
+    for name, (labels, elements, title) in figs.items():
+        parameter_plots.plot_parameters([ch4[k] for k in labels], elements, str(out / name), f"{title}\n{cond}")
+        names.append(name)
+    parameter_plots.plot_parameter_errors(list(ch4.values()), str(out / "parameter_errors.png"),
+                                          f"Relative parameter error over time (Sect. 4.2-4.4)\n{cond}")
+    return names + ["parameter_errors.png"]
+
+
+def _chapter4_doc(ch4: dict) -> dict:
+    first = next(iter(ch4.values()))
+    return {
+        "robot": openloop.ROBOT,
+        "tracks_rel": openloop.TRACKS_REL,
+        "variation": openloop.variation(first),
+        "runs": [{"label": r.label, "model": r.model, "identifier": r.identifier, "noise_rad": r.noise_rad,
+                  "median_rel_error": r.summary(),
+                  "last_quarter_rel_error": {k: float(np.median(v[3 * len(v) // 4:])) for k, v in r.errors.items()}}
+                 for r in ch4.values()],
+    }
 
 
 def _t9(r: dict, prefix: str, ref: dict, tag: str) -> dict:
@@ -202,13 +257,15 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
         f"{doc['distinct_simulations']} distinct (the store runs each once); "
         f"{doc['wall_s']} s.",
         "Verdicts from one set of thresholds (docs/verdicts.md): tracks <= 0.05 rad, fails > 0.2 rad or diverged.",
-        "Each claim is run with the thesis's RLS exactly as written (`thesis`) and with archsim's default identifier (`kalman`).",
+        "The closed-loop claims (T1-T7, T9; PUMA 600) are run with the thesis's RLS exactly as written (`thesis`, "
+        "P(0) = 1000 I and lambda = 1 as Sect. 2.7) and with archsim's default identifier (`kalman`); the Chapter 4 "
+        "claims (T8, T10-T12) identify the three-joint PUMA 560 open loop (docs/reproduction.md).",
         "",
-        "| claim | identifier | thesis | archsim | agrees |",
-        "| --- | --- | --- | --- | --- |",
+        "| claim | identifier | robot | thesis | archsim | agrees |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for e in doc["claims"]:
-        cells = (e["claim"], e["identifier"], e["thesis"], e["archsim"])
+        cells = (e["claim"], e["identifier"], e["robot"], e["thesis"], e["archsim"])
         lines.append("| " + " | ".join(_md(c) for c in cells) + f" | {'yes' if e['agrees'] else '**no**'} |")
     if doc.get("windows"):
         lines += ["", "## Where the lag claims hold: the window of the identifier's gain setting", "",
@@ -217,6 +274,21 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
                   "| identifier | lag mode | claim | where it holds |", "| --- | --- | --- | --- |"]
         for w in doc["windows"]:
             lines.append(f"| {w['identifier']} | {w['lag_mode']} | {w['claim']} | {_md(w['window'])} |")
+    if doc.get("chapter4"):
+        c4 = doc["chapter4"]
+        lines += ["", "## Chapter 4: open-loop identification of the three-joint PUMA 560", "",
+                  "Relative error ||identified - actual|| / ||actual|| (Frobenius) of D, Q = D^-1 G and P = D^-1 H1, the "
+                  "actual ones from the arm's dynamics at each sample; median over the run's second half, and over its "
+                  f"last quarter. 'Tracks' = at most {c4['tracks_rel']:g}. Along the run the actual parameters vary by "
+                  + ", ".join(f"{k} {v:.3f}" for k, v in c4["variation"].items())
+                  + " (median distance from their mean over the run).", "",
+                  "| run | model | identifier | noise (rad) | D | Q | P | D, last quarter | Q, last quarter | P, last quarter |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+        for r in c4["runs"]:
+            med, last = r["median_rel_error"], r["last_quarter_rel_error"]
+            cell = lambda d, k: f"{d[k]:.3f}" if k in d else "-"  # noqa: E731
+            lines.append(f"| {r['label']} | {r['model']} | {r['identifier']} | {r['noise_rad']:g} | "
+                         + " | ".join(cell(med, k) for k in "DQP") + " | " + " | ".join(cell(last, k) for k in "DQP") + " |")
     lines += ["", "## Where archsim disagrees, and why", ""]
     for e in doc["claims"]:
         if not e["agrees"]:

@@ -1,6 +1,6 @@
 """Where each lag claim holds: the window of the identifier's gain setting in which it agrees.
 
-The thesis's RLS has no P(0) for Chapter 5 (Sect. 2.7's is 1000 I), and what
+The thesis's RLS has no P(0) for Chapter 5 (Sect. 2.7's 1000 I is archsim's default), and what
 its lag claims come to depends on it (the gain sweep shows how).  So instead of
 one setting's verdict, the report gives, for T3 and T4 in both lag modes, the
 settings over decades at which the claim holds as written: "T3 holds for
@@ -17,7 +17,8 @@ from archsim.loop.config import LoopConfig
 
 #: identifier -> (its gain setting's key, its name in the report, the values tried: decades around the default)
 SETTINGS = {
-    "thesis": ("identifier.thesis.alpha", "alpha", (1e-10, 1e-9, 1e-8, 4e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2)),
+    # every decade from far below the gain at which the lag bound bites (~1e-8 on this plant) to the default 1000
+    "thesis": ("identifier.thesis.alpha", "alpha", tuple(10.0**e for e in range(-10, 4))),
     "kalman": ("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),
 }
 MODES = ("literal", "compensated")

@@ -9,7 +9,7 @@ compiled loop is its position in its list.
 
 from __future__ import annotations
 
-from archsim.algorithms import actc, baselines, frozen, kalman, predict, rls
+from archsim.algorithms import actc, baselines, frozen, kalman, model_reference, predict, rls
 from archsim.errors import ConfigError
 from archsim.loop.params import CORE, Param
 from archsim.loop.plugins import Controller, Identifier
@@ -18,6 +18,7 @@ _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
     kalman.IDENTIFIER,      # the default: scaled random-walk Kalman filter per joint
     rls.IDENTIFIER,         # the thesis's RLS, Sect. 5.1 as written
     frozen.IDENTIFIER,      # no adaptation
+    model_reference.IDENTIFIER,  # output error, Sect. 4.3.1 (Landau 1976)
 )}
 _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
     actc.CONTROLLER,        # adaptive computed torque (Sect. 5.2)

@@ -1,0 +1,189 @@
+"""The model-reference (output-error) identifier of thesis Sect. 4.3.1 (Landau 1976), as a plug-in.
+
+RLS fits the measured output to a regressor made of measured outputs (the
+"series-parallel" model); with measurement noise the regressor is noisy and
+correlated with the equation error, so the estimates are biased (Sect. 4.3,
+(4.38)-(4.40)).  Landau's model-reference identifier runs a *parallel model*
+M(Theta) beside the system, driven by the same input (Fig. 4.5): the
+output-dependent entries of its regressor are the model's own outputs, which
+the measurement noise never enters, and the parameters are adapted on the
+difference between measured and model output.  Landau (1976, IEEE Trans.
+Autom. Control 21, 194-202) shows the estimates asymptotically unbiased under
+noise independent of the input, with a decreasing (RLS-type) adaptation gain
+and a fixed compensator on the output error such that the error system is
+strictly positive real.
+
+Here the compensator is the model's known output dynamics, so the adapted
+error is an equation error whose regressor holds model quantities only:
+
+* ``kind 0``, the velocity model (4.17) of the closed loop: ``Theta^T = [I | A' | B' | C']``,
+  the I known; compensator 1 - z^-1; ``phi = [U(k-1); -1; -yhat_c(k-1)]``,
+  error ``y(k) - y(k-1) - W^T phi``, model ``yhat(k) = yhat(k-1) + W^T phi``.
+* ``kind 1``, the position model (4.31): ``Theta^T = [2I | I | A' | B' | C']``, 2I and I known;
+  compensator (1 - z^-1)^2; ``phi = [U(k-2); 1; Vhat(k-2)]`` with Vhat the products of the
+  model's velocities (yhat(k-1) - yhat(k-2)) / T; error ``Y(k) - 2Y(k-1) + Y(k-2) - W^T phi``;
+  model ``yhat(k) = 2 yhat(k-1) - yhat(k-2) + W^T phi``.
+* ``kind 2``, a linear model in the thesis's form (2.7), ``psi = [-y(k-1) .. -y(k-na); u ...]``:
+  Landau's parallel model itself, nothing known, no compensator; ``phi = [-yhat(k-1) ..; u ...]``,
+  error ``y(k) - W^T phi``, a posteriori model output ``yhat(k) = W(k)^T phi``.
+
+W (the unknown rows of Theta) and the adaptation gain F follow steps 1-7 of
+Sect. 5.1 with ``phi`` for ``psi`` and the compensated error (:func:`archsim.algorithms.rls.rls_step`;
+F(0) = alpha I by the same rule as the thesis's RLS, Sect. 2.7's 1000 I).  Plug-in state
+(:mod:`archsim.loop.plugins`): rows = Theta (p x n) then ``h`` rows of model outputs,
+newest first; covariance = F as (1, w, w); consts = [kind, lambda, 1/T, h, known row blocks,
+model input given].  The regression always uses the system's input (psi's, known exactly); a
+model placed in its own loop (the Chapter 4 experiments) is driven by its own input, passed after psi.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from archsim.algorithms.rls import rls_step
+from archsim.loop.params import Param
+from archsim.loop.plugins import Identifier, IdentifierSetup
+
+VELOCITY, POSITION, LINEAR = 0, 1, 2
+KNOWN_ROWS = {VELOCITY: 1, POSITION: 2, LINEAR: 0}  # known rows of Theta, in blocks of n
+HISTORY = {VELOCITY: 1, POSITION: 2}  # model outputs kept (kind 2: na, its number of output lags)
+
+
+@njit(cache=True)
+def model_regressor(kind, psi, rows, npar, n, inv_t, known, phi):
+    """phi: psi's input entries with every output-dependent entry taken from the model (module docstring)."""
+    w = npar - known
+    if kind == 0:
+        yh = rows[npar]
+        for i in range(w - n * (n + 1) // 2):
+            phi[i] = psi[known + i]  # U(k-1), -1
+        m = w - n * (n + 1) // 2
+        for i in range(n):
+            for j in range(i, n):
+                phi[m] = -yh[i] * yh[j]
+                m += 1
+    elif kind == 1:
+        y1, y2 = rows[npar], rows[npar + 1]
+        for i in range(n + 1):
+            phi[i] = psi[known + i]  # U(k-2), 1
+        m = n + 1
+        for i in range(n):
+            vi = (y1[i] - y2[i]) * inv_t
+            for j in range(i, n):
+                phi[m] = vi * (y1[j] - y2[j]) * inv_t
+                m += 1
+    else:
+        na = rows.shape[0] - npar
+        for lag in range(na):
+            for i in range(n):
+                phi[lag * n + i] = -rows[npar + lag, i]
+        for i in range(na * n, w):
+            phi[i] = psi[i]
+
+
+@njit(cache=True)
+def compensated_error_target(kind, psi, y, n, target):
+    """What the unknown rows must explain: the measured output through the compensator (module docstring)."""
+    for i in range(n):
+        if kind == 0:
+            target[i] = y[i] - psi[i]
+        elif kind == 1:
+            target[i] = y[i] - 2.0 * psi[i] - psi[n + i]
+        else:
+            target[i] = y[i]
+
+
+@njit(cache=True)
+def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
+    """One update: the model's regressor, the RLS-type adaptation on the compensated error, the model's new output."""
+    kind = int(consts[0])
+    lam, inv_t, hist, known_blocks = consts[1], consts[2], int(consts[3]), int(consts[4])
+    n = rows_prev.shape[1]
+    npar = rows_prev.shape[0] - hist
+    known = known_blocks * n
+    w = npar - known
+    phi = work[:w]
+    target = work[w:w + n]
+    gwork = work[w + n:2 * w + n]
+    err = work[2 * w + n:2 * w + 2 * n]
+    model_regressor(kind, psi, rows_prev, npar, n, inv_t, known, phi)
+    compensated_error_target(kind, psi, y, n, target)
+    for i in range(known):
+        for j in range(n):
+            rows_out[i, j] = rows_prev[i, j]
+    temp, gain = rls_step(rows_prev[known:npar], cov_prev[0], rows_lag[known:npar], cov_lag[0], phi, target, lam,
+                          rows_out[known:npar], cov_out[0], gwork, err)
+    # The model's a posteriori output, then the history shifted by one.  With a model input given
+    # (consts[5]: the n entries after psi's p), the model is driven by it instead of psi's input.
+    model_input = consts[5] > 0.5
+    for j in range(n):
+        acc = 0.0
+        for i in range(w):
+            x = phi[i]
+            if model_input and kind != 2 and i < n:
+                x = psi[npar + i]
+            acc += rows_out[known + i, j] * x
+        if kind == 0:
+            acc += rows_prev[npar, j]
+        elif kind == 1:
+            acc += 2.0 * rows_prev[npar, j] - rows_prev[npar + 1, j]
+        err[j] = acc
+    for h in range(hist - 1, 0, -1):
+        for j in range(n):
+            rows_out[npar + h, j] = rows_prev[npar + h - 1, j]
+    for j in range(n):
+        rows_out[npar, j] = err[j]
+    return gain, temp > 0.0 and np.isfinite(gain)
+
+
+@njit(cache=True)
+def model_reference_theta(rows, consts, out):
+    out[:] = rows[:out.shape[0]]
+
+
+def consts_for(kind: int, n: int, lam: float, period_s: float, history: int, model_input: bool = False) -> np.ndarray:
+    """The plug-in's constants; ``model_input``: psi carries, after its p entries, the n inputs of the model."""
+    return np.array([float(kind), float(lam), 1.0 / period_s, float(history), float(KNOWN_ROWS[kind]),
+                     1.0 if model_input else 0.0])
+
+
+def initial_rows(theta0: np.ndarray, outputs: np.ndarray) -> np.ndarray:
+    """Rows of the state: Theta(0) and the model's outputs at the start (newest first, (h, n))."""
+    return np.vstack([theta0, np.atleast_2d(outputs)])
+
+
+def work_size(w: int, n: int) -> int:
+    return 2 * w + 2 * n
+
+
+PARAMS = (
+    Param("identifier.model-reference.alpha", "float", 1000.0, "", "F(0) = alpha I, the adaptation gain's start: "
+          "the same rule as the thesis's RLS (Sect. 2.7's 1000 I), so the two differ only in the model the "
+          "regressor comes from.", "--mr-alpha", low=0, low_open=True, allowed_text="a gain scale > 0"),
+    Param("identifier.model-reference.lambda", "float", 1.0, "", "Forgetting factor of the adaptation gain; 1 = "
+          "a decreasing gain, the condition of Landau's asymptotic unbiasedness.", "--mr-lambda", low=0,
+          low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+)
+
+
+def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+    npar, n = theta0.shape
+    w = npar - n
+    rows = initial_rows(theta0, np.zeros(n))  # the closed loop starts at rest: model velocity 0
+    consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * unit, 1)
+    cov0 = cfg.get("identifier.model-reference.alpha") * np.eye(w)
+    return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0)
+
+
+IDENTIFIER = Identifier(
+    name="model-reference",
+    summary="model-reference (output-error) identification, Sect. 4.3.1 (Landau 1976): a parallel model's outputs in "
+            "the regressor",
+    params=PARAMS,
+    failure="model-reference adaptation gain lost positive definiteness",
+    setup=_setup,
+    step=model_reference_step,
+    theta=model_reference_theta,
+    lag_modes=("literal",),
+)
