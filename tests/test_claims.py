@@ -61,3 +61,64 @@ def test_the_windows_judge_each_setting_with_the_claims_own_judge():
     out = {(w["lag_mode"], w["claim"]): w for w in windows.windows("kalman", runs)}
     assert out[("literal", "T4")]["holds"] == [True, True, False, False, False]
     assert out[("compensated", "T3")]["window"].startswith("holds for no R factor")
+
+
+# --- Chapter 4 (Sect. 4.2-4.4): readings on the identified parameters' relative errors -----------------
+
+def errs(d, q=None, p=None):
+    out = {"D": d}
+    if q is not None:
+        out.update(Q=q, P=p)
+    return out
+
+
+def test_t10_needs_every_one_of_d_q_p_within_the_threshold():
+    from archsim.experiments.claims import judge_t10
+
+    variation = errs(0.04, 0.05, 0.08)
+    assert judge_t10(errs(0.05, 0.08, 0.09), 0.1, variation)[1:] == (True, "")
+    _, agrees, why = judge_t10(errs(0.05, 0.3, 0.09), 0.1, variation)
+    assert not agrees and why.startswith("Q err(s) more than 0.1") and "the estimates" in why
+    # where the actual parameters themselves move more than the threshold, that is the stated reason
+    assert "floor" in judge_t10(errs(0.05, 0.08, 0.3), 0.1, errs(0.04, 0.05, 0.2))[2]
+
+
+def test_t8_is_the_noise_turning_tracking_into_not_tracking():
+    from archsim.experiments.claims import judge_t8
+
+    assert judge_t8(errs(0.05, 0.5, 0.5), errs(0.4, 0.6, 0.7), 0.1)[1]              # D spoiled by the noise
+    _, agrees, why = judge_t8(errs(0.2, 0.1, 0.5), errs(0.4, 0.2, 0.7), 0.1)        # already off noise-free
+    assert not agrees and "already" in why
+    _, agrees, why = judge_t8(errs(0.05, 0.05, 0.05), errs(0.06, 0.2, 0.07), 0.1)   # Q is not what Fig. 4.4 plots
+    assert not agrees and "still" in why
+
+
+def test_t11_is_the_koivo_guo_model_off_where_the_position_model_tracks():
+    from archsim.experiments.claims import judge_t11
+
+    assert judge_t11(errs(0.05), errs(0.3), 0.1)[1]
+    assert "does not bias it" in judge_t11(errs(0.05), errs(0.06), 0.1)[2]
+    assert "too" in judge_t11(errs(0.2), errs(0.3), 0.1)[2]
+
+
+def test_t12_needs_the_model_reference_to_track_under_noise_and_reports_its_bias_against_rls():
+    from archsim.experiments.claims import judge_t12
+
+    measured, agrees, why = judge_t12(errs(0.5, 0.7, 1.4), errs(0.16, 0.16, 1.35), errs(0.05, 0.06, 0.08),
+                                      errs(0.05, 0.05, 0.07), 0.1)
+    assert agrees and why == "" and "D +0.450" in measured and "D +0.110" in measured
+    _, agrees, why = judge_t12(errs(0.5, 0.7, 1.4), errs(0.16, 0.16, 1.35), errs(0.16, 0.2, 1.0),
+                               errs(0.16, 0.18, 0.7), 0.1)
+    assert not agrees and "D, Q, P err more than 0.1" in why and "for Q more than the RLS's" in why and "noise-free" in why
+
+
+def test_t5_needs_the_every_sample_identifier_to_work():
+    from archsim.experiments.claims import judge_t5
+
+    def t5(base):
+        runs = {f"T5.skip.M{m}": run(1.5, "fails", 0.5, diverged=0.5, failure="x") for m in (2, 3, 5)}
+        return judge_t5({**runs, "T5.base": base}, "skip")
+
+    assert t5(run(1.5, "degraded", 0.1))[1:] == (True, "")
+    _, agrees, why = t5(run(1.5, "fails", 0.3, diverged=1.3, failure="torque beyond 1e5 N m"))
+    assert not agrees and why.startswith("updating every sample already fails")

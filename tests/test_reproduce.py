@@ -23,7 +23,7 @@ from archsim.loop.metrics import lag_gain_bound
 from archsim.loop.run import LoopConfig, simulate
 from archsim.report.plots import VERDICT_COLOURS
 
-CLAIM_IDS = {f"T{i}" for i in range(1, 10)}
+CLAIM_IDS = {f"T{i}" for i in range(1, 13)}
 
 
 @dataclass
@@ -58,16 +58,20 @@ def test_one_entry_per_claim_and_identifier(rep):
     assert json.loads((out / "claims.json").read_text()) == d
     entries = d["claims"]
     for ident in claims.IDENTIFIERS:
-        ids = [e["claim"] for e in entries if e["identifier"] == ident]
-        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7 (throughput)", "T7 (latency)", "T8",
+        ids = [e["claim"] for e in entries if e["identifier"] == ident and e["robot"] == "puma600"]
+        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7 (throughput)", "T7 (latency)",
                        "T9 (thesis timing)",
                        "T9 (DES timing)", "T3 (compensated)", "T4 (compensated)",
                        "T9 (thesis timing, compensated)", "T9 (DES timing, compensated)"]
+    # Chapter 4 (Sect. 4.2-4.4): open loop on the three-joint PUMA 560, the RLS and the model reference
+    ch4 = [(e["claim"], e["identifier"]) for e in entries if e["robot"] == "puma560"]
+    assert ch4 == [("T10", "thesis"), ("T8", "thesis"), ("T11", "thesis"), ("T12", "model-reference")]
     # the lag claims are judged in both lag modes, and every entry says which
     assert {e["lag_mode"] for e in entries if "compensated" in e["claim"]} == {"compensated"}
-    assert {e["lag_mode"] for e in entries if "compensated" not in e["claim"]} == {"literal"}
+    assert {e["lag_mode"] for e in entries if "compensated" not in e["claim"] and e["robot"] == "puma600"} == {"literal"}
+    assert {e["lag_mode"] for e in entries if e["robot"] == "puma560"} == {"none (open loop)"}
     for e in entries:
-        c = claims.CLAIM_BY_ID[e["claim"][:2]]
+        c = claims.CLAIM_BY_ID[e["claim"].split()[0]]
         assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, c.reading)
         assert e["archsim"] and isinstance(e["agrees"], bool)
         assert ("explanation" in e) == (not e["agrees"]), e["claim"]  # every disagreement is explained
@@ -83,19 +87,20 @@ def test_one_entry_per_claim_and_identifier(rep):
     report = (out / "report.md").read_text()
     esc = lambda t: str(t).replace("|", "\\|")  # noqa: E731 - a Markdown cell's pipes are escaped
     for e in entries:
-        assert (f"| {esc(e['claim'])} | {esc(e['identifier'])} | {esc(e['thesis'])} | {esc(e['archsim'])} | "
+        assert (f"| {esc(e['claim'])} | {esc(e['identifier'])} | {e['robot']} | {esc(e['thesis'])} | {esc(e['archsim'])} | "
                 f"{'yes' if e['agrees'] else '**no**'} |") in report
         if not e["agrees"]:
             assert f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" in report
-    # every row of the claims table has its 5 cells (an unescaped |e| used to split one)
+    # every row of the claims table has its 6 cells (an unescaped |e| used to split one)
     rows = [line for line in report.splitlines() if line.startswith("| T")]
-    assert rows and all(len(line.replace("\\|", "").split("|")) == 7 for line in rows)
+    assert rows and all(len(line.replace("\\|", "").split("|")) == 8 for line in rows)
 
 
 def test_figures_are_the_runs_they_name(rep):
     """Fig. 4.1, 4.2, 5.4 for each identifier: the per-joint error of the claim's run, drawn."""
     names = [f"{fig}_{ident}.png" for ident in claims.IDENTIFIERS for fig in ("fig4_1", "fig4_2", "fig5_4")]
-    assert rep.doc["figures"] == names + ["gain_vs_lag.png"]
+    assert rep.doc["figures"] == names + ["fig4_3.png", "fig4_4.png", "fig4_6.png", "parameter_errors.png",
+                                          "gain_vs_lag.png"]
     for ident in claims.IDENTIFIERS:
         loops = claims.loop_runs(ident, LoopConfig(lag_mode="literal"))  # the thesis as written (Sect. 5.3.2)
         for fig_name, label in (("fig4_1", "T1"), ("fig4_2", "T2"), ("fig5_4", "T3.N3")):
@@ -141,15 +146,14 @@ def test_claims_archsim_reproduces_and_those_it_does_not(rep):
     # docs/reproduction.md, "Known disagreements": with the default identifier T1 and T2 agree ...
     for claim in ("T1", "T2"):
         assert by[(claim, "kalman")]["agrees"], claim
-    # ... the thesis's RLS never tracks (T1-T3), the default identifier cannot take a lag (T3),
-    # the reduced-rate identifier does not fail for every M in either reading (T5), and under the
-    # array's delay the thesis's RLS fails on the array too (T9).
+    # ... the thesis's RLS at its Sect. 2.7 P(0) = 1000 I refits each sample and diverges (T1, T2), so no lag can
+    # track (T3); the default identifier cannot take a lag (T3); its reduced-rate identifier does not fail for every
+    # M in either reading (T5); under the array's delay the thesis's RLS fails on the array too (T9).
+    for claim in ("T1", "T2"):
+        assert "diverged at" in by[(claim, "thesis")]["explanation"], claim
     for claim, ident in [("T1", "thesis"), ("T2", "thesis"), ("T3", "thesis"), ("T3", "kalman"), ("T9 (DES timing)", "thesis"),
-                         ("T5 (skip)", "thesis"), ("T5 (period)", "thesis"), ("T5 (skip)", "kalman"),
-                         ("T5 (period)", "kalman")]:
+                         ("T5 (skip)", "kalman"), ("T5 (period)", "kalman")]:
         assert not by[(claim, ident)]["agrees"], (claim, ident)
-    # The thesis's lag pattern in stability terms (README): N = 3, 4, 5 do not diverge, N = 6, 7 do.
-    assert "the thesis's pattern holds: N = 3, 4, 5 do not diverge, N = 6, 7 do" in by[("T3", "thesis")]["explanation"]
 
 
 def test_lag_limits_follow_from_the_gain_sweep(rep, sweep):
@@ -242,3 +246,24 @@ def test_gain_sweep_findings_of_the_docs(rep, sweep):
     assert by[("thesis", alpha, 3.5)]["measured_lag_limit"] == 1
     for value in gainsweep.THESIS_ALPHAS:
         assert by[("thesis", value, 3.5)]["gain_max"] > by[("thesis", value, 1.25)]["gain_max"], value
+
+
+def test_chapter4_figures_and_numbers_are_the_open_loop_runs(rep):
+    """Fig. 4.3, 4.4, 4.6 draw the actual and identified elements of the runs whose errors the report gives."""
+    from archsim.experiments import openloop, reproduce
+
+    ch4 = openloop.run_chapter4()
+    assert [r["median_rel_error"] for r in rep.doc["chapter4"]["runs"]] == [r.summary() for r in ch4.values()]
+    for name, labels, elements in (("fig4_3.png", ["position.clean"], reproduce.FIG4_ELEMENTS),
+                                   ("fig4_4.png", ["position.noisy", "known.noisy", "mr.noisy"], reproduce.FIG4_ELEMENTS),
+                                   ("fig4_6.png", ["koivo-guo.clean"], reproduce.FIG4_6_ELEMENTS)):
+        fig = rep.figures.png(rep.out / name)
+        axes = [ax for ax in fig.axes if ax.get_visible()]
+        assert [ax.get_title() for ax in axes] == [f"{k}({', '.join(str(i + 1) for i in idx)})" for k, idx in elements]
+        assert "PUMA 560" in fig._suptitle.get_text() and "P(0) = 1000 I" in fig._suptitle.get_text()
+        for ax, (key, idx) in zip(axes, elements):
+            lines = ax.get_lines()
+            assert len(lines) == 1 + len(labels)
+            np.testing.assert_array_equal(lines[0].get_ydata(), ch4[labels[0]].actual[key][(slice(None),) + idx])
+            for line, label in zip(lines[1:], labels):
+                np.testing.assert_array_equal(line.get_ydata(), ch4[label].identified[key][(slice(None),) + idx])

@@ -49,7 +49,8 @@ CLAIMS = (
           "N = 2 does not fail at 1.25 m/s; at 3.5 and 4.25 m/s it is degraded or fails and worse than no lag at "
           "the same speed"),
     Claim("T5", "5.3.2", "identifier updated every N samples, controller every sample at 60 Hz: unsuccessful",
-          "with the identifier every M = 2, 3, 5 samples at the nominal speed, every run fails"),
+          "with the identifier every M = 2, 3, 5 samples at the nominal speed, every run fails, while updating every "
+          "sample does not fail"),
     Claim("T6", "5.1, 5.2, Table 5.1", "Table 5.1 operation counts; control ~500 multiplications + ~500 additions",
           "the task graph's per-step counts for n = 6 equal Table 5.1's rows; the control law's counts are within 20% of 500"),
     Claim("T7", "5.3.1", "array: 5-8 processors needed; with 6 PEs + 1 control processor a unit of computation must take 25-30 us to fit 16 ms",
@@ -98,21 +99,22 @@ def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, Loop
 
 
 def _fmt(s: dict) -> str:
+    if s.get("diverged_at_s") is not None:  # its max |e| is up to where it stopped, not a tracking error
+        return f"diverged at {s['diverged_at_s']:.2f} s, fails"
     return f"{s['max_abs_error_rad']:.3f} rad {s['verdict']}"
 
 
 def judge_t1_t2(claim: str, s: dict) -> tuple[str, bool, str]:
     agrees = s["verdict"] == "tracks"
-    measured = f"max |e| {_fmt(s)} at {s['speed_m_s']:.2f} m/s"
+    measured = ("" if s.get("diverged_at_s") is not None else "max |e| ") + f"{_fmt(s)} at {s['speed_m_s']:.2f} m/s"
     why = "" if agrees else _why_not_tracking(s)
     return measured, agrees, why
 
 
 def judge_t3(runs: dict[str, dict]) -> tuple[str, bool, str]:
     verdicts = {n: runs[f"T3.N{n}"]["verdict"] for n in PIPELINE_LAGS}
-    errors = {n: runs[f"T3.N{n}"]["max_abs_error_rad"] for n in PIPELINE_LAGS}
     base = runs["T3.N0"]
-    measured = "; ".join(f"N={n}: {errors[n]:.3f} {verdicts[n]}" for n in PIPELINE_LAGS) + f" (no lag: {_fmt(base)})"
+    measured = "; ".join(f"N={n}: {_fmt(runs[f'T3.N{n}'])}" for n in PIPELINE_LAGS) + f" (no lag: {_fmt(base)})"
     agrees = all(verdicts[n] == "tracks" for n in (3, 4, 5)) and all(verdicts[n] == "fails" for n in (6, 7))
     if agrees:
         return measured, True, ""
@@ -162,10 +164,13 @@ def judge_t4(runs: dict[str, dict]) -> tuple[str, bool, str]:
 def judge_t5(runs: dict[str, dict], mode: str) -> tuple[str, bool, str]:
     picked = {m: runs[f"T5.{mode}.M{m}"] for m in REDUCED_RATES}
     measured = f"{mode} reading: " + "; ".join(f"M={m}: {_fmt(s)}" for m, s in picked.items())
+    base = runs["T5.base"]
+    measured += f" (every sample: {_fmt(base)})"
+    if base["verdict"] == "fails":  # "unsuccessful" contrasts with updating every sample, which must then work
+        return measured, False, "updating every sample already fails: " + _why_not_tracking(base)
     agrees = all(s["verdict"] == "fails" for s in picked.values())
     if agrees:
         return measured, True, ""
-    base = runs["T5.base"]
     ok = [m for m, s in picked.items() if s["verdict"] != "fails"]
     why = f"M = {', '.join(map(str, ok))} do not fail in the '{mode}' reading"
     worst = max(picked[m]["max_abs_error_rad"] for m in ok)
@@ -322,9 +327,13 @@ def judge_t10(clean: dict, tracks: float, variation: dict) -> tuple[str, bool, s
     off = [k for k, v in clean.items() if v > tracks]
     if not off:
         return measured, True, ""
-    return measured, False, (f"{', '.join(off)} err(s) more than {tracks:g}; along the run the actual parameters "
-                             f"themselves vary by {_errs(variation)} (median distance from their mean), the floor "
-                             "for an identifier with lambda = 1, whose memory is the whole run")
+    floor = [k for k in off if variation[k] > tracks]
+    why = f"{', '.join(off)} err(s) more than {tracks:g}; along the run the actual parameters vary by {_errs(variation)}"
+    if floor:
+        return measured, False, why + (f" (median distance from their mean): for {', '.join(floor)} more than {tracks:g}, "
+                                       "the floor for an identifier with lambda = 1, whose memory is the whole run")
+    return measured, False, why + (", so even their mean over the run would be within the threshold: the estimates, "
+                                   "not the parameters' motion, are off")
 
 
 def judge_t11(position: dict, koivo: dict, tracks: float) -> tuple[str, bool, str]:
@@ -338,21 +347,29 @@ def judge_t11(position: dict, koivo: dict, tracks: float) -> tuple[str, bool, st
                              "are not what keeps the Koivo-Guo model from tracking")
 
 
-def judge_t12(rls_noisy: dict, mr_noisy: dict, mr_clean: dict, tracks: float) -> tuple[str, bool, str]:
-    """T12: under the noise the model-reference identifier tracks D, Q and P; its bias against the RLS's is reported."""
-    bias = ", ".join(f"{k} {rls_noisy[k] - mr_noisy[k]:+.3f}" for k in mr_noisy)
-    measured = (f"median relative error with sigma = 0.001 rad: model reference {_errs(mr_noisy)}, RLS {_errs(rls_noisy)} "
-                f"(RLS minus model reference: {bias}); model reference noise-free: {_errs(mr_clean)}")
+def judge_t12(rls_noisy: dict, known_noisy: dict, mr_noisy: dict, mr_clean: dict, tracks: float) -> tuple[str, bool, str]:
+    """T12: under the noise the model-reference identifier tracks D, Q and P.
+
+    Its bias is reported against the RLS under the same noise twice: as the thesis ran it (all of Theta,
+    ``rls_noisy``) and with the model reference's own structure (2I and I known, ``known_noisy``).
+    """
+    def minus(a: dict) -> str:
+        return ", ".join(f"{k} {a[k] - mr_noisy[k]:+.3f}" for k in mr_noisy)
+
+    measured = (f"median relative error with sigma = 0.001 rad: model reference {_errs(mr_noisy)}; RLS {_errs(rls_noisy)} "
+                f"(minus model reference: {minus(rls_noisy)}); RLS with 2I, I known {_errs(known_noisy)} "
+                f"({minus(known_noisy)}); model reference noise-free: {_errs(mr_clean)}")
     off = [k for k, v in mr_noisy.items() if v > tracks]
     if not off:
         return measured, True, ""
-    worse = [k for k in mr_noisy if mr_noisy[k] > rls_noisy[k]]
     why = f"under the noise the model-reference estimates of {', '.join(off)} err more than {tracks:g}"
+    worse = [k for k in mr_noisy if mr_noisy[k] > known_noisy[k]]
     if worse:
-        why += f"; for {', '.join(worse)} more than the RLS's"
+        why += f"; for {', '.join(worse)} more than the RLS's with the same structure"
     clean_off = [k for k in off if mr_clean[k] > tracks]
     if clean_off:
-        why += f"; noise-free they do too ({', '.join(f'{k} {mr_clean[k]:.3f}' for k in clean_off)}), so the noise is not the cause"
+        why += (f"; noise-free they do too ({', '.join(f'{k} {mr_clean[k]:.3f}' for k in clean_off)}), so the noise is "
+                "not (only) what keeps them off")
     return measured, False, why
 
 

@@ -51,8 +51,8 @@ SINES = 6
 BAND_HZ = (0.1, 1.0)        # below the servo's 1.6 Hz; the thesis's own move takes 2-3 s
 RMS_RAD = 0.05              # per joint: small, so the true parameters vary little along the run (docs)
 PERTURBATION_SINES = 12
-PERTURBATION_BAND_HZ = (1.0, 5.0)  # about and above the servo's 1.6 Hz (it does not cancel it), far below Nyquist (31 Hz)
-PERTURBATION_RMS_RAD_S2 = 20.0     # x D_jj(q0): the peak accelerations of the thesis's move (Sect. 3.10: 6-21 rad/s^2)
+PERTURBATION_BAND_HZ = (1.0, 2.0)  # about the servo's 1.6 Hz (it does not cancel it); omega T <= 0.2 (the Euler model holds)
+PERTURBATION_RMS_RAD_S2 = 10.0     # x D_jj(q0): within the peak accelerations of the thesis's move (Sect. 3.10: 6-21 rad/s^2)
 SERVO_OMEGA_RAD_S = 10.0
 NOISE_RAD = 0.001           # Sect. 4.3
 SEED = 0
@@ -119,7 +119,7 @@ def run_excitation(robot: str = ROBOT, duration_s: float = DURATION_S, period_s:
 
 
 def perturbation(d0: np.ndarray, steps: int, period_s: float, seed: int = SEED) -> np.ndarray:
-    """The torque perturbation, (steps, n): per joint a random-phase multisine of rms D_jj(q0) x 20 rad/s^2."""
+    """The torque perturbation, (steps, n): per joint a random-phase multisine of rms D_jj(q0) x 10 rad/s^2."""
     rng = np.random.default_rng(seed + 100)
     f = np.geomspace(*PERTURBATION_BAND_HZ, PERTURBATION_SINES)
     phase = rng.uniform(0.0, 2 * np.pi, (len(d0), PERTURBATION_SINES))
@@ -139,20 +139,28 @@ def identify_rls(y: np.ndarray, u: np.ndarray, theta0: np.ndarray, model: str, p
                  alpha: float = 1000.0, lam: float = 1.0) -> np.ndarray:
     """The thesis's RLS (Sect. 5.1 steps 1-7) on the position model (4.32) or the Koivo-Guo model (3.7).
 
+    ``model``: ``position`` (all of Theta identified, as (4.32)-(4.34) print it), ``position-known``
+    (the 2I and I blocks known, the model-reference identifier's structure: a like-for-like
+    comparison) or ``koivo-guo``.
+
     Returns Theta after the update at each sample k = 2..K, shape (K-1, p, n).
     """
-    rls = ThesisRLS(alpha=alpha, lam=lam)
-    state = rls.initial_state(theta0)
     n = y.shape[1]
+    known = 2 * n if model == "position-known" else 0  # rows of Theta taken as known: (4.33)'s 2I and I
+    rls = ThesisRLS(alpha=alpha, lam=lam)
+    state = rls.initial_state(theta0[known:])
     out, v = [], np.empty(n)
     psi = np.empty(theta0.shape[0])
     for k in range(2, len(y)):
-        if model == "position":
-            position_model.position_regressor(y[k - 1], y[k - 2], u[k - 2], 1.0 / period_s, v, psi)
-        else:
+        target = y[k]
+        if model == "koivo-guo":
             psi = koivo_guo.regressor(y[k - 1], y[k - 2], u[k - 2])
-        state, _, ok, _ = rls.update(state, state, psi, y[k])
-        out.append(rls.theta(state).copy())
+        else:
+            position_model.position_regressor(y[k - 1], y[k - 2], u[k - 2], 1.0 / period_s, v, psi)
+        if known:  # what the known blocks do not explain: the second difference Y(k) - 2 Y(k-1) + Y(k-2)
+            target = y[k] - 2.0 * y[k - 1] + y[k - 2]
+        state, _, ok, _ = rls.update(state, state, psi[known:].copy(), target)
+        out.append(np.vstack([theta0[:known], rls.theta(state)]))
     return np.array(out)
 
 
@@ -205,6 +213,8 @@ RUNS = {
     "koivo-guo.clean": ("koivo-guo", "thesis", 0.0),      # T11, Fig. 4.6
     "mr.noisy": ("position", "model-reference", NOISE_RAD),  # T12
     "mr.clean": ("position", "model-reference", 0.0),     # T12's noise-free reference
+    "known.clean": ("position-known", "thesis", 0.0),     # T12: RLS with the model reference's known blocks
+    "known.noisy": ("position-known", "thesis", NOISE_RAD),
 }
 
 
@@ -239,7 +249,7 @@ def run_chapter4(robot: str = ROBOT, seed: int = SEED) -> dict[str, Identificati
         y = measured(exp, noise, seed)
         if model == "koivo-guo":
             theta = identify_rls(y, exp.u_nm, koivo_guo.initial_theta(mdl, data, q0, PERIOD_S), model)
-        elif ident == "thesis":
+        elif ident == "thesis":  # position or position-known
             theta = identify_rls(y, exp.u_nm, position_model.true_theta(mdl, data, q0, PERIOD_S), model)
         else:
             theta = identify_model_reference(y, exp, position_model.true_theta(mdl, data, q0, PERIOD_S))

@@ -134,7 +134,8 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         ("T10", "thesis", claims.judge_t10(s4["position.clean"], tracks, openloop.variation(ch4["position.clean"]))),
         ("T8", "thesis", claims.judge_t8(s4["position.clean"], s4["position.noisy"], tracks)),
         ("T11", "thesis", claims.judge_t11(s4["position.clean"], s4["koivo-guo.clean"], tracks)),
-        ("T12", "model-reference", claims.judge_t12(s4["position.noisy"], s4["mr.noisy"], s4["mr.clean"], tracks)),
+        ("T12", "model-reference", claims.judge_t12(s4["position.noisy"], s4["known.noisy"], s4["mr.noisy"],
+                                                       s4["mr.clean"], tracks)),
     ):
         entries.append(_entry(claim_id, ident, openloop.ROBOT, "none (open loop)", measured, agrees, why))
 
@@ -207,7 +208,7 @@ def _chapter4_figures(ch4: dict, out: Path) -> list[str]:
             f"excitation seed {openloop.SEED}")
     figs = {
         "fig4_3.png": (["position.clean"], FIG4_ELEMENTS, "Fig. 4.3: position-output model (4.31), RLS, noise-free"),
-        "fig4_4.png": (["position.noisy", "mr.noisy"], FIG4_ELEMENTS,
+        "fig4_4.png": (["position.noisy", "known.noisy", "mr.noisy"], FIG4_ELEMENTS,
                        "Fig. 4.4: measurement noise sigma = 0.001 rad, RLS and model reference (Sect. 4.3.1)"),
         "fig4_6.png": (["koivo-guo.clean"], FIG4_6_ELEMENTS, "Fig. 4.6: Koivo-Guo model (3.7), RLS, noise-free"),
     }

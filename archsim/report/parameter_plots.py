@@ -10,6 +10,8 @@ RUN_STYLE = {  # label -> (legend text, colour, line style)
     "koivo-guo.clean": ("RLS, Koivo-Guo model (3.7), noise-free", "tab:purple", "--"),
     "mr.noisy": ("model reference, position model, sigma = 0.001 rad", "tab:green", "-."),
     "mr.clean": ("model reference, position model, noise-free", "tab:olive", "-."),
+    "known.clean": ("RLS, position model, 2I and I known, noise-free", "tab:cyan", ":"),
+    "known.noisy": ("RLS, position model, 2I and I known, sigma = 0.001 rad", "tab:orange", ":"),
 }
 
 
@@ -39,9 +41,13 @@ def plot_parameters(runs: list, elements: list[tuple[str, tuple]], path: str, ti
     for ax in axes[-1]:
         ax.set_xlabel("time (s)")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.9 / (2.6 * nrows + 1.6), 1, 1 - 0.7 / (2.6 * nrows + 1.6)))
+    ncol = len(labels) if len(labels) <= 3 else 2
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.suptitle(title, fontsize=10, y=1 - 0.12 / (2.6 * nrows + 1.6), va="top")
+    height = 2.6 * nrows + 1.6
+    legend_rows = -(-len(labels) // ncol)
+    fig.subplots_adjust(left=0.06, right=0.98, top=1 - 0.85 / height, bottom=(0.75 + 0.2 * legend_rows) / height,
+                        hspace=0.35, wspace=0.22)
     _save(fig, path)
     plt.close(fig)
 
