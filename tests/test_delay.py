@@ -39,7 +39,8 @@ ON_GRID = [
     (LoopConfig(controller="ct", speed_m_s=3.5, timing=Timing(control_delay_s=0.008)),
      0.03624655537933075, 3.1357333328493926),
     (LoopConfig(speed_m_s=3.5, timing=Timing(control_delay_s=0.006)), 0.09324851259917466, 3.139644040857585),
-    (LoopConfig(identifier="thesis", speed_m_s=1.25, timing=Timing(control_delay_s=0.018, lag_samples=1)),
+    (LoopConfig(identifier="thesis", speed_m_s=1.25, timing=Timing(control_delay_s=0.018, lag_samples=1),
+                options=(("identifier.thesis.alpha", 4e-8),)),  # the P(0) the numbers were recorded with
      0.603264777930987, 3.4703304833208746),
 ]
 

@@ -111,7 +111,7 @@ FAILING = {
     "non-finite plant state": LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),
     # lambda = 0.5 doubles P every sample along unexcited directions: trace P passes 1e12 x its start.
     "identifier covariance blew up (trace P beyond 1e12 x trace P(0) + trace Q)":
-        LoopConfig(**P3, identifier="thesis", options=(("identifier.thesis.lambda", 0.5),)),
+        LoopConfig(**P3, identifier="thesis", options=(("identifier.thesis.lambda", 0.5), ("identifier.thesis.alpha", 4e-8))),
     # P(0) = 1e305 I: psi^T P psi overflows in the first update, the gain is inf / inf.
     "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e305),)),
 }

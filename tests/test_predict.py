@@ -21,8 +21,8 @@ def test_with_no_delay_it_is_actc_bit_for_bit(identifier):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
-def error(controller, delay_s, speed=1.25, identifier="kalman"):
-    return simulate(LoopConfig(controller=controller, identifier=identifier, speed_m_s=speed,
+def error(controller, delay_s, speed=1.25, identifier="kalman", options=()):
+    return simulate(LoopConfig(controller=controller, identifier=identifier, speed_m_s=speed, options=options,
                                timing=Timing(control_delay_s=delay_s))).summary()["max_abs_error_rad"]
 
 
@@ -31,8 +31,11 @@ def test_it_recovers_part_of_what_the_delay_costs():
     none, late, predicted = error("actc", 0.0), error("actc", 0.0186), error("actc-predict", 0.0186)
     assert none < predicted < late
     assert (late - predicted) / (late - none) > 0.5  # measured: 0.038 -> 0.022 with 0.012 for no delay
-    # and the thesis's RLS under the array's own 12.9 ms: from fails to degraded
-    assert error("actc-predict", 0.0129, identifier="thesis") < 0.2 < error("actc", 0.0129, identifier="thesis")
+    # and the thesis's RLS at a P(0) at which it survives without delay (4e-8 I; its default, Sect. 2.7's
+    # 1000 I, diverges either way) under the array's own 12.9 ms: from fails to degraded
+    small = (("identifier.thesis.alpha", 4e-8),)
+    assert error("actc-predict", 0.0129, identifier="thesis", options=small) < 0.2 \
+        < error("actc", 0.0129, identifier="thesis", options=small)
 
 
 def test_mapped_onto_the_array_its_prediction_is_scheduled_and_costs_its_ops():

@@ -290,7 +290,7 @@ def test_identifier_code_orders_the_reasons():
 def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
     configs = [
         LoopConfig(**P3),                                                     # tracks
-        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5),  # covariance blows up
+        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5).set("identifier.thesis.alpha", 4e-8),  # covariance blows up
         LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),            # non-finite state
         LoopConfig(**P3, lag_mode="literal", timing=Timing(lag_samples=10)),  # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound

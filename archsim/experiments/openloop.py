@@ -4,24 +4,27 @@ Sect. 4.2-4.4 identify the arm *open loop*: an input drives the arm, its joint
 positions are measured (noise-free, or with sigma = 0.001 rad, Sect. 4.3), and an
 identifier estimates the parameters of a model; the identified elements of D,
 Q = D^-1 G and P = D^-1 H1 are plotted against the actual ones (Fig. 4.3, 4.4,
-4.6).  The thesis does not give the input.  archsim's choice, fixed before any run
-(docs/reproduction.md, "The Chapter 4 experiments"):
+4.6).  The thesis does not give the input.  archsim's choice (docs/reproduction.md,
+"The Chapter 4 experiments", says how it was settled and on which criteria):
 
-* **Excitation.** A periodic-free multisine joint path around the thesis's start
+* **Excitation.** A multisine joint path around the thesis's start
   q0 (joints 1-3 of Sect. 3.10): per joint, ``SINES`` sines log-spaced over
   ``BAND_HZ`` with seeded random phases, rms ``RMS_RAD`` per joint, starting at q0;
   the torque is its computed-torque feedforward on the arm's own dynamics
   (recursive Newton-Euler, the "exciting trajectory" practice of robot
-  identification, Swevers et al. 1997).
+  identification, Swevers et al. 1997), plus an independent multisine torque
+  perturbation (``PERTURBATION_*``), without which the torque is a smooth function
+  of the path (mostly gravity) and the regressor ill-conditioned.
 * **Stabilisation.** Under the feedforward alone the arm falls away within about
   a second (gravity makes the PUMA 560 open-loop unstable in every configuration
-  its joint limits allow; the zero-order hold alone leaves a 1 rad error after 1.5 s),
+  its joint limits allow; the zero-order hold alone leaves a 1 rad error after about 1 s),
   so a PD servo on the arm's true state, ``D_jj(q0) (w^2 e + 2 w e')`` with
   w = 10 rad/s (the loop's servo bandwidth, docs/parameters.md), keeps it on the
   path.  It acts on the plant's state, not on the identifier's measurements: the
   input stays independent of the measurement noise, the property of an open-loop
   experiment the noise claims rest on.
 * The identifier sees the torque exactly and the positions through the noise.
+* The true parameters are the arm's own dynamics (Pinocchio), at each sample.
 
 The model-reference identifier's parallel model is placed in the same loop
 (the same feedforward and PD law acting on the model's own output): a parallel
@@ -51,7 +54,7 @@ SINES = 6
 BAND_HZ = (0.1, 1.0)        # below the servo's 1.6 Hz; the thesis's own move takes 2-3 s
 RMS_RAD = 0.05              # per joint: small, so the true parameters vary little along the run (docs)
 PERTURBATION_SINES = 12
-PERTURBATION_BAND_HZ = (1.0, 2.0)  # about the servo's 1.6 Hz (it does not cancel it); omega T <= 0.2 (the Euler model holds)
+PERTURBATION_BAND_HZ = (1.0, 2.0)  # around the servo bandwidth (1.6 Hz), which attenuates it little; omega T <= 0.2
 PERTURBATION_RMS_RAD_S2 = 10.0     # x D_jj(q0): within the peak accelerations of the thesis's move (Sect. 3.10: 6-21 rad/s^2)
 SERVO_OMEGA_RAD_S = 10.0
 NOISE_RAD = 0.001           # Sect. 4.3
