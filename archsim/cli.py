@@ -15,7 +15,7 @@ from archsim import __version__
 from archsim.errors import ConfigError
 
 # Module names under archsim.commands, in the order --help lists them.
-COMMANDS = ("run", "compare", "sweep", "reproduce", "schedule", "optable", "export_urdf", "check", "params")
+COMMANDS = ("run", "compare", "sweep", "recommend", "reproduce", "schedule", "optable", "export_urdf", "check", "params")
 
 
 class _Parser(argparse.ArgumentParser):

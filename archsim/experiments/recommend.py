@@ -1,0 +1,342 @@
+"""Recommending an architecture: per speed, the cheapest candidate of a space that tracks.
+
+Every candidate of the space (:mod:`archsim.experiments.space`: a complete
+architecture file with the algorithm it runs) is scheduled once by the DES; a
+candidate whose schedule misses its deadline cannot keep up with the sample
+period and is not simulated.  The others become sweep jobs
+(:func:`archsim.experiments.sweep.sweep_jobs`: one per speed and condition)
+and run through :func:`archsim.experiments.distributed.run_jobs` into the
+result store, so a second run, or one interrupted, reuses what is stored.
+
+Per speed the worst case over the conditions (one, or the ``--robust`` set) is
+what counts: a candidate *meets* the requirement when none of its runs
+diverged and its largest max |e| is within ``requirement_rad`` (by default the
+tracks threshold, 0.05 rad, docs/verdicts.md).  The recommendation is the
+cheapest that meets it (ties: the smaller error, then the name); the Pareto
+front of cost against error leaves diverged runs out.  Cost is processors x
+(25 us / unit): the number of the thesis's 25 us processors (Sect. 5.3.1)
+with the same total speed (docs/recommend.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import math
+import tempfile
+from dataclasses import dataclass, field, replace
+
+import pandas as pd
+
+from archsim.errors import ConfigError
+from archsim.experiments.distributed import Executor, Progress, run_jobs
+from archsim.experiments.jobs import ArchSpec, resolve_arch
+from archsim.experiments.space import Candidate, materialise
+from archsim.experiments.sweep import parse_grid, points, sweep_jobs
+from archsim.loop import registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.metrics import THRESHOLDS, VERDICTS
+
+#: The unit of computation cost is counted in: the thesis's 25 us (Sect. 5.3.1) costs 1 a processor.
+REFERENCE_UNIT_US = 25.0
+#: Samples of the feasibility schedule: a schedule that misses its deadline within them misses it for good
+#: (the DES is causal: the first K samples of a longer schedule are the same).
+FEASIBILITY_SAMPLES = 4
+#: Samples of the schedule that gives the Timing ("auto"): at least this many, ...
+MIN_SAMPLES = 20
+#: ... at least this many periods of its slowest rate (id_every, model_every, the lag's cycle), so the
+#: cycle detection (its second half must repeat) sees it settle, ...
+RATE_CYCLES = 8
+#: ... and at most this many.
+MAX_SAMPLES = 1024
+#: ``--robust default``: the thesis's encoder noise (Sect. 4.3), an unknown 5 kg payload (docs/plant.md)
+#: and a nominal model 20 % light, each against none.
+ROBUST_DEFAULT = (("plant.noise_rad", "0,0.001"), ("plant.payload_kg", "0,5"), ("model.scale", "0.8,1"))
+#: Keys a condition may not set: the architecture, its schedule or the algorithm fix them, or the speeds do.
+NOT_CONDITIONS = ("controller", "identifier", "identifier.lag_mode", "speed_m_s")
+
+
+def cost(processors: int, unit_us: float) -> float:
+    """processors x (25 us / unit_us): thesis-speed processors of the same total speed (docs/recommend.md)."""
+    return float(processors) * REFERENCE_UNIT_US / float(unit_us)
+
+
+# --- conditions ------------------------------------------------------------------------------
+
+def robust_texts(items: list[str], fixed: dict) -> dict[str, tuple[str, str]]:
+    """``--robust`` arguments as ``{key: (where, values)}`` for :func:`archsim.experiments.sweep.parse_grid`.
+
+    An item is ``default`` (:data:`ROBUST_DEFAULT`) or ``KEY=VALUES[;KEY=VALUES...]``; KEY is a
+    parameter's dotted key or its flag without the dashes (``payload-kg``); VALUES as in a sweep.
+    ``fixed``: the parameters given otherwise (a key may not be both).
+    """
+    out: dict[str, tuple[str, str]] = {}
+    for item in items:
+        parts = ROBUST_DEFAULT if item.strip() == "default" else [p.partition("=")[::2] for p in item.split(";")]
+        for key, text in parts:
+            key, text = key.strip(), text.strip()
+            where = f"--robust {key}"
+            if not key or not text:
+                raise ConfigError("--robust", item, "default or KEY=VALUES[;KEY=VALUES], e.g. plant.payload_kg=0,5")
+            p = _param(key, item)
+            if p.key in out:
+                raise ConfigError("--robust", item, f"each key once ({p.key} is given twice)")
+            if p.key in fixed:
+                raise ConfigError("--robust", item, f"a key not also given as {registry.param(p.key).flag}")
+            out[p.key] = (where, text)
+    return out
+
+
+def _param(key: str, item: str):
+    table = registry.params()
+    p = table.get(key) or next((q for q in table.values() if f"--{key}" in (q.flag, *q.aliases)), None)
+    allowed = ("a condition of the run: a sweepable parameter of the plant or the loop (plant.noise_rad, "
+               "plant.payload_kg, model.scale, seed, ...), not one the architecture, its schedule, the algorithm "
+               "or --speeds fix")
+    if p is None:
+        raise ConfigError("--robust", item, allowed + "; keys: archsim params")
+    if not p.sweepable or p.key in NOT_CONDITIONS or p.key.startswith("timing."):
+        raise ConfigError("--robust", item, allowed)
+    return p
+
+
+def condition_grid(texts: dict[str, tuple[str, str]]) -> dict[str, list]:
+    """The conditions' grid (parsed and checked as a sweep's)."""
+    return parse_grid(texts) if texts else {}
+
+
+# --- scheduling the candidates ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Scheduled:
+    """One candidate after its schedule: the columns of the table and its jobs (none if it cannot keep up)."""
+
+    candidate: str
+    samples: int
+    deadline_met: bool
+    columns: dict
+    jobs: tuple = ()
+    error: tuple | None = None   # a ConfigError as (key, value, allowed, where), re-raised where it was submitted
+
+
+def settled(lags: list[int]) -> bool:
+    """Whether the second half of a per-sample lag sequence repeats (what the Timing's cycle is read from)."""
+    tail = lags[len(lags) // 2:]
+    return any(all(tail[i] == tail[i + c] for i in range(len(tail) - c)) for c in range(1, len(tail) // 2 + 1))
+
+
+def auto_samples(path: str) -> int:
+    """The samples the candidate's schedule needs (:data:`MIN_SAMPLES`, :data:`RATE_CYCLES`)."""
+    if not resolve_arch(ArchSpec(path, samples=FEASIBILITY_SAMPLES)).columns["deadline_met"]:
+        return FEASIBILITY_SAMPLES
+    k = MIN_SAMPLES
+    while True:
+        res = resolve_arch(ArchSpec(path, samples=k))
+        if not res.columns["deadline_met"] or k >= MAX_SAMPLES:
+            return k
+        t = res.timing
+        need = RATE_CYCLES * max(t.id_every, t.model_every, len(t.lag_per_sample) or 1)
+        if k >= need and settled(json.loads(res.columns["schedule_json"])["lag_per_sample"]):
+            return k
+        k = min(MAX_SAMPLES, max(need, 2 * k))
+
+
+def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: LoopConfig,
+                       samples: int | None, conditions: list[tuple]) -> Scheduled:
+    """Schedule one candidate and, if it keeps up, make its jobs (one per condition and speed).
+
+    Runs in this process or on a Dask worker (it writes the candidate's file under ``directory``
+    itself); a ConfigError comes back as :attr:`Scheduled.error`.
+    """
+    try:
+        path = str(materialise(candidate, directory))
+        k = samples or auto_samples(path)
+        res = resolve_arch(ArchSpec(path, samples=k))
+        t = res.timing
+        c = res.columns
+        columns = {"architecture": c["architecture"], "processors": int(c["processors"]),
+                   "unit_us": float(c["unit_us"]), "latency_s": c["latency_s"], "deadline_met": bool(c["deadline_met"]),
+                   "timing_lag_samples": int(t.lag_samples), "timing_control_delay_s": float(t.control_delay_s),
+                   "id_every": int(t.id_every), "model_every": int(t.model_every), "period_s": float(t.period_s)}
+        if not c["deadline_met"]:
+            return Scheduled(candidate.name, k, False, columns)
+        keys = [key for key in grid if key != "speed_m_s"]
+        jobs = sweep_jobs(grid, base, path, k)
+        index = {cond: i for i, cond in enumerate(conditions)}
+        labelled = tuple(replace(job, labels={"config": candidate.name,
+                                              "condition": index[tuple(point[key] for key in keys)]})
+                         for job, point in zip(jobs, points(grid)))
+        return Scheduled(candidate.name, k, True, columns, labelled)
+    except ConfigError as exc:
+        return Scheduled(candidate.name, 0, False, {}, (), (exc.key, exc.value, exc.allowed, exc.where))
+
+
+def schedule_all(cands: list[Candidate], directory: str, grid: dict, base: LoopConfig, samples: int | None,
+                 conditions: list[tuple], client=None, progress: bool = True) -> list[Scheduled]:
+    """:func:`schedule_candidate` for every candidate, here or on ``client``'s workers, in candidate order."""
+    bar = Progress(len(cands), "recommend: schedules", enabled=progress)
+    if client is None:
+        out = []
+        for cand in cands:
+            out.append(schedule_candidate(cand, directory, grid, base, samples, conditions))
+            bar.update(1)
+    else:
+        from dask.distributed import as_completed
+
+        futures = client.map(schedule_candidate, cands, directory=directory, grid=grid, base=base, samples=samples,
+                             conditions=conditions, pure=False)
+        try:
+            for _ in as_completed(futures):
+                bar.update(1)
+            out = [f.result() for f in futures]
+        except BaseException:
+            client.cancel(futures)
+            raise
+    for cand, sched in zip(cands, out):
+        if sched.error is not None:
+            key, value, allowed, where = sched.error
+            raise ConfigError(f"family[{cand.family}] ({cand.name}): {key}", value, allowed, where)
+    return out
+
+
+@contextlib.contextmanager
+def cluster_for(executor: Executor):
+    """``(client, executor)``: one Dask cluster for the schedules and the simulations (None, executor if serial)."""
+    if executor.serial:
+        yield None, executor
+        return
+    from dask.distributed import Client, LocalCluster
+
+    local = None
+    if executor.scheduler:
+        try:
+            client = Client(executor.scheduler, timeout="10s")
+        except OSError as exc:
+            raise ConfigError("--scheduler", executor.scheduler, f"a reachable Dask scheduler ({exc})") from None
+    else:
+        local = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
+                             dashboard_address=":0", silence_logs=logging.ERROR)
+        client = Client(local)
+    try:
+        yield client, replace(executor, scheduler=executor.scheduler or local.scheduler_address)
+    finally:
+        client.close()
+        if local is not None:
+            local.close()
+
+
+# --- the search ------------------------------------------------------------------------------
+
+@dataclass
+class Search:
+    """What :func:`search` found: the table of every candidate at every speed, and the choice per speed."""
+
+    table: pd.DataFrame            # one row per (candidate, speed), worst case over the conditions
+    choices: list[dict]            # one per speed (:func:`choose`)
+    conditions: list[dict]         # the condition set: {key: value} each
+    scheduled: list[Scheduled]
+    runs: pd.DataFrame = field(repr=False, default=None)   # every simulation's row
+
+
+def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store, executor: Executor = Executor(),
+           robust: dict | None = None, samples: int | None = None,
+           requirement_rad: float = THRESHOLDS.tracks_rad) -> Search:
+    """Schedule every candidate, run those that keep up at every speed and condition, and choose.
+
+    ``robust``: ``{key: (where, values)}`` of the condition set (:func:`robust_texts`); None: one condition,
+    ``base`` itself.  ``samples``: DES samples for every candidate; None = "auto" (:func:`auto_samples`).
+    """
+    if not cands:
+        raise ConfigError("--space", "no candidates", "a space with at least one candidate")
+    cond_grid = condition_grid(robust or {})
+    conditions = [tuple(p[k] for k in cond_grid) for p in points(cond_grid)] if cond_grid else [()]
+    grid = {**cond_grid, "speed_m_s": list(speeds)}
+    with tempfile.TemporaryDirectory(prefix="archsim-recommend-") as directory, \
+            cluster_for(executor) as (client, run_executor):
+        scheduled = schedule_all(cands, directory, grid, base, samples, conditions, client, executor.progress)
+        jobs = [job for s in scheduled for job in s.jobs]
+        runs = run_jobs(jobs, store, run_executor, label="recommend") if jobs else pd.DataFrame()
+    table = summarise(cands, scheduled, runs, speeds)
+    return Search(table, [choose(table, s, requirement_rad) for s in speeds],
+                  [dict(zip(cond_grid, c)) for c in conditions], scheduled, runs)
+
+
+def _effective(error: float, diverged: bool) -> float:
+    return math.inf if diverged or not math.isfinite(error) else float(error)
+
+
+def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataFrame, speeds: list[float]) -> pd.DataFrame:
+    """One row per (simulated candidate, speed): its worst case over the conditions."""
+    info = {c.name: (c, s) for c, s in zip(cands, scheduled) if s.deadline_met}
+    rows = []
+    if len(runs):
+        runs = runs.assign(diverged=runs["diverged_at_s"].notna() | runs["failure"].notna())
+        runs = runs.assign(effective=[_effective(e, d) for e, d in zip(runs["max_abs_error_rad"], runs["diverged"])])
+        for (name, speed), group in runs.groupby(["config", "speed_m_s"], sort=False):
+            cand, sched = info[name]
+            worst = group.loc[group["effective"].idxmax()] if group["effective"].notna().any() else group.iloc[0]
+            rows.append({
+                "config": name, "kind": cand.kind, "family": cand.family,
+                "architecture": sched.columns["architecture"], "processors": sched.columns["processors"],
+                "unit_us": sched.columns["unit_us"], "cost": cost(sched.columns["processors"], sched.columns["unit_us"]),
+                "algorithm": cand.algorithm, "lag_mode": cand.lag_mode,
+                "lag_samples": int(worst["lag_samples"]), "control_delay_s": float(worst["control_delay_s"]),
+                "latency_s": sched.columns["latency_s"], "period_s": sched.columns["period_s"],
+                "speed_m_s": float(speed), "max_abs_error_rad": float(worst["max_abs_error_rad"]),
+                "verdict": max(group["verdict"], key=VERDICTS.index), "diverged": bool(group["diverged"].any()),
+                "diverged_at_s": worst["diverged_at_s"], "failure": worst["failure"],
+                "conditions": int(len(group)), "worst_condition": int(worst["condition"]),
+                "robot": worst["robot"], "trajectory": worst["trajectory"], "samples": sched.samples,
+            })
+    table = pd.DataFrame(rows)
+    if len(table):
+        table = table.sort_values(["speed_m_s", "cost", "max_abs_error_rad", "config"], kind="stable")
+    return table.reset_index(drop=True)
+
+
+def meets(row, requirement_rad: float) -> bool:
+    return not row["diverged"] and row["max_abs_error_rad"] <= requirement_rad
+
+
+def choose(table: pd.DataFrame, speed: float, requirement_rad: float) -> dict:
+    """The recommendation at one speed (module docstring), its margins, the next cheaper and the Pareto front."""
+    rows = table[table["speed_m_s"] == float(speed)] if len(table) else table
+    out = {"speed_m_s": float(speed), "requirement_rad": float(requirement_rad), "found": False, "best": None,
+           "next_cheaper": None, "pareto": [], "simulated": int(len(rows))}
+    if not len(rows):
+        return out
+    records = rows.to_dict("records")
+    ok = [r for r in records if meets(r, requirement_rad)]
+    if ok:
+        best = min(ok, key=lambda r: (r["cost"], r["max_abs_error_rad"], r["config"]))
+        out["found"] = True
+    else:
+        best = min(records, key=lambda r: (_effective(r["max_abs_error_rad"], r["diverged"]), r["cost"], r["config"]))
+    out["best"] = best
+    cheaper = [r for r in records if r["cost"] < best["cost"]]
+    if cheaper:
+        top = max(r["cost"] for r in cheaper)
+        out["next_cheaper"] = min((r for r in cheaper if r["cost"] == top),
+                                  key=lambda r: (_effective(r["max_abs_error_rad"], r["diverged"]), r["config"]))
+    out["pareto"] = pareto(records)
+    return out
+
+
+def pareto(records: list[dict]) -> list[dict]:
+    """The candidates no other beats on both cost and error, cheapest first; diverged runs left out."""
+    front, lowest = [], math.inf
+    for r in sorted((r for r in records if not r["diverged"]), key=lambda r: (r["cost"], r["max_abs_error_rad"],
+                                                                              r["config"])):
+        if r["max_abs_error_rad"] < lowest:
+            front.append(r)
+            lowest = r["max_abs_error_rad"]
+    return front
+
+
+def margins(row: dict, requirement_rad: float) -> dict:
+    """Distances to the requirement and to the fails threshold (positive: inside); None for a diverged run."""
+    if row["diverged"]:
+        return {"margin_rad": None, "margin_fails_rad": None}
+    e = row["max_abs_error_rad"]
+    return {"margin_rad": requirement_rad - e, "margin_fails_rad": THRESHOLDS.fails_rad - e}
