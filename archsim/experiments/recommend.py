@@ -43,8 +43,10 @@ REFERENCE_UNIT_US = 25.0
 #: Samples of the feasibility schedule: a schedule that misses its deadline within them misses it for good
 #: (the DES is causal: the first K samples of a longer schedule are the same).
 FEASIBILITY_SAMPLES = 4
-#: Samples of the schedule that gives the Timing ("auto"): at least this many, ...
-MIN_SAMPLES = 20
+#: Samples of the schedule that gives the Timing ("auto"): at least as many as every other command schedules
+#: by default, so ``archsim compare`` of a written file gives the identical row (the loop carries a
+#: last-bit difference in the control delay to ~1e-5..1e-2 of max |e|), ...
+MIN_SAMPLES = 100
 #: ... at least this many periods of its slowest rate (id_every, model_every, the lag's cycle), so the
 #: cycle detection (its second half must repeat) sees it settle, ...
 RATE_CYCLES = 8
@@ -195,8 +197,8 @@ def schedule_all(cands: list[Candidate], directory: str, grid: dict, base: LoopC
             raise
     for cand, sched in zip(cands, out):
         if sched.error is not None:
-            key, value, allowed, where = sched.error
-            raise ConfigError(f"family[{cand.family}] ({cand.name}): {key}", value, allowed, where)
+            key, value, allowed, _ = sched.error
+            raise ConfigError(f"family[{cand.family}] ({cand.name}): {key}", value, allowed, cand.where or None)
     return out
 
 

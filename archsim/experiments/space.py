@@ -171,6 +171,7 @@ class Candidate:
     lag_mode: str | None
     options: dict
     text: str
+    where: str = ""   # the space it came from, for errors
 
     @property
     def sha(self) -> str:
@@ -415,7 +416,7 @@ def _candidate(space: Space, fam: Family, options: dict, alg, robot: str, trajec
     comment = (f"# {name}: a candidate of archsim recommend (space {space.name}, family {fam.index}, "
                f"{fam.kind}); docs/recommend.md\n")
     return Candidate(name, fam.kind, fam.index, alg.name, alg.lag_mode, dict(options),
-                     comment + toml_text({**head, **options}))
+                     comment + toml_text({**head, **options}), space.where)
 
 
 def candidate_name(fam: Family, options: dict, alg) -> str:
@@ -424,7 +425,7 @@ def candidate_name(fam: Family, options: dict, alg) -> str:
     from archsim.arch.kinds import ARCH_KINDS
 
     width = ARCH_KINDS[fam.kind].width_key
-    shown = [k for k in options if k == width or k in fam.varying or k == "unit_us" or isinstance(options[k], str)]
+    shown = [k for k in options if k in (width, "module", "unit_us") or k in fam.varying or isinstance(options[k], str)]
     shown = [k for k in shown if k != "unit_us"] + (["unit_us"] if "unit_us" in shown else [])
     parts = [fam.kind] + [_name_part(k, options[k]) for k in shown]
     algo = alg.name.replace("/", "-") + (f"-{alg.lag_mode}" if alg.lag_mode else "")
