@@ -20,7 +20,8 @@ import pytest
 from archsim.cli import main
 from archsim.errors import ConfigError
 from archsim.experiments.recommend import choose, cost, pareto, robust_texts, settled
-from archsim.experiments.space import DEFAULT_SPACE, SPACES, candidates, load_space, restrict, toml_text
+from archsim.experiments.space import candidates, load_space, restrict, toml_text
+from archsim.experiments.spaces import DEFAULT_SPACE, SPACES
 from archsim.loop.metrics import THRESHOLDS
 
 SPEEDS = (1.25, 3.5)
@@ -402,3 +403,17 @@ def test_robust_texts():
                                                             "seed": ("--robust seed", "0:2")}
     with pytest.raises(ConfigError, match="given twice"):
         robust_texts(["payload=0,5", "plant.payload_kg=1"], {})
+
+
+def test_on_dask_the_same_recommendation_as_in_this_process(tmp_path):
+    space = tmp_path / "two.toml"
+    space.write_text('name = "two"\n[[family]]\narch = "dual-rate"\nid_pes = [1, 2]\nunit_us = 6.25\n'
+                     'algorithm = ["actc/kalman"]\n')
+    outs = []
+    for workers in ("0", "1"):
+        code, out, err = _cli(["recommend", "--space", str(space), "--speeds", "1.25", "--json", "--workers", workers,
+                               "--quiet", "--store", str(tmp_path / f"store{workers}")])
+        assert code == 0, err
+        assert "(2 computed" in err
+        outs.append(json.loads(out))
+    assert outs[0] == outs[1]
