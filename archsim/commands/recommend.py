@@ -307,7 +307,7 @@ def text(found, header: dict, files: dict, speeds) -> str:
         lines.append(f"    {_machine(best)}")
         lines.append(f"    {_describe(best, req)}")
         if not isinstance(best["lag_mode"], str) and header["conditions"] == 1:
-            lines.append(f"    note: {best['algorithm']} is not adaptive (it runs the nominal model as it is); "
+            lines.append(f"    note: {best['algorithm']} identifies nothing: it is judged under the conditions above only; "
                          "--robust default adds an unknown payload and model error")
         if best["conditions"] > 1:
             lines.append(f"    worst of {best['conditions']} conditions: {_condition(found, best['worst_condition'])}")
