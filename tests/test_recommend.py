@@ -270,6 +270,7 @@ def test_robust_recommends_on_the_worst_case_over_the_set(tmp_path, runs):
     (["--kinds", "systolic"], "--kinds = 'systolic'"),
     (["--speeds", "0"], "--speeds = '0'"),
     (["--speeds", "fast"], "--speeds = 'fast'"),
+    (["--speeds", "1,40"], "--speeds = 40.0: expected a peak tool speed <= 36.48 m/s"),   # checked before any schedule
     (["--unit-us", "0"], "--unit-us"),
     (["--processors", "0"], "--processors"),
     (["--max-error-rad", "0.5"], "--max-error-rad = '0.5'"),

@@ -251,6 +251,7 @@ def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store,
     """
     if not cands:
         raise ConfigError("--space", "no candidates", "a space with at least one candidate")
+    check_speeds(base, speeds)
     cond_grid = condition_grid(robust or {})
     conditions = [tuple(p[k] for k in cond_grid) for p in points(cond_grid)] if cond_grid else [()]
     grid = {**cond_grid, "speed_m_s": list(speeds)}
@@ -262,6 +263,19 @@ def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store,
     table = summarise(cands, scheduled, runs, speeds)
     return Search(table, [choose(table, s, requirement_rad) for s in speeds],
                   [dict(zip(cond_grid, c)) for c in conditions], scheduled, runs)
+
+
+def check_speeds(base: LoopConfig, speeds: list[float]) -> None:
+    """A speed the trajectory cannot reach is an error before anything is scheduled (run_jobs checks the rest)."""
+    from archsim.loop.run import context
+
+    for speed in speeds:
+        try:
+            context(base.robot, base.trajectory, float(speed), base.timing.period_s)
+        except ConfigError as exc:
+            if exc.key != "--speed":
+                raise
+            raise ConfigError("--speeds", speed, exc.allowed) from None
 
 
 def _effective(error: float, diverged: bool) -> float:
