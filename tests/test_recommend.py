@@ -143,6 +143,8 @@ def test_recommend_names_the_configuration_a_brute_force_sweep_finds_cheapest(ru
         top = max(r["cost"] for r in cheaper)
         assert math.isclose(nxt["cost"], top)
         assert nxt["margin_rad"] < 0
+        assert math.isclose(nxt["cost_less"], rec["cost"] - top)
+        assert math.isclose(nxt["error_more_rad"], nxt["max_abs_error_rad"] - rec["max_abs_error_rad"])
 
 
 def test_the_json_object_has_the_documented_fields(runs):

@@ -191,7 +191,10 @@ def record(choice: dict, header: dict, files: dict) -> dict:
     else:
         out.update(_row(best), config_file=files.get(best["config"]), **margins(best, choice["requirement_rad"]))
     nxt = choice["next_cheaper"]
-    out["next_cheaper"] = None if nxt is None else {**_row(nxt), **margins(nxt, choice["requirement_rad"])}
+    out["next_cheaper"] = None if nxt is None else {
+        **_row(nxt), **margins(nxt, choice["requirement_rad"]), "cost_less": float(best["cost"] - nxt["cost"]),
+        "error_more_rad": None if nxt["diverged"] or best["diverged"] else float(
+            nxt["max_abs_error_rad"] - best["max_abs_error_rad"])}
     out["pareto"] = [_row(r) for r in choice["pareto"]]
     out["simulated"] = choice["simulated"]
     out["conditions"] = header
