@@ -22,9 +22,12 @@ SKIP = TIMING_KEYS + ("speed_m_s",)
 def add_arguments(p):
     p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
-    g = p.add_argument_group("search space (docs/recommend.md)")
+    g = p.add_argument_group("search space (docs/recommend.md)",
+                             "--algorithm, --controller, --identifier and --lag-mode (closed loop, below) restrict "
+                             "the space's algorithms; the other loop parameters are the conditions of every run")
     g.add_argument("--space", default="default", metavar="NAME|FILE.toml",
-                   help="the space: 'default' or a space file (default: default; see --show-space)")
+                   help="the space: 'default' (adaptive controllers), 'all' (and the non-adaptive baselines) or a "
+                        "space file (default: default; see --show-space)")
     g.add_argument("--show-space", action="store_true", help="print the space as TOML (a file to start from) and exit")
     g.add_argument("--kinds", default=None, metavar="LIST",
                    help="only these architecture kinds (comma list of uniprocessor, array, pipeline, dual-rate, "
@@ -43,8 +46,8 @@ def add_arguments(p):
                         "KEY=VALUES[;KEY=VALUES] with parameter keys or flag names (payload-kg=0,5;seed=0:2); "
                         "repeatable, the set is the product")
     g.add_argument("--samples", default="auto", metavar="K|auto",
-                   help="samples the DES schedules per candidate (default auto: 20, or 8 periods of its slowest "
-                        "rate, until its lag settles)")
+                   help="samples the DES schedules per candidate (default auto: 100, or more: 8 periods of its "
+                        "slowest rate, until its lag settles)")
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per speed")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write each speed's configuration as an architecture file DIR/<config>.toml, with "
