@@ -117,7 +117,7 @@ def run(args) -> int:
     simulated = sum(1 for s in found.scheduled if s.deadline_met)
     sys.stderr.write(f"archsim: recommend: {len(cands)} candidates, {simulated} keep up; {len(runs)} runs "
                      f"({runs.attrs.get('computed', 0)} computed, {runs.attrs.get('reused', 0)} from {args.store})\n")
-    header = conditions(found, base, loop_values, space, cands, speeds, requirement, robust)
+    header = conditions(found, base, loop_values, space, cands, speeds, requirement)
     files = write_out(found, cands, header, args.out) if args.out else {}
     records = [record(c, header, files) for c in found.choices]
     if args.json:
@@ -139,7 +139,11 @@ def _num(v) -> float | None:
     return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
-def conditions(found, base, given: dict, space, cands, speeds, requirement: float, robust) -> dict:
+#: The conditions the header names one by one; any other parameter given is listed after them.
+HEADLINED = ("robot", "trajectory", "plant.noise_rad", "plant.payload_kg", "model.scale", "seed")
+
+
+def conditions(found, base, given: dict, space, cands, speeds, requirement: float) -> dict:
     """What the search was made under, each value marked when it is the default (the output's header)."""
     from archsim.loop.metrics import THRESHOLDS
 
@@ -157,8 +161,6 @@ def conditions(found, base, given: dict, space, cands, speeds, requirement: floa
             periods.setdefault(c.kind, set()).add(s.columns["period_s"])
     robots = sorted(set(table["robot"])) if len(table) else [base.robot]
     trajectories = sorted(set(table["trajectory"])) if len(table) else [base.trajectory]
-    extra = {k: v for k, v in given.items() if k not in ("robot", "trajectory", "plant.noise_rad", "plant.payload_kg",
-                                                           "model.scale", "seed")}
     return {
         "robot": {"value": ", ".join(robots), "default": "robot" not in given},
         "trajectory": {"value": ", ".join(trajectories), "default": "trajectory" not in given},
@@ -169,9 +171,8 @@ def conditions(found, base, given: dict, space, cands, speeds, requirement: floa
         "payload_kg": value("plant.payload_kg", "kg"),
         "model_scale": value("model.scale"),
         "seed": value("seed"),
-        "other": {k: v for k, v in extra.items()} | {k: sorted(set(swept[k])) for k in swept
-                                                      if k not in ("plant.noise_rad", "plant.payload_kg", "model.scale",
-                                                                   "seed")},
+        "other": {k: v for k, v in given.items() if k not in HEADLINED}
+                 | {k: sorted(set(v)) for k, v in swept.items() if k not in HEADLINED},
         "period_s": {k: sorted(v) for k, v in periods.items()},
         "thresholds_rad": {"tracks": THRESHOLDS.tracks_rad, "fails": THRESHOLDS.fails_rad},
         "requirement_rad": float(requirement),
