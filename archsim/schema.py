@@ -284,6 +284,7 @@ ROBOT = {
     "name": _TEXT,
     "source": _TEXT,
     "gravity_m_s2": Key("vector", length=3, default=[0.0, 0.0, -9.81], why="gravity in the base frame"),
+    "trajectory": Key("string", why="the robot's own trajectory: a shipped name or a .toml path (relative to this file)"),
     "link": Key("tables", required=True, table=LINK, allowed="one or more [[link]] tables"),
 }
 

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from archsim.dynamics import fastdyn, integrate
-from archsim.dynamics.robot import RobotSpec, build_model, load_robot
+from archsim.dynamics.robot import RobotSpec, build_model, from_dh, load_robot
 from archsim.dynamics.urdf import write_urdf
 
 TOL = 1e-9
@@ -81,9 +81,10 @@ def _newton_euler(spec: RobotSpec, q, qd, qdd, payload_kg=0.0, mass_scale=1.0) -
     """
     n = spec.n
     g = spec.gravity_m_s2
+    dh = spec.dh
     frames = [np.eye(4)]
     for i in range(n):
-        frames.append(frames[-1] @ _dh(spec.alpha_rad[i], spec.a_m[i], spec.d_m[i], q[i]))
+        frames.append(frames[-1] @ _dh(dh.alpha_rad[i], dh.a_m[i], dh.d_m[i], q[i]))
     origin = [t[:3, 3] for t in frames]
     z = [t[:3, 2] for t in frames]
     w, wd, acc = np.zeros(3), np.zeros(3), -np.asarray(g, dtype=float)
@@ -94,8 +95,8 @@ def _newton_euler(spec: RobotSpec, q, qd, qdd, payload_kg=0.0, mass_scale=1.0) -
         r = origin[i + 1] - origin[i]
         acc = acc + np.cross(wd, r) + np.cross(w, np.cross(w, r))  # of o_{i+1}, a point of link i+1 (1-based)
         rot = frames[i + 1][:3, :3]
-        bodies = [(mass_scale * spec.mass_kg[i], origin[i + 1] + rot @ spec.com_m[i],
-                   rot @ np.diag(mass_scale * spec.inertia_kg_m2[i]) @ rot.T)]
+        bodies = [(mass_scale * spec.mass_kg[i], origin[i + 1] + rot @ dh.com_m[i],
+                   rot @ np.diag(mass_scale * dh.inertia_kg_m2[i]) @ rot.T)]
         if i == n - 1 and payload_kg > 0:
             bodies.append((payload_kg, origin[n].copy(), np.zeros((3, 3))))
         f_i, n_i = np.zeros(3), np.zeros(3)
@@ -213,7 +214,7 @@ def test_fastdyn_rk4_matches_rk4_on_pin_aba(case, data):
 def _random_arm(n: int, seed: int) -> RobotSpec:
     """A made-up n-link arm: every DH parameter and CoM entry nonzero, so no term drops out by symmetry."""
     rng = np.random.default_rng(seed)
-    return RobotSpec(
+    return from_dh(
         name=f"random{n}",
         source="test",
         alpha_rad=rng.uniform(-np.pi, np.pi, n),

@@ -293,7 +293,7 @@ def arm_inputs(n: int, seed: int = 0):
     rng = np.random.default_rng(seed)
     z = np.zeros(n)
     arm = fastdyn.Arm(z, z, z, z, np.zeros((n, 3)), np.zeros((n, 3, 3)), np.array([0.0, 0.0, -9.81]), z,
-                      rng.normal(size=(n, 18)))
+                      rng.normal(size=(n, fastdyn._NCOL)))
     return arm, rng.normal(size=n), rng.normal(size=n)
 
 

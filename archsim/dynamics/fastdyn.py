@@ -1,4 +1,4 @@
-"""Fast rigid-body dynamics of a serial revolute DH arm (numba, nopython).
+"""Fast rigid-body dynamics of a serial revolute arm (numba, nopython).
 
 Why this exists: the closed loop integrates the plant with fixed-step RK4
 (4 forward-dynamics calls per sub-step, 8-16 sub-steps per 16 ms sample), and
@@ -6,20 +6,28 @@ the sweeps run thousands of closed loops.  ``pin.aba`` called from Python costs
 ~3.6 us per call plus the Python overhead of every RK4 stage; these kernels do
 a whole sample in one compiled call.  Pinocchio stays the reference:
 :func:`archsim.dynamics.integrate.rk4_zoh_pin` is the same integrator on ``pin.aba``, and
-``tests/test_dynamics.py`` checks every kernel here against Pinocchio (and
-Pinocchio against an independent Newton-Euler written from the DH table).
+``tests/test_dynamics.py`` / ``tests/test_urdf_robot.py`` check every kernel
+here against Pinocchio (and Pinocchio against an independent Newton-Euler
+written from the DH table).
 
-The arm is the one :func:`archsim.dynamics.robot.build_model` builds (docs/plant.md):
-standard DH ``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, link
-i's CoM and inertia given in DH frame i, optional payload = point mass at the
-tool point (origin of DH frame n), ``mass_scale`` on every link mass and
-inertia.  Nothing assumes six joints.
+The arm is the one :func:`archsim.dynamics.robot.build_model` builds
+(docs/plant.md): any serial chain of revolute joints, each a fixed placement
+(rotation, translation) in its parent's frame and an axis, link i's mass
+properties in joint frame i, optional payload = point mass at the tool point,
+``mass_scale`` on every link mass and inertia.  Nothing assumes six joints.
 
-Internally the kernels work, as Pinocchio does, in *joint frames*: joint
-frame i is DH frame i-1 turned by ``Rz(q_i)``, so every joint axis is the
-local z, and joint frame i+1 sits at ``(a_i, 0, d_i)`` rotated by
-``Rx(alpha_i) Rz(q_{i+1})`` in joint frame i.  Link i's mass properties are
-precomputed in joint frame i by :func:`pack`.
+Kernel frames.  :func:`pack` re-chooses each link's frame (a rotation about
+its own axis, which commutes with the joint's turn, and an alignment of the
+axis with z) so that every link-to-parent rotation has the DH form
+``Rx(alpha_k) Rz(q_k + theta_k)``: any fixed rotation is
+``Rz(phi) Rx(alpha) Rz(psi)`` (z-x-z Euler angles); ``Rz(psi)`` joins the
+joint's own turn as the offset ``theta_k``, ``Rz(phi)`` turns the parent's frame
+about the parent's axis (offset ``theta_{k-1}``).  The translation stays a
+general ``(px, py, pz)`` (no common normal is sought, so near-parallel axes
+are not ill-conditioned).  A DH arm packs to ``theta = 0``, ``py = 0``: the
+same arithmetic as the DH-only kernels that preceded these (docs/plant.md).
+So the rotations cost what DH rotations cost; the general translation costs
+a few products more in the mass matrix.
 
 Friction: :func:`rnea`, :func:`bias` and :func:`mass_matrix` are rigid body
 only.  :func:`forward_dynamics` (and so :func:`archsim.dynamics.integrate.rk4_zoh`) adds viscous friction
@@ -60,16 +68,17 @@ __all__ = [
 ]
 
 
-# Columns of Arm.table (row k describes joint frame k and link k).
-_CA, _SA, _PX, _PZ = 0, 1, 2, 3  # cos, sin alpha_{k-1}; (a_{k-1}, 0, d_{k-1}): joint frame k in k-1
-_M = 4  # mass
-_H = 5  # 5..7: first moment m c in joint frame k
-_IO = 8  # 8..16: inertia about the joint-frame origin, row-major
-_B = 17  # viscous friction
-_NCOL = 18
+# Columns of Arm.table (row k describes kernel frame k and link k).
+_CA, _SA, _PX, _PY, _PZ = 0, 1, 2, 3, 4  # cos, sin alpha_k; (px, py, pz): kernel frame k's origin in frame k-1
+_OFF = 5  # joint offset theta_k: frame k turns by Rz(q_k + theta_k)
+_M = 6  # mass
+_H = 7  # 7..9: first moment m c in kernel frame k
+_IO = 10  # 10..18: inertia about the frame's origin, row-major
+_B = 19  # viscous friction
+_NCOL = 20
 
 # Columns of the work array (row k: joint k).
-_WC, _WS = 0, 1  # cos q, sin q
+_WC, _WS = 0, 1  # cos, sin (q + theta)
 _WV = 2  # 2..7: omega, omegadot
 _WA = 8  # 8..10: origin acceleration (gravity folded in)
 _WF = 11  # 11..16: force, moment about the origin
@@ -79,35 +88,32 @@ _NWORK = 29
 
 
 class Arm(NamedTuple):
-    """A serial revolute DH arm as plain float64 arrays (n links), for the kernels.
+    """A serial revolute arm as plain float64 arrays (n links), for the kernels.
 
-    The first eight fields describe the arm; ``table`` is derived from them by
-    :func:`pack` and is all the kernels read besides ``gravity``.  Treat an
-    ``Arm`` as constant; make a new one with :func:`pack` to change it.
+    ``table`` and ``gravity`` are all the kernels read; the other fields
+    describe the kernel frames for a reader.  Treat an ``Arm`` as constant;
+    make a new one with :func:`pack` to change it.
 
     Attributes
     ----------
-    alpha : (n,) DH twist alpha_i (rad).
-    a : (n,) DH length a_i (m).
-    d : (n,) DH offset d_i (m).
+    alpha : (n,) twist alpha_k of the rotation ``Rx(alpha_k) Rz(q_k + theta_k)`` (rad).
+    offset : (n,) joint offsets theta_k (rad).
+    position : (n, 3) kernel frame k's origin in frame k-1 (m; unused for k = 0).
     mass : (n,) link masses (kg), mass_scale and payload included.
-    com : (n, 3) CoM of link i in DH frame i (m), payload included.
-    inertia : (n, 3, 3) inertia of link i about its CoM in DH frame i (kg m^2),
-        mass_scale and payload included (a full matrix: a payload off the CoM
-        axes makes it non-diagonal).
-    gravity : (3,) gravity in the base frame (m/s^2).
-    viscous : (n,) viscous friction coefficients b_i (N m s/rad).
-    table : (n, 18) row k = joint frame k (DH frame k-1 turned by q_k) and link k:
-        ``cos alpha_{k-1}, sin alpha_{k-1}, a_{k-1}, d_{k-1}`` (its placement in
-        joint frame k-1; ``1, 0, 0, 0`` for k = 0), mass, first moment
-        ``m c`` (3) and inertia about the origin (9, row-major) in joint frame
-        k, viscous b_k.  One array rather than many, because numba reference-
-        counts every array argument of every call.
+    com : (n, 3) CoM of link k in kernel frame k (m), payload included.
+    inertia : (n, 3, 3) inertia of link k about its CoM in kernel frame k (kg m^2),
+        mass_scale and payload included.
+    gravity : (3,) gravity in kernel frame -1 (the base turned by the first offset) (m/s^2).
+    viscous : (n,) viscous friction coefficients b_k (N m s/rad).
+    table : (n, 20) row k: ``cos alpha_k, sin alpha_k, px, py, pz, theta_k``,
+        mass, first moment ``m c`` (3) and inertia about the origin (9,
+        row-major) in kernel frame k, viscous b_k.  One array rather than many,
+        because numba reference-counts every array argument of every call.
     """
 
     alpha: np.ndarray
-    a: np.ndarray
-    d: np.ndarray
+    offset: np.ndarray
+    position: np.ndarray
     mass: np.ndarray
     com: np.ndarray
     inertia: np.ndarray
@@ -119,6 +125,54 @@ class Arm(NamedTuple):
 def _point_inertia(c: np.ndarray) -> np.ndarray:
     """``|c|^2 E - c c^T``: the inertia of a unit point mass at ``c`` about the origin."""
     return float(c @ c) * np.eye(3) - np.outer(c, c)
+
+
+def _rz(t: float) -> np.ndarray:
+    if t == 0.0:
+        return np.eye(3)
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _align_z(axis: np.ndarray) -> np.ndarray:
+    """A rotation A with ``A e_z = axis`` (the identity for z, Rx(pi) for -z: exact for the common axes)."""
+    a = np.asarray(axis, dtype=float)
+    if np.array_equal(a, (0.0, 0.0, 1.0)):
+        return np.eye(3)
+    if np.array_equal(a, (0.0, 0.0, -1.0)):
+        return np.diag([1.0, -1.0, -1.0])
+    if np.array_equal(a, (1.0, 0.0, 0.0)):
+        return np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # Ry(pi/2)
+    if np.array_equal(a, (0.0, 1.0, 0.0)):
+        return np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Rx(-pi/2)
+    v = np.cross((0.0, 0.0, 1.0), a)
+    s2, c = float(v @ v), float(a[2])
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    if s2 < 1e-24:  # along -z up to round-off
+        return np.diag([1.0, -1.0, -1.0])
+    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s2)
+
+
+def zxz(rot: np.ndarray) -> tuple[float, float, float, float, float]:
+    """``(phi, alpha, psi, cos alpha, sin alpha)`` with ``rot = Rz(phi) Rx(alpha) Rz(psi)``, phi in (-pi/2, pi/2].
+
+    A pure ``Rx(alpha)`` (a DH placement) gives ``phi = psi = 0`` and its own cos, sin alpha entries.
+    """
+    r02, r12 = rot[0, 2], rot[1, 2]
+    phi = float(np.arctan2(r02, -r12)) if (r02 != 0.0 or r12 != 0.0) else 0.0
+    if phi > np.pi / 2:
+        phi -= np.pi
+    elif phi <= -np.pi / 2:
+        phi += np.pi
+    nrm = _rz(-phi) @ rot  # = Rx(alpha) Rz(psi)
+    alpha = float(np.arctan2(-nrm[1, 2], nrm[2, 2]))
+    psi = float(np.arctan2(-nrm[0, 1], nrm[0, 0]))
+    return phi, alpha, psi, float(nrm[2, 2]), float(-nrm[1, 2])
+
+
+def _rx(alpha: float) -> np.ndarray:
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
 
 
 def pack(
@@ -133,7 +187,7 @@ def pack(
     ----------
     spec : RobotSpec
     payload_kg : float
-        Point mass at the tool point (origin of DH frame n), merged into link n.
+        Point mass at the tool point, merged into link n.
         Not scaled by ``mass_scale`` (as in :func:`archsim.dynamics.robot.build_model`).
     mass_scale : float
         Multiplies every link's mass and inertia.
@@ -147,43 +201,57 @@ def pack(
     n = spec.n
     if payload_kg < 0:
         raise ValueError(f"payload_kg = {payload_kg!r}: expected a mass >= 0 kg")
+    # 1. Align every axis with z: frame k' = frame k A_k (A_k e_z = axis_k).
+    align = [_align_z(spec.axis[k]) for k in range(n)]
+    rots, poss = [], []
+    for k in range(n):
+        parent = align[k - 1] if k > 0 else np.eye(3)
+        rots.append(parent.T @ spec.placement_rot[k] @ align[k])
+        poss.append(parent.T @ spec.placement_m[k])
+    # 2. z-x-z: placement rotation Rz(phi_k) Rx(alpha_k) Rz(psi_k); kernel frame k = frame k' Rz(beta_k), beta_k = phi_{k+1}.
+    angles = [zxz(r) for r in rots]
+    beta = [angles[k + 1][0] if k + 1 < n else 0.0 for k in range(n)]
+    alpha = np.array([a[1] for a in angles])
+    offset = np.array([angles[k][2] + beta[k] for k in range(n)])
+    position = np.array([_rz(-angles[k][0]) @ poss[k] for k in range(n)])
+    for k in range(n):
+        rebuilt = _rz(angles[k][0]) @ _rx(alpha[k]) @ _rz(angles[k][2])
+        assert np.allclose(rebuilt, rots[k], rtol=0.0, atol=1e-12), "z-x-z decomposition"
+    frame = [align[k] @ _rz(beta[k]) for k in range(n)]  # kernel frame k in spec frame k
     mass = mass_scale * np.asarray(spec.mass_kg, dtype=float)
-    com = np.array(spec.com_m, dtype=float).reshape(n, 3)
-    inertia = np.array([mass_scale * np.diag(spec.inertia_kg_m2[i]) for i in range(n)], dtype=float).reshape(n, 3, 3)
+    com = np.array([frame[k].T @ spec.com_m[k] for k in range(n)], dtype=float).reshape(n, 3)
+    inertia = np.array([mass_scale * (frame[k].T @ spec.inertia_kg_m2[k] @ frame[k]) for k in range(n)],
+                       dtype=float).reshape(n, 3, 3)
     if payload_kg > 0:
-        # Merge the point mass at the origin of DH frame n into link n (parallel-axis theorem).
+        # Merge the point mass at the tool point into link n (parallel-axis theorem).
+        tool = frame[-1].T @ spec.tool_m
         m, s = mass[-1], com[-1].copy()
         total = m + payload_kg
-        c = m * s / total
-        inertia[-1] = inertia[-1] + m * _point_inertia(s - c) + payload_kg * _point_inertia(c)
+        c = (m * s + payload_kg * tool) / total
+        inertia[-1] = inertia[-1] + m * _point_inertia(s - c) + payload_kg * _point_inertia(tool - c)
         mass[-1], com[-1] = total, c
     if viscous_nms_rad is None:
         viscous = np.zeros(n)
     else:
         viscous = np.broadcast_to(np.asarray(viscous_nms_rad, dtype=float), (n,)).copy()
-    alpha = np.asarray(spec.alpha_rad, dtype=float).copy()
-    a = np.asarray(spec.a_m, dtype=float).copy()
-    d = np.asarray(spec.d_m, dtype=float).copy()
-    ca, sa = np.cos(alpha), np.sin(alpha)
     table = np.zeros((n, _NCOL))
-    table[0, _CA] = 1.0
-    table[1:, _CA], table[1:, _SA], table[1:, _PX], table[1:, _PZ] = ca[:-1], sa[:-1], a[:-1], d[:-1]
-    for i in range(n):
-        # DH frame i seen from joint frame i: C_i = Tz(d_i) Tx(a_i) Rx(alpha_i).
-        rx = np.array([[1.0, 0.0, 0.0], [0.0, ca[i], -sa[i]], [0.0, sa[i], ca[i]]])
-        c_j = np.array([a[i], 0.0, d[i]]) + rx @ com[i]
-        table[i, _M] = mass[i]
-        table[i, _H:_H + 3] = mass[i] * c_j
-        table[i, _IO:_IO + 9] = (rx @ inertia[i] @ rx.T + mass[i] * _point_inertia(c_j)).ravel()
+    table[:, _CA], table[:, _SA] = [a[3] for a in angles], [a[4] for a in angles]
+    table[:, _PX:_PZ + 1] = position
+    table[:, _OFF] = offset
+    for k in range(n):
+        table[k, _M] = mass[k]
+        table[k, _H:_H + 3] = mass[k] * com[k]
+        table[k, _IO:_IO + 9] = (inertia[k] + mass[k] * _point_inertia(com[k])).ravel()
     table[:, _B] = viscous
+    beta0 = angles[0][0]
     return Arm(
         alpha=alpha,
-        a=a,
-        d=d,
+        offset=offset,
+        position=position,
         mass=mass,
         com=com,
         inertia=inertia,
-        gravity=np.asarray(spec.gravity_m_s2, dtype=float).copy(),
+        gravity=_rz(-beta0) @ np.asarray(spec.gravity_m_s2, dtype=float),
         viscous=viscous,
         table=table,
     )
@@ -212,10 +280,12 @@ def _cross(x0, x1, x2, y0, y1, y2):
 
 
 @njit(cache=True)
-def _trig(q, work):
+def _trig(tab, q, work):
+    """``cos, sin (q_k + theta_k)`` into ``work`` (theta_k: the joint offset of :func:`pack`, 0 for a DH arm)."""
     for k in range(q.shape[0]):
-        work[k, _WC] = np.cos(q[k])
-        work[k, _WS] = np.sin(q[k])
+        x = q[k] + tab[k, _OFF]
+        work[k, _WC] = np.cos(x)
+        work[k, _WS] = np.sin(x)
 
 
 @njit(cache=True)
@@ -230,12 +300,12 @@ def _rnea_into(tab, gravity, qd, qdd, with_qdd, work, tau):
     wd0 = wd1 = wd2 = 0.0
     a0, a1, a2 = -gravity[0], -gravity[1], -gravity[2]
     for k in range(n):
-        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        ca, sa, px, py, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PY], tab[k, _PZ]
         cq, sq = work[k, _WC], work[k, _WS]
         # Acceleration of this joint frame's origin, in the parent frame, then rotated in.
-        t0, t1, t2 = _cross(w0, w1, w2, px, 0.0, pz)
+        t0, t1, t2 = _cross(w0, w1, w2, px, py, pz)
         u0, u1, u2 = _cross(w0, w1, w2, t0, t1, t2)
-        s0, s1, s2 = _cross(wd0, wd1, wd2, px, 0.0, pz)
+        s0, s1, s2 = _cross(wd0, wd1, wd2, px, py, pz)
         a0, a1, a2 = _rot_t(ca, sa, cq, sq, a0 + s0 + u0, a1 + s1 + u1, a2 + s2 + u2)
         r0, r1, r2 = _rot_t(ca, sa, cq, sq, w0, w1, w2)
         wd0, wd1, wd2 = _rot_t(ca, sa, cq, sq, wd0, wd1, wd2)
@@ -270,11 +340,11 @@ def _rnea_into(tab, gravity, qd, qdd, with_qdd, work, tau):
     # Backward pass: add each link's force, moved into its parent's frame.
     for k in range(n - 1, 0, -1):
         tau[k] = work[k, _WF + 5]
-        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        ca, sa, px, py, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PY], tab[k, _PZ]
         cq, sq = work[k, _WC], work[k, _WS]
         f0, f1, f2 = _rot(ca, sa, cq, sq, work[k, _WF], work[k, _WF + 1], work[k, _WF + 2])
         n0, n1, n2 = _rot(ca, sa, cq, sq, work[k, _WF + 3], work[k, _WF + 4], work[k, _WF + 5])
-        t0, t1, t2 = _cross(px, 0.0, pz, f0, f1, f2)
+        t0, t1, t2 = _cross(px, py, pz, f0, f1, f2)
         work[k - 1, _WF] += f0
         work[k - 1, _WF + 1] += f1
         work[k - 1, _WF + 2] += f2
@@ -301,7 +371,7 @@ def _crba_into(tab, work, mm):
     mc = 0.0
     for k in range(n - 1, 0, -1):
         mc += tab[k, _M]
-        ca, sa, px, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PZ]
+        ca, sa, px, py, pz = tab[k, _CA], tab[k, _SA], tab[k, _PX], tab[k, _PY], tab[k, _PZ]
         c, s = work[k, _WC], work[k, _WS]
         # h_r = R h; I_r = R I R^T (rotate the columns, then the rows; I is symmetric).
         r0, r1, r2 = _rot(ca, sa, c, s, work[k, _WHC], work[k, _WHC + 1], work[k, _WHC + 2])
@@ -311,18 +381,18 @@ def _crba_into(tab, work, mm):
         i00, i01, i02 = _rot(ca, sa, c, s, b00, b01, b02)
         i10, i11, i12 = _rot(ca, sa, c, s, b10, b11, b12)
         i20, i21, i22 = _rot(ca, sa, c, s, b20, b21, b22)
-        # Move the origin by p = (px, 0, pz): + m (|p|^2 E - p p^T) + 2 (p.h_r) E - p h_r^T - h_r p^T.
-        pp = px * px + pz * pz
-        ph = px * r0 + pz * r2
-        i00 += mc * (pp - px * px) + 2.0 * ph - 2.0 * px * r0
-        i11 += mc * pp + 2.0 * ph
-        i22 += mc * (pp - pz * pz) + 2.0 * ph - 2.0 * pz * r2
-        x01 = -px * r1
+        # Move the origin by p = (px, py, pz): + m (|p|^2 E - p p^T) + 2 (p.h_r) E - p h_r^T - h_r p^T.
+        pp = px * px + py * py + pz * pz
+        ph2 = 2.0 * (px * r0 + py * r1 + pz * r2)
+        i00 += mc * (pp - px * px) + ph2 - 2.0 * px * r0
+        i11 += mc * (pp - py * py) + ph2 - 2.0 * py * r1
+        i22 += mc * (pp - pz * pz) + ph2 - 2.0 * pz * r2
+        x01 = -mc * px * py - px * r1 - r0 * py
         x02 = -mc * px * pz - px * r2 - r0 * pz
-        x12 = -pz * r1
+        x12 = -mc * py * pz - py * r2 - r1 * pz
         j = k - 1
         work[j, _WHC] += r0 + mc * px
-        work[j, _WHC + 1] += r1
+        work[j, _WHC + 1] += r1 + mc * py
         work[j, _WHC + 2] += r2 + mc * pz
         work[j, _WIC] += i00
         work[j, _WIC + 1] += i01 + x01
@@ -339,10 +409,10 @@ def _crba_into(tab, work, mm):
         n0, n1, n2 = work[k, _WIC + 2], work[k, _WIC + 5], work[k, _WIC + 8]
         mm[k, k] = n2
         for j in range(k, 0, -1):
-            ca, sa, px, pz = tab[j, _CA], tab[j, _SA], tab[j, _PX], tab[j, _PZ]
+            ca, sa, px, py, pz = tab[j, _CA], tab[j, _SA], tab[j, _PX], tab[j, _PY], tab[j, _PZ]
             f0, f1, f2 = _rot(ca, sa, work[j, _WC], work[j, _WS], f0, f1, f2)
             n0, n1, n2 = _rot(ca, sa, work[j, _WC], work[j, _WS], n0, n1, n2)
-            t0, t1, t2 = _cross(px, 0.0, pz, f0, f1, f2)
+            t0, t1, t2 = _cross(px, py, pz, f0, f1, f2)
             n0 += t0
             n1 += t1
             n2 += t2
@@ -379,7 +449,7 @@ def _cholesky_solve(mm, x):
 @njit(cache=True)
 def _fd_into(tab, gravity, q, qd, tau, work, mm, qdd):
     """``qdd = M^-1 (tau - b qd - h)`` with the work arrays ``work`` (n, 29) and ``mm`` (n, n)."""
-    _trig(q, work)
+    _trig(tab, q, work)
     _rnea_into(tab, gravity, qd, qd, False, work, qdd)
     for k in range(q.shape[0]):
         qdd[k] = tau[k] - tab[k, _B] * qd[k] - qdd[k]
@@ -410,7 +480,7 @@ def rnea(arm, q, qd, qdd):
     n = q.shape[0]
     work = np.empty((n, _NWORK))
     tau = np.empty(n)
-    _trig(q, work)
+    _trig(arm.table, q, work)
     _rnea_into(arm.table, arm.gravity, qd, qdd, True, work, tau)
     return tau
 
@@ -421,7 +491,7 @@ def bias(arm, q, qd):
     n = q.shape[0]
     work = np.empty((n, _NWORK))
     tau = np.empty(n)
-    _trig(q, work)
+    _trig(arm.table, q, work)
     _rnea_into(arm.table, arm.gravity, qd, qd, False, work, tau)
     return tau
 
@@ -432,7 +502,7 @@ def mass_matrix(arm, q):
     n = q.shape[0]
     work = np.empty((n, _NWORK))
     mm = np.empty((n, n))
-    _trig(q, work)
+    _trig(arm.table, q, work)
     _crba_into(arm.table, work, mm)
     for i in range(n):
         for j in range(i + 1, n):

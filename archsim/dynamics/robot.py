@@ -1,17 +1,29 @@
-"""Robots as data: a DH table with mass properties (``workloads/robots/*.toml``) and its Pinocchio model.
+"""Robots as data: a serial revolute chain (joint placements, axes, link inertias, limits) and its Pinocchio model.
 
-The spec is constant; each run builds (or shares) a ``pin.Model`` and creates
-its own ``pin.Data``.  Convention (docs/plant.md): standard (Paul) DH,
-``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``.  In Pinocchio every joint is
-revolute about its own z; joint i+1 is placed at ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``
-in joint i's frame, and link i's inertia (CoM ``s_i`` and diagonal inertia about
-the CoM, both in DH frame i) is appended to joint i as ``C_i.act(Inertia(m_i, s_i, I_i))``.
-The tool point is the origin of DH frame n.
+Three sources give the same :class:`RobotSpec` (docs/robots.md):
+
+* a DH table with mass properties (``workloads/robots/*.toml``), converted to
+  joint placements by :func:`from_dh`;
+* a URDF file (``--robot arm.urdf``), parsed by Pinocchio
+  (``pinocchio.buildModelFromUrdf``) and read back by :func:`from_model`;
+* a robot of the optional ``example-robot-data`` package by name
+  (``--robot ur5``; ``pip install 'archsim[robots]'``).
+
+The spec is in Pinocchio's convention: joint frame i sits at
+``placement_i`` (rotation, translation) in joint frame i-1 (the base for
+i = 0) and turns by ``q_i`` about ``axis_i``; link i's mass, CoM and inertia
+about the CoM are in joint frame i; the tool point is ``tool`` in joint frame
+n-1.  DH convention (docs/plant.md): standard (Paul) DH,
+``T(i-1,i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, so joint i+1 is placed at
+``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)`` in joint frame i, axes along z, and
+link i's inertia (given in DH frame i) is ``C_i.act(Inertia(m_i, s_i, I_i))``.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -22,25 +34,69 @@ from archsim.workloads import ROOT as WORKLOADS
 
 ROBOT_DIR = WORKLOADS / "robots"
 
+#: Arms of the optional ``example-robot-data`` package by name (docs/robots.md):
+#: URDF under its ``robots/`` folder, the tool frame, joints locked at 0 (a gripper's fingers).
+EXAMPLE_ROBOTS = {
+    "ur3": ("ur_description/urdf/ur3_joint_limited_robot.urdf", "tool0", ()),
+    "ur5": ("ur_description/urdf/ur5_joint_limited_robot.urdf", "tool0", ()),
+    "ur10": ("ur_description/urdf/ur10_joint_limited_robot.urdf", "tool0", ()),
+    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp", ("panda_finger_joint1", "panda_finger_joint2")),
+    "z1": ("z1_description/urdf/z1.urdf", "gripperMover", ()),
+    "double_pendulum": ("double_pendulum_description/urdf/double_pendulum.urdf", None, ()),
+}
+INSTALL_HINT = "pip install 'archsim[robots]' (the example-robot-data package)"
+
+
+@dataclass(frozen=True)
+class DHTable:
+    """The DH description a TOML robot was written in (kept for the URDF export and the Newton-Euler check)."""
+
+    alpha_rad: np.ndarray
+    a_m: np.ndarray
+    d_m: np.ndarray
+    com_m: np.ndarray          # (n, 3), in DH frame i
+    inertia_kg_m2: np.ndarray  # (n, 3), diagonal about the CoM, in DH frame i
+
 
 @dataclass(frozen=True)
 class RobotSpec:
-    """A serial revolute arm as data (SI units, angles in rad).
+    """A serial revolute arm as data (SI units, angles in rad); arrays indexed by joint i = 0..n-1.
 
-    Arrays are indexed by link i = 0..n-1 (joint i+1 of the thesis).
+    Attributes
+    ----------
+    placement_rot, placement_m : (n, 3, 3), (n, 3)
+        Joint frame i (at q_i = 0) in joint frame i-1 (in the base for i = 0).
+    axis : (n, 3)
+        Unit joint axis in joint frame i.
+    mass_kg, com_m, inertia_kg_m2 : (n,), (n, 3), (n, 3, 3)
+        Link i's mass, CoM and inertia about the CoM, in joint frame i.
+    tool_rot, tool_m : (3, 3), (3,)
+        The tool frame in joint frame n-1 (its origin is the tool point).
+    v_max_rad_s : (n,) or None
+        The file's joint velocity limits (URDF ``<limit velocity>``), if it has any.
+    trajectory : str or None
+        The robot file's own trajectory (a shipped name or a path), if it names one.
+    dh : DHTable or None
+        The DH table of a TOML robot.
     """
 
     name: str
     source: str
-    alpha_rad: np.ndarray
-    a_m: np.ndarray
-    d_m: np.ndarray
+    joint_names: tuple
+    placement_rot: np.ndarray
+    placement_m: np.ndarray
+    axis: np.ndarray
+    mass_kg: np.ndarray
+    com_m: np.ndarray
+    inertia_kg_m2: np.ndarray
     q_min_rad: np.ndarray
     q_max_rad: np.ndarray
-    mass_kg: np.ndarray
-    com_m: np.ndarray          # (n, 3), in DH frame i
-    inertia_kg_m2: np.ndarray  # (n, 3), diagonal about the CoM, in DH frame i
     gravity_m_s2: np.ndarray
+    tool_rot: np.ndarray
+    tool_m: np.ndarray
+    v_max_rad_s: np.ndarray | None = None
+    trajectory: str | None = None
+    dh: DHTable | None = None
 
     @property
     def n(self) -> int:
@@ -51,8 +107,50 @@ def available_robots() -> list[str]:
     return sorted(p.stem for p in ROBOT_DIR.glob("*.toml"))
 
 
+def _rx(alpha: float) -> np.ndarray:
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+
+
+def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, mass_kg, com_m, inertia_kg_m2,
+            gravity_m_s2, trajectory: str | None = None) -> RobotSpec:
+    """The spec of a standard-DH arm (module docstring): ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``, axes along z."""
+    alpha, a, d = (np.asarray(x, dtype=float) for x in (alpha_rad, a_m, d_m))
+    com_dh = np.asarray(com_m, dtype=float).reshape(-1, 3)
+    moments = np.asarray(inertia_kg_m2, dtype=float).reshape(-1, 3)
+    n = len(alpha)
+    rot = np.empty((n, 3, 3))
+    pos = np.zeros((n, 3))
+    com = np.empty((n, 3))
+    inertia = np.empty((n, 3, 3))
+    rot[0] = np.eye(3)
+    for i in range(n):
+        rx = _rx(alpha[i])
+        if i + 1 < n:
+            rot[i + 1], pos[i + 1] = rx, (a[i], 0.0, d[i])
+        com[i] = np.array([a[i], 0.0, d[i]]) + rx @ com_dh[i]
+        inertia[i] = rx @ np.diag(moments[i]) @ rx.T
+    return RobotSpec(
+        name=name, source=source, joint_names=tuple(f"joint{i + 1}" for i in range(n)),
+        placement_rot=rot, placement_m=pos, axis=np.tile([0.0, 0.0, 1.0], (n, 1)),
+        mass_kg=np.asarray(mass_kg, dtype=float), com_m=com, inertia_kg_m2=inertia,
+        q_min_rad=np.asarray(q_min_rad, dtype=float), q_max_rad=np.asarray(q_max_rad, dtype=float),
+        gravity_m_s2=np.asarray(gravity_m_s2, dtype=float),
+        tool_rot=_rx(alpha[-1]), tool_m=np.array([a[-1], 0.0, d[-1]]),
+        trajectory=trajectory, dh=DHTable(alpha, a, d, com_dh, moments),
+    )
+
+
 def load_robot(name_or_path: str) -> RobotSpec:
-    """Load a robot by shipped name (``puma600``) or from a TOML file path (schema: :data:`archsim.schema.ROBOT`)."""
+    """A robot by shipped name (``puma600``), example-robot-data name (``ur5``), or ``.toml``/``.urdf`` path."""
+    name_or_path = str(name_or_path)
+    path = Path(name_or_path)
+    if path.suffix.lower() == ".urdf":
+        if not path.is_file():
+            raise ConfigError("--robot", name_or_path, "an existing .urdf file")
+        return from_urdf(path)
+    if not path.suffix and not (ROBOT_DIR / f"{name_or_path}.toml").exists():
+        return _example_robot(name_or_path)
     path = schema.shipped_or_path(name_or_path, ROBOT_DIR, "--robot", "robot")
     where = str(path)
     data = schema.validate(schema.read_toml(path), schema.ROBOT, where)
@@ -62,26 +160,152 @@ def load_robot(name_or_path: str) -> RobotSpec:
         if not arr["q_min_deg"][i] < arr["q_max_deg"][i]:
             raise ConfigError(f"link[{i}].q_min_deg", links[i]["q_min_deg"],
                               f"a limit below q_max_deg = {links[i]['q_max_deg']:g}", where)
-    return RobotSpec(
-        name=str(data.get("name", path.stem)),
-        source=str(data.get("source", "")),
-        alpha_rad=np.deg2rad(arr["alpha_deg"]),
-        a_m=arr["a_m"],
-        d_m=arr["d_m"],
-        q_min_rad=np.deg2rad(arr["q_min_deg"]),
-        q_max_rad=np.deg2rad(arr["q_max_deg"]),
-        mass_kg=arr["mass_kg"],
-        com_m=arr["com_m"],
-        inertia_kg_m2=arr["inertia_kg_m2"],
-        gravity_m_s2=np.asarray(data["gravity_m_s2"], dtype=float),
+    trajectory = data.get("trajectory")
+    if trajectory is not None and Path(trajectory).suffix:
+        trajectory = str((path.parent / trajectory).resolve()) if not Path(trajectory).is_absolute() else trajectory
+    return from_dh(
+        str(data.get("name", path.stem)), str(data.get("source", "")), np.deg2rad(arr["alpha_deg"]), arr["a_m"],
+        arr["d_m"], np.deg2rad(arr["q_min_deg"]), np.deg2rad(arr["q_max_deg"]), arr["mass_kg"], arr["com_m"],
+        arr["inertia_kg_m2"], data["gravity_m_s2"], trajectory,
     )
 
 
-def dh_placement(spec: RobotSpec, i: int) -> pin.SE3:
-    """``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``: DH frame i seen from joint i's frame."""
-    ca, sa = np.cos(spec.alpha_rad[i]), np.sin(spec.alpha_rad[i])
-    rot = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-    return pin.SE3(rot, np.array([spec.a_m[i], 0.0, spec.d_m[i]]))
+def _example_robot(name: str) -> RobotSpec:
+    """A robot of example-robot-data by name, or the ConfigError saying what names exist and how to install it."""
+    import importlib.metadata
+
+    shipped = ", ".join(available_robots())
+    try:
+        root = Path(importlib.metadata.distribution("example-robot-data").locate_file(
+            "cmeel.prefix/share/example-robot-data/robots"))
+    except importlib.metadata.PackageNotFoundError:
+        if name in EXAMPLE_ROBOTS:
+            raise ConfigError("--robot", name, f"a robot of example-robot-data, which is not installed: {INSTALL_HINT}") from None
+        raise ConfigError("--robot", name, f"one of {shipped}, a .toml or .urdf file, or an example-robot-data "
+                          f"arm ({', '.join(EXAMPLE_ROBOTS)}: {INSTALL_HINT})") from None
+    if name not in EXAMPLE_ROBOTS:
+        raise ConfigError("--robot", name, f"one of {shipped}, {', '.join(EXAMPLE_ROBOTS)} (example-robot-data), "
+                          "or a .toml or .urdf file")
+    rel, tool, locked = EXAMPLE_ROBOTS[name]
+    path = root / rel
+    return from_urdf(path, name=name, tool_frame=tool, locked=locked,
+                     source=f"example-robot-data {importlib.metadata.version('example-robot-data')}: {rel}")
+
+
+# Pinocchio's joint models (shortname) that archsim simulates, with their axis; the rest are named in the error.
+_REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0),
+             "JointModelRevoluteUnaligned": None}
+_KIND = {
+    "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
+    "JointModelPrismaticUnaligned": "prismatic", "JointModelFreeFlyer": "floating", "JointModelPlanar": "planar",
+    "JointModelSpherical": "spherical", "JointModelSphericalZYX": "spherical", "JointModelTranslation": "translation",
+    "JointModelRUBX": "continuous (no limits)", "JointModelRUBY": "continuous (no limits)",
+    "JointModelRUBZ": "continuous (no limits)", "JointModelRevoluteUnboundedUnaligned": "continuous (no limits)",
+    "JointModelMimic": "mimic", "JointModelHelicalX": "helical", "JointModelHelicalY": "helical",
+    "JointModelHelicalZ": "helical", "JointModelHelicalUnaligned": "helical", "JointModelUniversal": "universal",
+    "JointModelComposite": "composite",
+}
+
+
+def from_urdf(path: str | Path, name: str | None = None, tool_frame: str | None = None, locked: tuple = (),
+              source: str | None = None) -> RobotSpec:
+    """The spec of a URDF file (Pinocchio parses it); a chain archsim cannot simulate is a ConfigError naming why.
+
+    ``locked`` names joints fixed at 0 first (``pinocchio.buildReducedModel``), e.g. a gripper's fingers.
+    """
+    path = Path(path)
+    where = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+        root = ET.fromstring(text)
+    except (OSError, UnicodeDecodeError, ET.ParseError) as exc:
+        raise ConfigError("--robot", where, f"a readable URDF (XML) file ({exc})") from None
+    for joint in root.iter("joint"):
+        if joint.find("mimic") is not None and joint.get("name") not in locked:
+            raise ConfigError("joint", joint.get("name"), "a joint without <mimic>: mimic joints are not supported "
+                              "(archsim simulates serial revolute chains, docs/robots.md)", where)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError with its own message
+        raise ConfigError("--robot", where, f"a URDF Pinocchio can parse ({str(exc).splitlines()[0][:200]})") from None
+    if locked:
+        ids = [model.getJointId(j) for j in locked]
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    return from_model(model, name or root.get("name") or path.stem, where if source is None else source,
+                      tool_frame=tool_frame, where=where)
+
+
+def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None = None,
+               where: str | None = None) -> RobotSpec:
+    """Read a fixed-base Pinocchio model back as a spec; anything but a serial revolute chain with limits is a ConfigError."""
+    n = model.njoints - 1
+    if n < 1:
+        raise ConfigError("--robot", name, "a robot with at least one moving joint (this one has none)", where)
+    axes = np.empty((n, 3))
+    for j in range(1, n + 1):
+        joint, short = model.names[j], model.joints[j].shortname()
+        if short not in _REVOLUTE:
+            kind = _KIND.get(short, short)
+            raise ConfigError("joint", joint, f"a revolute joint with limits, not {kind}: archsim simulates serial "
+                              "revolute chains (docs/robots.md)", where)
+        if model.parents[j] != j - 1:
+            raise ConfigError("joint", joint, f"a joint whose parent is the previous joint "
+                              f"({model.names[j - 1]}), not {model.names[model.parents[j]]}: a branching robot "
+                              "is not a serial chain (docs/robots.md)", where)
+        axis = _REVOLUTE[short]
+        axes[j - 1] = axis if axis is not None else np.asarray(model.joints[j].extract().axis, dtype=float)
+    lo, hi = np.asarray(model.lowerPositionLimit, dtype=float), np.asarray(model.upperPositionLimit, dtype=float)
+    for i in range(n):
+        if not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] < hi[i]):
+            raise ConfigError(f"joint {model.names[i + 1]} limits", (float(lo[i]), float(hi[i])),
+                              "finite limits lower < upper (rad)", where)
+    frames = [f for f in model.frames if f.parentJoint == n and f.type == pin.FrameType.BODY]
+    if tool_frame is not None:
+        if not model.existFrame(tool_frame):
+            raise ConfigError("tool frame", tool_frame, "a frame of the URDF", where)
+        tool = model.frames[model.getFrameId(tool_frame)]
+        if tool.parentJoint != n:
+            raise ConfigError("tool frame", tool_frame, f"a frame on the last joint {model.names[n]}", where)
+    else:
+        tool = frames[-1] if frames else None
+    tool_se3 = tool.placement if tool is not None else pin.SE3.Identity()
+    vel = np.asarray(model.velocityLimit, dtype=float)
+    spec = RobotSpec(
+        name=str(name), source=str(source),
+        joint_names=tuple(model.names[1:]),
+        placement_rot=np.array([model.jointPlacements[j].rotation for j in range(1, n + 1)]),
+        placement_m=np.array([model.jointPlacements[j].translation for j in range(1, n + 1)]),
+        axis=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        mass_kg=np.array([model.inertias[j].mass for j in range(1, n + 1)]),
+        com_m=np.array([model.inertias[j].lever for j in range(1, n + 1)]),
+        inertia_kg_m2=np.array([model.inertias[j].inertia for j in range(1, n + 1)]),
+        q_min_rad=lo.copy(), q_max_rad=hi.copy(),
+        gravity_m_s2=np.asarray(model.gravity.linear, dtype=float).copy(),
+        tool_rot=np.array(tool_se3.rotation), tool_m=np.array(tool_se3.translation),
+        v_max_rad_s=vel.copy() if np.all(np.isfinite(vel) & (vel > 0)) else None,
+    )
+    check_mass_matrix(spec, where)
+    return spec
+
+
+def check_mass_matrix(spec: RobotSpec, where: str | None = None) -> None:
+    """Every joint must move some inertia: M(q) positive definite at mid-range (else forward dynamics is undefined)."""
+    model = build_model(spec)
+    q = 0.5 * (spec.q_min_rad + spec.q_max_rad)
+    mm = pin.crba(model, model.createData(), q)
+    mm = np.triu(mm) + np.triu(mm, 1).T
+    eig = np.linalg.eigvalsh(mm)
+    if not eig[0] > 1e-12 * max(1.0, eig[-1]):
+        raise ConfigError("--robot", spec.name, "links whose inertia every joint moves (M(q) is singular: a joint "
+                          "carries no mass or inertia about its axis)", where)
+
+
+def _joint_model(axis: np.ndarray):
+    for short, unit in (("JointModelRX", (1.0, 0.0, 0.0)), ("JointModelRY", (0.0, 1.0, 0.0)),
+                        ("JointModelRZ", (0.0, 0.0, 1.0))):
+        if np.array_equal(axis, unit):
+            return getattr(pin, short)()
+    return pin.JointModelRevoluteUnaligned(np.asarray(axis, dtype=float))
 
 
 def build_model(
@@ -94,7 +318,7 @@ def build_model(
     Parameters
     ----------
     payload_kg : float
-        Point mass at the tool point (origin of DH frame n), e.g. a grasped load.
+        Point mass at the tool point, e.g. a grasped load.
     mass_scale : float
         Multiplies every link's mass and inertia (a nominal-model scaling error).
     """
@@ -102,22 +326,18 @@ def build_model(
     model.name = spec.name
     model.gravity = pin.Motion(spec.gravity_m_s2, np.zeros(3))
     parent = 0
-    placement = pin.SE3.Identity()
     for i in range(spec.n):
-        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i + 1}")
+        placement = pin.SE3(spec.placement_rot[i].copy(), spec.placement_m[i].copy())
+        jid = model.addJoint(parent, _joint_model(spec.axis[i]), placement, spec.joint_names[i])
         model.lowerPositionLimit[i] = spec.q_min_rad[i]
         model.upperPositionLimit[i] = spec.q_max_rad[i]
-        c_i = dh_placement(spec, i)
-        inertia = pin.Inertia(
-            mass_scale * spec.mass_kg[i], spec.com_m[i].copy(), mass_scale * np.diag(spec.inertia_kg_m2[i])
-        )
-        model.appendBodyToJoint(jid, c_i.act(inertia), pin.SE3.Identity())
+        inertia = pin.Inertia(mass_scale * spec.mass_kg[i], spec.com_m[i].copy(), mass_scale * spec.inertia_kg_m2[i])
+        model.appendBodyToJoint(jid, inertia, pin.SE3.Identity())
         parent = jid
-        placement = c_i
+    tool = pin.SE3(spec.tool_rot.copy(), spec.tool_m.copy())
     if payload_kg > 0:
-        tool = dh_placement(spec, spec.n - 1)
-        model.appendBodyToJoint(parent, tool.act(pin.Inertia(payload_kg, np.zeros(3), np.zeros((3, 3)))), pin.SE3.Identity())
-    model.addFrame(pin.Frame("tool", parent, parent, dh_placement(spec, spec.n - 1), pin.FrameType.OP_FRAME))
+        model.appendBodyToJoint(parent, pin.Inertia(payload_kg, spec.tool_m.copy(), np.zeros((3, 3))), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tool", parent, parent, tool, pin.FrameType.OP_FRAME))
     return model
 
 

@@ -1,13 +1,18 @@
 """URDF export of a :class:`~archsim.dynamics.robot.RobotSpec` (the same arm as :func:`~archsim.dynamics.robot.build_model`).
 
-Link i's URDF frame is Pinocchio's joint-i frame (DH frame i-1 turned by q_i);
-its inertial origin is ``C_i`` applied to the CoM, with rpy ``(alpha_i, 0, 0)``
-so the diagonal inertia stays diagonal.  A massless ``tool`` link sits at ``C_n``.
+Link i's URDF frame is joint frame i of the spec (Pinocchio's): the joint's
+origin is the spec's placement (rotation as roll-pitch-yaw), its axis the
+spec's axis; the link's inertial origin is its CoM with rpy 0, so the
+inertia tensor is written in full (ixy, ixz, iyz included).  A massless
+``tool`` link sits at the tool frame.  Reading the file back
+(``--robot arm.urdf``, :func:`archsim.dynamics.robot.from_urdf`) gives the same
+spec up to round-off (``tests/test_urdf_robot.py``).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 
 from archsim.dynamics.robot import RobotSpec
 
@@ -16,41 +21,36 @@ def _f(x: float) -> str:
     return repr(float(x))
 
 
-def _origin(xyz, rpy) -> str:
+def _origin(xyz, rot) -> str:
+    rpy = pin.rpy.matrixToRpy(np.asarray(rot, dtype=float))
     return f'<origin xyz="{" ".join(map(_f, xyz))}" rpy="{" ".join(map(_f, rpy))}"/>'
 
 
 def write_urdf(spec: RobotSpec) -> str:
-    """URDF text of ``spec`` (SI units, revolute joints about z)."""
+    """URDF text of ``spec`` (SI units, revolute joints with the spec's limits)."""
     lines = ['<?xml version="1.0"?>', f'<robot name="{spec.name}">', '  <link name="base_link"/>']
+    velocity = spec.v_max_rad_s if spec.v_max_rad_s is not None else np.full(spec.n, 100.0)
     for i in range(spec.n):
-        alpha = spec.alpha_rad[i]
-        ca, sa = np.cos(alpha), np.sin(alpha)
-        s = spec.com_m[i]
-        # C_i = Tz(d) Tx(a) Rx(alpha): point s in frame i -> joint frame.
-        com = np.array([spec.a_m[i] + s[0], ca * s[1] - sa * s[2], spec.d_m[i] + sa * s[1] + ca * s[2]])
-        ixx, iyy, izz = spec.inertia_kg_m2[i]
+        inertia = spec.inertia_kg_m2[i]
         lines += [
             f'  <link name="link{i + 1}">',
             "    <inertial>",
-            f"      {_origin(com, (alpha, 0.0, 0.0))}",
+            f"      {_origin(spec.com_m[i], np.eye(3))}",
             f'      <mass value="{_f(spec.mass_kg[i])}"/>',
-            f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>',
+            f'      <inertia ixx="{_f(inertia[0, 0])}" ixy="{_f(inertia[0, 1])}" ixz="{_f(inertia[0, 2])}" '
+            f'iyy="{_f(inertia[1, 1])}" iyz="{_f(inertia[1, 2])}" izz="{_f(inertia[2, 2])}"/>',
             "    </inertial>",
             "  </link>",
         ]
         parent = "base_link" if i == 0 else f"link{i}"
-        if i == 0:
-            xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-        else:
-            xyz, rpy = (spec.a_m[i - 1], 0.0, spec.d_m[i - 1]), (spec.alpha_rad[i - 1], 0.0, 0.0)
         lines += [
-            f'  <joint name="joint{i + 1}" type="revolute">',
+            f'  <joint name="{spec.joint_names[i]}" type="revolute">',
             f'    <parent link="{parent}"/>',
             f'    <child link="link{i + 1}"/>',
-            f"    {_origin(xyz, rpy)}",
-            '    <axis xyz="0 0 1"/>',
-            f'    <limit lower="{_f(spec.q_min_rad[i])}" upper="{_f(spec.q_max_rad[i])}" effort="1e6" velocity="100"/>',
+            f"    {_origin(spec.placement_m[i], spec.placement_rot[i])}",
+            f'    <axis xyz="{" ".join(map(_f, spec.axis[i]))}"/>',
+            f'    <limit lower="{_f(spec.q_min_rad[i])}" upper="{_f(spec.q_max_rad[i])}" effort="1e6" '
+            f'velocity="{_f(velocity[i])}"/>',
             "  </joint>",
         ]
     n = spec.n
@@ -59,7 +59,7 @@ def write_urdf(spec: RobotSpec) -> str:
         '  <joint name="tool_joint" type="fixed">',
         f'    <parent link="link{n}"/>',
         '    <child link="tool"/>',
-        f"    {_origin((spec.a_m[n - 1], 0.0, spec.d_m[n - 1]), (spec.alpha_rad[n - 1], 0.0, 0.0))}",
+        f"    {_origin(spec.tool_m, spec.tool_rot)}",
         "  </joint>",
         "</robot>",
     ]
