@@ -79,7 +79,7 @@ def test_run_text_and_plot_show_the_run(tmp_path, capsys, figures):
         (["run", "--delay-s", "-0.1"], "--delay-s"),
         (["run", "--controller", "lqr"], "--controller"),
         (["run", "--noise-rad", "-1"], "--noise-rad"),
-        (["run", "--arch", "array_thesis", "--robot", "puma560", "--trajectory", "puma560"], "--robot"),
+        (["run", "--robot", "no_such_arm.urdf"], "--robot"),
         (["run", "--no-such-option"], "--no-such-option"),  # argparse's own error, the same one line
     ],
 )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.loop_args import add_loop_arguments, robot_note, values_from_args
 from archsim.commands.run import TIMING_KEYS
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import dimensions, parse_values
@@ -60,6 +60,7 @@ def run(args) -> int:
         print(text_table(grid, list(grid.columns)))
     else:
         sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
+    sys.stderr.write(robot_note(df))
     if args.out:
         from archsim.report.sweep_plots import plot_all
 

@@ -13,6 +13,22 @@ from archsim.loop import registry
 from archsim.loop.params import Param
 
 
+def add_robot_argument(parser) -> None:
+    """``--robot`` alone, for a command without the loop's other parameters (``schedule``): as the table's."""
+    p = registry.param("robot")
+    parser.add_argument(p.flag, dest=dest(p.key), default=None, metavar="NAME|FILE", help=_help(p, False))
+
+
+def robot_from_args(args) -> str | None:
+    """The ``--robot`` given (checked: it loads), or None."""
+    text = getattr(args, dest("robot"), None)
+    if text is not None:
+        from archsim.dynamics.robot import load_robot
+
+        load_robot(text)
+    return text
+
+
 def dest(key: str) -> str:
     return "param__" + key.replace(".", "__")
 
@@ -83,3 +99,15 @@ def algorithm_values(args, values: dict) -> dict:
     if alg.identifier is not None:
         out["identifier"] = alg.identifier
     return out
+
+
+def robot_note(df) -> str:
+    """``archsim: robot NAME (n joints), trajectory T``: what a table's runs simulated (every distinct pair)."""
+    from archsim.dynamics.robot import load_robot
+
+    pairs = []
+    for robot, trajectory in zip(df["robot"], df["trajectory"] if "trajectory" in df else [None] * len(df)):
+        text = f"{robot} ({load_robot(robot).n} joints), trajectory {trajectory}"
+        if text not in pairs:
+            pairs.append(text)
+    return "archsim: robot " + "; ".join(pairs) + "\n"

@@ -88,6 +88,7 @@ def run(args) -> int:
 def format_summary(s: dict) -> str:
     joints = "  ".join(f"{e:.4f}" for e in s["max_error_rad"])
     lines = [
+        f"robot              {s['robot']} ({len(s['max_error_rad'])} joints), trajectory {s['config']['trajectory']}",
         f"verdict            {s['verdict']}",
         f"max |e|            {s['max_abs_error_rad']:.4f} rad"
         + (f" (up to {s['diverged_at_s']:.3f} s, when it stopped)" if s["diverged_at_s"] is not None else ""),

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from archsim.arch import schedule
+from archsim.commands.loop_args import add_robot_argument, robot_from_args
 from archsim.errors import ConfigError
 
 NAME = "schedule"
@@ -22,6 +23,7 @@ def add_arguments(p):
                    help="schedule this algorithm (controller[/identifier], e.g. actc/kalman) instead of the file's")
     p.add_argument("--lag-mode", default=None, metavar="MODE", help="literal | compensated (default: the file's, "
                    "else the identifier's own)")
+    add_robot_argument(p)
     p.add_argument("--gantt", metavar="PNG", default=None, help="draw the first samples as a Gantt chart")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -42,6 +44,13 @@ def run(args) -> int:
         cfg = load_config(args.config)
         text = args.algorithm or cfg.algorithm.name
         cfg = cfg.with_algorithm(Algorithm.parse(text, args.lag_mode))
+    robot = robot_from_args(args)
+    if robot is not None:
+        from archsim.arch import load_config
+        from archsim.experiments.jobs import arch_for_robot, check_arch_joints
+
+        cfg = arch_for_robot(load_config(cfg) if isinstance(cfg, str) else cfg, robot)
+        check_arch_joints(robot, cfg.n, args.config)
     res = schedule(cfg, args.samples, args.unit_us)
     if args.gantt:
         from archsim.report.gantt import plot_gantt
@@ -53,6 +62,8 @@ def run(args) -> int:
         return 0
     tim = res.timing()
     print(f"{d['architecture']}  ({d['source']})")
+    robot = d["config"].get("robot")
+    print(f"  robot             {robot if robot else 'none named'} ({d['config']['n']} joints: the op counts' n)")
     print(f"  period            {d['period_s'] * 1e3:.3f} ms, {d['samples']} samples, overrun policy '{d['overrun']}'")
     alg = d["config"].get("algorithm")
     mode = d["config"].get("lag_mode")

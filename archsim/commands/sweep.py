@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, algorithm_values, given
+from archsim.commands.loop_args import add_loop_arguments, robot_note, algorithm_values, given
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
@@ -76,6 +76,7 @@ def run(args) -> int:
     if args.format != "none":
         text = render(df, shown, args.format, colour=use_colour(sys.stdout) and args.format == "table")
         sys.stdout.write(text.rstrip("\n") + "\n")
+    sys.stderr.write(robot_note(df))
     counts = df["verdict"].value_counts()
     tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ("tracks", "degraded", "fails"))
     sys.stderr.write(f"archsim: sweep {sweep_id}: {len(df)} runs ({df.attrs['computed']} computed, "

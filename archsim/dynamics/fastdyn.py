@@ -56,6 +56,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from archsim.dynamics.frames import align_z, rx, rz, zxz
 from archsim.dynamics.robot import RobotSpec
 
 __all__ = [
@@ -127,54 +128,6 @@ def _point_inertia(c: np.ndarray) -> np.ndarray:
     return float(c @ c) * np.eye(3) - np.outer(c, c)
 
 
-def _rz(t: float) -> np.ndarray:
-    if t == 0.0:
-        return np.eye(3)
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _align_z(axis: np.ndarray) -> np.ndarray:
-    """A rotation A with ``A e_z = axis`` (the identity for z, Rx(pi) for -z: exact for the common axes)."""
-    a = np.asarray(axis, dtype=float)
-    if np.array_equal(a, (0.0, 0.0, 1.0)):
-        return np.eye(3)
-    if np.array_equal(a, (0.0, 0.0, -1.0)):
-        return np.diag([1.0, -1.0, -1.0])
-    if np.array_equal(a, (1.0, 0.0, 0.0)):
-        return np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # Ry(pi/2)
-    if np.array_equal(a, (0.0, 1.0, 0.0)):
-        return np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Rx(-pi/2)
-    v = np.cross((0.0, 0.0, 1.0), a)
-    s2, c = float(v @ v), float(a[2])
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    if s2 < 1e-24:  # along -z up to round-off
-        return np.diag([1.0, -1.0, -1.0])
-    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s2)
-
-
-def zxz(rot: np.ndarray) -> tuple[float, float, float, float, float]:
-    """``(phi, alpha, psi, cos alpha, sin alpha)`` with ``rot = Rz(phi) Rx(alpha) Rz(psi)``, phi in (-pi/2, pi/2].
-
-    A pure ``Rx(alpha)`` (a DH placement) gives ``phi = psi = 0`` and its own cos, sin alpha entries.
-    """
-    r02, r12 = rot[0, 2], rot[1, 2]
-    phi = float(np.arctan2(r02, -r12)) if (r02 != 0.0 or r12 != 0.0) else 0.0
-    if phi > np.pi / 2:
-        phi -= np.pi
-    elif phi <= -np.pi / 2:
-        phi += np.pi
-    nrm = _rz(-phi) @ rot  # = Rx(alpha) Rz(psi)
-    alpha = float(np.arctan2(-nrm[1, 2], nrm[2, 2]))
-    psi = float(np.arctan2(-nrm[0, 1], nrm[0, 0]))
-    return phi, alpha, psi, float(nrm[2, 2]), float(-nrm[1, 2])
-
-
-def _rx(alpha: float) -> np.ndarray:
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-
-
 def pack(
     spec: RobotSpec,
     payload_kg: float = 0.0,
@@ -202,7 +155,7 @@ def pack(
     if payload_kg < 0:
         raise ValueError(f"payload_kg = {payload_kg!r}: expected a mass >= 0 kg")
     # 1. Align every axis with z: frame k' = frame k A_k (A_k e_z = axis_k).
-    align = [_align_z(spec.axis[k]) for k in range(n)]
+    align = [align_z(spec.axis[k]) for k in range(n)]
     rots, poss = [], []
     for k in range(n):
         parent = align[k - 1] if k > 0 else np.eye(3)
@@ -213,11 +166,11 @@ def pack(
     beta = [angles[k + 1][0] if k + 1 < n else 0.0 for k in range(n)]
     alpha = np.array([a[1] for a in angles])
     offset = np.array([angles[k][2] + beta[k] for k in range(n)])
-    position = np.array([_rz(-angles[k][0]) @ poss[k] for k in range(n)])
+    position = np.array([rz(-angles[k][0]) @ poss[k] for k in range(n)])
     for k in range(n):
-        rebuilt = _rz(angles[k][0]) @ _rx(alpha[k]) @ _rz(angles[k][2])
+        rebuilt = rz(angles[k][0]) @ rx(alpha[k]) @ rz(angles[k][2])
         assert np.allclose(rebuilt, rots[k], rtol=0.0, atol=1e-12), "z-x-z decomposition"
-    frame = [align[k] @ _rz(beta[k]) for k in range(n)]  # kernel frame k in spec frame k
+    frame = [align[k] @ rz(beta[k]) for k in range(n)]  # kernel frame k in spec frame k
     mass = mass_scale * np.asarray(spec.mass_kg, dtype=float)
     com = np.array([frame[k].T @ spec.com_m[k] for k in range(n)], dtype=float).reshape(n, 3)
     inertia = np.array([mass_scale * (frame[k].T @ spec.inertia_kg_m2[k] @ frame[k]) for k in range(n)],
@@ -251,7 +204,7 @@ def pack(
         mass=mass,
         com=com,
         inertia=inertia,
-        gravity=_rz(-beta0) @ np.asarray(spec.gravity_m_s2, dtype=float),
+        gravity=rz(-beta0) @ np.asarray(spec.gravity_m_s2, dtype=float),
         viscous=viscous,
         table=table,
     )

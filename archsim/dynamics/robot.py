@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from archsim import schema
+from archsim.dynamics.frames import rx
 from archsim.errors import ConfigError
 from archsim.workloads import ROOT as WORKLOADS
 
@@ -107,11 +108,6 @@ def available_robots() -> list[str]:
     return sorted(p.stem for p in ROBOT_DIR.glob("*.toml"))
 
 
-def _rx(alpha: float) -> np.ndarray:
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
-
-
 def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, mass_kg, com_m, inertia_kg_m2,
             gravity_m_s2, trajectory: str | None = None) -> RobotSpec:
     """The spec of a standard-DH arm (module docstring): ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``, axes along z."""
@@ -125,18 +121,18 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
     inertia = np.empty((n, 3, 3))
     rot[0] = np.eye(3)
     for i in range(n):
-        rx = _rx(alpha[i])
+        turn = rx(alpha[i])
         if i + 1 < n:
-            rot[i + 1], pos[i + 1] = rx, (a[i], 0.0, d[i])
-        com[i] = np.array([a[i], 0.0, d[i]]) + rx @ com_dh[i]
-        inertia[i] = rx @ np.diag(moments[i]) @ rx.T
+            rot[i + 1], pos[i + 1] = turn, (a[i], 0.0, d[i])
+        com[i] = np.array([a[i], 0.0, d[i]]) + turn @ com_dh[i]
+        inertia[i] = turn @ np.diag(moments[i]) @ turn.T
     return RobotSpec(
         name=name, source=source, joint_names=tuple(f"joint{i + 1}" for i in range(n)),
         placement_rot=rot, placement_m=pos, axis=np.tile([0.0, 0.0, 1.0], (n, 1)),
         mass_kg=np.asarray(mass_kg, dtype=float), com_m=com, inertia_kg_m2=inertia,
         q_min_rad=np.asarray(q_min_rad, dtype=float), q_max_rad=np.asarray(q_max_rad, dtype=float),
         gravity_m_s2=np.asarray(gravity_m_s2, dtype=float),
-        tool_rot=_rx(alpha[-1]), tool_m=np.array([a[-1], 0.0, d[-1]]),
+        tool_rot=rx(alpha[-1]), tool_m=np.array([a[-1], 0.0, d[-1]]),
         trajectory=trajectory, dh=DHTable(alpha, a, d, com_dh, moments),
     )
 

@@ -85,13 +85,55 @@ def _ramp(t: np.ndarray, ta: float):
     return integral, s, ds
 
 
-def load_move(name_or_path: str, robot: RobotSpec | None = None) -> Move:
+#: The name of the rule-built move (:func:`default_move`); no shipped trajectory file has it.
+DEFAULT_NAME = "default"
+#: The rule's fractions and timing (docs/trajectory.md): each joint moves between mid-range -/+ the
+#: smaller of a quarter of its range and 45 deg, cruising for the thesis's time (Sect. 3.10: joint 2,
+#: 90 deg at 35 deg/s = 2.571 s), with the thesis's 0.1 s ramps and archsim's 0.25 s hold.
+DEFAULT_RANGE_FRACTION = 0.25
+DEFAULT_MAX_HALF_MOVE_RAD = math.radians(45.0)
+DEFAULT_CRUISE_S = 90.0 / 35.0
+DEFAULT_T_ACCEL_S = 0.1
+DEFAULT_HOLD_S = 0.25
+
+
+def default_move(robot: RobotSpec) -> Move:
+    """The move of a robot that names no trajectory (docs/trajectory.md): every joint, coordinated, inside its limits.
+
+    Joint i goes from ``m_i - h_i`` to ``m_i + h_i``, ``m_i`` the middle of its
+    range and ``h_i = min(DEFAULT_RANGE_FRACTION * range_i, 45 deg)``, every
+    joint cruising for :data:`DEFAULT_CRUISE_S` (``v_max_i = 2 h_i / T_c``, so all
+    finish together as Paul's coordination makes them), with the thesis's ramps.
+    ``--speed`` rescales it like any move.
+    """
+    lo, hi = np.asarray(robot.q_min_rad, dtype=float), np.asarray(robot.q_max_rad, dtype=float)
+    mid = 0.5 * (lo + hi)
+    half = np.minimum(DEFAULT_RANGE_FRACTION * (hi - lo), DEFAULT_MAX_HALF_MOVE_RAD)
+    return Move(name=DEFAULT_NAME, q_start_rad=mid - half, q_end_rad=mid + half,
+                v_max_rad_s=2.0 * half / DEFAULT_CRUISE_S, t_accel_s=DEFAULT_T_ACCEL_S, hold_s=DEFAULT_HOLD_S)
+
+
+def own_trajectory(robot: RobotSpec) -> str:
+    """The trajectory a run of ``robot`` uses when none is given: its file's, else the rule's (``default``)."""
+    return robot.trajectory if robot.trajectory is not None else DEFAULT_NAME
+
+
+def load_move(name_or_path: str | None, robot: RobotSpec | None = None) -> Move:
     """Load a move by shipped name (``thesis``) or TOML path, checked against ``robot``'s joints and limits.
 
-    Schema: :data:`archsim.schema.TRAJECTORY`; here the checks that relate keys
-    (one value per joint, some joint moves, ramps that do not overlap, targets
-    within the joint limits).
+    ``None`` is ``robot``'s own (:func:`own_trajectory`); ``default`` is the rule
+    of :func:`default_move`.  Schema: :data:`archsim.schema.TRAJECTORY`; here
+    the checks that relate keys (one value per joint, some joint moves, ramps
+    that do not overlap, targets within the joint limits).
     """
+    if name_or_path is None:
+        if robot is None:
+            raise ConfigError("--trajectory", None, "a trajectory name or file (no robot to take its own from)")
+        name_or_path = own_trajectory(robot)
+    if name_or_path == DEFAULT_NAME:
+        if robot is None:
+            raise ConfigError("--trajectory", name_or_path, "a trajectory file (the default rule needs a robot)")
+        return default_move(robot)
     path = schema.shipped_or_path(name_or_path, TRAJ_DIR, "--trajectory", "trajectory")
     where = str(path)
     data = schema.validate(schema.read_toml(path), schema.TRAJECTORY, where)

@@ -124,6 +124,8 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     file = resolve_path(path)
     content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
     cfg = load_config(str(file))
+    file_robot, file_trajectory = cfg.robot, cfg.trajectory
+    cfg = arch_for_robot(cfg, spec.robot)
     algorithm = algorithm_of(cfg.algorithm, spec, file.name)
     cfg = cfg.with_algorithm(algorithm)
     if unit_us is not None:
@@ -170,7 +172,9 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
     loop_values = dict(algorithm.loop_values())
-    for key, override, from_file in (("robot", spec.robot, cfg.robot), ("trajectory", spec.trajectory, cfg.trajectory)):
+    if spec.robot is not None and spec.robot != file_robot:
+        file_trajectory = None  # the file's move is for the file's robot: the new one runs its own
+    for key, override, from_file in (("robot", spec.robot, file_robot), ("trajectory", spec.trajectory, file_trajectory)):
         if override is not None or from_file is not None:
             loop_values[key] = override if override is not None else from_file
     return ResolvedArch(timing, key_part, columns, loop_values)
@@ -193,6 +197,20 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
     loop.validate()
     key = key_of(loop.to_dict(), key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
+
+
+def arch_for_robot(cfg, robot: str | None):
+    """The architecture ``cfg`` for the loop's robot: its op counts follow that robot's n.
+
+    ``None`` or the file's own robot keeps ``cfg``; a file that fixes ``joints``
+    instead of naming a robot keeps its n (:func:`check_arch_joints` rejects a
+    robot of another n).
+    """
+    if robot is None or cfg.robot is None or robot == cfg.robot:
+        return cfg
+    from archsim.dynamics.robot import load_robot
+
+    return replace(cfg, robot=robot, n=load_robot(robot).n, raw={**cfg.raw, "robot": robot})
 
 
 def check_arch_joints(robot: str, arch_n: int | None, arch_path: str) -> None:
@@ -271,7 +289,7 @@ def flatten(summary: dict, job: Job) -> dict:
         "identifier": summary["identifier"],
         "lag_mode": cfg.resolved_lag_mode(),
         "robot": summary["robot"],
-        "trajectory": cfg.trajectory,
+        "trajectory": cfg.resolved_trajectory(),
         "payload_kg": cfg.payload_kg,
         "noise_rad": cfg.noise_rad,
         "period_s": t.period_s,

@@ -24,7 +24,7 @@ class LoopConfig:
     """Everything one closed-loop run depends on (keys, defaults and reasons: docs/parameters.md)."""
 
     robot: str = _DEFAULT["robot"]
-    trajectory: str = _DEFAULT["trajectory"]
+    trajectory: str | None = _DEFAULT["trajectory"]   # None: the robot's own (resolved_trajectory)
     speed_m_s: float | None = _DEFAULT["speed_m_s"]
     controller: str = registry.DEFAULT_CONTROLLER
     identifier: str = registry.DEFAULT_IDENTIFIER
@@ -97,6 +97,15 @@ class LoopConfig:
             raise ConfigError("--lag-mode", self.lag_mode, f"one of {', '.join(modes)} for --identifier {self.identifier}")
         return self.lag_mode
 
+    def resolved_trajectory(self) -> str:
+        """The trajectory the run uses: the one given, else the robot's own (its file's, else ``default``: docs/trajectory.md)."""
+        if self.trajectory is not None:
+            return self.trajectory
+        from archsim.dynamics.robot import load_robot
+        from archsim.dynamics.trajectory import own_trajectory
+
+        return own_trajectory(load_robot(self.robot))
+
     def active_options(self) -> dict:
         """The options of this run's controller and identifier (defaults filled in), and any other set."""
         uses_identifier = registry.controller(self.controller).uses_identifier
@@ -112,4 +121,5 @@ class LoopConfig:
         d["timing"] = self.timing.to_dict()
         d["options"] = self.active_options()
         d["lag_mode"] = self.resolved_lag_mode()  # as run: the default spelt out, so both spellings are one key
+        d["trajectory"] = self.resolved_trajectory()  # likewise
         return d

@@ -103,6 +103,8 @@ class Param:
                 raise ConfigError(name, value, self.allowed)
             return value
         if self.kind == "str":
+            if value is None and self.default is None:
+                return None
             if not isinstance(value, str) or not value:
                 raise ConfigError(name, value, self.allowed)
             return value
@@ -143,8 +145,9 @@ def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
 #: The loop's own parameters (each identifier's and controller's are in its module).
 CORE: tuple[Param, ...] = (
     _p("robot", "str", "puma600", "", "The thesis's arm (App. II).", "--robot", attr="robot", sweepable=False),
-    _p("trajectory", "str", "thesis", "", "The thesis's coordinated move (Sect. 3.10).", "--trajectory",
-       attr="trajectory", sweepable=False),
+    _p("trajectory", "str", None, "", "None = the robot's own: the one its file names (puma600: the thesis's move, "
+       "Sect. 3.10), else the default rule (docs/trajectory.md).", "--trajectory",
+       attr="trajectory", sweepable=False, default_text="the robot's own"),
     _p("speed_m_s", "float", None, "m/s", "None = the trajectory file's own speed (about 1.45 m/s for the thesis's).",
        "--speed", low=0, low_open=True, attr="speed_m_s", allowed_text="a peak tool speed > 0 m/s",
        default_text="the trajectory's own"),
