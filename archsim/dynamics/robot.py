@@ -220,15 +220,37 @@ def from_urdf(path: str | Path, name: str | None = None, tool_frame: str | None 
         if joint.find("mimic") is not None and joint.get("name") not in locked:
             raise ConfigError("joint", joint.get("name"), "a joint without <mimic>: mimic joints are not supported "
                               "(archsim simulates serial revolute chains, docs/robots.md)", where)
-    try:
-        model = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError with its own message
-        raise ConfigError("--robot", where, f"a URDF Pinocchio can parse ({str(exc).splitlines()[0][:200]})") from None
+    model, said = _quietly(pin.buildModelFromUrdf, str(path))
+    if model is None:
+        raise ConfigError("--robot", where, f"a URDF Pinocchio can parse ({said})")
     if locked:
         ids = [model.getJointId(j) for j in locked]
         model = pin.buildReducedModel(model, ids, pin.neutral(model))
     return from_model(model, name or root.get("name") or path.stem, where if source is None else source,
                       tool_frame=tool_frame, where=where)
+
+
+def _quietly(parse, *args):
+    """``(parse(*args), None)``, or ``(None, reason)`` if it raises; what the C++ parser writes to stderr
+    (urdfdom's "Error: ..." lines) is kept out of the terminal and its first line becomes the reason."""
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            return parse(*args), None
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError with its own message
+            failure = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        sink.seek(0)
+        said = [line.strip() for line in sink.read().decode("utf-8", "replace").splitlines() if line.strip()]
+    return None, (said[0] if said else failure)[:200]
 
 
 def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None = None,
