@@ -14,7 +14,7 @@ HELP = ("Validate robot, trajectory, architecture and experiment files (kind fro
 
 
 def add_arguments(p):
-    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (workloads/*/*.toml and your own)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="TOML files (workloads/*/*.toml and your own), or .urdf robots")
     p.add_argument("--kind", default=None, choices=schema.KINDS, help="the files' kind (default: detected per file)")
     p.add_argument("--robot", default=None,
                    help="robot a trajectory is checked against (default: every shipped robot with its number of joints)")
@@ -22,6 +22,11 @@ def add_arguments(p):
 
 def check_file(path: str, kind: str | None = None, robot: str | None = None) -> tuple[str, str]:
     """Validate one file as its loader would: ``(kind, detail)`` or a ConfigError."""
+    if Path(path).suffix.lower() == ".urdf":  # a URDF robot (docs/robots.md)
+        from archsim.dynamics.robot import load_robot
+
+        spec = load_robot(path)
+        return "robot", f"{spec.n} joints, URDF"
     data = schema.read_toml(path)
     kind = kind or schema.detect_kind(path, data)
     if kind == "robot":
@@ -29,6 +34,10 @@ def check_file(path: str, kind: str | None = None, robot: str | None = None) -> 
 
         spec = load_robot(path)
         build_model(spec)
+        if spec.trajectory is not None:  # the trajectory the file names must fit it
+            from archsim.dynamics.trajectory import load_move
+
+            load_move(None, spec)
         return kind, f"{spec.n} joints"
     if kind == "trajectory":
         from archsim.dynamics.robot import available_robots, load_robot
