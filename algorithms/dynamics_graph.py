@@ -7,10 +7,17 @@ the code by ``tests/test_graph_counts.py``.  Conventions (as for every graph
 of :mod:`archsim.algorithms`): a sum the code starts at the constant 0.0
 costs one addition fewer than its terms (Table 5.1's convention); a negation
 counts as an addition; multiplications by constant zeros the code performs
-(``py = 0`` in a DH arm's joint offset ``(px, py, pz)``) are counted.
-``cos(q + theta)``, ``sin(q + theta)`` (:func:`fastdyn._trig`) are
-trigonometric evaluations, not in mult/add/div (:func:`trig_evaluations`);
-the n additions of the joint offsets theta (0 for a DH arm) are counted.
+(the 0 in the joint offset ``(px, 0, pz)``) are counted.  ``cos q``, ``sin q``
+(:func:`fastdyn._trig`) are trigonometric evaluations, not in mult/add/div:
+:func:`trig_evaluations`.
+
+The counts are those of a DH arm, whose kernel frames have ``py = 0`` and no
+joint offset theta (every DH robot packs so, and the thesis's arm is one).
+An arm whose frames need them (a URDF arm, docs/plant.md) also executes,
+per kernel call, one addition per joint with an offset (before cos and sin)
+and, per subtree of the mass matrix whose translation has py != 0, 10 mult
+and 9 add (RNEA's cross products with p count py's products either way);
+the graphs, functions of n alone, do not count these.
 """
 
 from __future__ import annotations
@@ -46,7 +53,7 @@ def rnea_ops(n: int, with_qdd: bool = False) -> Ops:
     forward = (_CROSS.scale(3) + Ops(add=6) + _ROT_T.scale(3) + Ops(mult=2, add=3 + int(with_qdd))
                + _CROSS.scale(3) + Ops(mult=3, add=6) + Ops(mult=9, add=6) + _CROSS.scale(2) + Ops(mult=9, add=12))
     backward = _ROT.scale(2) + _CROSS + Ops(add=9)
-    return forward.scale(n) + backward.scale(n - 1) + Ops(add=3) + Ops(add=n)  # + n joint offsets (_trig)
+    return forward.scale(n) + backward.scale(n - 1) + Ops(add=3)
 
 
 def crba_ops(n: int) -> Ops:
@@ -54,17 +61,16 @@ def crba_ops(n: int) -> Ops:
 
     Per link k = n-1..1, the subtree's first moment and origin inertia are
     rotated into the parent frame (R h, R I R^T: 7 R) and moved by the joint
-    offset p = (px, py, pz) (|p|^2 and 2 p.h: 7 mult 4 add; the inertia's
-    diagonal 12 mult 12 add; its off-diagonal 12 mult 6 add and 3 negations)
-    and accumulated (first moment 3 mult 6 add, inertia 15 add); the subtree
-    masses are a running sum (n-1 masses, n-2 additions).  Once: the n joint
-    offsets added before cos, sin (_trig).  Then for each column k, a unit qdd_k's
+    offset p (|p|^2 and p.h: 4 mult 2 add; the inertia's diagonal 12 mult 10
+    add; its off-diagonal 6 mult 2 add and 3 negations) and accumulated (first
+    moment 2 mult 5 add, inertia 15 add); the subtree masses are a running
+    sum (n-1 masses, n-2 additions).  Then for each column k, a unit qdd_k's
     force is carried from joint k down to the root: 1 negation, and for each
     of the k joints crossed 2 R, 1 cross product and 3 additions.
     """
     if n < 1:
         raise ValueError("n must be >= 1")
-    subtree = _ROT.scale(7) + Ops(mult=7, add=4) + Ops(mult=12, add=12) + Ops(mult=12, add=6 + 3) + Ops(mult=3, add=6 + 15)
+    subtree = _ROT.scale(7) + Ops(mult=4, add=2) + Ops(mult=12, add=10) + Ops(mult=6, add=2 + 3) + Ops(mult=2, add=5 + 15)
     masses = Ops(add=max(n - 2, 0))
     carry = _ROT.scale(2) + _CROSS + Ops(add=3)
-    return subtree.scale(n - 1) + masses + Ops(add=n) + carry.scale(n * (n - 1) // 2) + Ops(add=n)
+    return subtree.scale(n - 1) + masses + Ops(add=n) + carry.scale(n * (n - 1) // 2)

@@ -60,7 +60,7 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
     # The arm is the file's: the hierarchy is the PUMA 560's controller and runs the PUMA 560.
     cfg = load_config(name)
     assert job.loop.robot == (cfg.robot or "puma600")
-    assert job.loop.trajectory == (cfg.trajectory or "thesis")
+    assert job.loop.resolved_trajectory() == (cfg.trajectory or "thesis")
 
 
 @pytest.mark.parametrize("arch, algorithm, why", [

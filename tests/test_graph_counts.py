@@ -289,11 +289,12 @@ def kalman_inputs(n: int, compensated: bool, seed: int = 0):
 
 
 def arm_inputs(n: int, seed: int = 0):
-    """An Arm with a random table (the kernels read only ``table`` and ``gravity``), q, qd."""
+    """An Arm with a random DH-shaped table (py = 0, no joint offset: what the graphs count), q, qd."""
     rng = np.random.default_rng(seed)
     z = np.zeros(n)
-    arm = fastdyn.Arm(z, z, z, z, np.zeros((n, 3)), np.zeros((n, 3, 3)), np.array([0.0, 0.0, -9.81]), z,
-                      rng.normal(size=(n, fastdyn._NCOL)))
+    table = rng.normal(size=(n, fastdyn._NCOL))
+    table[:, fastdyn._PY] = table[:, fastdyn._OFF] = 0.0
+    arm = fastdyn.Arm(z, z, z, z, np.zeros((n, 3)), np.zeros((n, 3, 3)), np.array([0.0, 0.0, -9.81]), z, table)
     return arm, rng.normal(size=n), rng.normal(size=n)
 
 

@@ -368,3 +368,21 @@ def test_example_robot_data_arms_by_name(name, n, first):
             "cmeel.prefix/share/example-robot-data/robots")
         _check_against(pin.buildModelFromUrdf(str(Path(root) / "ur_description/urdf/ur5_joint_limited_robot.urdf")),
                        spec, seed=1, states=5)
+
+
+def test_what_a_general_arm_adds_to_the_counted_kernels():
+    """The graphs count a DH arm (py = 0, no offsets: algorithms/dynamics_graph.py); an arm that needs them adds
+    one addition per offset and joint, and 10 mult + 9 add per mass-matrix subtree with py != 0, as documented."""
+    from test_graph_counts import C, arm_inputs, count, counting_arm
+
+    from archsim.algorithms.dynamics_graph import crba_ops, rnea_ops
+    from archsim.algorithms.taskgraph import Ops
+
+    n = 6
+    arm, q, qd = arm_inputs(n)
+    table = arm.table.copy()
+    table[:, fastdyn._PY], table[:, fastdyn._OFF] = 0.3, 0.2
+    general = arm._replace(table=table)
+    assert count(fastdyn.mass_matrix, counting_arm(general), C(q)).ops == crba_ops(n) + Ops(mult=10 * (n - 1),
+                                                                                             add=9 * (n - 1) + n)
+    assert count(fastdyn.bias, counting_arm(general), C(q), C(qd)).ops == rnea_ops(n) + Ops(add=n)

@@ -24,10 +24,10 @@ axis with z) so that every link-to-parent rotation has the DH form
 joint's own turn as the offset ``theta_k``, ``Rz(phi)`` turns the parent's frame
 about the parent's axis (offset ``theta_{k-1}``).  The translation stays a
 general ``(px, py, pz)`` (no common normal is sought, so near-parallel axes
-are not ill-conditioned).  A DH arm packs to ``theta = 0``, ``py = 0``: the
-same arithmetic as the DH-only kernels that preceded these (docs/plant.md).
-So the rotations cost what DH rotations cost; the general translation costs
-a few products more in the mass matrix.
+are not ill-conditioned).  A DH arm packs to ``theta = 0``, ``py = 0``, and
+the kernels skip the offset additions and the mass matrix's py terms when
+they are 0: the same arithmetic (and operation counts) as the DH-only
+kernels that preceded these (docs/plant.md).
 
 Friction: :func:`rnea`, :func:`bias` and :func:`mass_matrix` are rigid body
 only.  :func:`forward_dynamics` (and so :func:`archsim.dynamics.integrate.rk4_zoh`) adds viscous friction
@@ -234,9 +234,11 @@ def _cross(x0, x1, x2, y0, y1, y2):
 
 @njit(cache=True)
 def _trig(tab, q, work):
-    """``cos, sin (q_k + theta_k)`` into ``work`` (theta_k: the joint offset of :func:`pack`, 0 for a DH arm)."""
+    """``cos, sin (q_k + theta_k)`` into ``work`` (theta_k: the joint offset of :func:`pack`; a DH arm has none)."""
     for k in range(q.shape[0]):
-        x = q[k] + tab[k, _OFF]
+        x = q[k]
+        if tab[k, _OFF] != 0.0:
+            x = x + tab[k, _OFF]
         work[k, _WC] = np.cos(x)
         work[k, _WS] = np.sin(x)
 
@@ -335,17 +337,25 @@ def _crba_into(tab, work, mm):
         i10, i11, i12 = _rot(ca, sa, c, s, b10, b11, b12)
         i20, i21, i22 = _rot(ca, sa, c, s, b20, b21, b22)
         # Move the origin by p = (px, py, pz): + m (|p|^2 E - p p^T) + 2 (p.h_r) E - p h_r^T - h_r p^T.
-        pp = px * px + py * py + pz * pz
-        ph2 = 2.0 * (px * r0 + py * r1 + pz * r2)
-        i00 += mc * (pp - px * px) + ph2 - 2.0 * px * r0
-        i11 += mc * (pp - py * py) + ph2 - 2.0 * py * r1
-        i22 += mc * (pp - pz * pz) + ph2 - 2.0 * pz * r2
-        x01 = -mc * px * py - px * r1 - r0 * py
-        x02 = -mc * px * pz - px * r2 - r0 * pz
-        x12 = -mc * py * pz - py * r2 - r1 * pz
+        # A DH arm has py = 0 (p = (a, 0, d)); the py terms are done only when py is not 0.
         j = k - 1
+        pp = px * px + pz * pz
+        ph = px * r0 + pz * r2
+        x01 = -px * r1
+        x12 = -pz * r1
+        if py != 0.0:
+            pp += py * py
+            ph += py * r1
+            i11 -= py * (mc * py + 2.0 * r1)
+            x01 -= py * (mc * px + r0)
+            x12 -= py * (mc * pz + r2)
+            work[j, _WHC + 1] += mc * py
+        i00 += mc * (pp - px * px) + 2.0 * ph - 2.0 * px * r0
+        i11 += mc * pp + 2.0 * ph
+        i22 += mc * (pp - pz * pz) + 2.0 * ph - 2.0 * pz * r2
+        x02 = -mc * px * pz - px * r2 - r0 * pz
         work[j, _WHC] += r0 + mc * px
-        work[j, _WHC + 1] += r1 + mc * py
+        work[j, _WHC + 1] += r1
         work[j, _WHC + 2] += r2 + mc * pz
         work[j, _WIC] += i00
         work[j, _WIC + 1] += i01 + x01
