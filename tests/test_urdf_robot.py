@@ -386,3 +386,16 @@ def test_what_a_general_arm_adds_to_the_counted_kernels():
     assert count(fastdyn.mass_matrix, counting_arm(general), C(q)).ops == crba_ops(n) + Ops(mult=10 * (n - 1),
                                                                                              add=9 * (n - 1) + n)
     assert count(fastdyn.bias, counting_arm(general), C(q), C(qd)).ops == rnea_ops(n) + Ops(add=n)
+
+
+def test_an_edited_robot_file_is_a_new_store_key(tmp_path):
+    """A robot read by path is keyed by its content (shipped ones by the code fingerprint): no stale rows."""
+    from archsim.experiments.jobs import make_job
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(Path(SKEW).read_text())
+    first = make_job(LoopConfig(robot=str(path))).key
+    assert make_job(LoopConfig(robot=str(path))).key == first
+    path.write_text(Path(SKEW).read_text().replace('<mass value="1.2"/>', '<mass value="1.3"/>'))
+    assert make_job(LoopConfig(robot=str(path))).key != first
+    assert make_job(LoopConfig()).key == make_job(LoopConfig(trajectory="thesis")).key  # the robot's own, spelt out

@@ -18,6 +18,7 @@ import json
 import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from pathlib import Path
 
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
@@ -195,8 +196,21 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
     loop.validate()
-    key = key_of(loop.to_dict(), key_arch, code_sha256())
+    key = key_of({**loop.to_dict(), **input_files(loop)}, key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
+
+
+def input_files(loop: LoopConfig) -> dict:
+    """``{"files_sha256": {path: sha256}}`` of the robot and trajectory files a run reads by path, else ``{}``.
+
+    Shipped names are covered by the code fingerprint; a user's ``arm.urdf`` or
+    ``my_move.toml`` is not, so its content enters the key: an edited file is
+    recomputed, not served from the store.
+    """
+    paths = [p for p in (loop.robot, loop.resolved_trajectory()) if Path(p).suffix]
+    if not paths:
+        return {}
+    return {"files_sha256": {p: hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths}}
 
 
 def arch_for_robot(cfg, robot: str | None):
