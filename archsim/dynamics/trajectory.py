@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -134,7 +135,12 @@ def load_move(name_or_path: str | None, robot: RobotSpec | None = None) -> Move:
         if robot is None:
             raise ConfigError("--trajectory", name_or_path, "a trajectory file (the default rule needs a robot)")
         return default_move(robot)
-    path = schema.shipped_or_path(name_or_path, TRAJ_DIR, "--trajectory", "trajectory")
+    try:
+        path = schema.shipped_or_path(name_or_path, TRAJ_DIR, "--trajectory", "trajectory")
+    except ConfigError as exc:
+        if Path(name_or_path).suffix:
+            raise
+        raise ConfigError(exc.key, exc.value, f"{exc.allowed}, or {DEFAULT_NAME} (the rule of docs/trajectory.md)") from None
     where = str(path)
     data = schema.validate(schema.read_toml(path), schema.TRAJECTORY, where)
     arrays = {key: np.asarray(data[key], dtype=float) for key in ("q_start_deg", "q_end_deg", "v_max_deg_s")}

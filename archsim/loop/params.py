@@ -144,10 +144,13 @@ def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
 
 #: The loop's own parameters (each identifier's and controller's are in its module).
 CORE: tuple[Param, ...] = (
-    _p("robot", "str", "puma600", "", "The thesis's arm (App. II).", "--robot", attr="robot", sweepable=False),
+    _p("robot", "str", "puma600", "", "The thesis's arm (App. II).", "--robot", attr="robot", sweepable=False,
+       allowed_text="a shipped name, a .toml or .urdf file, or an example-robot-data arm (ur5, panda, ...: "
+                    "docs/robots.md)"),
     _p("trajectory", "str", None, "", "None = the robot's own: the one its file names (puma600: the thesis's move, "
        "Sect. 3.10), else the default rule (docs/trajectory.md).", "--trajectory",
-       attr="trajectory", sweepable=False, default_text="the robot's own"),
+       attr="trajectory", sweepable=False, default_text="the robot's own",
+       allowed_text="a shipped name, a .toml file, or default (the rule of docs/trajectory.md)"),
     _p("speed_m_s", "float", None, "m/s", "None = the trajectory file's own speed (about 1.45 m/s for the thesis's).",
        "--speed", low=0, low_open=True, attr="speed_m_s", allowed_text="a peak tool speed > 0 m/s",
        default_text="the trajectory's own"),
