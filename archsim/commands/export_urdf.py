@@ -8,11 +8,11 @@ from archsim.dynamics.robot import load_robot
 from archsim.dynamics.urdf import write_urdf
 
 NAME = "export-urdf"
-HELP = "Write a robot of workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
+HELP = "Write a robot (any --robot: shipped, .toml, .urdf, example-robot-data) as a URDF file (loads into pinocchio.buildModelFromUrdf)."
 
 
 def add_arguments(p):
-    p.add_argument("--robot", default="puma600", help="shipped robot name or .toml path (default: puma600)")
+    p.add_argument("--robot", default="puma600", help="shipped robot name, .toml or .urdf path, or example-robot-data arm (default: puma600; docs/robots.md)")
     p.add_argument("out", metavar="OUT.urdf", help="file to write")
 
 
