@@ -10,6 +10,14 @@ counts as an addition; multiplications by constant zeros the code performs
 (the 0 in the joint offset ``(px, 0, pz)``) are counted.  ``cos q``, ``sin q``
 (:func:`fastdyn._trig`) are trigonometric evaluations, not in mult/add/div:
 :func:`trig_evaluations`.
+
+The counts are those of a DH arm, whose kernel frames have ``py = 0`` and no
+joint offset theta (every DH robot packs so, and the thesis's arm is one).
+An arm whose frames need them (a URDF arm, docs/plant.md) also executes,
+per kernel call, one addition per joint with an offset (before cos and sin)
+and, per subtree of the mass matrix whose translation has py != 0, 10 mult
+and 9 add (RNEA's cross products with p count py's products either way);
+the graphs, functions of n alone, do not count these.
 """
 
 from __future__ import annotations

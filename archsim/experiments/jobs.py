@@ -18,6 +18,7 @@ import json
 import math
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from pathlib import Path
 
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
@@ -124,6 +125,8 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     file = resolve_path(path)
     content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
     cfg = load_config(str(file))
+    file_robot, file_trajectory = cfg.robot, cfg.trajectory
+    cfg = arch_for_robot(cfg, spec.robot)
     algorithm = algorithm_of(cfg.algorithm, spec, file.name)
     cfg = cfg.with_algorithm(algorithm)
     if unit_us is not None:
@@ -170,7 +173,9 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
     loop_values = dict(algorithm.loop_values())
-    for key, override, from_file in (("robot", spec.robot, cfg.robot), ("trajectory", spec.trajectory, cfg.trajectory)):
+    if spec.robot is not None and spec.robot != file_robot:
+        file_trajectory = None  # the file's move is for the file's robot: the new one runs its own
+    for key, override, from_file in (("robot", spec.robot, file_robot), ("trajectory", spec.trajectory, file_trajectory)):
         if override is not None or from_file is not None:
             loop_values[key] = override if override is not None else from_file
     return ResolvedArch(timing, key_part, columns, loop_values)
@@ -191,8 +196,35 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
     loop.validate()
-    key = key_of(loop.to_dict(), key_arch, code_sha256())
+    key = key_of({**loop.to_dict(), **input_files(loop)}, key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
+
+
+def input_files(loop: LoopConfig) -> dict:
+    """``{"files_sha256": {path: sha256}}`` of the robot and trajectory files a run reads by path, else ``{}``.
+
+    Shipped names are covered by the code fingerprint; a user's ``arm.urdf`` or
+    ``my_move.toml`` is not, so its content enters the key: an edited file is
+    recomputed, not served from the store.
+    """
+    paths = [p for p in (loop.robot, loop.resolved_trajectory()) if Path(p).suffix]
+    if not paths:
+        return {}
+    return {"files_sha256": {p: hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths}}
+
+
+def arch_for_robot(cfg, robot: str | None):
+    """The architecture ``cfg`` for the loop's robot: its op counts follow that robot's n.
+
+    ``None`` or the file's own robot keeps ``cfg``; a file that fixes ``joints``
+    instead of naming a robot keeps its n (:func:`check_arch_joints` rejects a
+    robot of another n).
+    """
+    if robot is None or cfg.robot is None or robot == cfg.robot:
+        return cfg
+    from archsim.dynamics.robot import load_robot
+
+    return replace(cfg, robot=robot, n=load_robot(robot).n, raw={**cfg.raw, "robot": robot})
 
 
 def check_arch_joints(robot: str, arch_n: int | None, arch_path: str) -> None:
@@ -271,7 +303,7 @@ def flatten(summary: dict, job: Job) -> dict:
         "identifier": summary["identifier"],
         "lag_mode": cfg.resolved_lag_mode(),
         "robot": summary["robot"],
-        "trajectory": cfg.trajectory,
+        "trajectory": cfg.resolved_trajectory(),
         "payload_kg": cfg.payload_kg,
         "noise_rad": cfg.noise_rad,
         "period_s": t.period_s,
