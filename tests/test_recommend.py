@@ -119,7 +119,8 @@ ABS = 1e-9
 
 def _same_point(rec: dict, row: dict) -> None:
     assert (rec["processors"], rec["unit_us"], rec["algorithm"]) == (row["processors"], row["unit_us"], row["algorithm"])
-    assert rec["architecture"] == row["architecture"]
+    # compare's `architecture` is the file's own name; its machine layout is `plan`.
+    assert rec["architecture"] == row["plan"]
     assert math.isclose(rec["max_abs_error_rad"], row["max_abs_error_rad"], rel_tol=0, abs_tol=ABS)
     assert rec["verdict"] == row["verdict"]
 

@@ -29,7 +29,8 @@ from archsim.loop.timing import Timing
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed
 from archsim.workloads import ROOT as WORKLOADS
 
-SHIPPED = sorted(str(p) for p in WORKLOADS.rglob("*.toml"))
+# Search spaces of `archsim recommend` are not checkable configs (tests/test_recommend.py loads them).
+SHIPPED = sorted(str(p) for p in WORKLOADS.rglob("*.toml") if p.parent.name != "spaces")
 P3 = {"robot": "puma560", "trajectory": "puma560"}
 
 

@@ -31,9 +31,12 @@ ROOTS = {
 EDGE = frozenset({"archsim/cli.py"} | {f"archsim/experiments/{m}.py" for m in (
     "compare", "reproduce", "claims", "codehash", "distributed", "sweep",
     "store",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
+    # They choose or present configurations; every run they ask for is keyed by its own content.
+    "recommend", "space", "spaces", "columns", "windows", "gainsweep",
 )})
 #: Folders that do not: commands and reports; architectures are hashed per job, experiments are configs.
-EDGE_DIRS = ("archsim/commands/", "archsim/report/", "workloads/architectures/", "workloads/experiments/")
+EDGE_DIRS = ("archsim/commands/", "archsim/report/", "workloads/architectures/", "workloads/experiments/",
+             "workloads/spaces/")
 
 
 def code_files() -> list[tuple[str, Path]]:
