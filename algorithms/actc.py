@@ -17,10 +17,9 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
 from archsim.algorithms.regressor import n_params, product_pairs, products
 from archsim.loop.kernel import FAIL_SINGULAR, OK
-from archsim.loop.plugins import Controller, ControllerSetup
+from archsim.loop.plugins import ControllerSetup
 
 
 def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -194,18 +193,6 @@ def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
     k1, k2 = critically_damped_gains(ctx.spec.n, cfg.omega_rad_s)
     return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=state_size(ctx.spec.n))
-
-
-CONTROLLER = Controller(
-    name="actc",
-    summary="adaptive computed torque (Sect. 5.2) on the identified model Theta(k-N)",
-    params=(),
-    uses_identifier=True,
-    setup=_setup,
-    step=actc_step,
-    graph=actc_graph,              # what actc_step computes (elimination, not the thesis's inverse)
-    model_steps=ACTC_MODEL_STEPS,
-)
 
 
 __all__ = [

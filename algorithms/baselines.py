@@ -15,12 +15,10 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from archsim.algorithms import ct_graph as ct_graphs
 from archsim.algorithms.actc import critically_damped_gains
-from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.dynamics.fastdyn import bias, mass_matrix
 from archsim.loop.kernel import OK
-from archsim.loop.plugins import Controller, ControllerSetup
+from archsim.loop.plugins import ControllerSetup
 
 
 def pid_gains(inertia_diag: np.ndarray, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -92,12 +90,3 @@ def _pid_setup(cfg, ctx, nominal) -> ControllerSetup:
     kp, kd, ki = pid_gains(np.diag(pin.crba(nominal, data, ctx.q_des[0])), cfg.omega_rad_s)
     return ControllerSetup(consts=np.concatenate([kp, kd, ki]), state_size=ctx.spec.n)
 
-
-CT = Controller(name="ct", summary="computed torque with the fixed nominal model (the exact model: the yardstick)",
-                params=(), uses_identifier=False, setup=_ct_setup, step=ct_step, graph=ct_graphs.ct_graph,
-                model_steps=ct_graphs.MODEL_STEPS)
-PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", params=(), uses_identifier=False,
-                 setup=_pid_setup, step=pid_step, graph=pid_loop_graph, model_steps=LOOP_MODEL_STEPS)
-PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
-                         params=(), uses_identifier=False, setup=_pid_setup, step=pid_gravity_step,
-                         graph=pid_gravity_graph, model_steps=LOOP_MODEL_STEPS)

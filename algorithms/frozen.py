@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import IdentifierSetup
 
 
 @dataclass(frozen=True)
@@ -43,14 +43,3 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     return IdentifierSetup(rows0=theta0.copy(), cov0=np.zeros((1, 1, 1)), consts=np.zeros(1), work_size=1,
                            q_trace=None, reference=FrozenIdentifier())
 
-
-IDENTIFIER = Identifier(
-    name="frozen",
-    summary="no adaptation: Theta stays at its value at q_0",
-    params=(),
-    failure="",
-    setup=_setup,
-    step=frozen_step,
-    theta=frozen_theta,
-    lag_modes=("literal", "compensated"),  # no lag to handle: both are the same
-)

@@ -37,12 +37,10 @@ import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
-from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import build_model
-from archsim.loop.params import Param
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import IdentifierSetup
 
 
 @njit(cache=True)
@@ -348,17 +346,6 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
     return settings
 
 
-PARAMS = (
-    Param("identifier.kalman.q_factor", "float", 100.0, "", "Q = factor x the rule's random-walk variance; 100 is the "
-          "geometric middle of the plateau (x1 to x1e4) over which the errors are flat, chosen before archsim's "
-          "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0, allowed_text="a factor >= 0"),
-    Param("identifier.kalman.r_factor", "float", 1.0, "", "R times this factor (the gain sweep's noise ratio); "
-          "1 = the rule's R.", "--r-factor", low=0, low_open=True, allowed_text="a factor > 0"),
-    Param("identifier.kalman.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the PUMA 600's "
-          "rated load (App. II).", "--rated-payload-kg", low=0, allowed_text="a mass >= 0 kg"),
-)
-
-
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     settings = kalman_settings(ctx, cfg.model_scale, cfg.get("identifier.kalman.rated_payload_kg"),
                                cfg.omega_rad_s, cfg.substep_s, cfg.get("identifier.kalman.q_factor"))
@@ -385,15 +372,3 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + 2 * n + n * m,
                            q_trace=float(np.sum(settings.q_diag)), reference=ident)
 
-
-IDENTIFIER = Identifier(
-    name="kalman",
-    summary="archsim's default: one scaled random-walk Kalman filter per joint, settings from a fixed rule",
-    params=PARAMS,
-    failure="Kalman covariance lost positive definiteness",
-    setup=_setup,
-    step=kalman_step,
-    theta=kalman_theta,
-    lag_modes=("compensated", "literal"),  # compensated first: the default identifier takes a lag
-    graph=kalman_graph,
-)

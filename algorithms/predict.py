@@ -22,9 +22,9 @@ from numba import njit
 
 from archsim.algorithms.actc import state_size as actc_state_size
 from archsim.algorithms.actc import actc_solve, critically_damped_gains, model_terms
-from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
+from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
-from archsim.loop.plugins import Controller, ControllerSetup
+from archsim.loop.plugins import ControllerSetup
 
 #: Prediction steps over the delay, fixed in advance: 2 (a delay of up to about a period, as the
 #: thesis's array gives, is two torque pieces at most; more pieces add cost, not accuracy, at 16 ms).
@@ -135,14 +135,3 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
     size = actc_state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n
     return ControllerSetup(consts=consts, state_size=size)
 
-
-CONTROLLER = Controller(
-    name="actc-predict",
-    summary="ACTC on the state predicted, with the identified model, at the instant its torque will act",
-    params=(),
-    uses_identifier=True,
-    setup=_setup,
-    step=predict_step,
-    graph=predict_graph,
-    model_steps=ACTC_MODEL_STEPS,
-)

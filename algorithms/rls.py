@@ -28,9 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from archsim.algorithms.rls_graph import rls_graph
-from archsim.loop.params import Param
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import IdentifierSetup
 
 
 @njit(cache=True)
@@ -164,16 +162,6 @@ def thesis_theta(rows, consts, out):
     out[:] = rows
 
 
-PARAMS = (
-    Param("identifier.thesis.alpha", "float", 4e-8, "", "P(0) = alpha I. The thesis gives none for Chapter 5 "
-          "(Sect. 2.7 uses 1000 I); 4e-8 is the value at which the literal RLS is stable on this plant "
-          "(alpha >= 1e-2 diverges; the stable window is about x1.3 wide): docs/parameters.md.",
-          "--alpha", low=0, low_open=True, allowed_text="P(0) scale > 0"),
-    Param("identifier.thesis.lambda", "float", 1.0, "", "Forgetting factor; 1 = none, as Sect. 2.7.",
-          "--lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
-)
-
-
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     ident = ThesisRLS(alpha=cfg.get("identifier.thesis.alpha"), lam=cfg.get("identifier.thesis.lambda"),
                       lag_mode=cfg.resolved_lag_mode())
@@ -183,15 +171,3 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     return IdentifierSetup(rows0=theta, cov0=p0[None], consts=consts, work_size=npar + 2 * nout, q_trace=0.0,
                            reference=ident)
 
-
-IDENTIFIER = Identifier(
-    name="thesis",
-    summary="the thesis's multivariable RLS, Sect. 5.1 steps 1-7 exactly as written",
-    params=PARAMS,
-    failure="RLS covariance lost positive definiteness (TEMP <= 0)",
-    setup=_setup,
-    step=thesis_step,
-    theta=thesis_theta,
-    lag_modes=("literal", "compensated"),  # literal first: the thesis's RLS as written
-    graph=rls_graph,
-)

@@ -38,9 +38,6 @@ def with_algorithm_labels(df):
 
 
 def run(args) -> int:
-    from archsim.experiments.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid
-    from archsim.report.tables import render, text_table, use_colour, write_tables
-
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
     from archsim.loop.config import LoopConfig
@@ -49,6 +46,10 @@ def run(args) -> int:
     values = values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",))
     base = LoopConfig().with_values(values)
     samples = samples_from_args(args)
+    # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
+    from archsim.experiments.compare import COLUMNS, SHOWN, TERMINAL_COLUMNS, compare, verdict_grid  # noqa: PLC0415
+    from archsim.report.tables import render, text_table, use_colour, write_tables  # noqa: PLC0415
+
     executor = executor_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
     df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)

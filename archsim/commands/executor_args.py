@@ -8,7 +8,6 @@ from __future__ import annotations
 import sys
 
 from archsim.commands.run import number
-from archsim.experiments.distributed import Executor
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
 
@@ -27,7 +26,10 @@ def add_executor_arguments(p) -> None:
     g.add_argument("--quiet", action="store_true", help="no progress line on stderr")
 
 
-def executor_from_args(args) -> Executor:
+def executor_from_args(args):
+    """The sweep's :class:`~archsim.experiments.distributed.Executor` (Dask imported only when a command runs)."""
+    from archsim.experiments.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
+
     workers = None if args.workers is None else number(args.workers, "--workers", int, "an integer >= 0")
     batch = None if args.batch is None else number(args.batch, "--batch", int, "an integer >= 1")
     return Executor(workers=workers, scheduler=args.scheduler, batch_size=batch, progress=not args.quiet)

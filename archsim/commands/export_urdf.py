@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from archsim.dynamics.robot import load_robot
-from archsim.dynamics.urdf import write_urdf
 
 NAME = "export-urdf"
 HELP = "Write a robot of workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
@@ -17,6 +15,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - Pinocchio: not for --help
+    from archsim.dynamics.urdf import write_urdf  # noqa: PLC0415
+
     spec = load_robot(args.robot)
     text = write_urdf(spec)
     out = Path(args.out)

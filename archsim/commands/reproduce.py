@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import sys
 
-from archsim.experiments.distributed import Executor
 from archsim.errors import ConfigError
 
 NAME = "reproduce"
@@ -33,6 +32,8 @@ def run(args) -> int:
             workers = int(args.workers)
         except ValueError:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
+    from archsim.experiments.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
+
     executor = Executor(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
     from archsim.experiments.reproduce import run_thesis
 

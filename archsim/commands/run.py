@@ -67,9 +67,9 @@ def config_from_args(args):
 
 
 def run(args) -> int:
-    from archsim.loop.run import simulate
+    cfg = config_from_args(args)  # bad input is reported before numba and Pinocchio are imported
+    from archsim.loop.run import simulate  # noqa: PLC0415
 
-    cfg = config_from_args(args)
     result = simulate(cfg)
     summary = result.summary()
     if args.plot:

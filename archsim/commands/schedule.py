@@ -6,7 +6,6 @@ import json
 import math
 from pathlib import Path
 
-from archsim.arch import schedule
 from archsim.errors import ConfigError
 
 NAME = "schedule"
@@ -27,6 +26,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from archsim.arch import schedule  # noqa: PLC0415 - SimPy: not for --help
 
     if args.unit_us is not None and not (math.isfinite(args.unit_us) and args.unit_us > 0):
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")

@@ -38,10 +38,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.experiments.distributed import run_jobs
-    from archsim.experiments.store import ResultStore
-    from archsim.report.tables import render, use_colour, write_tables
-
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
     from archsim.loop.config import LoopConfig
@@ -51,7 +47,11 @@ def run(args) -> int:
     swept = {k: v for k, v in texts.items() if k not in fixed}
     swept.update({key: (dim.flag, getattr(args, f"dim_{key}")) for key, dim in ARCH_PARAMS.items()
                   if getattr(args, f"dim_{key}") is not None})
-    grid = parse_grid(swept)
+    grid = parse_grid(swept)  # bad values are reported before the loop's numerics, pandas and Dask are imported
+    from archsim.experiments.distributed import run_jobs  # noqa: PLC0415
+    from archsim.experiments.store import ResultStore  # noqa: PLC0415
+    from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
+
     base = LoopConfig().with_values({**fixed, **algorithm_values(args, fixed)})
     samples = samples_from_args(args)
     executor = executor_from_args(args)

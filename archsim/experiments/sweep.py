@@ -19,13 +19,16 @@ from __future__ import annotations
 import itertools
 from dataclasses import replace
 from decimal import Decimal, InvalidOperation
+from typing import TYPE_CHECKING
 
 from archsim.errors import ConfigError
-from archsim.experiments.jobs import ArchSpec, Job, make_job
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.params import Param
 from archsim.schema import MAX_PROCESSORS
+
+if TYPE_CHECKING:  # the jobs module imports the loop's numerics (numba, Pinocchio): not for --help
+    from archsim.experiments.jobs import Job
 
 #: Most points a sweep may have (a typo such as 0:1e6 should not start a month of work).
 MAX_POINTS = 100_000
@@ -159,6 +162,8 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
     :func:`archsim.loop.run.simulate` would reject.  With ``arch``, the algorithm and arm are the
     file's unless ``overrides`` or the point give them (:meth:`ArchSpec.with_overrides`).
     """
+    from archsim.experiments.jobs import ArchSpec, make_job  # noqa: PLC0415 - the loop's numerics: not for --help
+
     dims = dimensions()
     for key in ARCH_PARAMS:
         if key in grid and arch is None:

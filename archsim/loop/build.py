@@ -27,6 +27,7 @@ import archsim.algorithms
 import archsim.dynamics
 from archsim.loop import kernel as template
 from archsim.loop import registry
+from archsim.loop.plugins import Lazy, resolve
 
 _IDENT_ARGS = "rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work"
 _CTRL_ARGS = "k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u"
@@ -54,6 +55,13 @@ def _dispatch(kind: str, args: str, names: list[str]) -> str:
     return "\n".join(lines)
 
 
+def _binding(name: str, fn, lookup: str) -> str:
+    """The line that binds a plug-in's compiled function: imported by name if declared :class:`Lazy`, else looked up."""
+    if isinstance(fn, Lazy):
+        return f"from {fn.module} import {fn.name} as {name}"
+    return f"{name} = {lookup}"
+
+
 def source() -> str:
     """The generated module's source for the current registry."""
     idents, ctrls = registry.identifiers(), registry.controllers()
@@ -68,10 +76,10 @@ def source() -> str:
         "",
     ]
     for code, ident in enumerate(idents):
-        parts.append(f"_identify_{code} = _registry.identifier({ident.name!r}).step")
-        parts.append(f"_identified_theta_{code} = _registry.identifier({ident.name!r}).theta")
+        parts.append(_binding(f"_identify_{code}", ident.step, f"_registry.identifier({ident.name!r}).step"))
+        parts.append(_binding(f"_identified_theta_{code}", ident.theta, f"_registry.identifier({ident.name!r}).theta"))
     for code, ctrl in enumerate(ctrls):
-        parts.append(f"_control_{code} = _registry.controller({ctrl.name!r}).step")
+        parts.append(_binding(f"_control_{code}", ctrl.step, f"_registry.controller({ctrl.name!r}).step"))
     names_i = [i.name for i in idents]
     parts += ["", _dispatch("identify", _IDENT_ARGS, names_i), "",
               _dispatch("identified_theta", "rows, consts, out", names_i), "",
@@ -89,6 +97,7 @@ def _fingerprint(text: str) -> str:
     files = {p for root in roots for p in root.glob("*.py")}
     for plugin in registry.identifiers() + registry.controllers():
         for fn in (plugin.step, getattr(plugin, "theta", None)):
+            fn = resolve(fn)
             module = sys.modules.get(getattr(getattr(fn, "py_func", fn), "__module__", ""), None)
             path = getattr(module, "__file__", None)
             if path:

@@ -1,8 +1,9 @@
 """The closed loop's parameters, declared once: dotted key, type, unit, range, default, reason.
 
 Every parameter a run depends on is a :class:`Param` here (the loop's own) or
-in the module of the identifier or controller that owns it
-(``identifier.kalman.q_factor`` lives in :mod:`archsim.algorithms.kalman`).
+in the declaration of the identifier or controller that owns it
+(``identifier.kalman.q_factor`` lives in :mod:`archsim.algorithms.shipped`, with
+the kalman plug-in's declaration).
 From this one table come the checks of :meth:`archsim.loop.config.LoopConfig.validate`,
 the options of ``archsim run``, ``compare`` and ``sweep`` (same flags
 everywhere), ``--set KEY=VALUE`` on every command, the sweepable keys of

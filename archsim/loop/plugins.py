@@ -29,16 +29,68 @@ A controller's compiled step computes U(k)::
 ``arm`` is the controller's nominal model (:class:`archsim.dynamics.fastdyn.Arm`),
 ``path`` the commanded :class:`Path`, ``theta`` the identified Theta(k-N) (ACTC).
 It returns 0 or a failure code of :mod:`archsim.loop.kernel`.
+
+Any of ``setup``, ``step``, ``theta`` and ``graph`` may be a :class:`Lazy`, the
+function named by module and attribute: imported when first called or when a
+loop is built.  The shipped plug-ins (:mod:`archsim.algorithms.shipped`) are
+declared so, which lets the registry, the parameter table and every command's
+parser be built without importing numba or Pinocchio (``archsim --help``).
 """
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
-from typing import Callable, NamedTuple
-
-import numpy as np
+from typing import TYPE_CHECKING, Callable, NamedTuple
 
 from archsim.loop.params import Param
+
+if TYPE_CHECKING:  # annotations only: this module is imported by every command's parser
+    import numpy as np
+
+
+class Lazy:
+    """A function named ``"package.module:name"``, imported the first time it is called or resolved."""
+
+    __slots__ = ("target", "_obj")
+
+    def __init__(self, target: str):
+        module, sep, name = target.partition(":")
+        if not sep or not module or not name:
+            raise ValueError(f"Lazy({target!r}): expected 'package.module:name'")
+        self.target = target
+        self._obj = None
+
+    @property
+    def module(self) -> str:
+        return self.target.partition(":")[0]
+
+    @property
+    def name(self) -> str:
+        return self.target.partition(":")[2]
+
+    def resolve(self):
+        """The function itself (its module imported on first use)."""
+        if self._obj is None:
+            self._obj = getattr(importlib.import_module(self.module), self.name)
+        return self._obj
+
+    def __call__(self, *args, **kwargs):
+        return self.resolve()(*args, **kwargs)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Lazy) and other.target == self.target
+
+    def __hash__(self) -> int:
+        return hash(self.target)
+
+    def __repr__(self) -> str:
+        return f"Lazy({self.target!r})"
+
+
+def resolve(fn):
+    """A plug-in's function as it runs: a :class:`Lazy` resolved, anything else as it is."""
+    return fn.resolve() if isinstance(fn, Lazy) else fn
 
 
 class Path(NamedTuple):

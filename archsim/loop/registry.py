@@ -1,30 +1,32 @@
 """Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.loop.plugins`).
 
-The shipped ones are listed here, one line each; anything else (a test's toy
-identifier, a user's controller) is added with :func:`register_identifier` or
-:func:`register_controller` and runs in the compiled loop like them
+The shipped ones are listed here, one line each, from their declarations in
+:mod:`archsim.algorithms.shipped` (which name their compiled code lazily, so
+the registry and the parameter table import no numba); anything else (a test's
+toy identifier, a user's controller) is added with :func:`register_identifier`
+or :func:`register_controller` and runs in the compiled loop like them
 (:mod:`archsim.loop.build` regenerates the dispatch).  A plug-in's code in the
 compiled loop is its position in its list.
 """
 
 from __future__ import annotations
 
-from archsim.algorithms import actc, baselines, frozen, kalman, predict, rls
+from archsim.algorithms import shipped
 from archsim.errors import ConfigError
 from archsim.loop.params import CORE, Param
 from archsim.loop.plugins import Controller, Identifier
 
 _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
-    kalman.IDENTIFIER,      # the default: scaled random-walk Kalman filter per joint
-    rls.IDENTIFIER,         # the thesis's RLS, Sect. 5.1 as written
-    frozen.IDENTIFIER,      # no adaptation
+    shipped.KALMAN,         # the default: scaled random-walk Kalman filter per joint
+    shipped.THESIS,         # the thesis's RLS, Sect. 5.1 as written
+    shipped.FROZEN,         # no adaptation
 )}
 _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
-    actc.CONTROLLER,        # adaptive computed torque (Sect. 5.2)
-    predict.CONTROLLER,     # ACTC on the state predicted at the instant its torque acts
-    baselines.CT,           # computed torque with the fixed nominal model
-    baselines.PID,
-    baselines.PID_GRAVITY,
+    shipped.ACTC,           # adaptive computed torque (Sect. 5.2)
+    shipped.ACTC_PREDICT,   # ACTC on the state predicted at the instant its torque acts
+    shipped.CT,             # computed torque with the fixed nominal model
+    shipped.PID,
+    shipped.PID_GRAVITY,
 )}
 DEFAULT_IDENTIFIER = "kalman"
 DEFAULT_CONTROLLER = "actc"
