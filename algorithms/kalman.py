@@ -59,11 +59,31 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
     s_min = np.inf
     finite = True
     for j in range(nout):
-        for a in range(m):  # P_lag + Q, times phi
+        # (P_lag + Q) phi, four rows side by side: their sums are independent chains (each row's
+        # additions in its own order b = 0, 1, ..., so bit for bit the row-by-row loop).
+        a = 0
+        while a + 4 <= m:
+            acc0 = q_diag[j, a] * phi[a]
+            acc1 = q_diag[j, a + 1] * phi[a + 1]
+            acc2 = q_diag[j, a + 2] * phi[a + 2]
+            acc3 = q_diag[j, a + 3] * phi[a + 3]
+            for b in range(m):
+                x = phi[b]
+                acc0 += p_lag[j, a, b] * x
+                acc1 += p_lag[j, a + 1, b] * x
+                acc2 += p_lag[j, a + 2, b] * x
+                acc3 += p_lag[j, a + 3, b] * x
+            pphi[a] = acc0
+            pphi[a + 1] = acc1
+            pphi[a + 2] = acc2
+            pphi[a + 3] = acc3
+            a += 4
+        while a < m:
             acc = q_diag[j, a] * phi[a]
             for b in range(m):
                 acc += p_lag[j, a, b] * phi[b]
             pphi[a] = acc
+            a += 1
         quad = 0.0
         pred = 0.0
         for a in range(m):
@@ -88,12 +108,11 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
         e = dy[j] - pred
         for a in range(m):
             th_out[j, a] = th_prev[j, a] + pphi[a] / s * e
-        for a in range(m):
+        for a in range(m):  # the upper triangle, mirrored
             ka = pphi[a] / s
-            for b in range(a, m):
+            p_out[j, a, a] = (p_prev[j, a, a] - ka * pphi[a]) + q_diag[j, a]
+            for b in range(a + 1, m):
                 v = p_prev[j, a, b] - ka * pphi[b]
-                if a == b:
-                    v += q_diag[j, a]
                 p_out[j, a, b] = v
                 p_out[j, b, a] = v
     return (gain_max if finite else np.nan), s_min

@@ -108,10 +108,22 @@ def _fingerprint(text: str) -> str:
 
 
 _LOADED: dict[str, object] = {}
+#: (registry state, module) of the last :func:`kernel` call: generating the source and hashing the
+#: files it depends on costs about as much as a run, so it is done once per registry state.
+_CURRENT: list = [None, None]
 
 
 def kernel():
-    """The compiled loop module for the registry as it is now (generated and imported once per process)."""
+    """The compiled loop module for the registry as it is now (generated and imported once per registry state)."""
+    if _CURRENT[0] == registry.state():
+        return _CURRENT[1]
+    state = registry.state()
+    module = _load()
+    _CURRENT[:] = [state, module]
+    return module
+
+
+def _load():
     text = source()
     tag = _fingerprint(text)
     if tag in _LOADED:

@@ -34,30 +34,42 @@ DEFAULT_CONTROLLER = "actc"
 
 #: The parameter table, built once per registry state (every config check reads it).
 _TABLE: dict[str, Param] = {}
+#: Bumped by every change of the registry: the compiled loop (archsim.loop.build) is cached by it.
+_STATE = [0]
+
+
+def state() -> int:
+    """A number that changes whenever a plug-in is registered or removed."""
+    return _STATE[0]
+
+
+def _changed() -> None:
+    _TABLE.clear()
+    _STATE[0] += 1
 
 
 def register_identifier(plugin: Identifier) -> None:
     """Add an identifier (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "identifier")
     _IDENTIFIERS[plugin.name] = plugin
-    _TABLE.clear()
+    _changed()
 
 
 def register_controller(plugin: Controller) -> None:
     """Add a controller (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "controller")
     _CONTROLLERS[plugin.name] = plugin
-    _TABLE.clear()
+    _changed()
 
 
 def unregister(name: str) -> None:
     """Remove a plug-in added by :func:`register_identifier` or :func:`register_controller` (not a shipped one)."""
-    shipped = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
-    if name in shipped:
+    names = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
+    if name in names:
         raise ValueError(f"{name} is shipped; it cannot be removed")
     _IDENTIFIERS.pop(name, None)
     _CONTROLLERS.pop(name, None)
-    _TABLE.clear()
+    _changed()
 
 
 def _check_params(plugin, kind: str) -> None:
