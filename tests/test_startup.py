@@ -65,6 +65,8 @@ def test_command_help_imports_no_heavy_library(name):
     ["sweep", "--lag", "0:x"],
     ["compare", "--no-such-flag"],                    # argparse's own error
     ["schedule"],                                     # a missing positional
+    ["schedule", "array_thesis", "--unit-us", "-1"],  # checked in the command's run()
+    ["compare", "array_thesis", "--speeds", "x"],
 ])
 def test_bad_argument_imports_no_heavy_library(argv):
     r = probe(argv)

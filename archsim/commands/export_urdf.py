@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 NAME = "export-urdf"
 HELP = "Write a robot of workloads/robots/ as a URDF file (loads into pinocchio.buildModelFromUrdf)."
 

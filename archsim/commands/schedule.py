@@ -26,8 +26,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.arch import schedule  # noqa: PLC0415 - SimPy: not for --help
-
     if args.unit_us is not None and not (math.isfinite(args.unit_us) and args.unit_us > 0):
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
     if args.gantt is not None and not Path(args.gantt).parent.exists():
@@ -42,6 +40,8 @@ def run(args) -> int:
         cfg = load_config(args.config)
         text = args.algorithm or cfg.algorithm.name
         cfg = cfg.with_algorithm(Algorithm.parse(text, args.lag_mode))
+    from archsim.arch import schedule  # noqa: PLC0415 - SimPy: after the arguments are checked, not for --help
+
     res = schedule(cfg, args.samples, args.unit_us)
     if args.gantt:
         from archsim.report.gantt import plot_gantt
