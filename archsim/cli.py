@@ -8,6 +8,7 @@ code 2 (:class:`archsim.errors.ConfigError`), with nothing half-written.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 
@@ -58,6 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stderr.close()
         return 0
+    finally:
+        if argv is None:  # the process is this command (not a caller of main): it exits next
+            # The objects made so far (numba's, Pinocchio's, Dask's) move to the collector's permanent
+            # generation, which the interpreter's final collections skip: about 0.2 s of CPU at the exit
+            # of a command that loaded numba (a quarter of `archsim run`).  Exit itself (atexit
+            # handlers, flushing, finalisers) is unchanged.
+            gc.freeze()
 
 
 if __name__ == "__main__":
