@@ -10,6 +10,7 @@ load numba, Pinocchio, Dask, pandas, matplotlib or SimPy.  Checked on
 from __future__ import annotations
 
 import json
+import pickle
 import subprocess
 import sys
 
@@ -89,5 +90,7 @@ def test_lazy_reference():
     assert resolve(ref) is resolve(Lazy("archsim.algorithms.regressor:n_params"))
     assert ref == Lazy("archsim.algorithms.regressor:n_params") and hash(ref) == hash(Lazy(ref.target))
     assert resolve(len) is len
+    again = pickle.loads(pickle.dumps(ref))
+    assert again == ref and again(6) == 34
     with pytest.raises(ValueError):
         Lazy("no_colon")

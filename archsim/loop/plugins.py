@@ -87,6 +87,9 @@ class Lazy:
     def __repr__(self) -> str:
         return f"Lazy({self.target!r})"
 
+    def __reduce__(self):  # pickled (to a Dask worker, say) as its name, resolved again there
+        return (Lazy, (self.target,))
+
 
 def resolve(fn):
     """A plug-in's function as it runs: a :class:`Lazy` resolved, anything else as it is."""
