@@ -30,7 +30,13 @@ N <= 1 both modes are the same arithmetic (bit for bit).
 
 from __future__ import annotations
 
+import hashlib
+import os
+import pickle
+import tempfile
+import zipfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -332,10 +338,73 @@ _SETTINGS: dict[tuple, KalmanSettings] = {}
 
 def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
                     q_factor: float) -> KalmanSettings:
-    """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them."""
+    """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them.
+
+    Cached in the process and on disk beside the compiled kernels (``$ARCHSIM_KERNEL_DIR``, else
+    ``~/.cache/archsim/kernels``), under a hash of everything they are computed from: the robot,
+    the commanded path, the arguments, Pinocchio's version and the source of the code that computes
+    them.  A new process (a command, a Dask worker) then reads them instead of re-running the rule
+    (about 80 ms, a tenth of ``archsim run``).
+    """
     key = (ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
     if key in _SETTINGS:
         return _SETTINGS[key]
+    path = _stored_path(ctx, key)
+    settings = _read_stored(path)
+    if settings is None:
+        settings = _compute_settings(ctx, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
+        _store(path, settings)
+    if len(_SETTINGS) >= 64:
+        _SETTINGS.pop(next(iter(_SETTINGS)))
+    _SETTINGS[key] = settings
+    return settings
+
+
+def _stored_path(ctx, key) -> Path:
+    import archsim.dynamics  # noqa: PLC0415
+    from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
+
+    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode() + pin.__version__.encode())
+    try:
+        h.update(pickle.dumps(ctx.spec, protocol=4))
+    except Exception:  # noqa: BLE001 - an unpicklable spec: its repr
+        h.update(repr(ctx.spec).encode())
+    for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    here = Path(__file__).resolve().parent
+    sources = [here / f for f in ("kalman.py", "actc.py", "regressor.py")]
+    sources += sorted(Path(archsim.dynamics.__file__).resolve().parent.glob("*.py"))
+    for f in sources:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return kernel_dir() / "kalman_settings" / f"{h.hexdigest()[:24]}.npz"
+
+
+_FIELDS = ("u_scale", "yc_scale", "p0_diag", "q_diag", "r_var")
+
+
+def _read_stored(path: Path) -> KalmanSettings | None:
+    try:
+        with np.load(path) as z:
+            return KalmanSettings(*(z[f].copy() for f in _FIELDS))
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):  # none yet, or unreadable: computed again
+        return None
+
+
+def _store(path: Path, settings: KalmanSettings) -> None:
+    """Written whole and renamed (no reader sees half a file); a folder that cannot be written: not stored."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **{f: getattr(settings, f) for f in _FIELDS})
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
+                      q_factor: float) -> KalmanSettings:
+    """The settings rule (:func:`settings_rule`) on the nominal model, the commanded path and a nominal run."""
     spec, period_s = ctx.spec, ctx.period_s
     nominal = build_model(spec, mass_scale=model_scale)
     data = nominal.createData()
@@ -358,11 +427,7 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
         psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
         residual.append(qd_run[k] - theta_k.T @ psi)
     residual_ms = np.mean(np.square(residual), axis=0)
-    settings = settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
-    if len(_SETTINGS) >= 64:
-        _SETTINGS.pop(next(iter(_SETTINGS)))
-    _SETTINGS[key] = settings
-    return settings
+    return settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
