@@ -30,19 +30,23 @@ N <= 1 both modes are the same arithmetic (bit for bit).
 
 from __future__ import annotations
 
+import hashlib
+import os
+import pickle
+import tempfile
+import zipfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
-from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import build_model
-from archsim.loop.params import Param
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import IdentifierSetup
 
 
 @njit(cache=True)
@@ -61,11 +65,31 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
     s_min = np.inf
     finite = True
     for j in range(nout):
-        for a in range(m):  # P_lag + Q, times phi
+        # (P_lag + Q) phi, four rows side by side: their sums are independent chains (each row's
+        # additions in its own order b = 0, 1, ..., so bit for bit the row-by-row loop).
+        a = 0
+        while a + 4 <= m:
+            acc0 = q_diag[j, a] * phi[a]
+            acc1 = q_diag[j, a + 1] * phi[a + 1]
+            acc2 = q_diag[j, a + 2] * phi[a + 2]
+            acc3 = q_diag[j, a + 3] * phi[a + 3]
+            for b in range(m):
+                x = phi[b]
+                acc0 += p_lag[j, a, b] * x
+                acc1 += p_lag[j, a + 1, b] * x
+                acc2 += p_lag[j, a + 2, b] * x
+                acc3 += p_lag[j, a + 3, b] * x
+            pphi[a] = acc0
+            pphi[a + 1] = acc1
+            pphi[a + 2] = acc2
+            pphi[a + 3] = acc3
+            a += 4
+        while a < m:
             acc = q_diag[j, a] * phi[a]
             for b in range(m):
                 acc += p_lag[j, a, b] * phi[b]
             pphi[a] = acc
+            a += 1
         quad = 0.0
         pred = 0.0
         for a in range(m):
@@ -90,12 +114,11 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
         e = dy[j] - pred
         for a in range(m):
             th_out[j, a] = th_prev[j, a] + pphi[a] / s * e
-        for a in range(m):
+        for a in range(m):  # the upper triangle, mirrored
             ka = pphi[a] / s
-            for b in range(a, m):
+            p_out[j, a, a] = (p_prev[j, a, a] - ka * pphi[a]) + q_diag[j, a]
+            for b in range(a + 1, m):
                 v = p_prev[j, a, b] - ka * pphi[b]
-                if a == b:
-                    v += q_diag[j, a]
                 p_out[j, a, b] = v
                 p_out[j, b, a] = v
     return (gain_max if finite else np.nan), s_min
@@ -315,10 +338,73 @@ _SETTINGS: dict[tuple, KalmanSettings] = {}
 
 def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
                     q_factor: float) -> KalmanSettings:
-    """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them."""
+    """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them.
+
+    Cached in the process and on disk beside the compiled kernels (``$ARCHSIM_KERNEL_DIR``, else
+    ``~/.cache/archsim/kernels``), under a hash of everything they are computed from: the robot,
+    the commanded path, the arguments, Pinocchio's version and the source of the code that computes
+    them.  A new process (a command, a Dask worker) then reads them instead of re-running the rule
+    (about 80 ms, a tenth of ``archsim run``).
+    """
     key = (ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
     if key in _SETTINGS:
         return _SETTINGS[key]
+    path = _stored_path(ctx, key)
+    settings = _read_stored(path)
+    if settings is None:
+        settings = _compute_settings(ctx, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
+        _store(path, settings)
+    if len(_SETTINGS) >= 64:
+        _SETTINGS.pop(next(iter(_SETTINGS)))
+    _SETTINGS[key] = settings
+    return settings
+
+
+def _stored_path(ctx, key) -> Path:
+    import archsim.dynamics  # noqa: PLC0415
+    from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
+
+    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode() + pin.__version__.encode())
+    try:
+        h.update(pickle.dumps(ctx.spec, protocol=4))
+    except Exception:  # noqa: BLE001 - an unpicklable spec: its repr
+        h.update(repr(ctx.spec).encode())
+    for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    here = Path(__file__).resolve().parent
+    sources = [here / f for f in ("kalman.py", "actc.py", "regressor.py")]
+    sources += sorted(Path(archsim.dynamics.__file__).resolve().parent.glob("*.py"))
+    for f in sources:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return kernel_dir() / "kalman_settings" / f"{h.hexdigest()[:24]}.npz"
+
+
+_FIELDS = ("u_scale", "yc_scale", "p0_diag", "q_diag", "r_var")
+
+
+def _read_stored(path: Path) -> KalmanSettings | None:
+    try:
+        with np.load(path) as z:
+            return KalmanSettings(*(z[f].copy() for f in _FIELDS))
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):  # none yet, or unreadable: computed again
+        return None
+
+
+def _store(path: Path, settings: KalmanSettings) -> None:
+    """Written whole and renamed (no reader sees half a file); a folder that cannot be written: not stored."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **{f: getattr(settings, f) for f in _FIELDS})
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
+                      q_factor: float) -> KalmanSettings:
+    """The settings rule (:func:`settings_rule`) on the nominal model, the commanded path and a nominal run."""
     spec, period_s = ctx.spec, ctx.period_s
     nominal = build_model(spec, mass_scale=model_scale)
     data = nominal.createData()
@@ -341,22 +427,7 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
         psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
         residual.append(qd_run[k] - theta_k.T @ psi)
     residual_ms = np.mean(np.square(residual), axis=0)
-    settings = settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
-    if len(_SETTINGS) >= 64:
-        _SETTINGS.pop(next(iter(_SETTINGS)))
-    _SETTINGS[key] = settings
-    return settings
-
-
-PARAMS = (
-    Param("identifier.kalman.q_factor", "float", 100.0, "", "Q = factor x the rule's random-walk variance; 100 is the "
-          "geometric middle of the plateau (x1 to x1e4) over which the errors are flat, chosen before archsim's "
-          "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0, allowed_text="a factor >= 0"),
-    Param("identifier.kalman.r_factor", "float", 1.0, "", "R times this factor (the gain sweep's noise ratio); "
-          "1 = the rule's R.", "--r-factor", low=0, low_open=True, allowed_text="a factor > 0"),
-    Param("identifier.kalman.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the PUMA 600's "
-          "rated load (App. II).", "--rated-payload-kg", low=0, allowed_text="a mass >= 0 kg"),
-)
+    return settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
@@ -385,15 +456,3 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + 2 * n + n * m,
                            q_trace=float(np.sum(settings.q_diag)), reference=ident)
 
-
-IDENTIFIER = Identifier(
-    name="kalman",
-    summary="archsim's default: one scaled random-walk Kalman filter per joint, settings from a fixed rule",
-    params=PARAMS,
-    failure="Kalman covariance lost positive definiteness",
-    setup=_setup,
-    step=kalman_step,
-    theta=kalman_theta,
-    lag_modes=("compensated", "literal"),  # compensated first: the default identifier takes a lag
-    graph=kalman_graph,
-)

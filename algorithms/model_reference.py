@@ -42,8 +42,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.rls import rls_step
-from archsim.loop.params import Param
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import IdentifierSetup
 
 VELOCITY, POSITION, LINEAR = 0, 1, 2
 KNOWN_ROWS = {VELOCITY: 1, POSITION: 2, LINEAR: 0}  # known rows of Theta, in blocks of n
@@ -157,16 +156,6 @@ def work_size(w: int, n: int) -> int:
     return 2 * w + 2 * n
 
 
-PARAMS = (
-    Param("identifier.model-reference.alpha", "float", 1000.0, "", "F(0) = alpha I, the adaptation gain's start: "
-          "the same rule as the thesis's RLS (Sect. 2.7's 1000 I), so the two differ only in the model the "
-          "regressor comes from.", "--mr-alpha", low=0, low_open=True, allowed_text="a gain scale > 0"),
-    Param("identifier.model-reference.lambda", "float", 1.0, "", "Forgetting factor of the adaptation gain; 1 = "
-          "a decreasing gain, the condition of Landau's asymptotic unbiasedness.", "--mr-lambda", low=0,
-          low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
-)
-
-
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     npar, n = theta0.shape
     w = npar - n
@@ -174,16 +163,3 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * unit, 1)
     cov0 = cfg.get("identifier.model-reference.alpha") * np.eye(w)
     return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0)
-
-
-IDENTIFIER = Identifier(
-    name="model-reference",
-    summary="model-reference (output-error) identification, Sect. 4.3.1 (Landau 1976): a parallel model's outputs in "
-            "the regressor",
-    params=PARAMS,
-    failure="model-reference adaptation gain lost positive definiteness",
-    setup=_setup,
-    step=model_reference_step,
-    theta=model_reference_theta,
-    lag_modes=("literal",),
-)

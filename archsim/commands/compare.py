@@ -83,10 +83,6 @@ def stop_notes(df) -> list[str]:
 
 
 def run(args) -> int:
-    from archsim.experiments.compare import COLUMNS, SHOWN, compare
-    from archsim.report.conditions import conditions_line
-    from archsim.report.tables import render, use_colour, write_tables
-
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
     from archsim.loop.config import LoopConfig
@@ -95,6 +91,11 @@ def run(args) -> int:
     values = values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",))
     base = LoopConfig().with_values(values)
     samples = samples_from_args(args)
+    # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
+    from archsim.experiments.compare import COLUMNS, SHOWN, compare  # noqa: PLC0415
+    from archsim.report.conditions import conditions_line  # noqa: PLC0415
+    from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
+
     executor = executor_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
     df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)

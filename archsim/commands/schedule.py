@@ -6,7 +6,6 @@ import json
 import math
 from pathlib import Path
 
-from archsim.arch import schedule
 from archsim.commands.loop_args import add_robot_argument, robot_from_args
 from archsim.errors import ConfigError
 
@@ -29,7 +28,6 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-
     if args.unit_us is not None and not (math.isfinite(args.unit_us) and args.unit_us > 0):
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
     if args.gantt is not None and not Path(args.gantt).parent.exists():
@@ -51,6 +49,8 @@ def run(args) -> int:
 
         cfg = arch_for_robot(load_config(cfg) if isinstance(cfg, str) else cfg, robot)
         check_arch_joints(robot, cfg.n, args.config)
+    from archsim.arch import schedule  # noqa: PLC0415 - SimPy: after the arguments are checked, not for --help
+
     res = schedule(cfg, args.samples, args.unit_us)
     if args.gantt:
         from archsim.report.gantt import plot_gantt

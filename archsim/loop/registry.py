@@ -1,31 +1,33 @@
 """Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.loop.plugins`).
 
-The shipped ones are listed here, one line each; anything else (a test's toy
-identifier, a user's controller) is added with :func:`register_identifier` or
-:func:`register_controller` and runs in the compiled loop like them
+The shipped ones are listed here, one line each, from their declarations in
+:mod:`archsim.algorithms.shipped` (which name their compiled code lazily, so
+the registry and the parameter table import no numba); anything else (a test's
+toy identifier, a user's controller) is added with :func:`register_identifier`
+or :func:`register_controller` and runs in the compiled loop like them
 (:mod:`archsim.loop.build` regenerates the dispatch).  A plug-in's code in the
 compiled loop is its position in its list.
 """
 
 from __future__ import annotations
 
-from archsim.algorithms import actc, baselines, frozen, kalman, model_reference, predict, rls
+from archsim.algorithms import shipped
 from archsim.errors import ConfigError
 from archsim.loop.params import CORE, Param
 from archsim.loop.plugins import Controller, Identifier
 
 _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
-    kalman.IDENTIFIER,      # the default: scaled random-walk Kalman filter per joint
-    rls.IDENTIFIER,         # the thesis's RLS, Sect. 5.1 as written
-    frozen.IDENTIFIER,      # no adaptation
-    model_reference.IDENTIFIER,  # output error, Sect. 4.3.1 (Landau 1976)
+    shipped.KALMAN,         # the default: scaled random-walk Kalman filter per joint
+    shipped.THESIS,         # the thesis's RLS, Sect. 5.1 as written
+    shipped.FROZEN,         # no adaptation
+    shipped.MODEL_REFERENCE,  # output error, Sect. 4.3.1 (Landau 1976)
 )}
 _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
-    actc.CONTROLLER,        # adaptive computed torque (Sect. 5.2)
-    predict.CONTROLLER,     # ACTC on the state predicted at the instant its torque acts
-    baselines.CT,           # computed torque with the fixed nominal model
-    baselines.PID,
-    baselines.PID_GRAVITY,
+    shipped.ACTC,           # adaptive computed torque (Sect. 5.2)
+    shipped.ACTC_PREDICT,   # ACTC on the state predicted at the instant its torque acts
+    shipped.CT,             # computed torque with the fixed nominal model
+    shipped.PID,
+    shipped.PID_GRAVITY,
 )}
 DEFAULT_IDENTIFIER = "kalman"
 DEFAULT_CONTROLLER = "actc"
@@ -33,30 +35,42 @@ DEFAULT_CONTROLLER = "actc"
 
 #: The parameter table, built once per registry state (every config check reads it).
 _TABLE: dict[str, Param] = {}
+#: Bumped by every change of the registry: the compiled loop (archsim.loop.build) is cached by it.
+_STATE = [0]
+
+
+def state() -> int:
+    """A number that changes whenever a plug-in is registered or removed."""
+    return _STATE[0]
+
+
+def _changed() -> None:
+    _TABLE.clear()
+    _STATE[0] += 1
 
 
 def register_identifier(plugin: Identifier) -> None:
     """Add an identifier (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "identifier")
     _IDENTIFIERS[plugin.name] = plugin
-    _TABLE.clear()
+    _changed()
 
 
 def register_controller(plugin: Controller) -> None:
     """Add a controller (or replace one of the same name, keeping its code)."""
     _check_params(plugin, "controller")
     _CONTROLLERS[plugin.name] = plugin
-    _TABLE.clear()
+    _changed()
 
 
 def unregister(name: str) -> None:
     """Remove a plug-in added by :func:`register_identifier` or :func:`register_controller` (not a shipped one)."""
-    shipped = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
-    if name in shipped:
+    names = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
+    if name in names:
         raise ValueError(f"{name} is shipped; it cannot be removed")
     _IDENTIFIERS.pop(name, None)
     _CONTROLLERS.pop(name, None)
-    _TABLE.clear()
+    _changed()
 
 
 def _check_params(plugin, kind: str) -> None:
