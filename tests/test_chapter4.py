@@ -147,5 +147,5 @@ def test_model_reference_recovers_a_known_linear_system_under_noise_where_rls_is
 
 def test_model_reference_is_a_registered_identifier():
     plugin = registry.identifier("model-reference")
-    assert plugin.step is model_reference.model_reference_step
+    assert plugin.step.resolve() is model_reference.model_reference_step
     assert "identifier.model-reference.alpha" in registry.params()
