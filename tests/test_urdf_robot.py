@@ -174,8 +174,13 @@ def test_exported_puma600_urdf_gives_the_same_run_as_the_toml_robot(tmp_path, ca
     # The file holds the arm to round-off (decimal text, rpy angles): runs that do not amplify round-off agree
     # to ~1e-15 rad; the Kalman-identified ACTC (the default) amplifies a 1e-15 relative change to ~1e-4 rad
     # (docs/plant.md), so there the verdict and the error agree and the paths to 1e-3 rad.
+    # The thesis RLS at its default P(0) = 1000 I diverges and so amplifies round-off too: it runs at the
+    # 4e-8 at which it is stable on this plant, where round-off stays round-off.
     for algorithm, atol in (("ct", 1e-12), ("actc/thesis", 1e-12), ("pid", 1e-12), ("actc/kalman", 1e-3)):
-        cfg = LoopConfig(trajectory="thesis").with_values(dict(zip(("controller", "identifier"), algorithm.split("/"))))
+        values = dict(zip(("controller", "identifier"), algorithm.split("/")))
+        if algorithm == "actc/thesis":
+            values["identifier.thesis.alpha"] = 4e-8
+        cfg = LoopConfig(trajectory="thesis").with_values(values)
         runs = [simulate(replace(cfg, robot=r)) for r in ("puma600", str(out))]
         s0, s1 = runs[0].summary(), runs[1].summary()
         assert s0["verdict"] == s1["verdict"], algorithm

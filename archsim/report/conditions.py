@@ -43,6 +43,19 @@ def _default(key: str | None):
     return registry.param(key).default
 
 
+def _own_trajectory(robot):
+    """The trajectory's default: the robot's own (docs/trajectory.md); none when the rows' robots differ."""
+    if robot is None:
+        return None
+    from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - only when a line is made
+    from archsim.dynamics.trajectory import own_trajectory  # noqa: PLC0415
+
+    try:
+        return own_trajectory(load_robot(str(robot)))
+    except Exception:  # noqa: BLE001 - a robot file gone since the run: no default to mark
+        return None
+
+
 def _same(a, b) -> bool:
     if isinstance(a, float) or isinstance(b, float):
         try:
@@ -89,7 +102,8 @@ def conditions_line(df: pd.DataFrame, varying: str | None = "per row", prefix: s
             continue
         if column in same:
             value = same[column]
-            mark = DEFAULT_MARK if key is not None and _same(value, _default(key)) else ""
+            default = _own_trajectory(same.get("robot")) if column == "trajectory" else _default(key)
+            mark = DEFAULT_MARK if key is not None and _same(value, default) else ""
             parts.append(f"{label} {_text(column, fmt, value)}{mark}")
         elif varying is not None:
             parts.append(f"{label} {varying}")
