@@ -136,11 +136,12 @@ def test_jitter_stretches_by_the_drawn_amounts(tmp_path):
     body = 'arch = "uniprocessor"\ncontrol_cpu = "shared"\n'
     nominal = schedule(write(tmp_path, "j0", body), 1)
     res = schedule(write(tmp_path, "j1", body + "jitter_frac = 0.1\nseed = 7\n"), 1)
-    # one CPU, never idle: latency = sum_i d_i (1 + 0.1 u_i), u_i drawn in order of task start
+    # one CPU, never idle: latency = sum_i d_i (1 + 0.1 u_i), u_i drawn in order of task start,
+    # each stretched duration on the clock's picosecond ticks (docs/des.md)
     order = nominal.trace.sort_values("start_s")
-    d = (order.finish_s - order.start_s).to_numpy()
+    d = np.round((order.finish_s - order.start_s).to_numpy() * 1e12)
     u = np.random.default_rng(7).random(len(d))
-    assert res.latency_s[0] == pytest.approx(float(np.sum(d * (1 + 0.1 * u))), rel=1e-12)
+    assert res.latency_s[0] == float(np.sum(np.round(d * (1 + 0.1 * u)))) / 1e12
     assert nominal.latency_s[0] < res.latency_s[0] <= nominal.latency_s[0] * 1.1
     again = schedule(write(tmp_path, "j2", body + "jitter_frac = 0.1\nseed = 7\n"), 1)
     assert again.latency_s == res.latency_s  # seeded

@@ -34,7 +34,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
-from archsim.arch.des import Plan, Simulation
+from archsim.arch.des import TICKS_PER_S, Plan, Simulation, ticks
 from archsim.arch.result import ScheduleResult
 from archsim.errors import ConfigError
 
@@ -171,8 +171,11 @@ def schedule_of(text: str, samples: int):
 # -- the checker ------------------------------------------------------------------------------
 
 def check_schedule(plan: Plan, raw, samples: int, jitter_frac: float) -> dict:
-    """Assert the properties of the module docstring; returns a few counts for reporting."""
-    T = plan.period_s
+    """Assert the properties of the module docstring; returns a few counts for reporting.
+
+    Times are on the DES clock: the period, releases and durations on picosecond ticks.
+    """
+    T = ticks(plan.period_s) / TICKS_PER_S
     stages = {s.name: s for s in plan.stages}
     task_of = {(s.name, t.name): t for s in plan.stages for t in s.tasks}
     # 1. exclusive resources
@@ -196,7 +199,7 @@ def check_schedule(plan: Plan, raw, samples: int, jitter_frac: float) -> dict:
         assert sorted(r["resource"] for r in rows) == sorted(task.resources), key
         assert len({(r["start_s"], r["finish_s"]) for r in rows}) == 1, key
         start, finish = rows[0]["start_s"], rows[0]["finish_s"]
-        d = task.duration_us * 1e-6
+        d = round(task.duration_us * 1e6) / TICKS_PER_S
         stretch = 1.0 + (jitter_frac if task.kind == "compute" else 0.0)
         assert d - EPS <= finish - start <= d * stretch + EPS, (key, finish - start, d)
         runs[key] = (start, finish)
@@ -253,7 +256,7 @@ def check_schedule(plan: Plan, raw, samples: int, jitter_frac: float) -> dict:
     for (stage, k, name), (start, _) in runs.items():
         st_ = stages[stage]
         task = task_of[(stage, name)]
-        release = k * T + (st_.release_s if task.release_s is None else task.release_s)
+        release = k * T + ticks(st_.release_s if task.release_s is None else task.release_s) / TICKS_PER_S
         assert start >= release - EPS, (stage, k, name, "before its release")
         before = list(task.after) + ([program_prev[(stage, name)]] if (stage, name) in program_prev else [])
         for a in before:

@@ -28,10 +28,16 @@ def build_plan(cfg: ArchConfig) -> Plan:
     return cfg.kind.build(cfg)
 
 
-def run_plan(plan: Plan, cfg: ArchConfig, samples: int) -> ScheduleResult:
-    """Run the DES of a compiled plan."""
+def run_plan(plan: Plan, cfg: ArchConfig, samples: int, cached: bool = False) -> ScheduleResult:
+    """Run the DES of a compiled plan; ``cached``: the schedule of the same content if one was made
+    (:mod:`archsim.arch.cache`: in this process or on disk)."""
     t0 = time.perf_counter()
-    raw = Simulation(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
+    if cached:
+        from archsim.arch.cache import simulate_cached
+
+        raw = simulate_cached(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed)
+    else:
+        raw = Simulation(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
     source = f"{cfg.where} ({plan.name}, unit {cfg.ops.t_mul_us + cfg.ops.t_add_us:g} us)"
     res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), source)
     res.scheduled = scheduled_graphs(plan, cfg)

@@ -33,13 +33,21 @@ Resources are SimPy ``PriorityResource`` s served by (sample, stage, program
 order), so an earlier sample's work goes first and traces are deterministic.  Jitter stretches each compute task by ``1 + jitter_frac * u``,
 ``u ~ U[0, 1)`` drawn from ``numpy.random.default_rng(seed)`` in order of
 task start.
+
+Time is kept in integer picoseconds (:data:`TICKS_PER_S`), so sums of
+durations are exact and a schedule that repeats repeats bit for bit; the
+:class:`RawSchedule` gives seconds.  With jitter off the simulation stops
+once its complete state repeats and extends its records by the period
+(:mod:`archsim.arch.periodic`, docs/des.md).
 """
 
 from __future__ import annotations
 
 import bisect
 import math
+from heapq import heappush
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import simpy
@@ -48,6 +56,8 @@ KINDS = ("compute", "broadcast", "transfer")
 RESOURCE_KINDS = ("cpu", "pe", "cu", "bus")
 POLICIES = ("late", "skip")
 _INITIAL = -1  # version index of the initial Theta / P (before sample 0)
+TICKS_PER_S = 10**12  # the simulation clock counts picoseconds
+_RELEASE_BASE = -(10**18)  # event ids of job releases: before every other event of their instant
 
 
 @dataclass(frozen=True)
@@ -158,12 +168,37 @@ class Plan:
                         raise ValueError(f"task {st.name}.{t.name} uses unknown resource {r}")
 
 
+
+def ticks(seconds: float) -> int:
+    """Seconds as clock ticks (picoseconds), rounded to the nearest."""
+    return int(round(seconds * TICKS_PER_S))
+
+
 class _CountingEnvironment(simpy.Environment):
-    """SimPy environment that counts processed events (for the benchmark)."""
+    """SimPy environment that counts processed events and orders job releases first.
+
+    A job's release timeout gets the event id ``release_key`` (negative): among
+    events of the same instant and priority it goes first, stage by stage and
+    sample by sample, as if every release had been scheduled at t = 0.
+    """
 
     def __init__(self):
         super().__init__()
         self.n_events = 0
+        self._next_key: int | None = None
+
+    def schedule(self, event, priority=simpy.events.NORMAL, delay=0):
+        if self._next_key is None:
+            eid = next(self._eid)
+        else:
+            eid, self._next_key = self._next_key, None
+        heappush(self._queue, (self._now + delay, priority, eid, event))
+
+    def release_timeout(self, delay: int, key: int) -> simpy.Timeout:
+        self._next_key = key
+        to = self.timeout(delay)
+        to._at = self._now + delay
+        return to
 
     def step(self):
         self.n_events += 1
@@ -174,11 +209,12 @@ class _CountingEnvironment(simpy.Environment):
 class _Job:
     stage: str
     sample: int
-    release_s: float
-    ready_s: float = math.nan
-    finish_s: float = math.nan
+    release_s: int            # ticks, as every time of a running simulation
+    ready_s: int | None = None
+    finish_s: int | None = None
     skipped: bool = False
     reason: str = ""
+    blocked_by: int | None = None  # skipped because this sample of the stage was still running
     done: simpy.Event | None = None
     tasks_done: dict = field(default_factory=dict)
     program_prev: dict = field(default_factory=dict)
@@ -186,34 +222,110 @@ class _Job:
 
 
 @dataclass
-class RawSchedule:
-    """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it."""
+class JobRecord:
+    """One stage job as the :class:`RawSchedule` gives it (seconds; NaN = never happened)."""
 
-    trace: list[dict]
-    jobs: list[_Job]
-    latches: list[dict]
-    ready: dict[str, dict[int, float]]
+    stage: str
+    sample: int
+    release_s: float
+    ready_s: float
+    finish_s: float
+    skipped: bool
+    reason: str
+
+
+#: Record layouts (tuples, times in ticks), in the order a simulation appends them.
+TRACE_FIELDS = ("sample", "stage", "task", "step", "kind", "resource", "ready_s", "start_s", "finish_s")
+LATCH_FIELDS = ("stage", "sample", "task", "datum", "version", "time_s", "at_s")
+READY_FIELDS = ("datum", "version", "time_s")
+JOB_FIELDS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "reason", "blocked_by")
+
+
+@dataclass
+class RawSchedule:
+    """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it.
+
+    Columns (numpy arrays, times in ticks: :data:`TICKS_PER_S`): ``trace_cols``
+    (:data:`TRACE_FIELDS`), ``latch_cols`` (:data:`LATCH_FIELDS`), ``ready_cols``
+    (:data:`READY_FIELDS`), ``job_cols`` (:data:`JOB_FIELDS`; -1 = not set).  The
+    properties ``trace``, ``jobs``, ``latches`` and ``ready`` give them as rows in seconds (built once).
+    ``periodic`` says where the schedule locked (:mod:`archsim.arch.periodic`), empty if it did not.
+    """
+
+    trace_cols: dict
+    latch_cols: dict
+    ready_cols: dict
+    job_cols: dict
     n_events: int
-    end_s: float
+    end_ticks: int
+    periodic: dict = field(default_factory=dict)
+
+    @property
+    def end_s(self) -> float:
+        return self.end_ticks / TICKS_PER_S
+
+    def _rows(self, cols: dict, times: tuple[str, ...]) -> list[dict]:
+        names = list(cols)
+        data = [cols[n].tolist() if n not in times else [x / TICKS_PER_S for x in cols[n].tolist()] for n in names]
+        return [dict(zip(names, row)) for row in zip(*data)]
+
+    @cached_property
+    def trace(self) -> list[dict]:
+        return self._rows(self.trace_cols, ("ready_s", "start_s", "finish_s"))
+
+    @cached_property
+    def latches(self) -> list[dict]:
+        return self._rows(self.latch_cols, ("time_s", "at_s"))
+
+    @cached_property
+    def ready(self) -> dict[str, dict[int, float]]:
+        out: dict[str, dict[int, float]] = {}
+        for d, v, t in zip(*(self.ready_cols[n].tolist() for n in READY_FIELDS)):
+            out.setdefault(d, {})[v] = t / TICKS_PER_S
+        return out
+
+    @cached_property
+    def jobs(self) -> list[JobRecord]:
+        c = self.job_cols
+        sec = lambda x: x / TICKS_PER_S if x >= 0 else math.nan  # noqa: E731
+        return [JobRecord(st, k, sec(r), sec(a), sec(f), bool(sk), why)
+                for st, k, r, a, f, sk, why in zip(*(c[n].tolist() for n in JOB_FIELDS[:7]))]
 
 
 class Simulation:
-    """Run a :class:`Plan` for ``samples`` sample periods."""
+    """Run a :class:`Plan` for ``samples`` sample periods.
 
-    def __init__(self, plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0, seed: int = 0):
+    ``periodic`` (default on; never taken with jitter): stop once the schedule's
+    complete state repeats and extend the records by its period
+    (:mod:`archsim.arch.periodic`); off, every sample is simulated.
+    """
+
+    def __init__(self, plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0, seed: int = 0,
+                 periodic: bool = True):
         if overrun not in POLICIES:
             raise ValueError(f"overrun {overrun!r} not in {POLICIES}")
         self.plan = plan
         self.samples = int(samples)
+        self.horizon = self.samples  # jobs of samples >= horizon are not created (lowered once periodic)
         self.overrun = overrun
         self.jitter_frac = float(jitter_frac)
+        self.periodic = bool(periodic) and self.jitter_frac == 0
         self.rng = np.random.default_rng(seed)
         self.env = _CountingEnvironment()
+        self.T = ticks(plan.period_s)
+        if self.T <= 0:
+            raise ValueError(f"period {plan.period_s} s is below one clock tick")
         self.res = {name: simpy.PriorityResource(self.env, capacity=1) for name in plan.resources}
-        self.trace: list[dict] = []
+        self.res_name = {id(r): name for name, r in self.res.items()}
+        self.dur = {(st.name, t.name): int(round(t.duration_us * 10**6)) for st in plan.stages for t in st.tasks}
+        self.rel = {(st.name, t.name): ticks(st.release_s if t.release_s is None else t.release_s)
+                    for st in plan.stages for t in st.tasks}
+        self.stage_rel = {st.name: ticks(st.release_s) for st in plan.stages}
+        self.trace: list[tuple] = []
         self.jobs: list[_Job] = []
-        self.latches: list[dict] = []
-        self.ready: dict[str, dict[int, float]] = {}
+        self.latches: list[tuple] = []
+        self.ready_log: list[tuple] = []
+        self.ready: dict[str, dict[int, int]] = {}
         self.producer: dict[str, Stage] = {}
         for st in plan.stages:
             for t in st.tasks:
@@ -227,10 +339,13 @@ class Simulation:
                     if d not in self.producer and d not in {x for s in plan.stages for y in s.tasks for x in y.provides}:
                         raise ValueError(f"task {st.name}.{t.name} waits for {d}, which nothing provides")
         self.events: dict[tuple[str, int], simpy.Event] = {}
-        self._log: dict[str, tuple[list[float], list[int]]] = {}
+        self._log: dict[str, tuple[list[int], list[int]]] = {}
         self.skipped_versions: set[tuple[str, int]] = set()
         self.last_job: dict[str, _Job] = {}
         self.stage_index = {st.name: i for i, st in enumerate(plan.stages)}
+        self.procs: set = set()          # live processes (for the periodic detector's snapshot)
+        self.open_jobs: dict[int, _Job] = {}  # created, neither finished nor skipped
+        self.max_created = -1            # newest sample a job was created for
 
     # -- versioned data ----------------------------------------------------
     def version(self, datum: str, index: int) -> int:
@@ -245,12 +360,13 @@ class Simulation:
         key = (datum, v)
         if key not in self.events:
             ev = self.env.event()
+            ev._arch = ("data", datum, v)
             if v == _INITIAL:
                 ev.succeed()
             self.events[key] = ev
         return self.events[key]
 
-    def newest_ready(self, datum: str, now: float, upto: int | None = None) -> int:
+    def newest_ready(self, datum: str, now: int, upto: int | None = None) -> int:
         """Newest version ready at time ``now`` (ties count as ready), and not later than sample ``upto``.
 
         A job of sample k reads no version newer than k: a controller running
@@ -259,7 +375,7 @@ class Simulation:
         would be negative).
         """
         times, best = self._log.get(datum, ([], []))
-        i = bisect.bisect_right(times, now + 1e-12)
+        i = bisect.bisect_right(times, now)
         v = best[i - 1] if i else _INITIAL
         if upto is None or v <= upto:
             return v
@@ -267,24 +383,84 @@ class Simulation:
         step = self.producer[datum].every
         for w in range(self.version(datum, upto), -1, -step):  # only when the reader is behind: found at once
             t = ready.get(w)
-            if t is not None and t <= now + 1e-12:
+            if t is not None and t <= now:
                 return w
         return _INITIAL
 
     def _record_ready(self, datum: str, v: int):
         self.ready[datum][v] = self.env.now
+        self.ready_log.append((datum, v, self.env.now))
         times, best = self._log.setdefault(datum, ([], []))
         times.append(self.env.now)  # appended in time order: prefix maxima answer newest_ready
         best.append(max(v, best[-1]) if best else v)
 
     # -- processes ---------------------------------------------------------
+    def _process(self, gen, desc: tuple):
+        proc = self.env.process(gen)
+        proc._arch = desc
+        self.procs.add(proc)
+        return proc
+
+    def _timeout(self, delay: int) -> simpy.Timeout:
+        to = self.env.timeout(delay)
+        to._at = self.env.now + delay
+        return to
+
+    def _new_job(self, st: Stage, k: int):
+        self.max_created = max(self.max_created, k)
+        self._process(self._job(st, k), ("job", st.name, k, ""))
+
     def run(self) -> RawSchedule:
-        T = self.plan.period_s
+        from archsim.arch.periodic import Detector, extend
+
         for st in self.plan.stages:
-            for k in range(0, self.samples, st.every):
-                self.env.process(self._job(st, k, k * T + st.release_s))
-        self.env.run()
-        return RawSchedule(self.trace, self.jobs, self.latches, self.ready, self.env.n_events, self.env.now)
+            self._new_job(st, 0)
+        detector = Detector(self) if self.periodic and self.samples > 1 else None
+        env = self.env
+        if detector is None:
+            env.run()
+        else:
+            boundary = self.T
+            while detector.active:
+                t = env.peek()
+                if t == math.inf:
+                    break
+                while t >= boundary and detector.active:
+                    detector.at_boundary(boundary // self.T)
+                    boundary += self.T
+                env.step()
+            env.run()
+        cols = self._columns()
+        raw = RawSchedule(*cols, n_events=self.env.n_events, end_ticks=int(self.env.now))
+        if detector is not None and detector.lock is not None:
+            raw = extend(raw, detector.lock, self)
+        return raw
+
+    def _columns(self):
+        def cols(rows: list[tuple], names: tuple[str, ...]) -> dict:
+            out = {}
+            for i, name in enumerate(names):
+                vals = [r[i] for r in rows]
+                out[name] = np.array(vals, dtype=object if vals and isinstance(vals[0], str) else np.int64)
+            return out
+
+        order = sorted(self.jobs, key=lambda j: (self.stage_index[j.stage], j.sample))  # as extend() gives them
+        jobs = [(j.stage, j.sample, j.release_s, -1 if j.ready_s is None else j.ready_s,
+                 -1 if j.finish_s is None else j.finish_s, j.skipped, j.reason,
+                 -1 if j.blocked_by is None else j.blocked_by) for j in order]
+        job_cols = cols(jobs, JOB_FIELDS)
+        job_cols["skipped"] = job_cols["skipped"].astype(bool)
+        if not jobs:
+            job_cols["stage"] = job_cols["stage"].astype(object)
+            job_cols["reason"] = job_cols["reason"].astype(object)
+        tr = cols(self.trace, TRACE_FIELDS)
+        la = cols(self.latches, LATCH_FIELDS)
+        re_ = cols(self.ready_log, READY_FIELDS)
+        for c, names in ((tr, ("stage", "task", "step", "kind", "resource")), (la, ("stage", "task", "datum")),
+                         (re_, ("datum",))):
+            for n in names:
+                c[n] = c[n].astype(object)
+        return tr, la, re_, job_cols
 
     def _external_waits(self, st: Stage, k: int) -> list[tuple[str, int]]:
         out = []
@@ -294,12 +470,17 @@ class Simulation:
                     out.append((d, self.version(d, k + off)))
         return out
 
-    def _job(self, st: Stage, k: int, release_s: float):
+    def _job(self, st: Stage, k: int):
         env = self.env
-        job = _Job(st.name, k, release_s, done=env.event())
-        self.jobs.append(job)
+        release_s = k * self.T + self.stage_rel[st.name]
         if release_s > env.now:
-            yield env.timeout(release_s - env.now)
+            yield env.release_timeout(release_s - env.now, _RELEASE_BASE + self.stage_index[st.name] * 10**9 + k)
+        if k + st.every < self.horizon:
+            self._new_job(st, k + st.every)
+        job = _Job(st.name, k, release_s, done=env.event())
+        job.done._arch = ("done", st.name, k)
+        self.jobs.append(job)
+        self.open_jobs[id(job)] = job
         ext = self._external_waits(st, k)
         if st.skippable and not st.relay:
             if ext:
@@ -310,7 +491,11 @@ class Simulation:
             overrun = prev is not None and not prev.done.triggered
             if cascade or (overrun and self.overrun == "skip" and st.deadline):
                 job.skipped = True
-                job.reason = "input skipped" if cascade else f"sample {prev.sample} still running"
+                if cascade:
+                    job.reason = "input skipped"
+                else:
+                    job.reason, job.blocked_by = f"sample {prev.sample} still running", prev.sample
+                del self.open_jobs[id(job)]
                 self._skip(st, k, prev)
                 return
             self._spawn(st, k, job, prev)
@@ -324,11 +509,11 @@ class Simulation:
     def _skip(self, st: Stage, k: int, prev: _Job | None):
         """Dropped job: its data versions resolve when the previous job's do, never as 'ready'."""
         provided = {d for t in st.tasks for d in t.provides}
-        for d in provided:
+        for d in sorted(provided):
             self.skipped_versions.add((d, k))
             older = self.event(d, self.version(d, k - 1))
             mine = self.event(d, k)
-            self.env.process(self._chain(older, mine))
+            self._process(self._chain(older, mine), ("chain", st.name, k, d))
         # the stage's 'last executed job' stays prev
 
     def _chain(self, older: simpy.Event, mine: simpy.Event):
@@ -341,7 +526,8 @@ class Simulation:
         self.last_job[st.name] = job
         last_on: dict[str, str] = {}
         for t in st.tasks:
-            job.tasks_done[t.name] = env.event()
+            job.tasks_done[t.name] = ev = env.event()
+            ev._arch = ("tdone", st.name, k, t.name)
             first = t.resources[0]
             if self.plan.resources[first] == "bus":  # bus-only moves are not part of a program
                 continue
@@ -349,14 +535,15 @@ class Simulation:
                 job.program_prev[t.name] = last_on[first]
             last_on[first] = t.name
         for order, t in enumerate(st.tasks):
-            env.process(self._task(st, k, job, t, order))
+            self._process(self._task(st, k, job, t, order), ("task", st.name, k, t.name))
         providers: dict[str, list[str]] = {}
         for t in st.tasks:
             for d in t.provides:
                 providers.setdefault(d, []).append(t.name)
         for d, names in providers.items():
-            env.process(self._deliver(d, k, [job.tasks_done[x] for x in names], job, names))
-        env.process(self._finish(job))
+            self._process(self._deliver(d, k, [job.tasks_done[x] for x in names], job, names),
+                          ("deliver", st.name, k, d))
+        self._process(self._finish(job), ("finish", st.name, k, ""))
 
     def _deliver(self, datum: str, k: int, evs: list[simpy.Event], job: _Job, names: list[str]):
         yield simpy.AllOf(self.env, evs)
@@ -374,14 +561,14 @@ class Simulation:
     def _finish(self, job: _Job):
         yield simpy.AllOf(self.env, list(job.tasks_done.values()))
         job.finish_s = self.env.now
+        self.open_jobs.pop(id(job), None)
         job.done.succeed()
 
     def _task(self, st: Stage, k: int, job: _Job, t: Task, order: int):
         env = self.env
-        T = self.plan.period_s
-        release = k * T + (st.release_s if t.release_s is None else t.release_s)
+        release = k * self.T + self.rel[(st.name, t.name)]
         if release > env.now:
-            yield env.timeout(release - env.now)
+            yield self._timeout(release - env.now)
         deps = [job.tasks_done[a] for a in t.after]
         if job.program_prev.get(t.name):  # a processor runs its tasks of a job in program order
             deps.append(job.tasks_done[job.program_prev[t.name]])
@@ -400,20 +587,17 @@ class Simulation:
             yield req
             reqs.append((r, req))
         start = env.now
-        dur_s = t.duration_us * 1e-6
+        dur = self.dur[(st.name, t.name)]
         if self.jitter_frac > 0 and t.kind == "compute":
-            dur_s *= 1.0 + self.jitter_frac * float(self.rng.random())
-        if dur_s > 0:
-            yield env.timeout(dur_s)
+            dur = int(round(dur * (1.0 + self.jitter_frac * float(self.rng.random()))))
+        if dur > 0:
+            yield self._timeout(dur)
         for r, req in reqs:
             self.res[r].release(req)
         finish = env.now
         for d in t.latches:  # read at the start; looked up now so ties at the start instant count as ready
             v = self.newest_ready(d, start, k)
-            self.latches.append({"stage": st.name, "sample": k, "task": t.name, "datum": d,
-                                 "version": v, "time_s": start})
+            self.latches.append((st.name, k, t.name, d, v, start, finish))
         for r, _ in reqs:
-            self.trace.append({"sample": k, "stage": st.name, "task": t.name, "step": t.step,
-                               "kind": t.kind, "resource": r, "ready_s": ready,
-                               "start_s": start, "finish_s": finish})
+            self.trace.append((k, st.name, t.name, t.step, t.kind, r, ready, start, finish))
         job.tasks_done[t.name].succeed()

@@ -12,12 +12,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
-from archsim.arch.des import Plan, RawSchedule
+from archsim.arch.des import TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
 from archsim.loop.timing import Timing
-
-_EPS = 1e-12
 
 
 def steady_pattern(values: list[int]) -> tuple[int, tuple[int, ...]]:
@@ -53,7 +52,7 @@ class ScheduleResult:
     trace : pandas.DataFrame
         One row per (task, resource): sample, stage, task, step, kind,
         resource, ready_s, start_s, finish_s (seconds from t = 0; sample k
-        starts at k * period_s).
+        starts at k * period_s).  Built from the raw columns when first read.
     jobs : pandas.DataFrame
         One row per stage job: stage, sample, release_s, ready_s, finish_s,
         skipped, missed, reason.
@@ -63,13 +62,15 @@ class ScheduleResult:
         Per sample: N_k, the controller's parameter lag (0 if it waits for Theta(k)).
     id_lag : dict
         Per identifier latch (stage/datum): its per-sample lag.
+    periodic : dict
+        Where the DES found the schedule periodic and stopped (empty: every sample simulated).
     """
 
     plan: Plan
     samples: int
     overrun: str
     config: dict
-    trace: pd.DataFrame
+    raw: RawSchedule
     jobs: pd.DataFrame
     latency_s: list[float]
     lag: list[int]
@@ -81,58 +82,57 @@ class ScheduleResult:
     scheduled: dict = field(default_factory=dict)  # graph kind -> its steps the plan schedules (arch.scheduled_graphs)
     source: str = ""
     actions: list[dict] = field(default_factory=list)
+    _trace: pd.DataFrame | None = field(default=None, repr=False)
+
+    @property
+    def periodic(self) -> dict:
+        return dict(self.raw.periodic)
+
+    @property
+    def trace(self) -> pd.DataFrame:
+        if self._trace is None:
+            c = self.raw.trace_cols
+            data = {n: (c[n] / TICKS_PER_S if n.endswith("_s") else c[n]) for n in TRACE_FIELDS}
+            trace = pd.DataFrame(data, columns=list(TRACE_FIELDS))
+            self._trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
+        return self._trace
 
     @classmethod
     def from_raw(cls, plan: Plan, raw: RawSchedule, samples: int, overrun: str, config: dict, source: str):
-        T = plan.period_s
-        trace = pd.DataFrame(raw.trace, columns=["sample", "stage", "task", "step", "kind", "resource",
-                                                 "ready_s", "start_s", "finish_s"])
-        trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
+        T = ticks(plan.period_s)
+        tr = raw.trace_cols
         # latency: torque out
-        out = trace[(trace.stage == plan.output_stage) & trace.task.isin(plan.output_tasks)]
-        fin = out.groupby("sample").finish_s.max()
-        latency = [float(fin.get(k, math.nan)) - k * T for k in range(samples)]
-        # lags
-        lat = pd.DataFrame(raw.latches, columns=["stage", "sample", "task", "datum", "version", "time_s"])
+        out = (tr["stage"] == plan.output_stage) & np.isin(tr["task"], list(plan.output_tasks))
+        fin = np.full(samples, -1, dtype=np.int64)
+        np.maximum.at(fin, tr["sample"][out], tr["finish_s"][out])
+        lat_ticks = fin - np.arange(samples, dtype=np.int64) * T
+        latency = np.where(fin >= 0, lat_ticks / TICKS_PER_S, math.nan).tolist()
+        la = raw.latch_cols
 
         def lag_of(stage: str | None, datum: str | None) -> list[int]:
             if stage is None:
                 return [0] * samples
-            sel = lat[(lat.stage == stage) & (lat.datum == datum)]
-            if sel.empty:  # the consumer waited for the fresh version (hard dependency)
+            sel = np.nonzero((la["stage"] == stage) & (la["datum"] == datum))[0]
+            if not len(sel):  # the consumer waited for the fresh version (hard dependency)
                 return [0] * samples
-            first = sel.sort_values("time_s").groupby("sample").version.first()
-            return [int(k - first[k]) if k in first.index else 0 for k in range(samples)]
+            sel = sel[np.argsort(la["time_s"][sel], kind="stable")]
+            ks, first = np.unique(la["sample"][sel], return_index=True)
+            lag = np.zeros(samples, dtype=np.int64)
+            lag[ks] = ks - la["version"][sel][first]
+            return lag.tolist()
 
         lag = lag_of(plan.lag_stage, plan.lag_datum)
         id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
-        # jobs, misses, actions
-        rows, actions = [], []
-        stage_of = {st.name: st for st in plan.stages}
-        by_stage: dict[str, list] = {}
-        for j in raw.jobs:
-            by_stage.setdefault(j.stage, []).append(j)
-        for name, js in by_stage.items():
-            st = stage_of[name]
-            js.sort(key=lambda j: j.sample)
-            for i, j in enumerate(js):
-                missed = False
-                if not j.skipped and st.deadline:
-                    nxt = js[i + 1].ready_s if i + 1 < len(js) else j.ready_s + st.every * T  # last: same offset
-                    missed = j.finish_s > nxt + _EPS
-                    if missed and overrun == "late" and i + 1 < len(js):
-                        actions.append({"stage": name, "sample": js[i + 1].sample, "action": "started late",
-                                        "by_s": float(j.finish_s - nxt)})
-                if j.skipped:
-                    actions.append({"stage": name, "sample": j.sample, "action": "skipped", "reason": j.reason})
-                rows.append({"stage": name, "sample": j.sample, "release_s": j.release_s, "ready_s": j.ready_s,
-                             "finish_s": j.finish_s, "skipped": j.skipped, "missed": missed, "reason": j.reason})
-        jobs = pd.DataFrame(rows, columns=["stage", "sample", "release_s", "ready_s", "finish_s",
-                                           "skipped", "missed", "reason"])
-        horizon = max(samples * T, raw.end_s)
-        busy = (trace.finish_s - trace.start_s).groupby(trace.resource).sum()
-        util = {r: float(busy.get(r, 0.0)) / horizon for r in plan.resources}
-        return cls(plan, samples, overrun, config, trace, jobs, latency, lag, id_lag, util,
+        jobs, actions = _jobs_and_actions(plan, raw.job_cols, T, overrun)
+        horizon = max(samples * T, raw.end_ticks)
+        names = list(plan.resources)
+        code = {r: i for i, r in enumerate(names)}
+        busy = np.zeros(len(names), dtype=np.int64)
+        if len(tr["resource"]):
+            np.add.at(busy, np.array([code[r] for r in tr["resource"].tolist()], dtype=np.int64),
+                      tr["finish_s"] - tr["start_s"])
+        util = {r: int(busy[i]) / horizon for i, r in enumerate(names)}
+        return cls(plan, samples, overrun, config, raw, jobs, latency, lag, id_lag, util,
                    raw.n_events, raw.end_s, source=source, actions=actions)
 
     # -- summaries ---------------------------------------------------------
@@ -220,3 +220,36 @@ class ScheduleResult:
             "meta": {k: v for k, v in self.plan.meta.items()},
             "config": self.config,
         }
+
+
+def _jobs_and_actions(plan: Plan, c: dict, T: int, overrun: str) -> tuple[pd.DataFrame, list[dict]]:
+    """The jobs table (misses by the overrun rule of :mod:`archsim.arch.des`) and the policy's actions.
+
+    Job k of a stage misses if it is still running when the stage's next job is
+    ready (the last job: at the same offset from its release, one ``every`` later).
+    """
+    stage_col = c["stage"]
+    sec = lambda x: np.where(x >= 0, x / TICKS_PER_S, math.nan)  # noqa: E731
+    frames, actions = [], []
+    for st in plan.stages:
+        sel = np.nonzero(stage_col == st.name)[0]
+        if not len(sel):
+            continue
+        sel = sel[np.argsort(c["sample"][sel], kind="stable")]
+        ready, finish, skipped = c["ready_s"][sel], c["finish_s"][sel], c["skipped"][sel]
+        nxt = np.append(ready[1:], ready[-1:] + st.every * T)
+        missed = ~skipped & (finish > nxt) if st.deadline else np.zeros(len(sel), dtype=bool)
+        samples = c["sample"][sel]
+        for i in np.nonzero(missed | skipped)[0]:
+            if skipped[i]:
+                actions.append({"stage": st.name, "sample": int(samples[i]), "action": "skipped",
+                                "reason": c["reason"][sel[i]]})
+            elif overrun == "late" and i + 1 < len(sel):
+                actions.append({"stage": st.name, "sample": int(samples[i + 1]), "action": "started late",
+                                "by_s": float((finish[i] - nxt[i]) / TICKS_PER_S)})
+        frames.append(pd.DataFrame({"stage": stage_col[sel], "sample": samples, "release_s": sec(c["release_s"][sel]),
+                                    "ready_s": sec(ready), "finish_s": sec(finish), "skipped": skipped,
+                                    "missed": missed, "reason": c["reason"][sel]}))
+    cols = ["stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason"]
+    jobs = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
+    return jobs[cols], actions

@@ -141,7 +141,7 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
         cfg = replace(cfg, opts={**cfg.opts, width_key: processors})
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_DES_SAMPLES:
         raise ConfigError("--samples", samples, f"an integer in 1..{MAX_DES_SAMPLES}")
-    sched = run_plan(build_plan(cfg), cfg, samples)
+    sched = run_plan(build_plan(cfg), cfg, samples, cached=True)  # by content: archsim.arch.cache
     # The Timing's source names the file as given; keep only its name so the key
     # does not depend on where the checkout is or how the path was spelt.
     timing = sched.timing()

@@ -1,0 +1,103 @@
+"""Schedules cached by content: a sweep over speeds (or a second ``compare``) schedules each architecture once.
+
+A schedule is a pure function of the compiled :class:`~archsim.arch.des.Plan`
+(its resources and every task: what the architecture config and the
+algorithm's task graphs make of each other), the simulation's settings
+(samples, overrun policy, jitter, seed) and the DES code.  The key is a
+SHA-256 of the three (:func:`schedule_key`); the cached value is the
+:class:`~archsim.arch.des.RawSchedule`, which
+:meth:`~archsim.arch.result.ScheduleResult.from_raw` turns into a result with
+the caller's own config record.  Two levels: a memo in the process, and files
+``<key>.pkl`` in :func:`cache_dir` (``$ARCHSIM_SCHEDULE_CACHE``, default
+``$XDG_CACHE_HOME/archsim/schedules``; ``off`` disables it), written
+atomically.  A changed DES (``des.py``, ``periodic.py``) changes every key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+from collections import OrderedDict
+from dataclasses import fields
+from functools import lru_cache
+from pathlib import Path
+
+from archsim.arch.des import Plan, RawSchedule, Simulation
+
+_MEMO: OrderedDict[str, RawSchedule] = OrderedDict()
+_MEMO_SIZE = 256
+#: The modules whose code decides a RawSchedule.
+DES_MODULES = ("des.py", "periodic.py")
+
+
+@lru_cache(maxsize=1)
+def des_code_sha256() -> str:
+    h = hashlib.sha256()
+    here = Path(__file__).resolve().parent
+    for name in DES_MODULES:
+        h.update(name.encode() + b"\0" + (here / name).read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def schedule_key(plan: Plan, samples: int, overrun: str, jitter_frac: float, seed: int) -> str:
+    """SHA-256 of the plan's content, the simulation's settings and the DES code."""
+    text = repr((plan, int(samples), overrun, float(jitter_frac), int(seed), des_code_sha256()))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cache_dir() -> Path | None:
+    """Where schedules are kept on disk; None when ``ARCHSIM_SCHEDULE_CACHE=off``."""
+    env = os.environ.get("ARCHSIM_SCHEDULE_CACHE")
+    if env is not None:
+        return None if env.strip().lower() in ("", "off", "0", "no") else Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "archsim" / "schedules"
+
+
+def simulate_cached(plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0,
+                    seed: int = 0) -> RawSchedule:
+    """The RawSchedule of ``Simulation(plan, samples, overrun, jitter_frac, seed).run()``, made once per content."""
+    key = schedule_key(plan, samples, overrun, jitter_frac, seed)
+    raw = _MEMO.get(key)
+    if raw is not None:
+        _MEMO.move_to_end(key)
+        return raw
+    folder = cache_dir()
+    path = folder / f"{key}.pkl" if folder is not None else None
+    if path is not None and path.exists():
+        try:
+            with open(path, "rb") as fh:
+                raw = pickle.load(fh)
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, TypeError):
+            raw = None  # unreadable (a partial file cannot be: writes are atomic): schedule again
+    if raw is None:
+        raw = Simulation(plan, samples, overrun, jitter_frac, seed).run()
+        if path is not None:
+            _write(path, raw)
+    _MEMO[key] = raw
+    while len(_MEMO) > _MEMO_SIZE:
+        _MEMO.popitem(last=False)
+    return raw
+
+
+def _write(path: Path, raw: RawSchedule) -> None:
+    """Write atomically (temporary file + rename); a cache that cannot be written is no error."""
+    bare = RawSchedule(**{f.name: getattr(raw, f.name) for f in fields(raw)})  # without the row views
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump(bare, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            os.unlink(tmp)
+        except (OSError, UnboundLocalError):
+            pass
+
+
+def clear_memo() -> None:
+    """Forget the in-process schedules (tests)."""
+    _MEMO.clear()
