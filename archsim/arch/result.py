@@ -216,6 +216,7 @@ class ScheduleResult:
             "stages": stages,
             "timing": tim.to_dict(),
             "events": int(self.n_events),
+            "periodic": self.periodic,
             "wall_s": float(self.wall_s),
             "meta": {k: v for k, v in self.plan.meta.items()},
             "config": self.config,

@@ -54,6 +54,10 @@ def run(args) -> int:
     tim = res.timing()
     print(f"{d['architecture']}  ({d['source']})")
     print(f"  period            {d['period_s'] * 1e3:.3f} ms, {d['samples']} samples, overrun policy '{d['overrun']}'")
+    if d["periodic"]:  # the DES stopped once its state repeated (docs/des.md)
+        p = d["periodic"]
+        print(f"  periodic          from sample {p['from_sample']}, period {p['period_samples']} samples; "
+              f"simulated {p['simulated_samples']} samples ({d['events']} events), the rest repeats")
     alg = d["config"].get("algorithm")
     mode = d["config"].get("lag_mode")
     print(f"  algorithm         {alg}{f' ({mode})' if mode else ''}; scheduled {' + '.join(d['scheduled'])}")
