@@ -239,15 +239,18 @@ TRACE_FIELDS = ("sample", "stage", "task", "step", "kind", "resource", "ready_s"
 LATCH_FIELDS = ("stage", "sample", "task", "datum", "version", "time_s", "at_s")
 READY_FIELDS = ("datum", "version", "time_s")
 JOB_FIELDS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "reason", "blocked_by")
+#: Columns that hold names, as indices into :attr:`RawSchedule.labels`.
+LABEL_FIELDS = ("stage", "task", "step", "kind", "resource", "datum")
 
 
 @dataclass
 class RawSchedule:
     """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it.
 
-    Columns (numpy arrays, times in ticks: :data:`TICKS_PER_S`): ``trace_cols``
+    Columns (int64 numpy arrays, times in ticks: :data:`TICKS_PER_S`): ``trace_cols``
     (:data:`TRACE_FIELDS`), ``latch_cols`` (:data:`LATCH_FIELDS`), ``ready_cols``
-    (:data:`READY_FIELDS`), ``job_cols`` (:data:`JOB_FIELDS`; -1 = not set).  The
+    (:data:`READY_FIELDS`), ``job_cols`` (:data:`JOB_FIELDS`; -1 = not set); names
+    (:data:`LABEL_FIELDS`, a job's reason) are indices into ``labels``.  The
     properties ``trace``, ``jobs``, ``latches`` and ``ready`` give them as rows in seconds (built once).
     ``periodic`` says where the schedule locked (:mod:`archsim.arch.periodic`), empty if it did not.
     """
@@ -258,15 +261,25 @@ class RawSchedule:
     job_cols: dict
     n_events: int
     end_ticks: int
+    labels: tuple[str, ...] = ()
     periodic: dict = field(default_factory=dict)
 
     @property
     def end_s(self) -> float:
         return self.end_ticks / TICKS_PER_S
 
+    def decoded(self, cols: dict, name: str) -> np.ndarray:
+        """A column with its names spelt out (labels; a job's reason with the sample that blocked it)."""
+        values = np.array(self.labels, dtype=object)[cols[name]] if len(cols[name]) else np.array([], dtype=object)
+        if name == "reason":
+            for i in np.nonzero(cols["blocked_by"] >= 0)[0]:
+                values[i] = f"sample {cols['blocked_by'][i]} still running"
+        return values
+
     def _rows(self, cols: dict, times: tuple[str, ...]) -> list[dict]:
         names = list(cols)
-        data = [cols[n].tolist() if n not in times else [x / TICKS_PER_S for x in cols[n].tolist()] for n in names]
+        data = [self.decoded(cols, n).tolist() if n in LABEL_FIELDS or n == "reason" else
+                [x / TICKS_PER_S for x in cols[n].tolist()] if n in times else cols[n].tolist() for n in names]
         return [dict(zip(names, row)) for row in zip(*data)]
 
     @cached_property
@@ -280,7 +293,8 @@ class RawSchedule:
     @cached_property
     def ready(self) -> dict[str, dict[int, float]]:
         out: dict[str, dict[int, float]] = {}
-        for d, v, t in zip(*(self.ready_cols[n].tolist() for n in READY_FIELDS)):
+        c = self.ready_cols
+        for d, v, t in zip(self.decoded(c, "datum").tolist(), c["version"].tolist(), c["time_s"].tolist()):
             out.setdefault(d, {})[v] = t / TICKS_PER_S
         return out
 
@@ -288,8 +302,8 @@ class RawSchedule:
     def jobs(self) -> list[JobRecord]:
         c = self.job_cols
         sec = lambda x: x / TICKS_PER_S if x >= 0 else math.nan  # noqa: E731
-        return [JobRecord(st, k, sec(r), sec(a), sec(f), bool(sk), why)
-                for st, k, r, a, f, sk, why in zip(*(c[n].tolist() for n in JOB_FIELDS[:7]))]
+        cols = [self.decoded(c, n).tolist() if n in ("stage", "reason") else c[n].tolist() for n in JOB_FIELDS[:7]]
+        return [JobRecord(st, k, sec(r), sec(a), sec(f), bool(sk), why) for st, k, r, a, f, sk, why in zip(*cols)]
 
 
 class Simulation:
@@ -343,9 +357,24 @@ class Simulation:
         self.skipped_versions: set[tuple[str, int]] = set()
         self.last_job: dict[str, _Job] = {}
         self.stage_index = {st.name: i for i, st in enumerate(plan.stages)}
+        self.labels: list[str] = []
+        self.label: dict[str, int] = {}
+        for name in ["", "input skipped", *plan.resources]:
+            self._code(name)
+        for st in plan.stages:
+            self._code(st.name)
+            for t in st.tasks:
+                for name in (t.name, t.step, t.kind, *t.resources, *t.provides, *t.latches, *(d for d, _ in t.waits)):
+                    self._code(name)
         self.procs: set = set()          # live processes (for the periodic detector's snapshot)
         self.open_jobs: dict[int, _Job] = {}  # created, neither finished nor skipped
         self.max_created = -1            # newest sample a job was created for
+
+    def _code(self, name: str) -> int:
+        if name not in self.label:
+            self.label[name] = len(self.labels)
+            self.labels.append(name)
+        return self.label[name]
 
     # -- versioned data ----------------------------------------------------
     def version(self, datum: str, index: int) -> int:
@@ -389,7 +418,7 @@ class Simulation:
 
     def _record_ready(self, datum: str, v: int):
         self.ready[datum][v] = self.env.now
-        self.ready_log.append((datum, v, self.env.now))
+        self.ready_log.append((self.label[datum], v, self.env.now))
         times, best = self._log.setdefault(datum, ([], []))
         times.append(self.env.now)  # appended in time order: prefix maxima answer newest_ready
         best.append(max(v, best[-1]) if best else v)
@@ -431,36 +460,23 @@ class Simulation:
                 env.step()
             env.run()
         cols = self._columns()
-        raw = RawSchedule(*cols, n_events=self.env.n_events, end_ticks=int(self.env.now))
+        raw = RawSchedule(*cols, n_events=self.env.n_events, end_ticks=int(self.env.now), labels=tuple(self.labels))
         if detector is not None and detector.lock is not None:
             raw = extend(raw, detector.lock, self)
         return raw
 
     def _columns(self):
         def cols(rows: list[tuple], names: tuple[str, ...]) -> dict:
-            out = {}
-            for i, name in enumerate(names):
-                vals = [r[i] for r in rows]
-                out[name] = np.array(vals, dtype=object if vals and isinstance(vals[0], str) else np.int64)
-            return out
+            data = np.array(rows, dtype=np.int64).reshape(len(rows), len(names))
+            return {name: data[:, i].copy() for i, name in enumerate(names)}
 
         order = sorted(self.jobs, key=lambda j: (self.stage_index[j.stage], j.sample))  # as extend() gives them
-        jobs = [(j.stage, j.sample, j.release_s, -1 if j.ready_s is None else j.ready_s,
-                 -1 if j.finish_s is None else j.finish_s, j.skipped, j.reason,
+        jobs = [(self.label[j.stage], j.sample, j.release_s, -1 if j.ready_s is None else j.ready_s,
+                 -1 if j.finish_s is None else j.finish_s, j.skipped, self.label[j.reason if j.blocked_by is None else ""],
                  -1 if j.blocked_by is None else j.blocked_by) for j in order]
         job_cols = cols(jobs, JOB_FIELDS)
         job_cols["skipped"] = job_cols["skipped"].astype(bool)
-        if not jobs:
-            job_cols["stage"] = job_cols["stage"].astype(object)
-            job_cols["reason"] = job_cols["reason"].astype(object)
-        tr = cols(self.trace, TRACE_FIELDS)
-        la = cols(self.latches, LATCH_FIELDS)
-        re_ = cols(self.ready_log, READY_FIELDS)
-        for c, names in ((tr, ("stage", "task", "step", "kind", "resource")), (la, ("stage", "task", "datum")),
-                         (re_, ("datum",))):
-            for n in names:
-                c[n] = c[n].astype(object)
-        return tr, la, re_, job_cols
+        return cols(self.trace, TRACE_FIELDS), cols(self.latches, LATCH_FIELDS), cols(self.ready_log, READY_FIELDS), job_cols
 
     def _external_waits(self, st: Stage, k: int) -> list[tuple[str, int]]:
         out = []
@@ -597,7 +613,9 @@ class Simulation:
         finish = env.now
         for d in t.latches:  # read at the start; looked up now so ties at the start instant count as ready
             v = self.newest_ready(d, start, k)
-            self.latches.append((st.name, k, t.name, d, v, start, finish))
+            self.latches.append((self.label[st.name], k, self.label[t.name], self.label[d], v, start, finish))
+        names = self.label
         for r, _ in reqs:
-            self.trace.append((k, st.name, t.name, t.step, t.kind, r, ready, start, finish))
+            self.trace.append((k, names[st.name], names[t.name], names[t.step], names[t.kind], names[r], ready, start,
+                               finish))
         job.tasks_done[t.name].succeed()

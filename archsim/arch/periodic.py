@@ -262,28 +262,29 @@ def extend(raw: RawSchedule, lock: dict, sim) -> RawSchedule:
     reps, p = lock["copies"], lock["period_samples"]
     info = dict(lock, events=raw.n_events)
     return RawSchedule(trace, latches, ready, jobs, n_events=raw.n_events,
-                       end_ticks=raw.end_ticks + reps * p * T, periodic=info)
+                       end_ticks=raw.end_ticks + reps * p * T, labels=raw.labels, periodic=info)
 
 
 def _extend_jobs(cols: dict, lock: dict, T: int, sim) -> dict:
     """Jobs: each field made at its own instant (release, ready + skip decision, finish), joined by (stage, sample)."""
-    stages = [st.name for st in sim.plan.stages]
-    si = {name: i for i, name in enumerate(stages)}
+    codes = np.array([sim.label[st.name] for st in sim.plan.stages], dtype=np.int64)
+    si = np.full(len(sim.labels), -1, dtype=np.int64)
+    si[codes] = np.arange(len(codes))
     K = sim.samples
-    base = {"si": np.array([si[s] for s in cols["stage"].tolist()], dtype=np.int64), "sample": cols["sample"]}
+    base = {"si": si[cols["stage"]], "sample": cols["sample"]}
     parts = {
         "release": ({**base, "release_s": cols["release_s"]}, "release_s", ("release_s",)),
         "ready": ({**base, "ready_s": cols["ready_s"], "skipped": cols["skipped"], "reason": cols["reason"],
                    "blocked_by": cols["blocked_by"]}, "ready_s", ("ready_s",)),
         "finish": ({**base, "finish_s": cols["finish_s"]}, "finish_s", ("finish_s",)),
     }
-    n = len(stages) * K
+    n = len(codes) * K
     release = np.full(n, -1, dtype=np.int64)
     ready = np.full(n, -1, dtype=np.int64)
     finish = np.full(n, -1, dtype=np.int64)
     skipped = np.zeros(n, dtype=bool)
     blocked = np.full(n, -1, dtype=np.int64)
-    reason = np.full(n, "", dtype=object)
+    reason = np.zeros(n, dtype=np.int64)
     for what, (c, at, times) in parts.items():
         if what == "finish":
             keep = c["finish_s"] >= 0
@@ -300,9 +301,7 @@ def _extend_jobs(cols: dict, lock: dict, T: int, sim) -> dict:
     made = np.nonzero(release >= 0)[0]
     if (ready[made] < 0).any():
         raise RuntimeError("periodic extension: a job without its ready time (the decomposition is broken)")
-    for i in np.nonzero(blocked[made] >= 0)[0]:
-        reason[made[i]] = f"sample {blocked[made[i]]} still running"
-    return {"stage": np.array([stages[i // K] for i in made], dtype=object), "sample": made % K,
+    return {"stage": codes[made // K], "sample": made % K,
             "release_s": release[made], "ready_s": ready[made], "finish_s": finish[made],
             "skipped": skipped[made], "reason": reason[made], "blocked_by": blocked[made]}
 

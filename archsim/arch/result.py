@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from archsim.arch.des import TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
+from archsim.arch.des import LABEL_FIELDS, TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
 from archsim.loop.timing import Timing
 
 
@@ -92,7 +92,8 @@ class ScheduleResult:
     def trace(self) -> pd.DataFrame:
         if self._trace is None:
             c = self.raw.trace_cols
-            data = {n: (c[n] / TICKS_PER_S if n.endswith("_s") else c[n]) for n in TRACE_FIELDS}
+            data = {n: (c[n] / TICKS_PER_S if n.endswith("_s") else self.raw.decoded(c, n) if n in LABEL_FIELDS
+                        else c[n]) for n in TRACE_FIELDS}
             trace = pd.DataFrame(data, columns=list(TRACE_FIELDS))
             self._trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
         return self._trace
@@ -101,8 +102,10 @@ class ScheduleResult:
     def from_raw(cls, plan: Plan, raw: RawSchedule, samples: int, overrun: str, config: dict, source: str):
         T = ticks(plan.period_s)
         tr = raw.trace_cols
+        code = {name: i for i, name in enumerate(raw.labels)}
         # latency: torque out
-        out = (tr["stage"] == plan.output_stage) & np.isin(tr["task"], list(plan.output_tasks))
+        out = (tr["stage"] == code.get(plan.output_stage, -1)) & np.isin(tr["task"], [code.get(t, -1) for t in
+                                                                                      plan.output_tasks])
         fin = np.full(samples, -1, dtype=np.int64)
         np.maximum.at(fin, tr["sample"][out], tr["finish_s"][out])
         lat_ticks = fin - np.arange(samples, dtype=np.int64) * T
@@ -112,7 +115,7 @@ class ScheduleResult:
         def lag_of(stage: str | None, datum: str | None) -> list[int]:
             if stage is None:
                 return [0] * samples
-            sel = np.nonzero((la["stage"] == stage) & (la["datum"] == datum))[0]
+            sel = np.nonzero((la["stage"] == code.get(stage, -1)) & (la["datum"] == code.get(datum, -1)))[0]
             if not len(sel):  # the consumer waited for the fresh version (hard dependency)
                 return [0] * samples
             sel = sel[np.argsort(la["time_s"][sel], kind="stable")]
@@ -123,15 +126,11 @@ class ScheduleResult:
 
         lag = lag_of(plan.lag_stage, plan.lag_datum)
         id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
-        jobs, actions = _jobs_and_actions(plan, raw.job_cols, T, overrun)
+        jobs, actions = _jobs_and_actions(plan, raw, code, T, overrun)
         horizon = max(samples * T, raw.end_ticks)
-        names = list(plan.resources)
-        code = {r: i for i, r in enumerate(names)}
-        busy = np.zeros(len(names), dtype=np.int64)
-        if len(tr["resource"]):
-            np.add.at(busy, np.array([code[r] for r in tr["resource"].tolist()], dtype=np.int64),
-                      tr["finish_s"] - tr["start_s"])
-        util = {r: int(busy[i]) / horizon for i, r in enumerate(names)}
+        busy = np.zeros(len(raw.labels), dtype=np.int64)
+        np.add.at(busy, tr["resource"], tr["finish_s"] - tr["start_s"])  # integer ticks: exact in any order
+        util = {r: int(busy[code[r]]) / horizon for r in plan.resources}
         return cls(plan, samples, overrun, config, raw, jobs, latency, lag, id_lag, util,
                    raw.n_events, raw.end_s, source=source, actions=actions)
 
@@ -223,17 +222,19 @@ class ScheduleResult:
         }
 
 
-def _jobs_and_actions(plan: Plan, c: dict, T: int, overrun: str) -> tuple[pd.DataFrame, list[dict]]:
+def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun: str) -> tuple[pd.DataFrame, list[dict]]:
     """The jobs table (misses by the overrun rule of :mod:`archsim.arch.des`) and the policy's actions.
 
     Job k of a stage misses if it is still running when the stage's next job is
     ready (the last job: at the same offset from its release, one ``every`` later).
     """
+    c = raw.job_cols
     stage_col = c["stage"]
+    reasons = raw.decoded(c, "reason")
     sec = lambda x: np.where(x >= 0, x / TICKS_PER_S, math.nan)  # noqa: E731
     frames, actions = [], []
     for st in plan.stages:
-        sel = np.nonzero(stage_col == st.name)[0]
+        sel = np.nonzero(stage_col == code.get(st.name, -1))[0]
         if not len(sel):
             continue
         sel = sel[np.argsort(c["sample"][sel], kind="stable")]
@@ -244,13 +245,13 @@ def _jobs_and_actions(plan: Plan, c: dict, T: int, overrun: str) -> tuple[pd.Dat
         for i in np.nonzero(missed | skipped)[0]:
             if skipped[i]:
                 actions.append({"stage": st.name, "sample": int(samples[i]), "action": "skipped",
-                                "reason": c["reason"][sel[i]]})
+                                "reason": reasons[sel[i]]})
             elif overrun == "late" and i + 1 < len(sel):
                 actions.append({"stage": st.name, "sample": int(samples[i + 1]), "action": "started late",
                                 "by_s": float((finish[i] - nxt[i]) / TICKS_PER_S)})
-        frames.append(pd.DataFrame({"stage": stage_col[sel], "sample": samples, "release_s": sec(c["release_s"][sel]),
+        frames.append(pd.DataFrame({"stage": np.full(len(sel), st.name, dtype=object), "sample": samples, "release_s": sec(c["release_s"][sel]),
                                     "ready_s": sec(ready), "finish_s": sec(finish), "skipped": skipped,
-                                    "missed": missed, "reason": c["reason"][sel]}))
+                                    "missed": missed, "reason": reasons[sel]}))
     cols = ["stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason"]
     jobs = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
     return jobs[cols], actions
