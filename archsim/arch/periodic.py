@@ -24,6 +24,8 @@ something left out.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import simpy
 
@@ -205,44 +207,97 @@ class Detector:
 
 
 # -- extending the records ------------------------------------------------------
-def _split(cols: dict, at: np.ndarray, cut1: int, cut2: int):
-    """Rows recorded before k1 T, in [k1 T, k2 T), and from k2 T on."""
-    a, b = at < cut1, (at >= cut1) & (at < cut2)
-    c = ~(a | b)
-    return ({n: v[a] for n, v in cols.items()}, {n: v[b] for n, v in cols.items()},
-            {n: v[c] for n, v in cols.items()})
-
-
-def _shifted(cols: dict, shifts: np.ndarray, ds: int, dt: int, samples: tuple, times: tuple, versions: tuple) -> dict:
-    """``cols`` repeated once per entry of ``shifts`` (0, 1, 2, ... periods), samples + i ds, times + i dt."""
-    n = len(next(iter(cols.values()))) if cols else 0
+def _extend_rows(cols: dict, at_name: str, lock: dict, T: int, samples=(), times=(), versions=()) -> dict:
+    """Rows before k1 T, the block [k1 T, k2 T) and ``copies`` more of it, then the rows from k2 T on,
+    each copy and the tail shifted by p samples and p T more (a version -1, the initial one, and a
+    sample -1, none, stay).  One array per column, filled in place."""
+    k1, k2, p, reps = lock["from_sample"], lock["locked_at"], lock["period_samples"], lock["copies"]
+    at = cols[at_name]
+    pre, block, post = at < k1 * T, (at >= k1 * T) & (at < k2 * T), at >= k2 * T
+    n_pre, n_block, n_post = int(pre.sum()), int(block.sum()), int(post.sum())
+    total = n_pre + n_block * (reps + 1) + n_post
     out = {}
     for name, v in cols.items():
-        if name in samples or name in times or name in versions:
-            step = ds if name in samples or name in versions else dt
-            rep = (v[None, :] + (shifts * step)[:, None]).reshape(-1)
-            if name in versions or (name == "blocked_by"):
-                keep = np.tile(v, len(shifts))
-                rep = np.where(keep < 0, keep, rep)  # the initial version / "none" stays
-            elif name in times and name in ("ready_s", "finish_s"):
-                keep = np.tile(v, len(shifts))
-                rep = np.where(keep < 0, keep, rep)
-            out[name] = rep
+        col = np.empty(total, dtype=v.dtype)
+        col[:n_pre] = v[pre]
+        b = v[block]
+        col[n_pre:n_pre + n_block] = b
+        grid = col[n_pre + n_block:n_pre + n_block * (reps + 1)].reshape(reps, n_block)
+        tail = v[post]
+        step = p if (name in samples or name in versions) else p * T if name in times else 0
+        if step:
+            shifts = np.arange(1, reps + 1, dtype=np.int64)[:, None] * step
+            grid[:] = b[None, :] + shifts
+            shifted_tail = tail + reps * step
+            if name in versions or name == "blocked_by":
+                grid[:] = np.where(b[None, :] < 0, b[None, :], grid)
+                shifted_tail = np.where(tail < 0, tail, shifted_tail)
+            col[total - n_post:] = shifted_tail
         else:
-            out[name] = np.tile(v, len(shifts)) if n else v[:0]
+            grid[:] = b[None, :]
+            col[total - n_post:] = tail
+        out[name] = col
     return out
 
 
-def _concat(parts: list[dict]) -> dict:
-    return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+class Extended(Mapping):
+    """Columns of the K-sample run, built from the simulated run's on first read.
+
+    The trace is the large record (a row per task and resource, every sample);
+    a summary that needs only some rows (:func:`rows_where`) or a sum
+    (:func:`busy_ticks`) is taken from the simulated rows, the same rows and the
+    same integers as from the full columns.
+    """
+
+    def __init__(self, cols: dict, at_name: str, lock: dict, T: int, **shift):
+        self.cols, self.at_name, self.lock, self.T, self.shift = cols, at_name, lock, T, shift
+        self._full: dict | None = None
+
+    def _get(self) -> dict:
+        if self._full is None:
+            self._full = _extend_rows(self.cols, self.at_name, self.lock, self.T, **self.shift)
+        return self._full
+
+    def __getitem__(self, name):
+        return self._get()[name]
+
+    def __iter__(self):
+        return iter(self.cols)
+
+    def __len__(self):
+        return len(self.cols)
+
+    def __getstate__(self):
+        return {**self.__dict__, "_full": None}
+
+    def where(self, mask: np.ndarray) -> dict:
+        sub = {n: v[mask] for n, v in self.cols.items()}
+        return _extend_rows(sub, self.at_name, self.lock, self.T, **self.shift)
+
+    def copies(self) -> np.ndarray:
+        """How many times each simulated row appears in the K-sample run (1, or 1 + copies in the block)."""
+        at, k1, k2 = self.cols[self.at_name], self.lock["from_sample"], self.lock["locked_at"]
+        block = (at >= k1 * self.T) & (at < k2 * self.T)
+        return np.where(block, self.lock["copies"] + 1, 1)
 
 
-def _extend_rows(cols: dict, at_name: str, lock: dict, T: int, samples=(), times=(), versions=()) -> dict:
-    k1, k2, p, reps = lock["from_sample"], lock["locked_at"], lock["period_samples"], lock["copies"]
-    pre, block, post = _split(cols, cols[at_name], k1 * T, k2 * T)
-    copies = _shifted(block, np.arange(1, reps + 1, dtype=np.int64), p, p * T, samples, times, versions)
-    tail = _shifted(post, np.array([reps], dtype=np.int64), p, p * T, samples, times, versions)
-    return _concat([pre, block, copies, tail])
+def rows_where(cols: Mapping, select) -> dict:
+    """The rows (all columns) for which ``select(cols) -> bool array`` holds, of plain or :class:`Extended` columns.
+
+    ``select`` must not depend on samples or times (it is applied before the shift)."""
+    if isinstance(cols, Extended):
+        return cols.where(select(cols.cols))
+    mask = select(cols)
+    return {n: v[mask] for n, v in cols.items()}
+
+
+def busy_ticks(cols: Mapping, n_labels: int) -> np.ndarray:
+    """Per resource label: the summed durations (finish - start) of its trace rows, in ticks (exact)."""
+    base = cols.cols if isinstance(cols, Extended) else cols
+    times = (base["finish_s"] - base["start_s"]) * (cols.copies() if isinstance(cols, Extended) else 1)
+    busy = np.zeros(n_labels, dtype=np.int64)
+    np.add.at(busy, base["resource"], times)
+    return busy
 
 
 def extend(raw: RawSchedule, lock: dict, sim) -> RawSchedule:
@@ -253,8 +308,7 @@ def extend(raw: RawSchedule, lock: dict, sim) -> RawSchedule:
     release, ready and finish fields each at its own time); see docs/des.md.
     """
     T = sim.T
-    trace = _extend_rows(raw.trace_cols, "finish_s", lock, T, samples=("sample",),
-                         times=("ready_s", "start_s", "finish_s"))
+    trace = Extended(raw.trace_cols, "finish_s", lock, T, samples=("sample",), times=("ready_s", "start_s", "finish_s"))
     latches = _extend_rows(raw.latch_cols, "at_s", lock, T, samples=("sample",), times=("time_s", "at_s"),
                            versions=("version",))
     ready = _extend_rows(raw.ready_cols, "time_s", lock, T, times=("time_s",), versions=("version",))

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from archsim.arch.des import LABEL_FIELDS, TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
+from archsim.arch.periodic import busy_ticks, rows_where
 from archsim.loop.timing import Timing
 
 
@@ -104,10 +105,10 @@ class ScheduleResult:
         tr = raw.trace_cols
         code = {name: i for i, name in enumerate(raw.labels)}
         # latency: torque out
-        out = (tr["stage"] == code.get(plan.output_stage, -1)) & np.isin(tr["task"], [code.get(t, -1) for t in
-                                                                                      plan.output_tasks])
+        out = rows_where(tr, lambda c: (c["stage"] == code.get(plan.output_stage, -1))
+                         & np.isin(c["task"], [code.get(t, -1) for t in plan.output_tasks]))
         fin = np.full(samples, -1, dtype=np.int64)
-        np.maximum.at(fin, tr["sample"][out], tr["finish_s"][out])
+        np.maximum.at(fin, out["sample"], out["finish_s"])
         lat_ticks = fin - np.arange(samples, dtype=np.int64) * T
         latency = np.where(fin >= 0, lat_ticks / TICKS_PER_S, math.nan).tolist()
         la = raw.latch_cols
@@ -128,8 +129,7 @@ class ScheduleResult:
         id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
         jobs, actions = _jobs_and_actions(plan, raw, code, T, overrun)
         horizon = max(samples * T, raw.end_ticks)
-        busy = np.zeros(len(raw.labels), dtype=np.int64)
-        np.add.at(busy, tr["resource"], tr["finish_s"] - tr["start_s"])  # integer ticks: exact in any order
+        busy = busy_ticks(tr, len(raw.labels))  # integer ticks: exact in any order
         util = {r: int(busy[code[r]]) / horizon for r in plan.resources}
         return cls(plan, samples, overrun, config, raw, jobs, latency, lag, id_lag, util,
                    raw.n_events, raw.end_s, source=source, actions=actions)
