@@ -35,7 +35,8 @@ SPEEDS = "1.25,1.5,2.5,3.5,4.25"
 
 
 def cost_s(name: str, samples: int, periodic: bool = True, repeat: int = 3) -> tuple[float, dict, int]:
-    """Best-of-``repeat`` wall time of scheduling ``samples`` samples (simulation + result + Timing)."""
+    """Best-of-``repeat`` wall time of scheduling ``samples`` samples (simulation + result + Timing);
+    a run over a second is not repeated."""
     cfg = load_config(name)
     plan = build_plan(cfg)
     best = float("inf")
@@ -45,6 +46,8 @@ def cost_s(name: str, samples: int, periodic: bool = True, repeat: int = 3) -> t
         res = ScheduleResult.from_raw(plan, raw, samples, cfg.overrun, cfg.resolved(), name)
         res.timing()
         best = min(best, time.perf_counter() - t0)
+        if best > 1.0:
+            break
     return best, raw.periodic, raw.n_events
 
 

@@ -10,7 +10,7 @@ SHA-256 of the three (:func:`schedule_key`); the cached value is the
 the caller's own config record.  Two levels: a memo in the process, and files
 ``<key>.pkl`` in :func:`cache_dir` (``$ARCHSIM_SCHEDULE_CACHE``, default
 ``$XDG_CACHE_HOME/archsim/schedules``; ``off`` disables it), written
-atomically.  A changed DES (``des.py``, ``periodic.py``) changes every key.
+atomically.  A changed DES (``des.py``, ``periodic.py``, ``records.py``) changes every key.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from archsim.arch.des import Plan, RawSchedule, Simulation
 _MEMO: OrderedDict[str, RawSchedule] = OrderedDict()
 _MEMO_SIZE = 256
 #: The modules whose code decides a RawSchedule.
-DES_MODULES = ("des.py", "periodic.py")
+DES_MODULES = ("des.py", "periodic.py", "records.py")
 
 
 @lru_cache(maxsize=1)

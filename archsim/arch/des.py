@@ -47,131 +47,16 @@ import bisect
 import math
 from heapq import heappush
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 import simpy
 
-KINDS = ("compute", "broadcast", "transfer")
-RESOURCE_KINDS = ("cpu", "pe", "cu", "bus")
-POLICIES = ("late", "skip")
-_INITIAL = -1  # version index of the initial Theta / P (before sample 0)
-TICKS_PER_S = 10**12  # the simulation clock counts picoseconds
+from archsim.arch.periodic import Detector, extend
+from archsim.arch.plan import KINDS, POLICIES, RESOURCE_KINDS, Plan, Stage, Task  # noqa: F401
+from archsim.arch.records import (INITIAL as _INITIAL, JOB_FIELDS, LABEL_FIELDS, LATCH_FIELDS,  # noqa: F401
+                                  READY_FIELDS, TICKS_PER_S, TRACE_FIELDS, JobRecord, RawSchedule, ticks)
+
 _RELEASE_BASE = -(10**18)  # event ids of job releases: before every other event of their instant
-
-
-@dataclass(frozen=True)
-class Task:
-    """One piece of work of a stage's per-sample job.
-
-    Attributes
-    ----------
-    name : str
-        Unique within its stage (``"step2.pe3"``).
-    resources : tuple of str
-        Acquired in this order and held for the whole duration; the first is
-        the processor it runs on (a transfer holds its sender and the bus).
-    duration_us : float
-        Nominal duration.
-    kind : {"compute", "broadcast", "transfer"}
-    after : tuple of str
-        Tasks of the same job that must finish first.
-    waits : tuple of (str, int)
-        ``(datum, offset)``: the newest version <= k + offset must be ready.
-    provides, latches : tuple of str
-        Data this task delivers / reads at its start (see module docstring).
-    release_s : float or None
-        Earliest start, seconds after the sample instant; None = the stage's.
-    step : str
-        The task-graph step it computes (``"2"``, ``"invert"``), for reports.
-    """
-
-    name: str
-    resources: tuple[str, ...]
-    duration_us: float
-    kind: str = "compute"
-    after: tuple[str, ...] = ()
-    waits: tuple[tuple[str, int], ...] = ()
-    provides: tuple[str, ...] = ()
-    latches: tuple[str, ...] = ()
-    release_s: float | None = None
-    step: str = ""
-
-    def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f"task {self.name}: kind {self.kind!r} not in {KINDS}")
-        if not self.resources:
-            raise ValueError(f"task {self.name}: no resource")
-        if self.duration_us < 0:
-            raise ValueError(f"task {self.name}: negative duration")
-
-
-@dataclass(frozen=True)
-class Stage:
-    """A group of tasks instantiated every ``every`` samples, released at ``k T + release_s``."""
-
-    name: str
-    tasks: tuple[Task, ...]
-    release_s: float = 0.0
-    every: int = 1
-    skippable: bool = True
-    deadline: bool = True
-    relay: bool = False  # moves data between stages: a task whose input was skipped is dropped
-
-    def __post_init__(self):
-        names = [t.name for t in self.tasks]
-        if len(set(names)) != len(names):
-            raise ValueError(f"stage {self.name}: duplicate task names")
-        for t in self.tasks:
-            for a in t.after:
-                if a not in names:
-                    raise ValueError(f"stage {self.name}: task {t.name} after unknown {a}")
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A compiled architecture: resources, stages and what the Timing is read from.
-
-    Attributes
-    ----------
-    resources : dict
-        Resource name -> kind (cpu, pe, cu, bus), in display order.
-    output_stage, output_tasks :
-        The torque is out when these tasks of the stage's job have finished
-        (per-sample latency and control delay).
-    lag_stage, lag_datum :
-        The controller's latch of Theta: N_k = k - version latched.
-    id_lag : tuple of (stage, datum)
-        Latches of the identifier's own Theta / P (steps 1-2), reported.
-    """
-
-    name: str
-    period_s: float
-    resources: dict[str, str]
-    stages: tuple[Stage, ...]
-    output_stage: str
-    output_tasks: tuple[str, ...]
-    lag_stage: str | None = None
-    lag_datum: str | None = None
-    id_lag: tuple[tuple[str, str], ...] = ()
-    counted: tuple[str, ...] = ()
-    meta: dict = field(default_factory=dict)
-
-    def __post_init__(self):
-        for r, kind in self.resources.items():
-            if kind not in RESOURCE_KINDS:
-                raise ValueError(f"resource {r}: kind {kind!r}")
-        for st in self.stages:
-            for t in st.tasks:
-                for r in t.resources:
-                    if r not in self.resources:
-                        raise ValueError(f"task {st.name}.{t.name} uses unknown resource {r}")
-
-
-
-def ticks(seconds: float) -> int:
-    """Seconds as clock ticks (picoseconds), rounded to the nearest."""
-    return int(round(seconds * TICKS_PER_S))
 
 
 class _CountingEnvironment(simpy.Environment):
@@ -219,91 +104,6 @@ class _Job:
     tasks_done: dict = field(default_factory=dict)
     program_prev: dict = field(default_factory=dict)
     dropped: set = field(default_factory=set)
-
-
-@dataclass
-class JobRecord:
-    """One stage job as the :class:`RawSchedule` gives it (seconds; NaN = never happened)."""
-
-    stage: str
-    sample: int
-    release_s: float
-    ready_s: float
-    finish_s: float
-    skipped: bool
-    reason: str
-
-
-#: Record layouts (tuples, times in ticks), in the order a simulation appends them.
-TRACE_FIELDS = ("sample", "stage", "task", "step", "kind", "resource", "ready_s", "start_s", "finish_s")
-LATCH_FIELDS = ("stage", "sample", "task", "datum", "version", "time_s", "at_s")
-READY_FIELDS = ("datum", "version", "time_s")
-JOB_FIELDS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "reason", "blocked_by")
-#: Columns that hold names, as indices into :attr:`RawSchedule.labels`.
-LABEL_FIELDS = ("stage", "task", "step", "kind", "resource", "datum")
-
-
-@dataclass
-class RawSchedule:
-    """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it.
-
-    Columns (int64 numpy arrays, times in ticks: :data:`TICKS_PER_S`): ``trace_cols``
-    (:data:`TRACE_FIELDS`), ``latch_cols`` (:data:`LATCH_FIELDS`), ``ready_cols``
-    (:data:`READY_FIELDS`), ``job_cols`` (:data:`JOB_FIELDS`; -1 = not set); names
-    (:data:`LABEL_FIELDS`, a job's reason) are indices into ``labels``.  The
-    properties ``trace``, ``jobs``, ``latches`` and ``ready`` give them as rows in seconds (built once).
-    ``periodic`` says where the schedule locked (:mod:`archsim.arch.periodic`), empty if it did not.
-    """
-
-    trace_cols: dict
-    latch_cols: dict
-    ready_cols: dict
-    job_cols: dict
-    n_events: int
-    end_ticks: int
-    labels: tuple[str, ...] = ()
-    periodic: dict = field(default_factory=dict)
-
-    @property
-    def end_s(self) -> float:
-        return self.end_ticks / TICKS_PER_S
-
-    def decoded(self, cols: dict, name: str) -> np.ndarray:
-        """A column with its names spelt out (labels; a job's reason with the sample that blocked it)."""
-        values = np.array(self.labels, dtype=object)[cols[name]] if len(cols[name]) else np.array([], dtype=object)
-        if name == "reason":
-            for i in np.nonzero(cols["blocked_by"] >= 0)[0]:
-                values[i] = f"sample {cols['blocked_by'][i]} still running"
-        return values
-
-    def _rows(self, cols: dict, times: tuple[str, ...]) -> list[dict]:
-        names = list(cols)
-        data = [self.decoded(cols, n).tolist() if n in LABEL_FIELDS or n == "reason" else
-                [x / TICKS_PER_S for x in cols[n].tolist()] if n in times else cols[n].tolist() for n in names]
-        return [dict(zip(names, row)) for row in zip(*data)]
-
-    @cached_property
-    def trace(self) -> list[dict]:
-        return self._rows(self.trace_cols, ("ready_s", "start_s", "finish_s"))
-
-    @cached_property
-    def latches(self) -> list[dict]:
-        return self._rows(self.latch_cols, ("time_s", "at_s"))
-
-    @cached_property
-    def ready(self) -> dict[str, dict[int, float]]:
-        out: dict[str, dict[int, float]] = {}
-        c = self.ready_cols
-        for d, v, t in zip(self.decoded(c, "datum").tolist(), c["version"].tolist(), c["time_s"].tolist()):
-            out.setdefault(d, {})[v] = t / TICKS_PER_S
-        return out
-
-    @cached_property
-    def jobs(self) -> list[JobRecord]:
-        c = self.job_cols
-        sec = lambda x: x / TICKS_PER_S if x >= 0 else math.nan  # noqa: E731
-        cols = [self.decoded(c, n).tolist() if n in ("stage", "reason") else c[n].tolist() for n in JOB_FIELDS[:7]]
-        return [JobRecord(st, k, sec(r), sec(a), sec(f), bool(sk), why) for st, k, r, a, f, sk, why in zip(*cols)]
 
 
 class Simulation:
@@ -440,8 +240,6 @@ class Simulation:
         self._process(self._job(st, k), ("job", st.name, k, ""))
 
     def run(self) -> RawSchedule:
-        from archsim.arch.periodic import Detector, extend
-
         for st in self.plan.stages:
             self._new_job(st, 0)
         detector = Detector(self) if self.periodic and self.samples > 1 else None

@@ -29,7 +29,7 @@ from collections.abc import Mapping
 import numpy as np
 import simpy
 
-from archsim.arch.des import _INITIAL, RawSchedule
+from archsim.arch.records import INITIAL as _INITIAL, RawSchedule
 
 _PENDING = simpy.events.PENDING
 #: Generator locals that are not state: the simulation itself, the environment, constants.
