@@ -56,7 +56,7 @@ class ScheduleResult:
         starts at k * period_s).  Built from the raw columns when first read.
     jobs : pandas.DataFrame
         One row per stage job: stage, sample, release_s, ready_s, finish_s,
-        skipped, missed, reason.
+        skipped, missed, reason (a table of ``job_parts``, built when first read).
     latency_s : list of float
         Per sample: torque output time minus the sample instant.
     lag : list of int
@@ -72,7 +72,7 @@ class ScheduleResult:
     overrun: str
     config: dict
     raw: RawSchedule
-    jobs: pd.DataFrame
+    job_parts: dict  # stage -> its jobs' columns (numpy), in sample order; ``jobs`` is their table
     latency_s: list[float]
     lag: list[int]
     id_lag: dict[str, list[int]]
@@ -84,6 +84,16 @@ class ScheduleResult:
     source: str = ""
     actions: list[dict] = field(default_factory=list)
     _trace: pd.DataFrame | None = field(default=None, repr=False)
+    _jobs: pd.DataFrame | None = field(default=None, repr=False)
+
+    @property
+    def jobs(self) -> pd.DataFrame:
+        if self._jobs is None:
+            frames = [pd.DataFrame({"stage": np.full(len(c["sample"]), st, dtype=object), **c})
+                      for st, c in self.job_parts.items()]
+            self._jobs = (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=JOB_COLUMNS))
+            self._jobs = self._jobs[list(JOB_COLUMNS)]
+        return self._jobs
 
     @property
     def periodic(self) -> dict:
@@ -150,16 +160,17 @@ class ScheduleResult:
 
     @property
     def misses(self) -> int:
-        return int(self.jobs.missed.sum()) if len(self.jobs) else 0
+        return int(sum(int(c["missed"].sum()) for c in self.job_parts.values()))
 
     @property
     def deadline_met(self) -> bool:
-        return self.misses == 0 and not bool(self.jobs.skipped.any())
+        return self.misses == 0 and not any(bool(c["skipped"].any()) for c in self.job_parts.values())
 
     def stage_latency_s(self, stage: str) -> float:
         """Largest finish minus release of a stage's executed jobs."""
-        js = self.jobs[(self.jobs.stage == stage) & ~self.jobs.skipped]
-        return float((js.finish_s - js.release_s).max())
+        c = self.job_parts.get(stage)
+        ran = ~c["skipped"] if c is not None else None
+        return float((c["finish_s"][ran] - c["release_s"][ran]).max()) if c is not None and ran.any() else math.nan
 
     def timing(self) -> Timing:
         """The :class:`Timing` this schedule hands the closed loop."""
@@ -183,11 +194,11 @@ class ScheduleResult:
         lat = [x for x in self.latency_s if not math.isnan(x)]
         stages = {}
         for st in self.plan.stages:
-            js = self.jobs[self.jobs.stage == st.name]
-            ex = js[~js.skipped]
+            c = self.job_parts.get(st.name)
+            n = len(c["sample"]) if c is not None else 0
             stages[st.name] = {
-                "jobs": int(len(js)), "skipped": int(js.skipped.sum()), "missed": int(js.missed.sum()),
-                "max_span_s": float((ex.finish_s - ex.release_s).max()) if len(ex) else None,
+                "jobs": n, "skipped": int(c["skipped"].sum()) if n else 0, "missed": int(c["missed"].sum()) if n else 0,
+                "max_span_s": self.stage_latency_s(st.name) if n and (~c["skipped"]).any() else None,
                 "every": st.every,
             }
         return {
@@ -222,7 +233,10 @@ class ScheduleResult:
         }
 
 
-def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun: str) -> tuple[pd.DataFrame, list[dict]]:
+JOB_COLUMNS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason")
+
+
+def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun: str) -> tuple[dict, list[dict]]:
     """The jobs table (misses by the overrun rule of :mod:`archsim.arch.des`) and the policy's actions.
 
     Job k of a stage misses if it is still running when the stage's next job is
@@ -232,7 +246,7 @@ def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun:
     stage_col = c["stage"]
     reasons = raw.decoded(c, "reason")
     sec = lambda x: np.where(x >= 0, x / TICKS_PER_S, math.nan)  # noqa: E731
-    frames, actions = [], []
+    parts, actions = {}, []
     for st in plan.stages:
         sel = np.nonzero(stage_col == code.get(st.name, -1))[0]
         if not len(sel):
@@ -242,16 +256,16 @@ def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun:
         nxt = np.append(ready[1:], ready[-1:] + st.every * T)
         missed = ~skipped & (finish > nxt) if st.deadline else np.zeros(len(sel), dtype=bool)
         samples = c["sample"][sel]
-        for i in np.nonzero(missed | skipped)[0]:
-            if skipped[i]:
-                actions.append({"stage": st.name, "sample": int(samples[i]), "action": "skipped",
-                                "reason": reasons[sel[i]]})
-            elif overrun == "late" and i + 1 < len(sel):
-                actions.append({"stage": st.name, "sample": int(samples[i + 1]), "action": "started late",
-                                "by_s": float((finish[i] - nxt[i]) / TICKS_PER_S)})
-        frames.append(pd.DataFrame({"stage": np.full(len(sel), st.name, dtype=object), "sample": samples, "release_s": sec(c["release_s"][sel]),
-                                    "ready_s": sec(ready), "finish_s": sec(finish), "skipped": skipped,
-                                    "missed": missed, "reason": reasons[sel]}))
-    cols = ["stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason"]
-    jobs = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=cols)
-    return jobs[cols], actions
+        acted = np.nonzero(missed | skipped)[0]
+        if len(acted):  # one action per late or skipped job: as lists, not element by element
+            ks, nexts = samples[acted].tolist(), samples[np.minimum(acted + 1, len(sel) - 1)].tolist()
+            by_s = ((finish[acted] - nxt[acted]) / TICKS_PER_S).tolist()
+            why = reasons[sel[acted]].tolist()
+            for j, (i, was_skipped) in enumerate(zip(acted.tolist(), skipped[acted].tolist())):
+                if was_skipped:
+                    actions.append({"stage": st.name, "sample": ks[j], "action": "skipped", "reason": why[j]})
+                elif overrun == "late" and i + 1 < len(sel):
+                    actions.append({"stage": st.name, "sample": nexts[j], "action": "started late", "by_s": by_s[j]})
+        parts[st.name] = {"sample": samples, "release_s": sec(c["release_s"][sel]), "ready_s": sec(ready),
+                          "finish_s": sec(finish), "skipped": skipped, "missed": missed, "reason": reasons[sel]}
+    return parts, actions
