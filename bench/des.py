@@ -34,7 +34,7 @@ TARGET = 1.5
 SPEEDS = "1.25,1.5,2.5,3.5,4.25"
 
 
-def cost_s(name: str, samples: int, periodic: bool = True, repeat: int = 3) -> tuple[float, dict, int]:
+def cost_s(name: str, samples: int, periodic: bool = True, repeat: int = 7) -> tuple[float, dict, int]:
     """Best-of-``repeat`` wall time of scheduling ``samples`` samples (simulation + result + Timing);
     a run over a second is not repeated."""
     cfg = load_config(name)
@@ -79,7 +79,7 @@ def demo_wall_s() -> float:
 
 def main(argv: list[str]) -> int:
     full = "--full" in argv
-    print(f"DES: schedule cost, K = 100 vs K = 5000 (target: K = 5000 <= {TARGET}x K = 100), best of 3")
+    print(f"DES: schedule cost, K = 100 vs K = 5000 (target: K = 5000 <= {TARGET}x K = 100), best of 7")
     head = f"{'architecture':<24}{'K=100 s':>9}{'K=5000 s':>10}{'ratio':>7}  {'target':<7}{'locks (from, period)':<22}"
     print(head + (f"{'full K=100 s':>13}{'full K=5000 s':>14}" if full else ""))
     for name in SHIPPED:
