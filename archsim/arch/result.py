@@ -12,12 +12,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 
-from archsim.arch.des import Plan, RawSchedule
+from archsim.arch.des import LABEL_FIELDS, TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
+from archsim.arch.periodic import busy_ticks, rows_where
 from archsim.loop.timing import Timing
-
-_EPS = 1e-12
 
 
 def steady_pattern(values: list[int]) -> tuple[int, tuple[int, ...]]:
@@ -53,24 +53,26 @@ class ScheduleResult:
     trace : pandas.DataFrame
         One row per (task, resource): sample, stage, task, step, kind,
         resource, ready_s, start_s, finish_s (seconds from t = 0; sample k
-        starts at k * period_s).
+        starts at k * period_s).  Built from the raw columns when first read.
     jobs : pandas.DataFrame
         One row per stage job: stage, sample, release_s, ready_s, finish_s,
-        skipped, missed, reason.
+        skipped, missed, reason (a table of ``job_parts``, built when first read).
     latency_s : list of float
         Per sample: torque output time minus the sample instant.
     lag : list of int
         Per sample: N_k, the controller's parameter lag (0 if it waits for Theta(k)).
     id_lag : dict
         Per identifier latch (stage/datum): its per-sample lag.
+    periodic : dict
+        Where the DES found the schedule periodic and stopped (empty: every sample simulated).
     """
 
     plan: Plan
     samples: int
     overrun: str
     config: dict
-    trace: pd.DataFrame
-    jobs: pd.DataFrame
+    raw: RawSchedule
+    job_parts: dict  # stage -> its jobs' columns (numpy), in sample order; ``jobs`` is their table
     latency_s: list[float]
     lag: list[int]
     id_lag: dict[str, list[int]]
@@ -81,58 +83,65 @@ class ScheduleResult:
     scheduled: dict = field(default_factory=dict)  # graph kind -> its steps the plan schedules (arch.scheduled_graphs)
     source: str = ""
     actions: list[dict] = field(default_factory=list)
+    _trace: pd.DataFrame | None = field(default=None, repr=False)
+    _jobs: pd.DataFrame | None = field(default=None, repr=False)
+
+    @property
+    def jobs(self) -> pd.DataFrame:
+        if self._jobs is None:
+            frames = [pd.DataFrame({"stage": np.full(len(c["sample"]), st, dtype=object), **c})
+                      for st, c in self.job_parts.items()]
+            self._jobs = (pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=JOB_COLUMNS))
+            self._jobs = self._jobs[list(JOB_COLUMNS)]
+        return self._jobs
+
+    @property
+    def periodic(self) -> dict:
+        return dict(self.raw.periodic)
+
+    @property
+    def trace(self) -> pd.DataFrame:
+        if self._trace is None:
+            c = self.raw.trace_cols
+            data = {n: (c[n] / TICKS_PER_S if n.endswith("_s") else self.raw.decoded(c, n) if n in LABEL_FIELDS
+                        else c[n]) for n in TRACE_FIELDS}
+            trace = pd.DataFrame(data, columns=list(TRACE_FIELDS))
+            self._trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
+        return self._trace
 
     @classmethod
     def from_raw(cls, plan: Plan, raw: RawSchedule, samples: int, overrun: str, config: dict, source: str):
-        T = plan.period_s
-        trace = pd.DataFrame(raw.trace, columns=["sample", "stage", "task", "step", "kind", "resource",
-                                                 "ready_s", "start_s", "finish_s"])
-        trace = trace.sort_values(["start_s", "resource", "sample"], kind="stable").reset_index(drop=True)
+        T = ticks(plan.period_s)
+        tr = raw.trace_cols
+        code = {name: i for i, name in enumerate(raw.labels)}
         # latency: torque out
-        out = trace[(trace.stage == plan.output_stage) & trace.task.isin(plan.output_tasks)]
-        fin = out.groupby("sample").finish_s.max()
-        latency = [float(fin.get(k, math.nan)) - k * T for k in range(samples)]
-        # lags
-        lat = pd.DataFrame(raw.latches, columns=["stage", "sample", "task", "datum", "version", "time_s"])
+        out = rows_where(tr, lambda c: (c["stage"] == code.get(plan.output_stage, -1))
+                         & np.isin(c["task"], [code.get(t, -1) for t in plan.output_tasks]))
+        fin = np.full(samples, -1, dtype=np.int64)
+        np.maximum.at(fin, out["sample"], out["finish_s"])
+        lat_ticks = fin - np.arange(samples, dtype=np.int64) * T
+        latency = np.where(fin >= 0, lat_ticks / TICKS_PER_S, math.nan).tolist()
+        la = raw.latch_cols
 
         def lag_of(stage: str | None, datum: str | None) -> list[int]:
             if stage is None:
                 return [0] * samples
-            sel = lat[(lat.stage == stage) & (lat.datum == datum)]
-            if sel.empty:  # the consumer waited for the fresh version (hard dependency)
+            sel = np.nonzero((la["stage"] == code.get(stage, -1)) & (la["datum"] == code.get(datum, -1)))[0]
+            if not len(sel):  # the consumer waited for the fresh version (hard dependency)
                 return [0] * samples
-            first = sel.sort_values("time_s").groupby("sample").version.first()
-            return [int(k - first[k]) if k in first.index else 0 for k in range(samples)]
+            sel = sel[np.argsort(la["time_s"][sel], kind="stable")]
+            ks, first = np.unique(la["sample"][sel], return_index=True)
+            lag = np.zeros(samples, dtype=np.int64)
+            lag[ks] = ks - la["version"][sel][first]
+            return lag.tolist()
 
         lag = lag_of(plan.lag_stage, plan.lag_datum)
         id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
-        # jobs, misses, actions
-        rows, actions = [], []
-        stage_of = {st.name: st for st in plan.stages}
-        by_stage: dict[str, list] = {}
-        for j in raw.jobs:
-            by_stage.setdefault(j.stage, []).append(j)
-        for name, js in by_stage.items():
-            st = stage_of[name]
-            js.sort(key=lambda j: j.sample)
-            for i, j in enumerate(js):
-                missed = False
-                if not j.skipped and st.deadline:
-                    nxt = js[i + 1].ready_s if i + 1 < len(js) else j.ready_s + st.every * T  # last: same offset
-                    missed = j.finish_s > nxt + _EPS
-                    if missed and overrun == "late" and i + 1 < len(js):
-                        actions.append({"stage": name, "sample": js[i + 1].sample, "action": "started late",
-                                        "by_s": float(j.finish_s - nxt)})
-                if j.skipped:
-                    actions.append({"stage": name, "sample": j.sample, "action": "skipped", "reason": j.reason})
-                rows.append({"stage": name, "sample": j.sample, "release_s": j.release_s, "ready_s": j.ready_s,
-                             "finish_s": j.finish_s, "skipped": j.skipped, "missed": missed, "reason": j.reason})
-        jobs = pd.DataFrame(rows, columns=["stage", "sample", "release_s", "ready_s", "finish_s",
-                                           "skipped", "missed", "reason"])
-        horizon = max(samples * T, raw.end_s)
-        busy = (trace.finish_s - trace.start_s).groupby(trace.resource).sum()
-        util = {r: float(busy.get(r, 0.0)) / horizon for r in plan.resources}
-        return cls(plan, samples, overrun, config, trace, jobs, latency, lag, id_lag, util,
+        jobs, actions = _jobs_and_actions(plan, raw, code, T, overrun)
+        horizon = max(samples * T, raw.end_ticks)
+        busy = busy_ticks(tr, len(raw.labels))  # integer ticks: exact in any order
+        util = {r: int(busy[code[r]]) / horizon for r in plan.resources}
+        return cls(plan, samples, overrun, config, raw, jobs, latency, lag, id_lag, util,
                    raw.n_events, raw.end_s, source=source, actions=actions)
 
     # -- summaries ---------------------------------------------------------
@@ -151,16 +160,17 @@ class ScheduleResult:
 
     @property
     def misses(self) -> int:
-        return int(self.jobs.missed.sum()) if len(self.jobs) else 0
+        return int(sum(int(c["missed"].sum()) for c in self.job_parts.values()))
 
     @property
     def deadline_met(self) -> bool:
-        return self.misses == 0 and not bool(self.jobs.skipped.any())
+        return self.misses == 0 and not any(bool(c["skipped"].any()) for c in self.job_parts.values())
 
     def stage_latency_s(self, stage: str) -> float:
         """Largest finish minus release of a stage's executed jobs."""
-        js = self.jobs[(self.jobs.stage == stage) & ~self.jobs.skipped]
-        return float((js.finish_s - js.release_s).max())
+        c = self.job_parts.get(stage)
+        ran = ~c["skipped"] if c is not None else None
+        return float((c["finish_s"][ran] - c["release_s"][ran]).max()) if c is not None and ran.any() else math.nan
 
     def timing(self) -> Timing:
         """The :class:`Timing` this schedule hands the closed loop."""
@@ -184,11 +194,11 @@ class ScheduleResult:
         lat = [x for x in self.latency_s if not math.isnan(x)]
         stages = {}
         for st in self.plan.stages:
-            js = self.jobs[self.jobs.stage == st.name]
-            ex = js[~js.skipped]
+            c = self.job_parts.get(st.name)
+            n = len(c["sample"]) if c is not None else 0
             stages[st.name] = {
-                "jobs": int(len(js)), "skipped": int(js.skipped.sum()), "missed": int(js.missed.sum()),
-                "max_span_s": float((ex.finish_s - ex.release_s).max()) if len(ex) else None,
+                "jobs": n, "skipped": int(c["skipped"].sum()) if n else 0, "missed": int(c["missed"].sum()) if n else 0,
+                "max_span_s": self.stage_latency_s(st.name) if n and (~c["skipped"]).any() else None,
                 "every": st.every,
             }
         return {
@@ -216,7 +226,46 @@ class ScheduleResult:
             "stages": stages,
             "timing": tim.to_dict(),
             "events": int(self.n_events),
+            "periodic": self.periodic,
             "wall_s": float(self.wall_s),
             "meta": {k: v for k, v in self.plan.meta.items()},
             "config": self.config,
         }
+
+
+JOB_COLUMNS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason")
+
+
+def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun: str) -> tuple[dict, list[dict]]:
+    """The jobs table (misses by the overrun rule of :mod:`archsim.arch.des`) and the policy's actions.
+
+    Job k of a stage misses if it is still running when the stage's next job is
+    ready (the last job: at the same offset from its release, one ``every`` later).
+    """
+    c = raw.job_cols
+    stage_col = c["stage"]
+    reasons = raw.decoded(c, "reason")
+    sec = lambda x: np.where(x >= 0, x / TICKS_PER_S, math.nan)  # noqa: E731
+    parts, actions = {}, []
+    for st in plan.stages:
+        sel = np.nonzero(stage_col == code.get(st.name, -1))[0]
+        if not len(sel):
+            continue
+        sel = sel[np.argsort(c["sample"][sel], kind="stable")]
+        ready, finish, skipped = c["ready_s"][sel], c["finish_s"][sel], c["skipped"][sel]
+        nxt = np.append(ready[1:], ready[-1:] + st.every * T)
+        missed = ~skipped & (finish > nxt) if st.deadline else np.zeros(len(sel), dtype=bool)
+        samples = c["sample"][sel]
+        acted = np.nonzero(missed | skipped)[0]
+        if len(acted):  # one action per late or skipped job: as lists, not element by element
+            ks, nexts = samples[acted].tolist(), samples[np.minimum(acted + 1, len(sel) - 1)].tolist()
+            by_s = ((finish[acted] - nxt[acted]) / TICKS_PER_S).tolist()
+            why = reasons[sel[acted]].tolist()
+            for j, (i, was_skipped) in enumerate(zip(acted.tolist(), skipped[acted].tolist())):
+                if was_skipped:
+                    actions.append({"stage": st.name, "sample": ks[j], "action": "skipped", "reason": why[j]})
+                elif overrun == "late" and i + 1 < len(sel):
+                    actions.append({"stage": st.name, "sample": nexts[j], "action": "started late", "by_s": by_s[j]})
+        parts[st.name] = {"sample": samples, "release_s": sec(c["release_s"][sel]), "ready_s": sec(ready),
+                          "finish_s": sec(finish), "skipped": skipped, "missed": missed, "reason": reasons[sel]}
+    return parts, actions
