@@ -55,6 +55,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         sys.stderr.write(f"archsim: error: {exc}\n")
         return 2
+    except KeyboardInterrupt as exc:  # Ctrl-C: one line (what a sweep saved, how to resume), no traceback
+        sys.stderr.write(f"archsim: {exc.args[0] if exc.args else 'interrupted'}\n")
+        return 130
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stderr.close()
         return 0

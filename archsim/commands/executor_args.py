@@ -21,7 +21,7 @@ def add_executor_arguments(p) -> None:
                    help="local Dask worker processes (default: one per core; 0 = no Dask, run in this process)")
     g.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="run on an existing Dask cluster instead (dask scheduler + dask worker)")
-    g.add_argument("--batch", default=None, metavar="N", help="simulations per batch and store part (default: auto, <= 16)")
+    g.add_argument("--batch", default=None, metavar="N", help="simulations per batch and store part (default: about 4 per worker, <= 256)")
     g.add_argument("--store", default=DEFAULT_STORE, metavar="DIR",
                    help=f"result store; finished simulations are reused from it (default: {DEFAULT_STORE})")
     g.add_argument("--quiet", action="store_true", help="no progress line on stderr")

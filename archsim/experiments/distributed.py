@@ -22,24 +22,30 @@ Executors (:class:`Executor`):
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import os
+import signal
 import sys
+import threading
 import time
 from collections.abc import Sequence
+from concurrent.futures import CancelledError
 from dataclasses import dataclass
 
 import pandas as pd
+import pyarrow as pa
 
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.experiments.jobs import ArchSpec, Job, check_lags, make_job, run_batch
 from archsim.loop.run import LoopConfig
-from archsim.experiments.store import ResultStore
+from archsim.experiments.store import ResultStore, frame, table_of_rows
 
-#: Largest batch (one Parquet part); ~50 ms per simulation makes it a part every second or so.
-MAX_BATCH = 16
+#: Largest batch (one Parquet part): at ~6-9 ms a simulation, 2-3 s of work, against the ~20-30 ms a
+#: batch costs Dask and the part's write, so scheduling stays ~1 % of the run (docs/sweeps.md, Throughput).
+MAX_BATCH = 256
 
 
 @dataclass(frozen=True)
@@ -108,6 +114,12 @@ class Progress:
         eta_s = f", eta {eta:.0f} s" if self.done < self.total and math.isfinite(eta) else f", {elapsed:.1f} s"
         return f"{self.label}: {self.done}/{self.total} done ({pct:.0f}%), {rate:.2f} sim/s{eta_s}"
 
+    def stop(self) -> None:
+        """End a redrawn line early (Ctrl-C), so what follows starts on a line of its own."""
+        if self.enabled and self.tty and 0 < self.done < self.total:
+            self.stream.write("\n")
+            self.stream.flush()
+
     def update(self, n: int) -> None:
         self.done += n
         if not self.enabled:
@@ -125,6 +137,19 @@ class Progress:
 
 def batches(jobs: Sequence[Job], size: int) -> list[list[Job]]:
     return [list(jobs[i:i + size]) for i in range(0, len(jobs), size)]
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_jobs`: its one line says what is saved and how to resume."""
+
+
+class ClusterLost(ConfigError):
+    """The Dask scheduler went away mid-run: one line, what is saved and how to resume."""
+
+    def __init__(self, address: str, saved: str):
+        Exception.__init__(self, f"lost the Dask scheduler {address} mid-run ({saved}); start it again (or drop "
+                                 f"--scheduler) and re-run the same command to resume")
+        self.key, self.value, self.allowed, self.where = "--scheduler", address, "a scheduler that stays up", None
 
 
 def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, executor: Executor = Executor(),
@@ -151,51 +176,83 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
         in the store), ``recomputed`` (of the computed, those the store listed
         but could not give back) and ``store_report`` (one line per file of
         the store skipped or removed, and what was recomputed).
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C: every finished batch is stored; the message says how many runs.
+    ClusterLost
+        When the scheduler of ``executor.scheduler`` goes away mid-run.
     """
     # With the current fingerprint the store reports (and leaves out) rows of other simulation code.
     path = store.path if isinstance(store, ResultStore) else store
     store = ResultStore(path, code=code_sha256())
     jobs = list(jobs)
     check_lags(jobs)
-    report = store.remove_stale_tmp()  # .tmp- files of killed writers on this host
-    have = store.keys()
+    report = store.tidy()  # .tmp- files of killed writers on this host, parts a killed compaction replaced
+    index = store.index()  # every key of the store, read once
+    have = index.key_set()
+    wanted = {j.key for j in jobs}
     todo: dict[str, Job] = {}
     for job in jobs:
         if job.key not in have and job.key not in todo:
             todo[job.key] = job
     missing = list(todo.values())
-    _run(missing, store, executor, label)
-    rows = store.read({j.key for j in jobs})
-    # A part can list a key yet fail to give its row (a column that does not
-    # read back): run those again rather than fail at the end.
-    got = set(rows["key"])
-    lost = list({j.key: j for j in jobs if j.key in have and j.key not in got}.values())
-    if lost:
-        _run(lost, store, executor, label)
-        rows = store.read({j.key for j in jobs})
+    done: list[pa.Table] = []  # the rows computed now, as written: the table is built from them, not re-read
+    saved = len(wanted & have)
+    try:
+        _run(missing, store, executor, label, done)
+        stored = store.read(wanted & have, index=index)
+        # A part can list a key yet fail to give its row (a column that does not
+        # read back): run those again rather than fail at the end.
+        got = set(stored["key"])
+        lost = list({j.key: j for j in jobs if j.key in have and j.key not in got}.values())
+        saved -= len(lost)
+        report += store.last_report.lines()
+        _run(lost, store, executor, label, done)
+    except KeyboardInterrupt:
+        n = saved + sum(t.num_rows for t in done)
+        raise Interrupted(f"interrupted: {n} of {len(wanted)} runs saved in {store.path}; "
+                          "re-run the same command to resume") from None
+    except _Lost as exc:
+        n = saved + sum(t.num_rows for t in done)
+        raise ClusterLost(exc.args[0], f"{n} of {len(wanted)} runs saved in {store.path}") from None
+    rows = pd.concat([stored, frame(done)], ignore_index=True) if done else stored
+    rows = rows.drop_duplicates(subset="key", keep="first")
     table = _in_job_order(jobs, rows, store)
-    distinct = len({j.key for j in jobs})
-    report += store.last_report.lines()
     if lost:
         report.append(f"recomputed {len(lost)} simulations whose stored rows could not be read back")
-    table.attrs.update(computed=len(missing) + len(lost), reused=distinct - len(missing) - len(lost),
+    if missing or lost:
+        report += store.compact()  # many small parts (small batches, many sweeps): merge them
+    table.attrs.update(computed=len(missing) + len(lost), reused=len(wanted) - len(missing) - len(lost),
                        recomputed=len(lost), store_report=report)
     return table
 
 
-def _run(missing: list[Job], store: ResultStore, executor: Executor, label: str) -> None:
-    """Run ``missing`` in batches, one store part per finished batch."""
+def batch_size(n: int, executor: Executor) -> int:
+    """Simulations per batch: ``--batch``, else about four batches per worker, at most :data:`MAX_BATCH`."""
+    n_workers = 1 if executor.serial else executor.n_workers()
+    return executor.batch_size or max(1, min(MAX_BATCH, math.ceil(n / (4 * n_workers))))
+
+
+def _run(missing: list[Job], store: ResultStore, executor: Executor, label: str, done: list) -> None:
+    """Run ``missing`` in batches, one store part per finished batch; each batch's table appended to ``done``."""
     if not missing:
         return
-    n_workers = 1 if executor.serial else executor.n_workers()
-    size = executor.batch_size or max(1, min(MAX_BATCH, math.ceil(len(missing) / (4 * n_workers))))
+    size = batch_size(len(missing), executor)
     progress = Progress(len(missing), label, enabled=executor.progress)
-    if executor.serial:
-        for batch in batches(missing, size):
-            store.write_part(_checked(run_batch(batch)))
-            progress.update(len(batch))
-    else:
-        _run_dask(batches(missing, size), store, executor, progress)
+    try:
+        if executor.serial:
+            for batch in batches(missing, size):
+                table = _checked(table_of_batch(batch))
+                store.write_part(table)
+                done.append(table)
+                progress.update(len(batch))
+        else:
+            _run_dask(batches(missing, size), store, executor, progress, done)
+    except KeyboardInterrupt:
+        progress.stop()
+        raise
 
 
 def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
@@ -215,18 +272,36 @@ def _in_job_order(jobs: Sequence[Job], rows: pd.DataFrame, store: ResultStore) -
     return out
 
 
-def _checked(rows: list[dict]) -> list[dict]:
+def table_of_batch(jobs: list[Job]) -> pa.Table:
+    """What a worker runs: the rows of a batch, in order, as the Arrow table of one store part.
+
+    Built in the worker, so the submitting process only writes it (and an
+    Arrow table travels faster than the rows as dicts).
+    """
+    return table_of_rows(run_batch(jobs))
+
+
+def _checked(table: pa.Table) -> pa.Table:
     """Refuse rows computed by other simulation code than this process's (a stale remote worker)."""
     mine = code_sha256()
-    for row in rows:
-        if row["code_sha256"] != mine:
-            raise RuntimeError(f"a worker runs other archsim code (fingerprint {row['code_sha256'][:12]}, "
+    for code in set(table.column("code_sha256").to_pylist()):
+        if code != mine:
+            raise RuntimeError(f"a worker runs other archsim code (fingerprint {str(code)[:12]}, "
                                f"here {mine[:12]}): install the same archsim on the workers (docs/sweeps.md)")
-    return rows
+    return table
 
 
-def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress) -> None:
+class _Lost(Exception):
+    """The scheduler is gone (args: its address)."""
+
+
+#: Batches in flight per worker: enough that none idles while the submitting process writes a part.
+IN_FLIGHT = 3
+
+
+def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress, done: list) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
+    from distributed.comm.core import CommClosedError
 
     cluster = None
     if executor.scheduler:
@@ -235,24 +310,70 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
         except OSError as exc:
             raise ConfigError("--scheduler", executor.scheduler, f"a reachable Dask scheduler ({exc})") from None
     else:
-        cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
-        client = Client(cluster)
-    try:
-        futures = [client.submit(run_batch, batch, pure=False) for batch in work]
+        # The worker processes start with SIGINT ignored (and keep it so: Python and asyncio install their
+        # handlers only over the default one), so Ctrl-C reaches this process alone, which stops them quietly.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
-            for fut in as_completed(futures):
-                rows = _checked(fut.result())
-                store.write_part(rows)
-                progress.update(len(rows))
-                fut.release()
-        except BaseException:
+            cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        client = Client(cluster)
+    futures: list = []
+    try:
+        slots = IN_FLIGHT * max(1, sum(client.nthreads().values()) if executor.scheduler else executor.n_workers())
+        queue = iter(work)
+        futures = [client.submit(table_of_batch, b, pure=False) for b in itertools.islice(queue, slots)]
+        pending = as_completed(futures)
+        for fut in pending:
+            try:
+                table = fut.result()
+            except (CommClosedError, OSError, CancelledError, TimeoutError) as exc:
+                if executor.scheduler and client.status != "running":
+                    raise _Lost(executor.scheduler) from exc
+                raise
+            table = _checked(table)
+            store.write_part(table)
+            done.append(table)
+            progress.update(table.num_rows)
+            fut.release()
+            nxt = next(queue, None)
+            if nxt is not None:
+                f = client.submit(table_of_batch, nxt, pure=False)
+                futures.append(f)
+                pending.add(f)
+    except BaseException:
+        _quiet_dask()
+        try:
             client.cancel(futures)
-            raise
+        except Exception:  # noqa: BLE001 - the scheduler may be gone already
+            pass
+        raise
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client, cluster)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _quiet_dask() -> None:
+    """No Dask log lines or tracebacks while a run stops early (Ctrl-C, a lost scheduler): the caller says why."""
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _close(client, cluster) -> None:
+    try:
+        client.close(timeout=5)
+    except Exception:  # noqa: BLE001 - closing a client whose scheduler died
+        pass
+    if cluster is not None:
+        try:
+            cluster.close(timeout=10)
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def jobs_for(configs: Sequence[LoopConfig], arch: ArchSpec | Sequence[ArchSpec | None] | None = None,

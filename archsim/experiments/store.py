@@ -39,6 +39,17 @@ import pyarrow.parquet as pq
 
 PART_PREFIX = "part-"
 TMP_PREFIX = ".tmp-"
+#: The advisory lock one compaction at a time holds (never read as a part).
+LOCK_NAME = ".lock-compact"
+#: Footer metadata of a merged part: the JSON list of the parts it replaces.
+REPLACES_META = b"archsim.replaces"
+_PART_NS = re.compile(r"^part-(\d{20})-")
+
+#: Compaction (:meth:`ResultStore.compact`): when at least this many parts are small ...
+COMPACT_MIN_PARTS = 64
+#: ... (fewer rows than this), they are merged into parts of at most MAX_PART_ROWS rows.
+SMALL_ROWS = 2048
+MAX_PART_ROWS = 16384
 
 #: This host, as it appears in the names of the ``.tmp-`` files it writes.
 HOST_TAG = hashlib.sha256(socket.gethostname().encode()).hexdigest()[:8]
@@ -173,6 +184,14 @@ def normalize(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(cols, index=index)
 
 
+def table_of_rows(rows: list[dict] | pd.DataFrame) -> pa.Table | None:
+    """Rows as the Arrow table a part holds (normalised); None for no rows."""
+    if len(rows) == 0:
+        return None
+    df = rows if isinstance(rows, pd.DataFrame) else pd.DataFrame(rows)
+    return pa.Table.from_pandas(normalize(df), preserve_index=False)
+
+
 def _joint_order(name: str):
     stem, j = name.rsplit("_j", 1)
     return stem, int(j)
@@ -191,6 +210,11 @@ class ReadReport:
     duplicates: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file name, reason)
     other_code: dict[str, int] = field(default_factory=dict)      # part name -> rows of other simulation code
+    replaced: list[str] = field(default_factory=list)             # parts left out: a compacted part holds their rows
+
+    def copy(self) -> "ReadReport":
+        return ReadReport(self.parts, self.rows, self.duplicates, list(self.skipped), dict(self.other_code),
+                          list(self.replaced))
 
     def lines(self) -> list[str]:
         out = [f"skipped {name}: {why}" for name, why in self.skipped]
@@ -257,23 +281,40 @@ class ResultStore:
         return sorted(p for p in self.path.iterdir()
                       if p.name.startswith(PART_PREFIX) and p.suffix == ".parquet" and p.is_file())
 
-    def write_part(self, rows: list[dict]) -> Path | None:
-        """Write ``rows`` as one new part, atomically (tmp file, fsync, rename). None if no rows."""
-        if not rows:
+    def write_part(self, rows: list[dict] | pd.DataFrame | pa.Table) -> Path | None:
+        """Write ``rows`` as one new part, atomically (tmp file, fsync, rename). None if no rows.
+
+        ``rows``: row dicts, a DataFrame, or an Arrow table of :func:`normalize`d rows (:func:`table_of_rows`).
+        """
+        table = rows if isinstance(rows, pa.Table) else table_of_rows(rows)
+        if table is None or table.num_rows == 0:
             return None
+        return self._write_table(table)
+
+    def _write_table(self, table: pa.Table, ns: int | None = None, replaces: list[str] | None = None) -> Path:
         self.path.mkdir(parents=True, exist_ok=True)
         # Nanoseconds first: names sort in write order (within a process; across
-        # processes up to clock resolution), which is the order read() keeps.
-        name = f"{PART_PREFIX}{time.time_ns():020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
+        # processes up to clock resolution), which is the order read() keeps.  A
+        # merged part takes the place (the nanoseconds) of the first part it replaces.
+        name = f"{PART_PREFIX}{time.time_ns() if ns is None else ns:020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
+        if replaces:
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   REPLACES_META: json.dumps(replaces).encode()})
         # The host and pid in the tmp name tell a later writer whether its writer is gone.
         tmp = self.path / f"{TMP_PREFIX}{HOST_TAG}-{name}"
-        table = pa.Table.from_pandas(normalize(pd.DataFrame(rows)), preserve_index=False)
-        with open(tmp, "wb") as fh:
-            pq.write_table(table, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        final = self.path / name
-        os.replace(tmp, final)
+        try:
+            with open(tmp, "wb") as fh:
+                pq.write_table(table, fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            final = self.path / name
+            os.replace(tmp, final)
+        except BaseException:  # an exception (Ctrl-C) mid-write: leave no tmp file behind
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
         return final
 
     def remove_stale_tmp(self) -> list[str]:
@@ -299,11 +340,21 @@ class ResultStore:
             out.append(f"removed {p.name}: unfinished part of process {pid}, which no longer runs (killed mid-write)")
         return out
 
-    def _parts(self, report: ReadReport, columns: list[str] | None = None):
-        """(name, DataFrame) of every readable part of ours, in name order; the rest goes to ``report``."""
+    # -- reading: one scan of the directory, one index of the keys --------------------------------
+
+    def _scan(self, report: ReadReport) -> list[_Part]:
+        """The live parts of ours (name order): their footers read once; the rest goes to ``report``.
+
+        A part named in another live part's ``replaces`` (a compaction that was
+        killed before it deleted its sources) is left out: its rows are in the
+        part that replaces it.
+        """
         if not self.path.is_dir():
-            return
+            return []
+        parts = []
         for p in sorted(self.path.iterdir()):
+            if p.name == LOCK_NAME:
+                continue
             if p.name.startswith(TMP_PREFIX):
                 state, pid = _tmp_state(p.name)
                 why = {"live": f"being written by process {pid}",
@@ -316,61 +367,299 @@ class ResultStore:
                 continue
             try:
                 pf = pq.ParquetFile(p)
-                names = pf.schema_arrow.names
-                why = _foreign(names)
-                if why is None:
-                    df = pf.read(columns=None if columns is None else [c for c in columns if c in names]).to_pandas()
+                schema = pf.schema_arrow
+                rows = pf.metadata.num_rows
+            except FileNotFoundError:  # compacted away since the listing
+                raise _Vanished(p.name) from None
             except Exception as exc:  # truncated, empty or not Parquet at all: never fatal
                 report.skipped.append((p.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
                 continue
+            why = _foreign(schema.names)
             if why is not None:
                 report.skipped.append((p.name, why))
                 continue
-            if self.code is not None and "code_sha256" in df.columns:
-                other = (df["code_sha256"] != self.code).to_numpy()
-                if other.any():
-                    report.other_code[p.name] = int(other.sum())
-                    df = df[~other]
-            elif self.code is not None:  # written before rows recorded their code: never current
-                report.other_code[p.name] = len(df)
-                df = df.iloc[:0]
-            yield p.name, df
+            meta = schema.metadata or {}
+            replaces = tuple(json.loads(meta[REPLACES_META])) if REPLACES_META in meta else ()
+            parts.append(_Part(p, pf, rows, replaces, schema.names))
+        replaced = {name for part in parts for name in part.replaces}
+        report.replaced = [part.path.name for part in parts if part.path.name in replaced]
+        return [part for part in parts if part.path.name not in replaced]
 
-    def read(self, keys: set[str] | None = None) -> pd.DataFrame:
+    def index(self) -> StoreIndex:
+        """Every key of the live parts, read once (the ``key`` and ``code_sha256`` columns of each part).
+
+        Rows of other simulation code (with ``code`` given) are left out and
+        counted in the report; see :class:`StoreIndex`.
+        """
+        for attempt in range(5):  # a compaction may delete a part between the listing and its reading
+            try:
+                return self._index()
+            except _Vanished:
+                if attempt == 4:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _index(self) -> StoreIndex:
+        report = ReadReport()
+        parts = self._scan(report)
+        keys, part_no, row_no = [], [], []
+        for i, part in enumerate(parts):
+            cols = ["key"] + (["code_sha256"] if "code_sha256" in part.names else [])
+            try:
+                t = part.pf.read(columns=cols)
+            except FileNotFoundError:
+                raise _Vanished(part.path.name) from None
+            except Exception as exc:
+                report.skipped.append((part.path.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
+                continue
+            k = t.column("key").to_numpy(zero_copy_only=False)
+            rows = np.arange(len(k))
+            if self.code is not None:
+                if "code_sha256" in cols:
+                    mine = (t.column("code_sha256").to_numpy(zero_copy_only=False) == self.code)
+                else:  # written before rows recorded their code: never current
+                    mine = np.zeros(len(k), dtype=bool)
+                if not mine.all():
+                    report.other_code[part.path.name] = int((~mine).sum())
+                    k, rows = k[mine], rows[mine]
+            keys.append(k.astype(object))
+            part_no.append(np.full(len(k), i))
+            row_no.append(rows)
+        return StoreIndex(parts,
+                          np.concatenate(keys) if keys else np.array([], dtype=object),
+                          np.concatenate(part_no) if part_no else np.array([], dtype=int),
+                          np.concatenate(row_no) if row_no else np.array([], dtype=int), report)
+
+    def read(self, keys: set[str] | None = None, index: StoreIndex | None = None) -> pd.DataFrame:
         """All rows (or those with a key in ``keys``), one per key; report in ``last_report``.
 
         Parts are read in name order and the first row of a key wins, so the
-        result does not depend on how many parts hold it.
+        result does not depend on how many parts hold it.  The keys are looked
+        up once, in an index of the whole store (``index``, or one built now);
+        only the parts holding a wanted row are read whole, and the rows are
+        converted to the store's dtypes once, all parts together.
         """
-        report = ReadReport()
-        frames = []
-        for name, df in self._parts(report):
-            if keys is not None:
-                df = df[df["key"].isin(keys)]
-                if df.empty:  # nothing wanted here: no need to check or convert it
-                    report.parts += 1
-                    continue
+        for attempt in range(5):
             try:
-                frames.append(normalize(df))
-            except (TypeError, ValueError) as exc:  # columns of ours by name, not by content
-                report.skipped.append((name, f"foreign part (columns do not fit: {type(exc).__name__}: "
-                                             f"{str(exc)[:80]})"))
-                continue
-            report.parts += 1
-        if frames:
-            allrows = pd.concat(frames, ignore_index=True)
-        else:
-            allrows = normalize(pd.DataFrame({"key": pd.Series([], dtype="object")}))
-        before = len(allrows)
-        allrows = allrows.drop_duplicates(subset="key", keep="first").reset_index(drop=True)
-        report.duplicates = before - len(allrows)
+                return self._read(keys, index if attempt == 0 else None)
+            except _Vanished:
+                if attempt == 4:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _read(self, keys, index) -> pd.DataFrame:
+        idx = index if index is not None else self.index()
+        report = idx.report.copy()
+        wanted = np.ones(len(idx.keys), dtype=bool) if keys is None else \
+            pd.Series(idx.keys, dtype=object).isin(list(keys)).to_numpy()
+        bad: set[int] = set()
+        tables: dict[int, pa.Table] = {}
+        while True:
+            usable = wanted & ~np.isin(idx.part_no, list(bad)) if bad else wanted
+            first = usable & ~pd.Series(idx.keys, dtype=object).where(usable).duplicated(keep="first").to_numpy()
+            first &= usable
+            need = sorted(set(idx.part_no[first].tolist()) - set(tables) - bad)
+            if not need:
+                break
+            for i in need:
+                part = idx.parts[i]
+                try:
+                    tables[i] = _conform(part.pf.read())
+                except FileNotFoundError:
+                    raise _Vanished(part.path.name) from None
+                except _Unfit as exc:
+                    report.skipped.append((part.path.name, f"foreign part (columns do not fit: {exc})"))
+                    bad.add(i)
+                except Exception as exc:
+                    report.skipped.append((part.path.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
+                    bad.add(i)
+        chosen = []
+        for i in sorted(set(idx.part_no[first].tolist())):
+            rows = idx.row_no[first & (idx.part_no == i)]
+            t = tables[i]
+            chosen.append(t if len(rows) == t.num_rows else t.take(pa.array(rows)))
+        allrows = frame(chosen)
+        report.parts = len(idx.parts) - len(bad)
+        report.duplicates = int(usable.sum() - first.sum())
         report.rows = len(allrows)
         self.last_report = report
         return allrows
 
     def keys(self) -> set[str]:
-        """Keys already in the store: a cheap read of the ``key`` column of the parts :meth:`read` accepts."""
-        out: set[str] = set()
-        for _, df in self._parts(ReadReport(), columns=["key", "code_sha256"]):
-            out.update(df["key"])
+        """Keys already in the store: the ``key`` column of the parts :meth:`read` accepts."""
+        return self.index().key_set()
+
+    def live_parts(self) -> list[Path]:
+        """The parts a read uses (name order): readable parts of ours that no compaction has replaced."""
+        return [part.path for part in self._scan(ReadReport())]
+
+    # -- compaction ----------------------------------------------------------------------------------
+
+    def compact(self, min_parts: int | None = None, small_rows: int | None = None,
+                max_rows: int | None = None) -> list[str]:
+        """Merge small parts into larger ones; one report line per part written.
+
+        Does nothing unless at least ``min_parts`` (default :data:`COMPACT_MIN_PARTS`)
+        live parts hold fewer than ``small_rows`` rows (:data:`SMALL_ROWS`).  Those
+        are merged in name order into parts of at most ``max_rows`` rows
+        (:data:`MAX_PART_ROWS`), each key once.  A merged part is written like
+        any part (tmp file, fsync, rename); its footer names the parts it
+        replaces, and only then are they deleted, so a kill at any moment leaves
+        every row readable exactly once: before the rename the sources are the
+        live parts; after it the merged part is, and readers leave out the
+        sources it names until :meth:`tidy` (or the next compaction) deletes them.
+        Parts whose columns do not convert are left alone.  One compaction runs
+        at a time per store (an advisory lock; another caller returns at once).
+        """
+        min_parts = COMPACT_MIN_PARTS if min_parts is None else min_parts
+        small_rows = SMALL_ROWS if small_rows is None else small_rows
+        max_rows = MAX_PART_ROWS if max_rows is None else max_rows
+        if not self.path.is_dir():
+            return []
+        import fcntl  # noqa: PLC0415 - POSIX only; the store's other operations do not need it
+
+        with open(self.path / LOCK_NAME, "a") as lock:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:  # another process compacts this store now
+                return []
+            out = self._remove_replaced()
+            try:
+                parts = [p for p in self._scan(ReadReport()) if p.rows < small_rows]
+            except _Vanished:  # another process tidied the store meanwhile: next time
+                return out
+            if len(parts) < min_parts:
+                return out
+            groups, group, rows = [], [], 0
+            for part in parts:
+                if group and rows + part.rows > max_rows:
+                    groups.append(group)
+                    group, rows = [], 0
+                group.append(part)
+                rows += part.rows
+            groups.append(group)
+            for group in groups:
+                tables, used = [], []
+                for part in group:
+                    try:
+                        tables.append(_conform(part.pf.read()))
+                        used.append(part)
+                    except Exception:  # noqa: BLE001 - unreadable or unfit: it stays as it is, reported on read
+                        continue
+                if len(used) < 2:
+                    continue
+                try:
+                    table = _concat(tables)
+                except (pa.ArrowInvalid, pa.ArrowTypeError):  # other columns disagree: leave the group alone
+                    continue
+                keys = table.column("key").to_numpy(zero_copy_only=False)
+                dup = pd.Series(keys, dtype=object).duplicated(keep="first").to_numpy()
+                if dup.any():
+                    table = table.filter(pa.array(~dup))
+                replaces = sorted({p.path.name for p in used} | {n for p in used for n in p.replaces})
+                m = _PART_NS.match(used[0].path.name)
+                final = self._write_table(table, int(m.group(1)) if m else None, replaces)
+                for part in used:
+                    try:
+                        os.unlink(part.path)
+                    except FileNotFoundError:
+                        pass
+                out.append(f"compacted {len(used)} parts ({table.num_rows} rows) into {final.name}")
+            return out
+
+    def _remove_replaced(self) -> list[str]:
+        """Delete parts whose rows a live merged part holds (a compaction killed before it deleted them)."""
+        report = ReadReport()
+        try:
+            self._scan(report)
+        except _Vanished:
+            return []
+        out = []
+        for name in report.replaced:
+            try:
+                os.unlink(self.path / name)
+            except FileNotFoundError:
+                continue
+            out.append(f"removed {name}: its rows are in a compacted part (a compaction was interrupted)")
         return out
+
+    def tidy(self) -> list[str]:
+        """What a run does first: remove stale ``.tmp-`` files and parts a compaction already replaced."""
+        return self.remove_stale_tmp() + self._remove_replaced()
+
+
+class _Vanished(Exception):
+    """A part listed a moment ago is gone (a compaction replaced it): read the directory again."""
+
+
+class _Unfit(Exception):
+    """A part's columns do not convert to the store's dtypes."""
+
+
+_ARROW_TYPES = {"float64": pa.float64(), "int64": pa.int64(), "Int64": pa.int64(), "boolean": pa.bool_(),
+                "object": pa.string()}
+
+
+def _conform(table: pa.Table) -> pa.Table:
+    """A part's table with the known columns cast to the store's Arrow types; :class:`_Unfit` if they do not cast."""
+    cols, names = [], []
+    for name, col in zip(table.column_names, table.columns):
+        dtype = COLUMNS.get(name) or ("float64" if _JOINT_COLUMN.match(name) else None)
+        if dtype is not None:
+            target = _ARROW_TYPES[dtype]
+            if dtype == "int64" and col.null_count:
+                raise _Unfit(f"{name} has nulls")
+            if col.type != target:
+                if dtype == "object" and not (pa.types.is_string(col.type) or pa.types.is_large_string(col.type)
+                                              or pa.types.is_null(col.type)):
+                    raise _Unfit(f"{name} is {col.type}, not text")
+                try:
+                    col = col.cast(target)
+                except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as exc:
+                    raise _Unfit(f"{name}: {str(exc)[:60]}") from None
+        cols.append(col)
+        names.append(name)
+    return pa.table(cols, names=names)
+
+
+def _concat(tables: list[pa.Table]) -> pa.Table:
+    tables = [t.replace_schema_metadata(None) for t in tables]
+    return pa.concat_tables(tables, promote_options="default") if len(tables) > 1 else tables[0]
+
+
+def frame(tables: list[pa.Table]) -> pd.DataFrame:
+    """The rows of ``tables`` (in order) as one normalised DataFrame."""
+    if not tables:
+        return normalize(pd.DataFrame({"key": pd.Series([], dtype="object")}))
+    try:
+        df = _concat(tables).to_pandas()
+    except (pa.ArrowInvalid, pa.ArrowTypeError):  # other columns of other types: concatenate as pandas does
+        df = pd.concat([t.to_pandas() for t in tables], ignore_index=True)
+    return normalize(df)
+
+
+@dataclass
+class _Part:
+    path: Path
+    pf: pq.ParquetFile
+    rows: int
+    replaces: tuple[str, ...]
+    names: list[str]
+
+
+@dataclass
+class StoreIndex:
+    """The keys of a store, read once (:meth:`ResultStore.index`).
+
+    ``keys[i]`` is in part ``parts[part_no[i]]`` at row ``row_no[i]``, in name
+    order then row order (duplicates included: the first of a key wins).
+    """
+
+    parts: list[_Part]
+    keys: np.ndarray
+    part_no: np.ndarray
+    row_no: np.ndarray
+    report: ReadReport
+
+    def key_set(self) -> set[str]:
+        return set(self.keys.tolist())
