@@ -321,18 +321,35 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
                 signal.signal(signal.SIGINT, previous)
         client = Client(cluster)
     futures: list = []
+    # The client's own log lines (a reconnect that fails when the scheduler is gone, with its traceback)
+    # say nothing the one line of ClusterLost does not; task errors still reach us through fut.result().
+    quiet = _Quiet("distributed.client", "distributed.comm", "distributed.batched")
     try:
         slots = IN_FLIGHT * max(1, sum(client.nthreads().values()) if executor.scheduler else executor.n_workers())
         queue = iter(work)
-        futures = [client.submit(table_of_batch, b, pure=False) for b in itertools.islice(queue, slots)]
-        pending = as_completed(futures)
+        batch_of: dict = {}
+        retries: dict = {}
+
+        def submit(batch):
+            fut = client.submit(table_of_batch, batch, pure=False)
+            batch_of[fut.key] = batch
+            futures.append(fut)
+            return fut
+
+        pending = as_completed([submit(b) for b in itertools.islice(queue, slots)])
         for fut in pending:
             try:
                 table = fut.result()
             except (CommClosedError, OSError, CancelledError, TimeoutError) as exc:
-                if executor.scheduler and client.status != "running":
+                if executor.scheduler and not _reachable(executor.scheduler):
                     raise _Lost(executor.scheduler) from exc
-                raise
+                # The connection to one worker broke while its result came back: run the batch again.
+                n = retries[fut.key] = retries.get(fut.key, 0) + 1
+                if n > 3:
+                    raise
+                pending.add(submit(batch_of.pop(fut.key)))
+                continue
+            batch_of.pop(fut.key, None)
             table = _checked(table)
             store.write_part(table)
             done.append(table)
@@ -340,9 +357,7 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
             fut.release()
             nxt = next(queue, None)
             if nxt is not None:
-                f = client.submit(table_of_batch, nxt, pure=False)
-                futures.append(f)
-                pending.add(f)
+                pending.add(submit(nxt))
     except BaseException:
         _quiet_dask()
         try:
@@ -352,6 +367,32 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
         raise
     finally:
         _close(client, cluster)
+        quiet.restore()
+
+
+class _Quiet:
+    """Loggers silenced until :meth:`restore`."""
+
+    def __init__(self, *names: str):
+        self.levels = {name: logging.getLogger(name).level for name in names}
+        for name in names:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+    def restore(self) -> None:
+        for name, level in self.levels.items():
+            logging.getLogger(name).setLevel(level)
+
+
+def _reachable(address: str) -> bool:
+    """Whether a TCP connection to the scheduler at ``tcp://HOST:PORT`` opens (within 2 s)."""
+    import socket  # noqa: PLC0415
+
+    host, _, port = address.split("://", 1)[-1].rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=2):
+            return True
+    except (OSError, ValueError):
+        return False
 
 
 def _main_thread() -> bool:
