@@ -15,7 +15,12 @@ with its stdout and stderr in ``log``.  ``KILL`` says when it dies by SIGKILL:
   writing its n-th part's tmp file, after a fraction f of the bytes;
 - ``{"in": "replace", "part": n}``: after the n-th tmp file is written and
   fsynced, before it is renamed;
-- ``{"in": "renamed", "part": n}``: right after the n-th rename.
+- ``{"in": "renamed", "part": n}``: right after the n-th rename;
+- ``{"in": "unlinked", "part": n}``: right after the n-th part deleted (a compaction's sources).
+
+``{"compact": "STORE", "log": ..., "kill": ...}`` runs ``ResultStore(STORE).compact()``
+instead (every part counts as small; merged parts of at most 5 rows, so one
+compaction writes several), under the same kills.
 
 Forking a warm process makes a kill cost a fraction of a second instead of
 the interpreter's start-up, so a test can afford dozens.
@@ -59,6 +64,18 @@ def _inject(kill: dict) -> None:
             _die()
 
         store.pq.write_table = write_table
+    elif where == "unlinked":
+        real_unlink = os.unlink
+
+        def unlink(path, *a, **kw):
+            out = real_unlink(path, *a, **kw)
+            if os.path.basename(str(path)).startswith("part-"):
+                count["n"] += 1
+                if count["n"] == nth:
+                    _die()
+            return out
+
+        store.os.unlink = unlink  # the os module itself: only this child is patched
     else:
         real_replace = os.replace
 
@@ -74,7 +91,7 @@ def _inject(kill: dict) -> None:
         store.os.replace = replace  # the os module itself: only this child is patched
 
 
-def _child(args: list[str], log: str, kill: dict | None) -> None:
+def _child(args: list[str], log: str, kill: dict | None, compact: str | None = None) -> None:
     fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
     os.dup2(fd, 1)
     os.dup2(fd, 2)
@@ -82,9 +99,16 @@ def _child(args: list[str], log: str, kill: dict | None) -> None:
     try:
         if kill and "in" in kill:
             _inject(kill)
-        from archsim.cli import main
+        if compact is not None:  # a compaction of the store at that path, every part small
+            from archsim.experiments.store import ResultStore
 
-        rc = main(["sweep", *args])
+            for line in ResultStore(compact).compact(min_parts=2, max_rows=5):
+                print(line)
+            rc = 0
+        else:
+            from archsim.cli import main
+
+            rc = main(["sweep", *args])
     except SystemExit as exc:
         rc = exc.code if isinstance(exc.code, int) else 98
     except BaseException:
@@ -117,7 +141,7 @@ def serve() -> None:
         t0 = time.monotonic()
         pid = os.fork()
         if pid == 0:
-            _child(req["args"], req["log"], kill)
+            _child(req.get("args", []), req["log"], kill, req.get("compact"))
         killed_by_server = False
         if kill and "at_s" in kill:
             deadline = t0 + float(kill["at_s"])

@@ -128,3 +128,71 @@ def test_code_fingerprint_follows_the_numerics_not_the_edge(tmp_path, monkeypatc
     (tmp_path / "archsim/loop/run.py").write_text("x = 2\n")
     assert codehash.code_sha256.__wrapped__() != before
     assert key_of({"x": 1}, code="a") != key_of({"x": 1}, code="b")
+
+
+def _brute_force(store_dir, keys=None):
+    """What a read must give, by hand: every readable part of ours in name order, first row of a key wins."""
+    import pyarrow.parquet as pq
+
+    from archsim.experiments.store import normalize
+
+    frames = []
+    for p in sorted(store_dir.iterdir()):
+        if not (p.name.startswith("part-") and p.suffix == ".parquet"):
+            continue
+        try:
+            df = pq.read_table(p).to_pandas()
+        except Exception:  # noqa: BLE001 - damaged: the store skips it too
+            continue
+        if "config_json" not in df.columns:
+            continue
+        frames.append(df if keys is None else df[df["key"].isin(list(keys))])
+    df = pd.concat(frames, ignore_index=True).drop_duplicates("key", keep="first").reset_index(drop=True)
+    return normalize(df)
+
+
+def test_a_store_of_many_parts_reads_as_brute_force_says_before_and_after_compaction(tmp_path):
+    import random
+
+    rng = random.Random(11)
+    store = ResultStore(tmp_path)
+    keys = [f"k{i:04d}" for i in range(300)]
+    for n in range(150):  # 150 parts of 1-6 rows, keys drawn with repeats (racing sweeps), some nulls
+        rows = [_row(rng.choice(keys), err=rng.random(), wall=rng.random(),
+                     diverged_at_s=rng.choice([None, 0.5]), failure=rng.choice([None, "x"]))
+                for _ in range(rng.randint(1, 6))]
+        store.write_part(rows)
+    pd.DataFrame({"a": [1]}).to_parquet(tmp_path / "part-00000000000000000000-1-foreign.parquet")
+    (tmp_path / "part-00000000000000000001-1-00000bad.parquet").write_bytes(b"PAR1 not really")
+    want = _brute_force(tmp_path)
+    pd.testing.assert_frame_equal(store.read(), want)
+    some = set(rng.sample(keys, 50)) | {"absent"}
+    pd.testing.assert_frame_equal(store.read(some), _brute_force(tmp_path, some))
+    listed = sum(int(pd.read_parquet(p, columns=["key"])["key"].isin(list(some)).sum()) for p in store.live_parts())
+    assert store.last_report.duplicates == listed - len(store.read(some)) > 0
+    assert store.keys() == set(want["key"])
+
+    lines = store.compact(min_parts=10, max_rows=200)
+    assert lines and all(line.startswith("compacted ") for line in lines)
+    assert len(store.live_parts()) == len(store.part_files()) - 2 < 10  # the foreign and the damaged part stay
+    pd.testing.assert_frame_equal(store.read(), want)  # the same rows, the same first row of every key
+    pd.testing.assert_frame_equal(store.read(some), _brute_force(tmp_path, some))
+    assert store.compact(min_parts=10) == []  # nothing small enough left to merge
+
+
+def test_a_merged_part_hides_the_sources_it_names_until_they_are_deleted(tmp_path):
+    store = ResultStore(tmp_path)
+    for k in "abcd":
+        store.write_part([_row(k)])
+    before = store.read()
+    sources = store.part_files()
+    copies = {p: p.read_bytes() for p in sources}
+    store.compact(min_parts=2)
+    merged = store.part_files()
+    assert len(merged) == 1
+    for p, data in copies.items():  # as if killed after the merged part's rename, before any deletion
+        p.write_bytes(data)
+    assert store.live_parts() == merged
+    pd.testing.assert_frame_equal(store.read(), before)
+    assert store.last_report.duplicates == 0 and len(store.last_report.replaced) == 4
+    assert len(store.tidy()) == 4 and store.part_files() == merged

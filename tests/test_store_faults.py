@@ -64,6 +64,18 @@ class Server:
             assert res["rc"] == 0, res["log"]
         return res
 
+    def compact(self, store: Path, kill: dict | None = None) -> dict:
+        """Compact ``store`` in a forked child (every part small; merged parts of <= 5 rows), killed as asked."""
+        self.count += 1
+        log = self.workdir / f"run{self.count}.log"
+        self.proc.stdin.write(json.dumps({"compact": str(store), "log": str(log), "kill": kill}) + "\n")
+        self.proc.stdin.flush()
+        res = json.loads(self.proc.stdout.readline())
+        res["log"] = log.read_text() if log.exists() else ""
+        if kill is None:
+            assert res["rc"] == 0, res["log"]
+        return res
+
     def close(self):
         self.proc.stdin.close()
         self.proc.wait(timeout=30)
@@ -89,7 +101,7 @@ def reference(server, tmp_path_factory):
     table = pd.read_parquet(base / "out" / "table.parquet")
     assert len(table) == N and table["key"].is_unique and (table["verdict"] != "fails").all()
     rows = pd.concat([ResultStore(base / "store").read(), ResultStore(base / "store_b").read()])
-    return {"table": table, "table_b": pd.read_parquet(base / "out_b" / "table.parquet"),
+    return {"table": table, "table_b": pd.read_parquet(base / "out_b" / "table.parquet"), "store": base / "store",
             "rows": rows.drop_duplicates("key").set_index("key"), "run_s": res["elapsed_s"]}
 
 
@@ -101,7 +113,7 @@ def check_partial(store: Path, reference) -> tuple[int, int]:
     st = ResultStore(store)
     df = st.read()
     assert df["key"].is_unique
-    on_disk = sum(len(pq.read_table(p, columns=["key"])) for p in st.part_files())
+    on_disk = sum(len(pq.read_table(p, columns=["key"])) for p in st.live_parts())
     assert on_disk == len(df), "a simulation was stored twice"
     assert all(name.startswith(TMP_PREFIX) for name, _ in st.last_report.skipped), st.last_report.skipped
     want = reference["rows"].loc[list(df["key"])].reset_index()
@@ -291,12 +303,77 @@ def test_damaged_and_foreign_files_are_skipped_reported_and_recomputed(server, r
     assert reference["table"]["key"].isin(st.read()["key"]).all()
 
 
+# -- kills during a compaction -------------------------------------------------------------
+
+#: (where, n, frac): in the n-th write of a merged part, before its n-th rename, right after it, after the n-th
+#: source deleted.  GRID's 12 one-row parts merge into three parts (5, 5, 2 rows).
+COMPACT_INJECTED = [("write", 1, 0.5), ("write", 3, 0.9), ("replace", 1, None), ("replace", 2, None),
+                    ("renamed", 1, None), ("renamed", 3, None), ("unlinked", 1, None), ("unlinked", 7, None),
+                    ("unlinked", N, None)]
+
+
+def check_compaction_kill(server, reference, tmp_path, name: str, kill: dict) -> dict:
+    """Copy the reference store (one part per run), compact it under ``kill``, check and resume.
+
+    After the kill every row reads back exactly once (a merged part and the
+    sources it replaces both on disk count once); a sweep then reuses all of
+    it; a compaction that runs to its end leaves no source behind.
+    """
+    store, out = tmp_path / name, tmp_path / f"{name}_out"
+    shutil.copytree(reference["store"], store)
+    assert len(ResultStore(store).part_files()) == N
+    res = server.compact(store, kill)
+    done, tmps = check_partial(store, reference)
+    assert done == N, "a compaction lost rows"
+    st = ResultStore(store)
+    replaced = [p for p in st.part_files() if p not in st.live_parts()]
+    check_resumed(server.sweep(GRID, store, out), store, out, N, tmps, reference)
+    assert not any(p not in st.live_parts() for p in st.part_files())  # the sweep removed the replaced sources
+    server.compact(store)
+    done, tmps = check_partial(store, reference)
+    assert done == N and tmps == 0
+    assert len(st.part_files()) == 3 and st.part_files() == st.live_parts()  # 5 + 5 + 2 rows
+    return {"killed": res["killed"], "replaced_left": len(replaced), "tmp_left": tmps}
+
+
+def test_kills_inside_a_compaction_keep_every_row_exactly_once(server, reference, tmp_path):
+    seen = []
+    for i, (where, n, frac) in enumerate(COMPACT_INJECTED):
+        kill = {"in": where, "part": n} | ({"frac": frac} if frac is not None else {})
+        stats = check_compaction_kill(server, reference, tmp_path, f"c{i}", kill)
+        assert stats["killed"], (where, n)
+        seen.append(stats["replaced_left"])
+        _survived(f"in compact ({where})")
+    assert max(seen) > 0  # some kills came between a merged part's rename and its sources' deletion
+
+
+def test_kills_at_random_moments_of_a_compaction(server, reference, tmp_path):
+    rng = random.Random(3)
+    whole = server.compact(shutil.copytree(reference["store"], tmp_path / "timing"))["elapsed_s"]
+    killed = 0
+    for i in range(8):
+        stats = check_compaction_kill(server, reference, tmp_path, f"r{i}", {"at_s": rng.uniform(0.0, 1.2 * whole)})
+        killed += stats["killed"]
+        _survived("in compact (random moment)") if stats["killed"] else None
+    assert killed >= 1
+
+
 def test_zz_report_kills(capsys):
     with capsys.disabled():
         print(f"\nkills survived: {sum(SURVIVED.values())} {SURVIVED}")
 
 
 # -- the long variant ------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_many_compaction_kills(server, reference, tmp_path):
+    cases = [(w, n) for w in ("write", "replace", "renamed") for n in (1, 2, 3)] + [("unlinked", n) for n in range(1, N + 1)]
+    for i, (where, n) in enumerate(cases):
+        assert check_compaction_kill(server, reference, tmp_path, f"c{i}", {"in": where, "part": n})["killed"]
+    rng = random.Random(5)
+    for i in range(40):
+        check_compaction_kill(server, reference, tmp_path, f"r{i}", {"at_s": rng.uniform(0.0, 0.5)})
+
 
 @pytest.mark.slow
 def test_many_kills(server, reference, tmp_path):
