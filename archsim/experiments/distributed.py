@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+import multiprocessing
 import os
 import signal
 import sys
@@ -300,6 +301,7 @@ IN_FLIGHT = 3
 
 
 def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress, done: list) -> None:
+    import dask
     from dask.distributed import Client, LocalCluster, as_completed
     from distributed.comm.core import CommClosedError
 
@@ -312,10 +314,15 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
     else:
         # The worker processes start with SIGINT ignored (and keep it so: Python and asyncio install their
         # handlers only over the default one), so Ctrl-C reaches this process alone, which stops them quietly.
+        # The workers are forked from this process, warmed first (imports, compiled kernels, the first
+        # job's trajectory): a spawned worker re-imports everything and loads the kernels itself, which
+        # took 3-20 s per worker here (docs/sweeps.md, Throughput).
+        _warm(work[0][0])
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
         try:
-            cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
+                cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)
@@ -381,6 +388,15 @@ class _Quiet:
     def restore(self) -> None:
         for name, level in self.levels.items():
             logging.getLogger(name).setLevel(level)
+
+
+#: How local worker processes start: forked from the warm submitting process where the OS can fork.
+START_METHOD = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+def _warm(job: Job) -> None:
+    """Load what a simulation needs (imports, compiled kernels, trajectory) into this process: one run, discarded."""
+    run_batch([job])
 
 
 def _reachable(address: str) -> bool:

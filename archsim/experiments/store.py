@@ -514,7 +514,7 @@ class ResultStore:
         min_parts = COMPACT_MIN_PARTS if min_parts is None else min_parts
         small_rows = SMALL_ROWS if small_rows is None else small_rows
         max_rows = MAX_PART_ROWS if max_rows is None else max_rows
-        if not self.path.is_dir():
+        if len(self.part_files()) < min_parts:  # a listing of names: nothing to merge, no lock taken
             return []
         import fcntl  # noqa: PLC0415 - POSIX only; the store's other operations do not need it
 
