@@ -262,11 +262,12 @@ def table_of(jobs: Sequence[Job], store: ResultStore) -> pd.DataFrame:
 
 
 def _in_job_order(jobs: Sequence[Job], rows: pd.DataFrame, store: ResultStore) -> pd.DataFrame:
-    rows = rows.set_index("key", drop=False)
-    absent = [j.key for j in jobs if j.key not in rows.index]
-    if absent:
+    keys = [j.key for j in jobs]
+    at = pd.Index(rows["key"]).get_indexer(keys)  # rows holds each key once
+    if (at < 0).any():
+        absent = [k for k, i in zip(keys, at) if i < 0]
         raise RuntimeError(f"{len(absent)} rows missing from {store.path} after the run (first key {absent[0][:12]})")
-    out = rows.loc[[j.key for j in jobs]].reset_index(drop=True)
+    out = rows.iloc[at].reset_index(drop=True)
     label_names = list(dict.fromkeys(name for j in jobs for name in j.labels))
     for pos, name in enumerate(label_names):
         out.insert(pos, name, [j.labels.get(name) for j in jobs])

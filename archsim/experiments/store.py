@@ -168,12 +168,14 @@ def normalize(df: pd.DataFrame) -> pd.DataFrame:
             cols[name] = col if col.dtype == _F8 else pd.to_numeric(col, errors="coerce").astype(_F8)
         elif dtype == "int64":
             cols[name] = col if col.dtype == _I8 else col.astype(_I8)
-        elif dtype == "Int64":
-            cols[name] = pd.array([None if _isnull(v) else int(v) for v in col], dtype="Int64")
-        elif dtype == "boolean":
-            cols[name] = pd.array([None if _isnull(v) else bool(v) for v in col], dtype="boolean")
-        else:
-            cols[name] = pd.Series([None if _isnull(v) else v for v in col], dtype="object", index=index)
+        elif dtype in ("Int64", "boolean"):
+            cols[name] = _nullable(col, dtype)
+        else:  # object: the values as they are, every null as None (vectorised: 10^5 rows x 25 columns)
+            values = col.to_numpy(dtype=object, na_value=None) if col.dtype != object else col.to_numpy()
+            if col.dtype == object:
+                values = values.copy()
+                values[pd.isna(col).to_numpy()] = None
+            cols[name] = pd.Series(values, dtype="object", index=index)
     joints = sorted((c for c in df.columns if _JOINT_COLUMN.match(c)), key=_joint_order)
     for name in joints:
         col = df[name]
@@ -195,6 +197,17 @@ def table_of_rows(rows: list[dict] | pd.DataFrame) -> pa.Table | None:
 def _joint_order(name: str):
     stem, j = name.rsplit("_j", 1)
     return stem, int(j)
+
+
+def _nullable(col: pd.Series, dtype: str):
+    """``col`` as a nullable Int64 or boolean array (whole numbers / truth values; nulls kept)."""
+    if col.dtype == dtype:
+        return col.array
+    try:
+        return col.astype(dtype).array
+    except (TypeError, ValueError):  # mixed objects: one by one, as int() / bool() read them
+        cast = int if dtype == "Int64" else bool
+        return pd.array([None if _isnull(v) else cast(v) for v in col], dtype=dtype)
 
 
 def _isnull(v) -> bool:
