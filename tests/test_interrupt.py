@@ -35,8 +35,9 @@ def _stable(df):
 
 def _interrupt(cmd: list[str], store: Path, after_parts: int) -> tuple[int, str, int]:
     """Start ``cmd``; once ``after_parts`` parts are stored, SIGINT its process group. (rc, stderr, parts then)."""
+    # As from a shell: SIGINT at its default (the test process may have it ignored, which a child would inherit).
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     parts = 0
     try:
         deadline = time.monotonic() + 180
@@ -80,7 +81,7 @@ def uninterrupted(tmp_path_factory):
 def test_sigint_during_a_sweep_one_line_exit_130_and_the_resume_equals_the_uninterrupted_table(
         workers, uninterrupted, tmp_path, capsys):
     store, out = tmp_path / "store", tmp_path / "out"
-    cmd = [sys.executable, "-m", "archsim.cli", "sweep", *SWEEP, "--workers", workers, "--batch", "2",
+    cmd = [sys.executable, "-m", "archsim.cli", "sweep", *SWEEP, "--workers", workers, "--batch", "1",
            "--format", "none", "--no-plots", "--store", str(store), "--out", str(out)]
     for _ in range(3):  # on a loaded machine a sweep may end before the signal; then again, afresh
         rc, err, parts = _interrupt(cmd, store, after_parts=3)
@@ -88,6 +89,7 @@ def test_sigint_during_a_sweep_one_line_exit_130_and_the_resume_equals_the_unint
             break
         for p in store.iterdir():
             p.unlink()
+    assert rc != 0, f"the sweep ended before the signal three times (parts seen: {parts})"
     saved = _check(rc, err, store, N)
     assert main(["sweep", *SWEEP, "--workers", "0", "--quiet", "--format", "none", "--no-plots",
                  "--store", str(store), "--out", str(out)]) == 0

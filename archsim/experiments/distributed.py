@@ -218,7 +218,10 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
     except _Lost as exc:
         n = saved + sum(t.num_rows for t in done)
         raise ClusterLost(exc.args[0], f"{n} of {len(wanted)} runs saved in {store.path}") from None
-    rows = pd.concat([stored, frame(done)], ignore_index=True) if done else stored
+    if not done:
+        rows = stored
+    else:
+        rows = frame(done) if stored.empty else pd.concat([stored, frame(done)], ignore_index=True)
     rows = rows.drop_duplicates(subset="key", keep="first")
     table = _in_job_order(jobs, rows, store)
     if lost:
@@ -330,8 +333,9 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
         client = Client(cluster)
     futures: list = []
     # The client's own log lines (a reconnect that fails when the scheduler is gone, with its traceback)
-    # say nothing the one line of ClusterLost does not; task errors still reach us through fut.result().
-    quiet = _Quiet("distributed.client", "distributed.comm", "distributed.batched")
+    # say nothing the one line of ClusterLost does not, nor a callback that fails when Ctrl-C interrupts a
+    # call into the client (tornado.application); task errors still reach us through fut.result().
+    quiet = _Quiet("distributed.client", "distributed.comm", "distributed.batched", "tornado.application")
     try:
         slots = IN_FLIGHT * max(1, sum(client.nthreads().values()) if executor.scheduler else executor.n_workers())
         queue = iter(work)
