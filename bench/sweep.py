@@ -112,7 +112,8 @@ def stored_read(n: int, store_dir: str) -> None:
     import pandas as pd
 
     from archsim.experiments.distributed import table_of_batch
-    from archsim.experiments.store import MAX_PART_ROWS, ResultStore
+    from archsim.experiments.compaction import MAX_PART_ROWS
+    from archsim.experiments.store import ResultStore
 
     t0 = time.perf_counter()
     jobs = sweep_jobs(parse_grid(grid(n)))

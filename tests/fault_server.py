@@ -18,8 +18,8 @@ with its stdout and stderr in ``log``.  ``KILL`` says when it dies by SIGKILL:
 - ``{"in": "renamed", "part": n}``: right after the n-th rename;
 - ``{"in": "unlinked", "part": n}``: right after the n-th part deleted (a compaction's sources).
 
-``{"compact": "STORE", "log": ..., "kill": ...}`` runs ``ResultStore(STORE).compact()``
-instead (every part counts as small; merged parts of at most 5 rows, so one
+``{"compact": "STORE", "log": ..., "kill": ...}`` compacts the store at STORE
+instead (:func:`archsim.experiments.compaction.compact`; every part counts as small; merged parts of at most 5 rows, so one
 compaction writes several), under the same kills.
 
 Forking a warm process makes a kill cost a fraction of a second instead of
@@ -100,9 +100,10 @@ def _child(args: list[str], log: str, kill: dict | None, compact: str | None = N
         if kill and "in" in kill:
             _inject(kill)
         if compact is not None:  # a compaction of the store at that path, every part small
+            from archsim.experiments.compaction import compact as compact_store
             from archsim.experiments.store import ResultStore
 
-            for line in ResultStore(compact).compact(min_parts=2, max_rows=5):
+            for line in compact_store(ResultStore(compact), min_parts=2, max_rows=5):
                 print(line)
             rc = 0
         else:

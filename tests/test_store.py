@@ -7,6 +7,7 @@ import pytest
 
 from archsim.experiments.jobs import ArchSpec, make_job
 from archsim.loop.run import LoopConfig
+from archsim.experiments.compaction import compact, tidy
 from archsim.experiments.store import COLUMNS, ResultStore, canonical_json, key_of
 from archsim.loop.timing import Timing
 
@@ -172,12 +173,12 @@ def test_a_store_of_many_parts_reads_as_brute_force_says_before_and_after_compac
     assert store.last_report.duplicates == listed - len(store.read(some)) > 0
     assert store.keys() == set(want["key"])
 
-    lines = store.compact(min_parts=10, max_rows=200)
+    lines = compact(store, min_parts=10, max_rows=200)
     assert lines and all(line.startswith("compacted ") for line in lines)
     assert len(store.live_parts()) == len(store.part_files()) - 2 < 10  # the foreign and the damaged part stay
     pd.testing.assert_frame_equal(store.read(), want)  # the same rows, the same first row of every key
     pd.testing.assert_frame_equal(store.read(some), _brute_force(tmp_path, some))
-    assert store.compact(min_parts=10) == []  # nothing small enough left to merge
+    assert compact(store, min_parts=10) == []  # nothing small enough left to merge
 
 
 def test_a_merged_part_hides_the_sources_it_names_until_they_are_deleted(tmp_path):
@@ -187,7 +188,7 @@ def test_a_merged_part_hides_the_sources_it_names_until_they_are_deleted(tmp_pat
     before = store.read()
     sources = store.part_files()
     copies = {p: p.read_bytes() for p in sources}
-    store.compact(min_parts=2)
+    compact(store, min_parts=2)
     merged = store.part_files()
     assert len(merged) == 1
     for p, data in copies.items():  # as if killed after the merged part's rename, before any deletion
@@ -195,4 +196,4 @@ def test_a_merged_part_hides_the_sources_it_names_until_they_are_deleted(tmp_pat
     assert store.live_parts() == merged
     pd.testing.assert_frame_equal(store.read(), before)
     assert store.last_report.duplicates == 0 and len(store.last_report.replaced) == 4
-    assert len(store.tidy()) == 4 and store.part_files() == merged
+    assert len(tidy(store)) == 4 and store.part_files() == merged

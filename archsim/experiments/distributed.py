@@ -39,6 +39,7 @@ import pandas as pd
 import pyarrow as pa
 
 from archsim.experiments.codehash import code_sha256
+from archsim.experiments.compaction import compact, tidy
 from archsim.errors import ConfigError
 from archsim.experiments.jobs import ArchSpec, Job, check_lags, make_job, run_batch
 from archsim.loop.run import LoopConfig
@@ -190,7 +191,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
     store = ResultStore(path, code=code_sha256())
     jobs = list(jobs)
     check_lags(jobs)
-    report = store.tidy()  # .tmp- files of killed writers on this host, parts a killed compaction replaced
+    report = tidy(store)  # .tmp- files of killed writers on this host, parts a killed compaction replaced
     index = store.index()  # every key of the store, read once
     have = index.key_set()
     wanted = {j.key for j in jobs}
@@ -200,7 +201,6 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
             todo[job.key] = job
     missing = list(todo.values())
     done: list[pa.Table] = []  # the rows computed now, as written: the table is built from them, not re-read
-    saved = len(wanted & have)
     try:
         _run(missing, store, executor, label, done)
         stored = store.read(wanted & have, index=index)
@@ -208,16 +208,13 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
         # read back): run those again rather than fail at the end.
         got = set(stored["key"])
         lost = list({j.key: j for j in jobs if j.key in have and j.key not in got}.values())
-        saved -= len(lost)
         report += store.last_report.lines()
         _run(lost, store, executor, label, done)
     except KeyboardInterrupt:
-        n = saved + sum(t.num_rows for t in done)
-        raise Interrupted(f"interrupted: {n} of {len(wanted)} runs saved in {store.path}; "
+        raise Interrupted(f"interrupted: {_saved(store, wanted)} of {len(wanted)} runs saved in {store.path}; "
                           "re-run the same command to resume") from None
     except _Lost as exc:
-        n = saved + sum(t.num_rows for t in done)
-        raise ClusterLost(exc.args[0], f"{n} of {len(wanted)} runs saved in {store.path}") from None
+        raise ClusterLost(exc.args[0], f"{_saved(store, wanted)} of {len(wanted)} runs saved in {store.path}") from None
     if not done:
         rows = stored
     else:
@@ -227,10 +224,16 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
     if lost:
         report.append(f"recomputed {len(lost)} simulations whose stored rows could not be read back")
     if missing or lost:
-        report += store.compact()  # many small parts (small batches, many sweeps): merge them
+        report += compact(store)  # many small parts (small batches, many sweeps): merge them
     table.attrs.update(computed=len(missing) + len(lost), reused=len(wanted) - len(missing) - len(lost),
                        recomputed=len(lost), store_report=report)
     return table
+
+
+def _saved(store: ResultStore, wanted: set[str]) -> int:
+    """How many of ``wanted`` the store holds now (what a run stopped early leaves): the store, not our count,
+    so a part renamed just before the interrupt counts."""
+    return len(wanted & store.index().key_set())
 
 
 def batch_size(n: int, executor: Executor) -> int:
