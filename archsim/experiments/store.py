@@ -37,8 +37,16 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from archsim.experiments.rows import (COLUMNS, _Unfit, _conform, _concat, frame, normalize,  # noqa: F401 - re-exported
+                                      table_of_rows)
+
 PART_PREFIX = "part-"
 TMP_PREFIX = ".tmp-"
+#: The advisory lock one compaction at a time holds (never read as a part).
+LOCK_NAME = ".lock-compact"
+#: Footer metadata of a merged part: the JSON list of the parts it replaces.
+REPLACES_META = b"archsim.replaces"
+_PART_NS = re.compile(r"^part-(\d{20})-")
 
 #: This host, as it appears in the names of the ``.tmp-`` files it writes.
 HOST_TAG = hashlib.sha256(socket.gethostname().encode()).hexdigest()[:8]
@@ -49,61 +57,6 @@ REQUIRED = ("key", "config_json", "lag_samples", "id_every", "model_every", "see
 
 #: Columns whose values differ between two runs of the same simulation (timing of the host).
 VOLATILE_COLUMNS = ("wall_s",)
-
-_JOINT_COLUMN = re.compile(r"^(max_error|rms_error|peak_torque)_j\d+$")
-
-#: Column -> pandas dtype of every known column, so parts written by different
-#: batches (some with all-None columns) read back with the same dtypes.
-COLUMNS: dict[str, str] = {
-    "key": "object",
-    "verdict": "object",
-    "max_abs_error_rad": "float64",
-    "max_error_rad": "object",        # JSON list, per joint
-    "rms_error_rad": "object",        # JSON list, per joint
-    "peak_torque_nm": "object",       # JSON list, per joint
-    "rms_worst_rad": "float64",       # max over joints of rms_error_rad
-    "lag_samples": "int64",
-    "speed_m_s": "float64",
-    "duration_s": "float64",
-    "diverged_at_s": "float64",
-    "failure": "object",
-    "gain_median": "float64",
-    "gain_max": "float64",
-    "gain_bound": "float64",
-    "controller": "object",
-    "identifier": "object",
-    "robot": "object",
-    "trajectory": "object",
-    "payload_kg": "float64",
-    "noise_rad": "float64",
-    "period_s": "float64",
-    "algorithm": "object",           # controller[/identifier] (archsim.loop.algorithm)
-    "lag_mode": "object",
-    "scheduled": "object",           # JSON list: the task graphs the DES scheduled
-    "stopped_by": "object",          # "identifier" (its update failed), "loop" (diverged), or null
-    "id_every": "int64",
-    "id_mode": "object",
-    "control_delay_s": "float64",
-    "model_every": "int64",
-    "timing_source": "object",
-    "architecture": "object",
-    "arch_name": "object",
-    "arch_sha256": "object",
-    "processors": "Int64",            # processors the DES counts (CPUs and PEs)
-    "arch_width": "Int64",            # the overridable width: array PEs, dual-rate id_pes
-    "unit_us": "float64",
-    "latency_s": "float64",
-    "deadline_met": "boolean",
-    "utilization": "object",          # JSON dict
-    "schedule_json": "object",        # ScheduleResult.to_dict() as JSON
-    "arch_json": "object",            # the architecture's resolved settings as JSON
-    "seed": "int64",
-    "archsim_version": "object",
-    "code_sha256": "object",          # fingerprint of the simulation code that computed the row
-    "config_json": "object",          # LoopConfig.to_dict() as canonical JSON
-    "wall_s": "float64",
-}
-
 
 def canonical_json(obj) -> str:
     """JSON with sorted keys and no spaces: the same object always gives the same text."""
@@ -139,49 +92,6 @@ def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str
     return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
 
 
-_F8, _I8 = np.dtype("float64"), np.dtype("int64")
-
-
-def normalize(df: pd.DataFrame) -> pd.DataFrame:
-    """Give the known columns their dtypes (missing ones added as nulls), known columns first.
-
-    Built column by column into one new frame (assigning into a wide frame
-    column by column costs ~40 ms a part, which dominated a sweep of small batches).
-    """
-    index = df.index
-    nulls = pd.Series([None] * len(df), dtype="object", index=index)
-    cols: dict[str, object] = {}
-    for name, dtype in COLUMNS.items():
-        col = df[name] if name in df.columns else nulls
-        if dtype == "float64":
-            cols[name] = col if col.dtype == _F8 else pd.to_numeric(col, errors="coerce").astype(_F8)
-        elif dtype == "int64":
-            cols[name] = col if col.dtype == _I8 else col.astype(_I8)
-        elif dtype == "Int64":
-            cols[name] = pd.array([None if _isnull(v) else int(v) for v in col], dtype="Int64")
-        elif dtype == "boolean":
-            cols[name] = pd.array([None if _isnull(v) else bool(v) for v in col], dtype="boolean")
-        else:
-            cols[name] = pd.Series([None if _isnull(v) else v for v in col], dtype="object", index=index)
-    joints = sorted((c for c in df.columns if _JOINT_COLUMN.match(c)), key=_joint_order)
-    for name in joints:
-        col = df[name]
-        cols[name] = col if col.dtype == _F8 else pd.to_numeric(col, errors="coerce").astype(_F8)
-    for name in df.columns:
-        if name not in cols:
-            cols[name] = df[name]
-    return pd.DataFrame(cols, index=index)
-
-
-def _joint_order(name: str):
-    stem, j = name.rsplit("_j", 1)
-    return stem, int(j)
-
-
-def _isnull(v) -> bool:
-    return v is None or (isinstance(v, float) and np.isnan(v)) or v is pd.NA
-
-
 @dataclass
 class ReadReport:
     """What :meth:`ResultStore.read` found besides rows."""
@@ -191,6 +101,11 @@ class ReadReport:
     duplicates: int = 0
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (file name, reason)
     other_code: dict[str, int] = field(default_factory=dict)      # part name -> rows of other simulation code
+    replaced: list[str] = field(default_factory=list)             # parts left out: a compacted part holds their rows
+
+    def copy(self) -> "ReadReport":
+        return ReadReport(self.parts, self.rows, self.duplicates, list(self.skipped), dict(self.other_code),
+                          list(self.replaced))
 
     def lines(self) -> list[str]:
         out = [f"skipped {name}: {why}" for name, why in self.skipped]
@@ -257,23 +172,40 @@ class ResultStore:
         return sorted(p for p in self.path.iterdir()
                       if p.name.startswith(PART_PREFIX) and p.suffix == ".parquet" and p.is_file())
 
-    def write_part(self, rows: list[dict]) -> Path | None:
-        """Write ``rows`` as one new part, atomically (tmp file, fsync, rename). None if no rows."""
-        if not rows:
+    def write_part(self, rows: list[dict] | pd.DataFrame | pa.Table) -> Path | None:
+        """Write ``rows`` as one new part, atomically (tmp file, fsync, rename). None if no rows.
+
+        ``rows``: row dicts, a DataFrame, or an Arrow table of :func:`normalize`d rows (:func:`table_of_rows`).
+        """
+        table = rows if isinstance(rows, pa.Table) else table_of_rows(rows)
+        if table is None or table.num_rows == 0:
             return None
+        return self._write_table(table)
+
+    def _write_table(self, table: pa.Table, ns: int | None = None, replaces: list[str] | None = None) -> Path:
         self.path.mkdir(parents=True, exist_ok=True)
         # Nanoseconds first: names sort in write order (within a process; across
-        # processes up to clock resolution), which is the order read() keeps.
-        name = f"{PART_PREFIX}{time.time_ns():020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
+        # processes up to clock resolution), which is the order read() keeps.  A
+        # merged part takes the place (the nanoseconds) of the first part it replaces.
+        name = f"{PART_PREFIX}{time.time_ns() if ns is None else ns:020d}-{os.getpid()}-{secrets.token_hex(4)}.parquet"
+        if replaces:
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   REPLACES_META: json.dumps(replaces).encode()})
         # The host and pid in the tmp name tell a later writer whether its writer is gone.
         tmp = self.path / f"{TMP_PREFIX}{HOST_TAG}-{name}"
-        table = pa.Table.from_pandas(normalize(pd.DataFrame(rows)), preserve_index=False)
-        with open(tmp, "wb") as fh:
-            pq.write_table(table, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        final = self.path / name
-        os.replace(tmp, final)
+        try:
+            with open(tmp, "wb") as fh:
+                pq.write_table(table, fh)
+                fh.flush()
+                os.fsync(fh.fileno())
+            final = self.path / name
+            os.replace(tmp, final)
+        except BaseException:  # an exception (Ctrl-C) mid-write: leave no tmp file behind
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+            raise
         return final
 
     def remove_stale_tmp(self) -> list[str]:
@@ -299,11 +231,21 @@ class ResultStore:
             out.append(f"removed {p.name}: unfinished part of process {pid}, which no longer runs (killed mid-write)")
         return out
 
-    def _parts(self, report: ReadReport, columns: list[str] | None = None):
-        """(name, DataFrame) of every readable part of ours, in name order; the rest goes to ``report``."""
+    # -- reading: one scan of the directory, one index of the keys --------------------------------
+
+    def _scan(self, report: ReadReport) -> list[_Part]:
+        """The live parts of ours (name order): their footers read once; the rest goes to ``report``.
+
+        A part named in another live part's ``replaces`` (a compaction that was
+        killed before it deleted its sources) is left out: its rows are in the
+        part that replaces it.
+        """
         if not self.path.is_dir():
-            return
+            return []
+        parts = []
         for p in sorted(self.path.iterdir()):
+            if p.name == LOCK_NAME:
+                continue
             if p.name.startswith(TMP_PREFIX):
                 state, pid = _tmp_state(p.name)
                 why = {"live": f"being written by process {pid}",
@@ -316,61 +258,159 @@ class ResultStore:
                 continue
             try:
                 pf = pq.ParquetFile(p)
-                names = pf.schema_arrow.names
-                why = _foreign(names)
-                if why is None:
-                    df = pf.read(columns=None if columns is None else [c for c in columns if c in names]).to_pandas()
+                schema = pf.schema_arrow
+                rows = pf.metadata.num_rows
+            except FileNotFoundError:  # compacted away since the listing
+                raise _Vanished(p.name) from None
             except Exception as exc:  # truncated, empty or not Parquet at all: never fatal
                 report.skipped.append((p.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
                 continue
+            why = _foreign(schema.names)
             if why is not None:
                 report.skipped.append((p.name, why))
                 continue
-            if self.code is not None and "code_sha256" in df.columns:
-                other = (df["code_sha256"] != self.code).to_numpy()
-                if other.any():
-                    report.other_code[p.name] = int(other.sum())
-                    df = df[~other]
-            elif self.code is not None:  # written before rows recorded their code: never current
-                report.other_code[p.name] = len(df)
-                df = df.iloc[:0]
-            yield p.name, df
+            meta = schema.metadata or {}
+            replaces = tuple(json.loads(meta[REPLACES_META])) if REPLACES_META in meta else ()
+            parts.append(_Part(p, pf, rows, replaces, schema.names))
+        replaced = {name for part in parts for name in part.replaces}
+        report.replaced = [part.path.name for part in parts if part.path.name in replaced]
+        return [part for part in parts if part.path.name not in replaced]
 
-    def read(self, keys: set[str] | None = None) -> pd.DataFrame:
+    def index(self) -> StoreIndex:
+        """Every key of the live parts, read once (the ``key`` and ``code_sha256`` columns of each part).
+
+        Rows of other simulation code (with ``code`` given) are left out and
+        counted in the report; see :class:`StoreIndex`.
+        """
+        for attempt in range(5):  # a compaction may delete a part between the listing and its reading
+            try:
+                return self._index()
+            except _Vanished:
+                if attempt == 4:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _index(self) -> StoreIndex:
+        report = ReadReport()
+        parts = self._scan(report)
+        keys, part_no, row_no = [], [], []
+        for i, part in enumerate(parts):
+            cols = ["key"] + (["code_sha256"] if "code_sha256" in part.names else [])
+            try:
+                t = part.pf.read(columns=cols)
+            except FileNotFoundError:
+                raise _Vanished(part.path.name) from None
+            except Exception as exc:
+                report.skipped.append((part.path.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
+                continue
+            k = t.column("key").to_numpy(zero_copy_only=False)
+            rows = np.arange(len(k))
+            if self.code is not None:
+                if "code_sha256" in cols:
+                    mine = (t.column("code_sha256").to_numpy(zero_copy_only=False) == self.code)
+                else:  # written before rows recorded their code: never current
+                    mine = np.zeros(len(k), dtype=bool)
+                if not mine.all():
+                    report.other_code[part.path.name] = int((~mine).sum())
+                    k, rows = k[mine], rows[mine]
+            keys.append(k.astype(object))
+            part_no.append(np.full(len(k), i))
+            row_no.append(rows)
+        return StoreIndex(parts,
+                          np.concatenate(keys) if keys else np.array([], dtype=object),
+                          np.concatenate(part_no) if part_no else np.array([], dtype=int),
+                          np.concatenate(row_no) if row_no else np.array([], dtype=int), report)
+
+    def read(self, keys: set[str] | None = None, index: StoreIndex | None = None) -> pd.DataFrame:
         """All rows (or those with a key in ``keys``), one per key; report in ``last_report``.
 
         Parts are read in name order and the first row of a key wins, so the
-        result does not depend on how many parts hold it.
+        result does not depend on how many parts hold it.  The keys are looked
+        up once, in an index of the whole store (``index``, or one built now);
+        only the parts holding a wanted row are read whole, and the rows are
+        converted to the store's dtypes once, all parts together.
         """
-        report = ReadReport()
-        frames = []
-        for name, df in self._parts(report):
-            if keys is not None:
-                df = df[df["key"].isin(keys)]
-                if df.empty:  # nothing wanted here: no need to check or convert it
-                    report.parts += 1
-                    continue
+        for attempt in range(5):
             try:
-                frames.append(normalize(df))
-            except (TypeError, ValueError) as exc:  # columns of ours by name, not by content
-                report.skipped.append((name, f"foreign part (columns do not fit: {type(exc).__name__}: "
-                                             f"{str(exc)[:80]})"))
-                continue
-            report.parts += 1
-        if frames:
-            allrows = pd.concat(frames, ignore_index=True)
-        else:
-            allrows = normalize(pd.DataFrame({"key": pd.Series([], dtype="object")}))
-        before = len(allrows)
-        allrows = allrows.drop_duplicates(subset="key", keep="first").reset_index(drop=True)
-        report.duplicates = before - len(allrows)
+                return self._read(keys, index if attempt == 0 else None)
+            except _Vanished:
+                if attempt == 4:
+                    raise
+        raise AssertionError("unreachable")
+
+    def _read(self, keys, index) -> pd.DataFrame:
+        idx = index if index is not None else self.index()
+        report = idx.report.copy()
+        wanted = np.ones(len(idx.keys), dtype=bool) if keys is None else \
+            pd.Series(idx.keys, dtype=object).isin(list(keys)).to_numpy()
+        bad: set[int] = set()
+        tables: dict[int, pa.Table] = {}
+        while True:
+            usable = wanted & ~np.isin(idx.part_no, list(bad)) if bad else wanted
+            first = usable & ~pd.Series(idx.keys, dtype=object).where(usable).duplicated(keep="first").to_numpy()
+            first &= usable
+            need = sorted(set(idx.part_no[first].tolist()) - set(tables) - bad)
+            if not need:
+                break
+            for i in need:
+                part = idx.parts[i]
+                try:
+                    tables[i] = _conform(part.pf.read())
+                except FileNotFoundError:
+                    raise _Vanished(part.path.name) from None
+                except _Unfit as exc:
+                    report.skipped.append((part.path.name, f"foreign part (columns do not fit: {exc})"))
+                    bad.add(i)
+                except Exception as exc:
+                    report.skipped.append((part.path.name, f"unreadable ({type(exc).__name__}: {str(exc)[:80]})"))
+                    bad.add(i)
+        chosen = []
+        for i in sorted(set(idx.part_no[first].tolist())):
+            rows = idx.row_no[first & (idx.part_no == i)]
+            t = tables[i]
+            chosen.append(t if len(rows) == t.num_rows else t.take(pa.array(rows)))
+        allrows = frame(chosen)
+        report.parts = len(idx.parts) - len(bad)
+        report.duplicates = int(usable.sum() - first.sum())
         report.rows = len(allrows)
         self.last_report = report
         return allrows
 
     def keys(self) -> set[str]:
-        """Keys already in the store: a cheap read of the ``key`` column of the parts :meth:`read` accepts."""
-        out: set[str] = set()
-        for _, df in self._parts(ReadReport(), columns=["key", "code_sha256"]):
-            out.update(df["key"])
-        return out
+        """Keys already in the store: the ``key`` column of the parts :meth:`read` accepts."""
+        return self.index().key_set()
+
+    def live_parts(self) -> list[Path]:
+        """The parts a read uses (name order): readable parts of ours that no compaction has replaced."""
+        return [part.path for part in self._scan(ReadReport())]
+
+
+class _Vanished(Exception):
+    """A part listed a moment ago is gone (a compaction replaced it): read the directory again."""
+
+
+@dataclass
+class _Part:
+    path: Path
+    pf: pq.ParquetFile
+    rows: int
+    replaces: tuple[str, ...]
+    names: list[str]
+
+
+@dataclass
+class StoreIndex:
+    """The keys of a store, read once (:meth:`ResultStore.index`).
+
+    ``keys[i]`` is in part ``parts[part_no[i]]`` at row ``row_no[i]``, in name
+    order then row order (duplicates included: the first of a key wins).
+    """
+
+    parts: list[_Part]
+    keys: np.ndarray
+    part_no: np.ndarray
+    row_no: np.ndarray
+    report: ReadReport
+
+    def key_set(self) -> set[str]:
+        return set(self.keys.tolist())
