@@ -33,6 +33,7 @@ EDGE = frozenset({"archsim/cli.py"} | {f"archsim/experiments/{m}.py" for m in (
     "store",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
     # They choose or present configurations; every run they ask for is keyed by its own content.
     "recommend", "space", "spaces", "columns", "windows", "gainsweep",
+    "rows", "compaction",  # the store's row conversion and part merging, like store itself
 )})
 #: Folders that do not: commands and reports; architectures are hashed per job, experiments are configs.
 EDGE_DIRS = ("archsim/commands/", "archsim/report/", "workloads/architectures/", "workloads/experiments/",
