@@ -318,3 +318,23 @@ def test_free_fall_conserves_energy_under_rk4():
     assert ke_max > 10.0, "the arm must actually fall for this test to mean anything"
     assert drift_1ms < bound, (drift_1ms, bound, e0)
     assert drift_2ms / drift_1ms > 10.0, (drift_2ms, drift_1ms)
+
+
+def test_a_robot_file_is_read_again_when_it_changes_and_its_cached_spec_is_read_only(tmp_path):
+    """load_robot keeps what it read (a sweep builds thousands of jobs on one arm), keyed by the file's content."""
+    from archsim.dynamics.robot import ROBOT_DIR, load_robot
+
+    path = tmp_path / "arm.toml"
+    text = (ROBOT_DIR / "puma560.toml").read_text()
+    path.write_text(text)
+    first = load_robot(str(path))
+    assert load_robot(str(path)) is first
+    with pytest.raises(ValueError):
+        first.mass_kg[0] = 0.0  # shared by every caller: read-only
+    import re
+
+    heavier = re.sub(r"mass_kg\s*=\s*([0-9.]+)", lambda m: f"mass_kg = {float(m.group(1)) + 1.0:.6f}", text, count=1)
+    assert heavier != text
+    path.write_text(heavier)
+    second = load_robot(str(path))
+    assert second is not first and second.mass_kg[0] == pytest.approx(first.mass_kg[0] + 1.0)

@@ -137,9 +137,53 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
     )
 
 
+#: Robots read in this process, by what identifies their content (:func:`_content_key`): a sweep builds
+#: thousands of jobs on one arm, and parsing and checking its file each time cost ~1.7 ms a job.
+_LOADED: dict[tuple, RobotSpec] = {}
+
+
+def _content_key(name_or_path: str) -> tuple | None:
+    """The file a robot is read from, with its size and modification time; ``None``: do not cache."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        shipped = ROBOT_DIR / f"{name_or_path}.toml"
+        if not shipped.exists():
+            return ("example-robot-data", name_or_path)  # an installed package's file: fixed for the process
+        path = shipped
+    try:
+        st = path.stat()
+    except OSError:
+        return None  # the error is raised (and not cached) by the load itself
+    return (str(path.resolve()), st.st_mtime_ns, st.st_size)
+
+
 def load_robot(name_or_path: str) -> RobotSpec:
-    """A robot by shipped name (``puma600``), example-robot-data name (``ur5``), or ``.toml``/``.urdf`` path."""
+    """A robot by shipped name (``puma600``), example-robot-data name (``ur5``), or ``.toml``/``.urdf`` path.
+
+    A file read before in this process, unchanged (same size and modification time), is not read again;
+    the spec's arrays are read-only, so the copy every caller shares cannot be changed by one of them.
+    """
     name_or_path = str(name_or_path)
+    key = _content_key(name_or_path)
+    if key is not None and key in _LOADED:
+        return _LOADED[key]
+    robot = _read_robot(name_or_path)
+    for value in vars(robot).values():
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+    if robot.dh is not None:
+        for value in vars(robot.dh).values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+    if key is not None:
+        if len(_LOADED) >= 64:
+            _LOADED.clear()
+        _LOADED[key] = robot
+    return robot
+
+
+def _read_robot(name_or_path: str) -> RobotSpec:
+    """:func:`load_robot` without the cache."""
     path = Path(name_or_path)
     if path.suffix.lower() == ".urdf":
         if not path.is_file():
