@@ -26,7 +26,7 @@ from pathlib import Path
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.errors import ConfigError, check_keys
 
-KINDS = ("robot", "trajectory", "architecture", "experiment")
+KINDS = ("robot", "trajectory", "architecture", "experiment", "space")
 
 #: Most processors in one place (array PEs, a pipeline group, the dual-rate identifier's):
 #: far more than the 595 upper-triangle entries of P that the widest step splits for n = 6,
@@ -276,19 +276,19 @@ def detect_kind(path: str | Path, data: dict) -> str:
     """The file's kind: from its directory (``robots/`` ...), else from its content.
 
     Content: ``[[link]]`` = robot, ``q_start_deg`` = trajectory, ``arch`` =
-    architecture, ``[table_5_1]`` = experiment.
+    architecture, ``[table_5_1]`` = experiment, ``[[family]]`` = a search space of ``archsim recommend``.
     """
     parent = Path(path).parent.name
     by_dir = {"robots": "robot", "trajectories": "trajectory", "architectures": "architecture",
-              "experiments": "experiment"}
+              "experiments": "experiment", "spaces": "space"}
     if parent in by_dir:
         return by_dir[parent]
     for key, kind in (("link", "robot"), ("q_start_deg", "trajectory"), ("arch", "architecture"),
-                      ("table_5_1", "experiment")):
+                      ("table_5_1", "experiment"), ("family", "space")):
         if key in data:
             return kind
     raise ConfigError("kind", None, "a robot ([[link]]), trajectory (q_start_deg), architecture (arch = ...) or "
-                      "experiment ([table_5_1]) file, or --kind", str(path))
+                      "experiment ([table_5_1]) file, a recommend space ([[family]]), or --kind", str(path))
 
 
 # --- the schemas ------------------------------------------------------------------------------

@@ -338,3 +338,23 @@ def test_a_robot_file_is_read_again_when_it_changes_and_its_cached_spec_is_read_
     path.write_text(heavier)
     second = load_robot(str(path))
     assert second is not first and second.mass_kg[0] == pytest.approx(first.mass_kg[0] + 1.0)
+
+
+def test_an_edited_robot_file_is_simulated_as_it_now_is(tmp_path):
+    """The run's context and nominal model are cached by the robot file's content, not its name."""
+    from dataclasses import replace
+
+    from archsim.dynamics.robot import ROBOT_DIR
+    from archsim.loop.config import LoopConfig
+    from archsim.loop.run import simulate
+
+    path = tmp_path / "arm.toml"
+    text = (ROBOT_DIR / "puma560.toml").read_text()
+    path.write_text(text)
+    cfg = replace(LoopConfig(robot=str(path), trajectory="puma560"), controller="ct")
+    before = simulate(cfg).summary()["max_abs_error_rad"]
+    assert simulate(cfg).summary()["max_abs_error_rad"] == before
+    import re
+
+    path.write_text(re.sub(r"mass_kg\s*=\s*([0-9.]+)", lambda m: f"mass_kg = {3 * float(m.group(1)):.6f}", text))
+    assert simulate(cfg).summary()["max_abs_error_rad"] != before

@@ -131,3 +131,13 @@ def test_lagged_toy_matches_the_oracle(toy):
     cfg = LoopConfig(**P3, identifier="toy", timing=Timing(lag_samples=3, id_every=2, control_delay_s=0.005))
     fast, ref = simulate(cfg), run_oracle(cfg)
     np.testing.assert_array_equal(fast.q_rad, ref.q_rad)
+
+
+def test_no_shipped_plugin_can_be_unregistered():
+    """The compiled loop numbers the shipped plug-ins: removing one (model-reference too) would shift them."""
+    for plugin in registry.identifiers() + registry.controllers():
+        if plugin.name in {"kalman", "thesis", "frozen", "model-reference", "actc", "actc-predict", "ct", "pid",
+                           "pid-gravity"}:
+            with pytest.raises(ValueError, match="shipped"):
+                registry.unregister(plugin.name)
+    assert {"model-reference"} <= {p.name for p in registry.identifiers()}

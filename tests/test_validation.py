@@ -29,8 +29,7 @@ from archsim.loop.timing import Timing
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed
 from archsim.workloads import ROOT as WORKLOADS
 
-# Search spaces of `archsim recommend` are not checkable configs (tests/test_recommend.py loads them).
-SHIPPED = sorted(str(p) for p in WORKLOADS.rglob("*.toml") if p.parent.name != "spaces")
+SHIPPED = sorted(str(p) for p in WORKLOADS.rglob("*.toml"))
 P3 = {"robot": "puma560", "trajectory": "puma560"}
 
 
@@ -57,7 +56,7 @@ def test_every_shipped_config_validates(capsys):
 
 def test_check_detects_the_kind_from_the_content(tmp_path, capsys):
     for src in (ROBOT_DIR / "puma560.toml", TRAJ_DIR / "thesis.toml", WORKLOADS / "architectures" / "array_thesis.toml",
-                WORKLOADS / "experiments" / "thesis.toml"):
+                WORKLOADS / "experiments" / "thesis.toml", WORKLOADS / "spaces" / "default.toml"):
         dst = tmp_path / src.name.replace(".toml", f"_{src.parent.name}.toml")
         dst.write_text(src.read_text())
     assert main(["check", *sorted(map(str, tmp_path.iterdir()))]) == 0

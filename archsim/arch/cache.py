@@ -29,7 +29,7 @@ from archsim.arch.des import Plan, RawSchedule, Simulation
 _MEMO: OrderedDict[str, RawSchedule] = OrderedDict()
 _MEMO_SIZE = 256
 #: The modules whose code decides a RawSchedule.
-DES_MODULES = ("des.py", "periodic.py", "records.py")
+DES_MODULES = ("des.py", "periodic.py", "records.py", "plan.py")
 
 
 @lru_cache(maxsize=1)
@@ -38,6 +38,9 @@ def des_code_sha256() -> str:
     here = Path(__file__).resolve().parent
     for name in DES_MODULES:
         h.update(name.encode() + b"\0" + (here / name).read_bytes() + b"\0")
+    import simpy  # noqa: PLC0415 - its event order decides ties: a schedule cached on disk outlives an upgrade
+
+    h.update(b"simpy " + simpy.__version__.encode())
     return h.hexdigest()
 
 

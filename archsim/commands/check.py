@@ -9,7 +9,7 @@ from archsim import schema
 from archsim.errors import ConfigError
 
 NAME = "check"
-HELP = ("Validate robot, trajectory, architecture and experiment files (kind from the directory or the content) "
+HELP = ("Validate robot, trajectory, architecture, experiment and recommend-space files (kind from the directory or the content) "
         "without running anything: 'ok FILE (kind)' per valid file, one error line per invalid one, exit 2 if any.")
 
 
@@ -66,6 +66,11 @@ def check_file(path: str, kind: str | None = None, robot: str | None = None) -> 
 
         load_experiment(path)
         return kind, ""
+    if kind == "space":
+        from archsim.experiments.space import load_space
+
+        space = load_space(path)
+        return kind, f"{space.name!r}, {len(space.families)} families"
     raise ConfigError("--kind", kind, "one of " + ", ".join(schema.KINDS))
 
 

@@ -97,7 +97,10 @@ def run(args) -> int:
     if args.samples != "auto":
         from archsim.commands.executor_args import samples_from_args
 
-        samples = samples_from_args(args)
+        try:
+            samples = samples_from_args(args)
+        except ConfigError as exc:
+            raise ConfigError("--samples", args.samples, "auto or " + exc.allowed) from None
     robust = robust_texts(args.robust, loop_values) if args.robust else None
     space = load_space(args.space)
     if kinds is not None and not set(kinds) & set(space.kinds()):

@@ -137,30 +137,50 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
     )
 
 
-#: Robots read in this process, by what identifies their content (:func:`_content_key`): a sweep builds
-#: thousands of jobs on one arm, and parsing and checking its file each time cost ~1.7 ms a job.
+#: Robots read in this process, by their file's content (:func:`_content_key`): a sweep builds thousands
+#: of jobs on one arm, and parsing and checking its file each time cost ~1.7 ms a job.
 _LOADED: dict[tuple, RobotSpec] = {}
 
 
-def _content_key(name_or_path: str) -> tuple | None:
-    """The file a robot is read from, with its size and modification time; ``None``: do not cache."""
-    path = Path(name_or_path)
+def file_digest(name_or_path: str, directory: Path) -> str | None:
+    """What a workload named ``name_or_path`` holds: the SHA-256 of its file (a shipped stem in ``directory``,
+    or a path), the example-robot-data version for one of its arms, else ``None`` (a rule, or no such file).
+
+    The caches keyed by a robot's or trajectory's name (a run's context, its nominal model, the Kalman
+    settings on disk) add this, so an edited file is never run, or stored, as it was."""
+    path = Path(str(name_or_path))
     if not path.suffix:
-        shipped = ROBOT_DIR / f"{name_or_path}.toml"
-        if not shipped.exists():
-            return ("example-robot-data", name_or_path)  # an installed package's file: fixed for the process
-        path = shipped
+        path = directory / f"{name_or_path}.toml"
+        if not path.exists():
+            if str(name_or_path) in EXAMPLE_ROBOTS:
+                import importlib.metadata  # noqa: PLC0415
+
+                try:
+                    return "example-robot-data " + importlib.metadata.version("example-robot-data")
+                except importlib.metadata.PackageNotFoundError:
+                    return None
+            return None
     try:
-        st = path.stat()
+        import hashlib  # noqa: PLC0415
+
+        return hashlib.sha256(path.read_bytes()).hexdigest()
     except OSError:
-        return None  # the error is raised (and not cached) by the load itself
-    return (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        return None
+
+
+def _content_key(name_or_path: str) -> tuple | None:
+    """Where a robot is read from and what its file holds (:func:`file_digest`); ``None``: do not cache."""
+    digest = file_digest(name_or_path, ROBOT_DIR)
+    if digest is None:
+        return None  # no such file or package: the load raises its error (errors are not cached)
+    where = str(Path(name_or_path).resolve()) if Path(name_or_path).suffix else str(name_or_path)
+    return (where, digest)
 
 
 def load_robot(name_or_path: str) -> RobotSpec:
     """A robot by shipped name (``puma600``), example-robot-data name (``ur5``), or ``.toml``/``.urdf`` path.
 
-    A file read before in this process, unchanged (same size and modification time), is not read again;
+    A file read before in this process, unchanged (the same SHA-256), is not parsed again;
     the spec's arrays are read-only, so the copy every caller shares cannot be changed by one of them.
     """
     name_or_path = str(name_or_path)

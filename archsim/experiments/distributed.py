@@ -294,9 +294,17 @@ def _checked(table: pa.Table) -> pa.Table:
     mine = code_sha256()
     for code in set(table.column("code_sha256").to_pylist()):
         if code != mine:
-            raise RuntimeError(f"a worker runs other archsim code (fingerprint {str(code)[:12]}, "
-                               f"here {mine[:12]}): install the same archsim on the workers (docs/sweeps.md)")
+            raise OtherCode(str(code), mine)
     return table
+
+
+class OtherCode(ConfigError):
+    """A worker computed rows with other simulation code than this process's: one line, no row kept."""
+
+    def __init__(self, theirs: str, mine: str):
+        Exception.__init__(self, f"a worker runs other archsim code (fingerprint {theirs[:12]}, here {mine[:12]}): "
+                                 "install the same archsim on the workers (docs/sweeps.md)")
+        self.key, self.value, self.allowed, self.where = "--scheduler", theirs, "workers running this archsim", None
 
 
 class _Lost(Exception):
@@ -356,13 +364,17 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
             try:
                 table = fut.result()
             except (CommClosedError, OSError, CancelledError, TimeoutError) as exc:
+                if fut.status == "error":
+                    raise  # the task itself raised (a file missing on that worker...): not a connection to retry
                 if executor.scheduler and not _reachable(executor.scheduler):
                     raise _Lost(executor.scheduler) from exc
-                # The connection to one worker broke while its result came back: run the batch again.
-                n = retries[fut.key] = retries.get(fut.key, 0) + 1
+                # The connection to one worker broke while its result came back: run the batch again, at most
+                # three times (counted per batch: each resubmission is a new future with a new key).
+                batch = batch_of.pop(fut.key)
+                n = retries[id(batch)] = retries.get(id(batch), 0) + 1
                 if n > 3:
                     raise
-                pending.add(submit(batch_of.pop(fut.key)))
+                pending.add(submit(batch))
                 continue
             batch_of.pop(fut.key, None)
             table = _checked(table)

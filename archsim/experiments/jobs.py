@@ -25,6 +25,7 @@ from archsim.errors import ConfigError
 from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
+from archsim.dynamics.robot import ROBOT_DIR, file_digest
 from archsim.loop.run import context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
 from archsim.experiments.store import canonical_json, key_of
@@ -208,9 +209,12 @@ def input_files(loop: LoopConfig) -> dict:
     recomputed, not served from the store.
     """
     paths = [p for p in (loop.robot, loop.resolved_trajectory()) if Path(p).suffix]
-    if not paths:
-        return {}
-    return {"files_sha256": {p: hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths}}
+    files = {p: hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in paths}
+    if not Path(loop.robot).suffix and not (ROBOT_DIR / f"{loop.robot}.toml").exists():
+        version = file_digest(loop.robot, ROBOT_DIR)  # an example-robot-data arm: its package's version
+        if version is not None:
+            files[loop.robot] = version
+    return {"files_sha256": files} if files else {}
 
 
 def arch_for_robot(cfg, robot: str | None):

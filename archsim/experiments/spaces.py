@@ -1,10 +1,9 @@
 """The shipped search spaces of ``archsim recommend`` (docs/recommend.md), read from
 ``workloads/spaces/``.
 
-``default.toml`` is the default space; ``all`` is the default space followed by the
-non-adaptive baselines of ``baselines.toml`` (a fragment: families only).  A space file is
-not a robot, trajectory, architecture or experiment, so ``archsim check`` does not take it;
-``archsim recommend --show-space [--space NAME]`` prints one, to copy and edit.
+``default.toml`` is the default space, ``baselines.toml`` the non-adaptive baselines, and
+``all`` the default space followed by the baselines' families.  ``archsim check`` validates
+a space file; ``archsim recommend --show-space [--space NAME]`` prints one, to copy and edit.
 """
 
 from __future__ import annotations
@@ -19,9 +18,16 @@ DEFAULT_SPACE = (SPACE_DIR / "default.toml").read_text()
 #: The non-adaptive baselines the space "all" adds.
 BASELINES = (SPACE_DIR / "baselines.toml").read_text()
 
+def _families_only(text: str) -> str:
+    """A space's text without its own ``name`` and ``source`` lines (to append its families to another)."""
+    return "".join(line for line in text.splitlines(keepends=True)
+                   if not line.startswith(("name = ", "source = ")))
+
+
 #: Shipped spaces by name.
 SPACES = {
     "default": DEFAULT_SPACE,
+    "baselines": BASELINES,
     "all": "# The space 'all' of archsim recommend: the default space, then the non-adaptive baselines.\n"
-           + DEFAULT_SPACE.replace('name = "default"', 'name = "all"', 1) + "\n" + BASELINES,
+           + DEFAULT_SPACE.replace('name = "default"', 'name = "all"', 1) + "\n" + _families_only(BASELINES),
 }

@@ -143,7 +143,7 @@ def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
     return Param(key, kind, default, unit, reason, flag, **kw)
 
 
-#: The loop's own parameters (each identifier's and controller's are in its module).
+#: The loop's own parameters (each shipped identifier's and controller's are declared in algorithms/shipped.py).
 CORE: tuple[Param, ...] = (
     _p("robot", "str", "puma600", "", "The thesis's arm (App. II).", "--robot", attr="robot", sweepable=False,
        allowed_text="a shipped name, a .toml or .urdf file, or an example-robot-data arm (ur5, panda, ...: "

@@ -29,6 +29,8 @@ _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
     shipped.PID,
     shipped.PID_GRAVITY,
 )}
+#: The plug-ins archsim ships (they cannot be unregistered: the compiled loop numbers them).
+_SHIPPED = frozenset(_IDENTIFIERS) | frozenset(_CONTROLLERS)
 DEFAULT_IDENTIFIER = "kalman"
 DEFAULT_CONTROLLER = "actc"
 
@@ -65,8 +67,7 @@ def register_controller(plugin: Controller) -> None:
 
 def unregister(name: str) -> None:
     """Remove a plug-in added by :func:`register_identifier` or :func:`register_controller` (not a shipped one)."""
-    names = ("kalman", "thesis", "frozen", "actc", "actc-predict", "ct", "pid", "pid-gravity")
-    if name in names:
+    if name in _SHIPPED:
         raise ValueError(f"{name} is shipped; it cannot be removed")
     _IDENTIFIERS.pop(name, None)
     _CONTROLLERS.pop(name, None)

@@ -39,8 +39,8 @@ from archsim import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
 from archsim.dynamics import fastdyn
-from archsim.dynamics.robot import build_model, load_robot
-from archsim.dynamics.trajectory import load_move, move_at_speed, peak_tool_speed_m_s
+from archsim.dynamics.robot import ROBOT_DIR, build_model, file_digest, load_robot
+from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
 from archsim.errors import ConfigError
 from archsim.loop import build, kernel, registry
 from archsim.loop.config import LoopConfig
@@ -120,14 +120,23 @@ class Context:
 MAX_SAMPLES = 20_000
 
 
-@lru_cache(maxsize=64)
+def inputs_digest(robot: str, trajectory: str) -> tuple:
+    """What the robot's and the trajectory's files hold (:func:`archsim.dynamics.robot.file_digest`)."""
+    return file_digest(robot, ROBOT_DIR), file_digest(trajectory, TRAJ_DIR)
+
+
 def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: float) -> Context:
-    """Robot, move at the speed, and the commanded path at the sample instants (cached).
+    """Robot, move at the speed, and the commanded path at the sample instants (cached by the files' content).
 
     Raises ConfigError for a speed the trajectory cannot reach, a period longer
     than the move's acceleration ramp, or a run of more than :data:`MAX_SAMPLES`
     samples (docs/validation.md).
     """
+    return _context(robot, trajectory, speed_m_s, period_s, inputs_digest(robot, trajectory))
+
+
+@lru_cache(maxsize=64)
+def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: float, digest: tuple) -> Context:
     spec = load_robot(robot)
     move = load_move(trajectory, spec)
     if period_s > move.t_accel_s:
@@ -148,7 +157,7 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
                           f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
-    return Context((robot, trajectory, speed_m_s, period_s), spec, move, speed, t, q, qd, qdd)
+    return Context((robot, trajectory, speed_m_s, period_s, digest), spec, move, speed, t, q, qd, qdd)
 
 
 def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
@@ -273,8 +282,13 @@ def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
     return whole, max(0.0, delay_s - whole * h_s)
 
 
-@lru_cache(maxsize=64)
 def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
+    """The controller's nominal model for the kernels, cached by the robot file's content."""
+    return _nominal_arm_of(robot, model_scale, file_digest(robot, ROBOT_DIR))
+
+
+@lru_cache(maxsize=64)
+def _nominal_arm_of(robot: str, model_scale: float, digest: str | None) -> fastdyn.Arm:
     """The controller's nominal model for the kernels (as ``build_model(spec, mass_scale=...)``)."""
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
 
