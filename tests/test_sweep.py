@@ -134,14 +134,20 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     text = captured.out.splitlines()
     assert text[0].startswith("conditions: robot puma600*") and "noise 0 rad*" in " ".join(text[:3])
     text = text[text.index("") + 1:]  # the conditions line (issue 11), then the table
-    assert text[0].split() == shown and len(text) == 2 + len(table)
+    # The terminal drops what every row shares (stated once under it) and the stop columns (a stopped run's
+    # error says "to T s"; its failure is listed once); the files keep them all.
+    varying = [c for c in shown if c not in ("diverged_at_s", "failure")
+               and (c in ("max_abs_error_rad", "verdict") or table[c].astype(str).nunique() > 1)]
+    assert text[0].split() == varying and len(text) >= 2 + len(table)
+    same = [c for c in shown if c not in varying and c not in ("diverged_at_s", "failure")]
+    assert not same or text[2 + len(table)].startswith("same in every row: " + same[0])
     md = (out / "table.md").read_text().splitlines()
     assert md[0].startswith("conditions: ") and md[1] == ""
     md = md[2:]
     assert md[0] == "| " + " | ".join(shown) + " |" and len(md) == 2 + len(table)
     for line, md_line, row in zip(text[2:], md[2:], table[shown].itertuples(index=False)):
         cells = [cell(v, c) for c, v in zip(shown, row)]
-        assert line.split() == cells
+        assert line.split() == [v for c, v in zip(shown, cells) if c in varying]
         assert [c.strip().strip("*") for c in md_line.strip("|").split("|")] == cells
 
     # The plots draw those rows: error against speed per lag (a diverged run at the 1 rad

@@ -22,6 +22,31 @@ METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verd
 ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met")
 
 
+#: Columns the terminal table keeps even when every row has the same value (what the sweep measured).
+KEPT = ("max_abs_error_rad", "verdict")
+
+
+def terminal_columns(df, columns: list[str]) -> tuple[list[str], list[str]]:
+    """What ``--format table`` prints: ``columns`` without those equal in every row (stated once, below
+    the table) and without ``diverged_at_s`` and ``failure`` (a stopped run's error says ``to T s``;
+    the failures are listed once).  The files keep every column."""
+    constant = [c for c in columns if c not in KEPT and c in df.columns and len(df) > 1
+                and df[c].astype(str).nunique(dropna=False) == 1]
+    cols = [c for c in columns if c not in constant and c not in ("diverged_at_s", "failure")]
+    notes = []
+    if constant:
+        notes.append("same in every row: " + ", ".join(f"{c} {_cell(df[c].iloc[0])}" for c in constant))
+    if "failure" in df.columns:
+        failures = [f for f in dict.fromkeys(df["failure"]) if isinstance(f, str) and f]
+        if failures:
+            notes.append("stopped runs (max |e| ... to T s, up to the stop): " + "; ".join(failures))
+    return cols, notes
+
+
+def _cell(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
 def add_arguments(p):
     g = p.add_argument_group("architecture dimensions (need --arch; values: a:b, a:b:step, or a comma list)")
     for dim in ARCH_PARAMS.values():
@@ -86,9 +111,10 @@ def run(args) -> int:
     elif args.format != "none":
         sys.stderr.write(f"archsim: {conditions}\n")
     if args.format != "none":
-        cols = per_row_columns(df, shown) if args.format == "table" else shown  # the line states the rest
+        cols, notes = (terminal_columns(df, per_row_columns(df, shown)) if args.format == "table"  # the line states the rest
+                       else (shown, []))
         text = render(df, cols, args.format, colour=use_colour(sys.stdout) and args.format == "table")
-        sys.stdout.write(text.rstrip("\n") + "\n")
+        sys.stdout.write(text.rstrip("\n") + "\n" + "".join(f"{note}\n" for note in notes))
     sys.stderr.write(robot_note(df))
     counts = df["verdict"].value_counts()
     tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ("tracks", "degraded", "fails"))
