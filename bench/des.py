@@ -1,4 +1,4 @@
-"""DES benchmark: what a schedule costs, against its pattern (issue 12, item 1).
+"""DES benchmark: what a schedule costs, against its pattern.
 
 Prints, per shipped architecture, the in-process cost of ``archsim.arch.schedule``
 (simulation + result) at K = 100 and K = 5000 samples with the periodic

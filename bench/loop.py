@@ -38,7 +38,7 @@ CASES = {
     "actc, frozen": LoopConfig(identifier="frozen"),
     "ct (nominal model)": LoopConfig(controller="ct"),
 }
-#: Issue 12, item 4: one ACTC run after compilation.
+#: The target for one ACTC run after compilation.
 TARGET_MS = 4.0
 
 

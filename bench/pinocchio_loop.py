@@ -1,6 +1,6 @@
 """archsim's compiled closed loop side by side with the same computed-torque job hand-written on Pinocchio.
 
-The job (issue 12, item 6): the PUMA 600 on the thesis trajectory at its own
+The job: the PUMA 600 on the thesis trajectory at its own
 speed, T = 16 ms, computed torque with the exact model
 ``tau = M(q) (qdd_d + K1 e' + K2 e) + h(q, qd)`` (K1 = 2 w, K2 = w^2,
 w = 10 rad/s, as ``--controller ct``), the torque held over each sample and

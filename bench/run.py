@@ -1,4 +1,4 @@
-"""``make bench``: every benchmark script of bench/, then issue 12's figures against their targets.
+"""``make bench``: every benchmark script of bench/, then each performance figure against its target.
 
 1. Each script (``dynamics``, ``loop``, ``pinocchio_loop``, ``des``, ``sweep``,
    ``reproduce``, then any other) runs in its own interpreter and prints its
@@ -6,7 +6,7 @@
 2. The summary: one row per figure (figure, measured, target, met).  A script
    contributes rows by defining ``figures() -> list[dict]`` (keys ``figure``,
    ``measured``, ``target``, ``met``: True, False, or None for a figure with no
-   target); the figures of issue 12 that no script gives are measured here,
+   target); the figures no script gives are measured here,
    end to end as a user meets them: start-up and bad arguments of the
    ``archsim`` command, the overhead of ``archsim run``, the cost of a long
    schedule against a short one, a 10^4-run sweep on this machine's cores and
@@ -35,7 +35,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 ORDER = ("dynamics", "loop", "pinocchio_loop", "des", "sweep", "reproduce")
 ARCHSIM = [sys.executable, "-m", "archsim.cli"]
-#: Issue 12's targets.
+#: The performance targets (docs/sweeps.md, docs/des.md, docs/plant.md).
 HELP_S = 0.5
 SCHEDULE_RATIO = 1.5
 SWEEP_S = {10_000: 40.0, 100_000: 360.0}
@@ -95,7 +95,7 @@ def run_overhead_figures() -> list[dict]:
 
 
 def schedule_figures(name: str = "array_thesis") -> list[dict]:
-    """In-process ``schedule`` of 5,000 samples against 100 (issue 12, item 1)."""
+    """In-process ``schedule`` of 5,000 samples against 100 ."""
     from archsim.arch import schedule
 
     times = {}
@@ -163,7 +163,7 @@ def main() -> int:
     ap.add_argument("--full", action="store_true", help="also the 10^5-run sweep (about 6 minutes or more)")
     args = ap.parse_args()
     status = 0 if args.summary_only else run_scripts()
-    print("\n=== issue 12: figures against targets ===", flush=True)
+    print("\n=== performance figures against targets ===", flush=True)
     rows = startup_figures() + run_overhead_figures()
     extra, breakdown = script_figures()
     rows += extra

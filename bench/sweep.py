@@ -1,4 +1,4 @@
-"""Sweeps at scale, each figure against its target (issue 12, items 2 and 4).
+"""Sweeps at scale, each figure against its target.
 
 Run on its own (``python bench/sweep.py``; ``make bench``).  Prints, asserts nothing.
 

@@ -1,7 +1,7 @@
 """The names result tables show the stored columns under (``compare``, ``sweep``, their files).
 
 The store keeps its own layout (:data:`archsim.experiments.store.COLUMNS`); a table renames a few
-columns so that each name says which quantity it is (issue 11): the config's own ``name`` is its
+columns so that each name says which quantity it is : the config's own ``name`` is its
 ``architecture``, what the DES built of it (``array.k6``) its ``plan``, the parallel width
 ``sweep --processors``/``--pes`` sets its ``pes`` (while ``processors`` counts every processor the
 DES does), and per-joint columns carry their unit (``max_error_rad_j1``).

@@ -1,4 +1,4 @@
-"""The conditions a table or plot was made under, stated in one line (issue 11, item 4).
+"""The conditions a table or plot was made under, stated in one line.
 
 Every result table (``compare``, ``sweep`` on stdout, their ``.md``, the Parquet's
 metadata) and every plot title names the robot, trajectory, speed, algorithm,
