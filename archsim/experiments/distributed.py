@@ -315,33 +315,42 @@ class _Lost(Exception):
 IN_FLIGHT = 3
 
 
-def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress, done: list) -> None:
-    import dask
-    from dask.distributed import Client, LocalCluster, as_completed
-    from distributed.comm.core import CommClosedError
+def connect(executor: Executor, warm: Job | None = None):
+    """``(client, cluster)``: a client of ``executor.scheduler``, or of a local cluster this starts
+    (``cluster``, else None); close both with :func:`disconnect`.
 
-    cluster = None
+    The local worker processes start with SIGINT ignored (and keep it so: Python and asyncio install their
+    handlers only over the default one), so Ctrl-C reaches this process alone, which stops them quietly.
+    They are forked from this process, warmed first by running ``warm`` (imports, compiled kernels, its
+    trajectory): a spawned worker re-imports everything and loads the kernels itself, which took 3-20 s
+    per worker here (docs/sweeps.md, Throughput).
+    """
+    import dask
+    from dask.distributed import Client, LocalCluster
+
     if executor.scheduler:
         try:
-            client = Client(executor.scheduler, timeout="10s")
+            return Client(executor.scheduler, timeout="10s"), None
         except OSError as exc:
             raise ConfigError("--scheduler", executor.scheduler, f"a reachable Dask scheduler ({exc})") from None
-    else:
-        # The worker processes start with SIGINT ignored (and keep it so: Python and asyncio install their
-        # handlers only over the default one), so Ctrl-C reaches this process alone, which stops them quietly.
-        # The workers are forked from this process, warmed first (imports, compiled kernels, the first
-        # job's trajectory): a spawned worker re-imports everything and loads the kernels itself, which
-        # took 3-20 s per worker here (docs/sweeps.md, Throughput).
-        _warm(work[0][0])
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-        try:
-            with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
-                cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
-                                       dashboard_address=":0", silence_logs=logging.ERROR)
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
-        client = Client(cluster)
+    if warm is not None:
+        _warm(warm)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        with dask.config.set({"distributed.worker.multiprocessing-method": START_METHOD}):
+            cluster = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+    return Client(cluster), cluster
+
+
+def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, progress: Progress, done: list) -> None:
+    from dask.distributed import as_completed
+    from distributed.comm.core import CommClosedError
+
+    client, cluster = connect(executor, warm=work[0][0])
     futures: list = []
     # The client's own log lines (a reconnect that fails when the scheduler is gone, with its traceback)
     # say nothing the one line of ClusterLost does not, nor a callback that fails when Ctrl-C interrupts a
@@ -393,7 +402,7 @@ def _run_dask(work: list[list[Job]], store: ResultStore, executor: Executor, pro
             pass
         raise
     finally:
-        _close(client, cluster)
+        disconnect(client, cluster)
         quiet.restore()
 
 
@@ -441,7 +450,7 @@ def _quiet_dask() -> None:
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
-def _close(client, cluster) -> None:
+def disconnect(client, cluster) -> None:
     try:
         client.close(timeout=5)
     except Exception:  # noqa: BLE001 - closing a client whose scheduler died

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
 import math
 import tempfile
 from dataclasses import dataclass, field, replace
@@ -208,24 +207,13 @@ def cluster_for(executor: Executor):
     if executor.serial:
         yield None, executor
         return
-    from dask.distributed import Client, LocalCluster
+    from archsim.experiments.distributed import connect, disconnect  # noqa: PLC0415 - Dask: only for a cluster
 
-    local = None
-    if executor.scheduler:
-        try:
-            client = Client(executor.scheduler, timeout="10s")
-        except OSError as exc:
-            raise ConfigError("--scheduler", executor.scheduler, f"a reachable Dask scheduler ({exc})") from None
-    else:
-        local = LocalCluster(n_workers=executor.n_workers(), threads_per_worker=1, processes=True,
-                             dashboard_address=":0", silence_logs=logging.ERROR)
-        client = Client(local)
+    client, local = connect(executor)
     try:
         yield client, replace(executor, scheduler=executor.scheduler or local.scheduler_address)
     finally:
-        client.close()
-        if local is not None:
-            local.close()
+        disconnect(client, local)
 
 
 # --- the search ------------------------------------------------------------------------------
