@@ -29,8 +29,9 @@ class FrozenIdentifier:
 
 @njit(cache=True)
 def frozen_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
-    """The compiled update: the state carried over, gain 0."""
+    """The compiled update: the state carried over (rows and covariance), gain 0."""
     rows_out[:] = rows_prev
+    cov_out[:] = cov_prev
     return 0.0, True
 
 

@@ -130,3 +130,17 @@ def test_identifier_input_is_the_applied_torque_under_delay():
     applied = simulate(LoopConfig(speed_m_s=3.5, timing=delayed)).summary()
     computed = simulate(LoopConfig(speed_m_s=3.5, timing=delayed, id_input="computed")).summary()
     assert applied["max_abs_error_rad"] < computed["max_abs_error_rad"]
+
+
+def test_a_run_does_not_depend_on_what_ran_before_it():
+    # The identifier's ring buffers start as the initial state, never as uninitialised memory, and
+    # the per-configuration caches (plant arm, nominal model) are only read: the same config gives
+    # the same run first, after another identifier's run, and again.
+    frozen = LoopConfig(identifier="frozen")
+    first = simulate(frozen)
+    simulate(LoopConfig())
+    again = simulate(frozen)
+    third = simulate(frozen)
+    for run in (again, third):
+        assert run.failure == first.failure == ""
+        assert np.array_equal(run.q_rad, first.q_rad) and np.array_equal(run.tau_nm, first.tau_nm)

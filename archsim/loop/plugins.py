@@ -14,7 +14,9 @@ the identifier packs once per run; a 1-D work array.  The compiled step is::
     gain, ok = step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work)
 
 with ``psi`` the regressor (4.17), ``y`` the measured velocity and ``n_lag`` = N'
-the samples between the lagged state and now; how the lag enters is the
+the samples between the lagged state and now.  The step writes the whole new
+state, ``rows_out`` and ``cov_out`` (the loop checks both are finite; a slot of
+the rings not yet written holds the initial state).  How the lag enters is the
 identifier's ``lag_modes`` (``literal``: Sect. 5.3.2 as written, steps 1-2 on
 the lagged state, 6-7 on the newest; ``compensated``: docs/algorithms.md).  ``ok``
 False means the covariance lost positive definiteness (the identifier's own

@@ -235,8 +235,9 @@ def setup(cfg: LoopConfig) -> Run:
     n_samples = len(ctx.t_s) - 1
     if timing.lag_samples >= n_samples:
         raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
-    nominal = build_model(spec, mass_scale=cfg.model_scale)
-    ndata = nominal.createData()
+    digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
+    nominal, hold, theta_t = _nominal_start(cfg.robot, digest, float(cfg.model_scale), tuple(ctx.q_des[0]), period)
+    hold = hold.copy()
     # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter).
     n_sub = max(1, int(math.ceil(period / cfg.substep_s - 1e-9)))
     h = period / n_sub
@@ -244,19 +245,17 @@ def setup(cfg: LoopConfig) -> Run:
     # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
     rng = np.random.default_rng(cfg.seed)
     noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
-    q0 = ctx.q_des[0]
-    hold = pin.computeGeneralizedGravity(nominal, ndata, q0).copy()
     period_mode = timing.id_mode == "period" and timing.id_every > 1
     unit = timing.id_every if period_mode else 1
     controller = registry.controller(cfg.controller)
     ident, p_limit, theta0 = None, math.inf, None
     if controller.uses_identifier:
-        theta0 = _to_unit(nominal_theta(nominal, ndata, q0, period), n, unit)
+        theta0 = _to_unit(theta_t.copy(), n, unit)
         ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, unit)
         if ident.q_trace is not None:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
-    plant_arm = fastdyn.pack(spec, cfg.payload_kg, 1.0, cfg.friction_nms_rad)
+    plant_arm = _plant_arm(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
                delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
 
@@ -282,6 +281,33 @@ def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
     return whole, max(0.0, delay_s - whole * h_s)
 
 
+@lru_cache(maxsize=64)
+def _plant_arm(robot: str, digest: str | None, payload_kg: float, friction_nms_rad: float) -> fastdyn.Arm:
+    """The true arm for the kernels (payload and friction), cached by the robot file's content.
+
+    Every run with the same robot, payload and friction shares it; the kernels only read it.
+    """
+    return fastdyn.pack(load_robot(robot), payload_kg, 1.0, friction_nms_rad)
+
+
+@lru_cache(maxsize=64)
+def _nominal_start(robot: str, digest: str | None, model_scale: float, q0: tuple, period_s: float):
+    """The controller's nominal ``pin.Model``, its gravity torque at q_0 and its per-T Theta(q_0).
+
+    Cached by the robot file's content, the model scale, q_0 and T: what every run of one
+    configuration starts from.  The arrays are read-only (a run takes copies); the model is only
+    read (each user makes its own ``pin.Data``).
+    """
+    nominal = build_model(load_robot(robot), mass_scale=model_scale)
+    data = nominal.createData()
+    q0 = np.array(q0)
+    hold = pin.computeGeneralizedGravity(nominal, data, q0).copy()
+    theta = nominal_theta(nominal, data, q0, period_s)
+    hold.flags.writeable = False
+    theta.flags.writeable = False
+    return nominal, hold, theta
+
+
 def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
     """The controller's nominal model for the kernels, cached by the robot file's content."""
     return _nominal_arm_of(robot, model_scale, file_digest(robot, ROBOT_DIR))
@@ -304,10 +330,12 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
     uses_identifier = run.ident is not None
     if uses_identifier:
         s = run.ident
+        # Every slot starts as the initial state, so a slot is never uninitialised memory (whatever a
+        # plug-in's step leaves unwritten reads the same in every run).
         rows = np.empty((ring,) + s.rows0.shape)
-        rows[0] = s.rows0
+        rows[:] = s.rows0
         cov = np.empty((ring,) + s.cov0.shape)
-        cov[0] = s.cov0
+        cov[:] = s.cov0
         ident = kernel.IdentState(registry.identifier_code(cfg.identifier), rows, cov,
                                   np.ascontiguousarray(s.consts, dtype=float), np.zeros(s.work_size),
                                   float(run.p_limit), True)
