@@ -314,7 +314,7 @@ def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
     data = model.createData()
     arm = fastdyn.pack(spec, 0.0, 1.0, 0.0)
     period = ctx.period_s
-    n_sub = max(1, int(np.ceil(period / substep_s - 1e-9)))
+    n_sub = integrate.substeps(period, substep_s)  # the nominal arm has no friction
     h = period / n_sub
     k1, k2 = critically_damped_gains(spec.n, omega_rad_s)
     q, qd = ctx.q_des[0].copy(), np.zeros(spec.n)

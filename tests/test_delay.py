@@ -10,7 +10,7 @@ from archsim.loop.run import simulate, split_delay
 from archsim.loop.timing import Timing
 from oracle_loop import run_oracle
 
-H = 0.002  # the default RK4 sub-step at T = 16 ms
+H = 0.002  # an RK4 sub-step (8 per 16 ms sample)
 
 
 def max_error(cfg):
@@ -34,12 +34,15 @@ def test_on_grid_delays_are_not_split():
 
 
 # A delay of exactly k sub-steps integrates as before the split existed: max |e| and the sum of the
-# final joint angles as the rounding loop gave them (commit 05f4efa, before exact delays).
+# final joint angles as the rounding loop gave them (commit 05f4efa, before exact delays), at the
+# 2 ms RK4 step they were recorded with.
 ON_GRID = [
-    (LoopConfig(controller="ct", speed_m_s=3.5, timing=Timing(control_delay_s=0.008)),
+    (LoopConfig(controller="ct", speed_m_s=3.5, substep_s=0.002, timing=Timing(control_delay_s=0.008)),
      0.03624655537933075, 3.1357333328493926),
-    (LoopConfig(speed_m_s=3.5, timing=Timing(control_delay_s=0.006)), 0.09324851259917466, 3.139644040857585),
-    (LoopConfig(identifier="thesis", speed_m_s=1.25, timing=Timing(control_delay_s=0.018, lag_samples=1),
+    (LoopConfig(speed_m_s=3.5, substep_s=0.002, timing=Timing(control_delay_s=0.006)),
+     0.09324851259917466, 3.139644040857585),
+    (LoopConfig(identifier="thesis", speed_m_s=1.25, substep_s=0.002,
+                timing=Timing(control_delay_s=0.018, lag_samples=1),
                 options=(("identifier.thesis.alpha", 4e-8),)),  # the P(0) the numbers were recorded with
      0.603264777930987, 3.4703304833208746),
 ]
@@ -66,7 +69,7 @@ def test_no_jump_at_sub_step_boundaries():
 
 
 def test_a_split_sub_step_equals_a_finer_grid_on_which_the_delay_falls():
-    # 5 ms is 2.5 sub-steps of 2 ms (split) and 5 sub-steps of 1 ms (on the grid): the two runs
+    # 5 ms is 1.25 sub-steps of the default 4 ms (split) and 5 sub-steps of 1 ms (on the grid): the two runs
     # differ only by RK4's accuracy.  A switch at 4 or 6 ms would put them ~1e-3 rad apart.
     delay = Timing(control_delay_s=0.005)
     split = simulate(LoopConfig(controller="ct", speed_m_s=3.5, timing=delay))

@@ -358,3 +358,49 @@ def test_an_edited_robot_file_is_simulated_as_it_now_is(tmp_path):
 
     path.write_text(re.sub(r"mass_kg\s*=\s*([0-9.]+)", lambda m: f"mass_kg = {3 * float(m.group(1)):.6f}", text))
     assert simulate(cfg).summary()["max_abs_error_rad"] != before
+
+
+# --- the RK4 step rule (docs/plant.md, "The step") -------------------------------------------
+
+
+def test_the_step_rule_takes_the_fewest_steps_meeting_both_bounds():
+    assert integrate.substeps(0.016, 0.004) == 4
+    assert integrate.substeps(0.016, 0.005) == 4  # 3.2 steps: 4 of 4 ms
+    assert integrate.substeps(0.016, 0.004 * (1 + 1e-12)) == 4  # no 5th step for round-off
+    assert integrate.substeps(0.001, 0.004) == 1  # T itself when T is shorter than the step
+    # h rate <= 2: rate 1000 /s at T = 16 ms needs 8 steps, rate 1001 needs 9; accuracy still binds below.
+    assert integrate.substeps(0.016, 0.004, 1000.0) == 8
+    assert integrate.substeps(0.016, 0.004, 1001.0) == 9
+    assert integrate.substeps(0.016, 0.004, 10.0) == 4
+
+
+def test_the_friction_rate_is_b_over_the_smallest_inertia_eigenvalue():
+    # Scalar b: eig(M^-1 b I) = b / eig(M); checked with Pinocchio's mass matrix at each sample.
+    spec = load_robot("puma600")
+    arm = fastdyn.pack(spec, 2.0, 1.0, 3.0)  # payload 2 kg, friction 3 N m s/rad
+    model = build_model(spec, payload_kg=2.0)
+    data = model.createData()
+    rng = np.random.default_rng(1)
+    path = rng.uniform(-1.5, 1.5, (12, spec.n))
+    expected = 0.0
+    for q in path:
+        m = pin.crba(model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        expected = max(expected, 3.0 / np.linalg.eigvalsh(m).min())
+    assert integrate.friction_rate_per_s(arm, path) == pytest.approx(expected, rel=1e-9)
+    assert integrate.friction_rate_per_s(fastdyn.pack(spec), path) == 0.0
+
+
+@pytest.mark.parametrize("friction", [0.0, 1.0, 10.0])
+def test_the_default_step_meets_the_error_budget(friction):
+    # 1e-6 rad over a whole run against a step 40x finer (computed torque at 4.25 m/s, the fastest
+    # thesis speed); with friction 10 N m s/rad the stability bound sets the step (15 per sample),
+    # without it RK4 diverged at 2 ms.
+    from archsim.loop.config import LoopConfig
+    from archsim.loop.run import setup, simulate
+
+    cfg = LoopConfig(controller="ct", speed_m_s=4.25, friction_nms_rad=friction)
+    run, fine = simulate(cfg), simulate(cfg.set("plant.substep_s", 1e-4))
+    assert run.failure == "" and fine.failure == ""
+    assert np.max(np.abs(run.q_rad - fine.q_rad)) < 1e-6
+    assert setup(cfg).n_sub == {0.0: 4, 1.0: 4, 10.0: 15}[friction]

@@ -106,9 +106,6 @@ FAILING = {
     "torque beyond 1e5 N m": LoopConfig(controller="pid"),
     "Kalman covariance lost positive definiteness": LoopConfig(lag_mode="literal", timing=Timing(lag_samples=10)),
     "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e-6),), timing=Timing(lag_samples=2)),
-    # Stiff viscous friction (h b / D_ii >> 1) makes RK4 overflow within one sample; it would also
-    # amplify the ~1e-13 difference between fastdyn's and Pinocchio's gravity, hence pid, not ct.
-    "non-finite plant state": LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),
     # lambda = 0.5 doubles P every sample along unexcited directions: trace P passes 1e12 x its start.
     "identifier covariance blew up (trace P beyond 1e12 x trace P(0) + trace Q)":
         LoopConfig(**P3, identifier="thesis", options=(("identifier.thesis.lambda", 0.5), ("identifier.thesis.alpha", 4e-8))),
@@ -117,10 +114,42 @@ FAILING = {
 }
 
 
+#: Stiff viscous friction under a 2 ms RK4 step (h b / D_ii >> 1) overflows within a sample.
+#: The loop's step rule (integrate.substeps) never takes such a step, so the run is set up and its
+#: step forced, as a user's cannot be; pid, because the friction would amplify the ~1e-13 difference
+#: between fastdyn's and Pinocchio's gravity under ct.
+STIFF = LoopConfig(**P3, controller="pid", friction_nms_rad=1e3)
+FAILING["non-finite plant state"] = STIFF
+
+
+def forced_step_runs(cfg: LoopConfig):
+    """``cfg`` run by both engines with 8 RK4 steps per sample, whatever its friction asks."""
+    from archsim.loop.run import RunResult, _run_compiled, setup
+    from oracle_loop import oracle_loop
+
+    run = setup(cfg)
+    run.n_sub, run.h_s = 8, cfg.timing.period_s / 8
+    results = []
+    for out in (_run_compiled(run, True), oracle_loop(run, record_theta=True)):
+        ctx = run.ctx
+        results.append(RunResult(
+            config=cfg, t_s=ctx.t_s[: out.n_states], q_rad=out.q_log[: out.n_states],
+            qd_rad_s=out.qd_log[: out.n_states], q_des_rad=ctx.q_des[: out.n_states], tau_nm=out.tau[: out.n_tau],
+            gain=out.gain[: out.n_tau], speed_m_s=ctx.speed_m_s,
+            diverged_at_s=None if out.stop < 0 else float(ctx.t_s[out.stop]), failure=out.failure, wall_s=0.0,
+            theta=out.theta, stopped_by=getattr(out, "stopped_by", None)))
+    return results
+
+
+def test_the_step_rule_integrates_stiff_friction_stably():
+    run = simulate(STIFF)
+    assert run.failure == "" and run.diverged_at_s is None
+
+
 @pytest.mark.parametrize("reason", list(FAILING))
 def test_each_failure_stops_at_the_same_sample_for_the_same_reason(reason):
     cfg = FAILING[reason]
-    fast, ref = run_both(cfg)
+    fast, ref = forced_step_runs(cfg) if cfg is STIFF else run_both(cfg)
     assert ref.failure == reason
     assert ref.diverged_at_s is not None
     # what stopped it, for the tables and plots: the identifier's update, or the loop diverging

@@ -291,7 +291,7 @@ def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
     configs = [
         LoopConfig(**P3),                                                     # tracks
         LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5).set("identifier.thesis.alpha", 4e-8),  # covariance blows up
-        LoopConfig(**P3, controller="pid", friction_nms_rad=1e3),            # non-finite state
+        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.alpha", 1e305),  # error beyond 1 rad
         LoopConfig(**P3, lag_mode="literal", timing=Timing(lag_samples=10)),  # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound
     ]
@@ -303,6 +303,6 @@ def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
     assert failed["diverged_at_s"].notna().all()
     reasons = list(failed["failure"])
     assert reasons[0].startswith("identifier covariance blew up")
-    assert reasons[1] == "non-finite plant state"
+    assert reasons[1] == "tracking error beyond 1 rad"
     assert reasons[2] == "Kalman covariance lost positive definiteness"
     assert reasons[3].startswith("torque beyond")

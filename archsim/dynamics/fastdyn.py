@@ -1,8 +1,8 @@
 """Fast rigid-body dynamics of a serial revolute arm (numba, nopython).
 
 Why this exists: the closed loop integrates the plant with fixed-step RK4
-(4 forward-dynamics calls per sub-step, 8-16 sub-steps per 16 ms sample), and
-the sweeps run thousands of closed loops.  ``pin.aba`` called from Python costs
+(4 forward-dynamics calls per sub-step, 4 or more sub-steps per 16 ms sample:
+docs/plant.md, "The step"), and the sweeps run thousands of closed loops.  ``pin.aba`` called from Python costs
 ~3.6 us per call plus the Python overhead of every RK4 stage; these kernels do
 a whole sample in one compiled call.  Pinocchio stays the reference:
 :func:`archsim.dynamics.integrate.rk4_zoh_pin` is the same integrator on ``pin.aba``, and

@@ -8,6 +8,8 @@ holds them to 1e-9).  Why RK4 at a fixed step, and which step: docs/plant.md.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -113,3 +115,48 @@ def rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=None):
         qn = qn + h / 6.0 * (vn + 2.0 * v2 + 2.0 * v3 + v4)
         vn = vn + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return qn, vn
+
+
+#: Largest ``h * rate`` the step rule allows for the plant's fastest friction mode.  Classical RK4 is
+#: stable on the negative real axis up to ``h * rate = 2.785``; at 2 the slow motion's integration
+#: error stays below 1e-8 rad on the PUMA 600 with friction 5-20 N m s/rad (docs/plant.md, "The step").
+MAX_STEP_RATE = 2.0
+
+
+def friction_rate_per_s(arm, q_path: np.ndarray) -> float:
+    """The fastest rate of the friction modes along a path: max over its samples of the largest eigenvalue of M(q)^-1 B.
+
+    ``B = diag(arm.viscous)``; 0 for a frictionless arm (nothing is computed).  These modes
+    (the motion a joint's friction damps, fastest on light links) are what bound a stable
+    explicit step; the rigid-body motion itself has no fast mode.
+
+    Parameters
+    ----------
+    arm : fastdyn.Arm
+        The true arm (payload included).
+    q_path : (K, n) array
+        Joint positions (rad) at the samples of the commanded path.
+    """
+    from archsim.dynamics.fastdyn import mass_matrix
+
+    b = np.asarray(arm.viscous, dtype=float)
+    if not np.any(b > 0):
+        return 0.0
+    rate = 0.0
+    for q in q_path:
+        m = mass_matrix(arm, np.ascontiguousarray(q, dtype=float))
+        rate = max(rate, float(np.max(np.linalg.eigvals(np.linalg.solve(m, np.diag(b))).real)))
+    return rate
+
+
+def substeps(period_s: float, substep_s: float, rate_per_s: float = 0.0) -> int:
+    """RK4 steps per sample: the fewest whose step ``period_s / n`` is at most ``substep_s`` and, for a
+    plant with friction, at most ``MAX_STEP_RATE / rate_per_s`` (:func:`friction_rate_per_s`).
+
+    ``substep_s`` is the accuracy bound (the step's error on the motion), the rate the stability
+    bound; a frictionless plant (rate 0) is bounded by accuracy alone.
+    """
+    n = max(1, int(math.ceil(period_s / substep_s - 1e-9)))
+    if rate_per_s > 0:
+        n = max(n, int(math.ceil(period_s * rate_per_s / MAX_STEP_RATE - 1e-9)))
+    return n

@@ -164,8 +164,8 @@ CORE: tuple[Param, ...] = (
     _p("plant.noise_rad", "float", 0.0, "rad", "Noise-free, as Sect. 3.10; Sect. 4.3 uses 0.001 rad.",
        "--noise-rad", aliases=("--noise",), low=0, attr="noise_rad",
        allowed_text="a standard deviation >= 0 rad"),
-    _p("plant.substep_s", "float", 0.002, "s", "RK4 step: 8 per 16 ms sample, integration error < 1e-6 rad "
-       "(docs/plant.md).", "--substep-s", low=0, low_open=True, attr="substep_s",
+    _p("plant.substep_s", "float", 0.004, "s", "RK4 step: 4 per 16 ms sample, within the 1e-6 rad error "
+       "budget (1e-8 rad frictionless); friction's fast modes may need a smaller step (docs/plant.md, The step).", "--substep-s", low=0, low_open=True, attr="substep_s",
        allowed_text="an RK4 step > 0 s"),
     _p("model.scale", "float", 1.0, "", "The controller's nominal masses and inertias = the true ones times this.",
        "--model-scale", low=0, low_open=True, attr="model_scale", allowed_text="a factor > 0"),

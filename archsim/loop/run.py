@@ -38,7 +38,7 @@ import pinocchio as pin
 from archsim import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import ROBOT_DIR, build_model, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
 from archsim.errors import ConfigError
@@ -238,8 +238,11 @@ def setup(cfg: LoopConfig) -> Run:
     digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
     nominal, hold, theta_t = _nominal_start(cfg.robot, digest, float(cfg.model_scale), tuple(ctx.q_des[0]), period)
     hold = hold.copy()
-    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter).
-    n_sub = max(1, int(math.ceil(period / cfg.substep_s - 1e-9)))
+    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter)
+    # and, with friction, stable for its fastest mode (integrate.substeps).
+    plant = (cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
+    plant_arm = _plant_arm(*plant)
+    n_sub = integrate.substeps(period, cfg.substep_s, _friction_rate(*plant, ctx.key))
     h = period / n_sub
     delay_sub, delay_frac = split_delay(timing.control_delay_s, h, (n_samples + 1) * n_sub)
     # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
@@ -255,7 +258,6 @@ def setup(cfg: LoopConfig) -> Run:
         if ident.q_trace is not None:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
-    plant_arm = _plant_arm(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
                delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
 
@@ -288,6 +290,14 @@ def _plant_arm(robot: str, digest: str | None, payload_kg: float, friction_nms_r
     Every run with the same robot, payload and friction shares it; the kernels only read it.
     """
     return fastdyn.pack(load_robot(robot), payload_kg, 1.0, friction_nms_rad)
+
+
+@lru_cache(maxsize=256)
+def _friction_rate(robot: str, digest: str | None, payload_kg: float, friction_nms_rad: float, ctx_key: tuple) -> float:
+    """:func:`archsim.dynamics.integrate.friction_rate_per_s` of the true arm on the context's commanded path."""
+    if friction_nms_rad == 0.0:
+        return 0.0
+    return integrate.friction_rate_per_s(_plant_arm(robot, digest, payload_kg, friction_nms_rad), _context(*ctx_key).q_des)
 
 
 @lru_cache(maxsize=64)
