@@ -16,8 +16,9 @@ architecture then fixes the timing, so no ``timing.*`` key can be swept with it.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
-from dataclasses import replace
+from dataclasses import fields, replace
 from decimal import Decimal, InvalidOperation
 from typing import TYPE_CHECKING
 
@@ -144,11 +145,7 @@ def parse_grid(texts: dict) -> dict[str, list]:
 
 def points(grid: dict[str, list]) -> list[dict]:
     """The grid's points, the product taken in grid order."""
-    total = 1
-    for values in grid.values():
-        total *= len(values)
-    if total > MAX_POINTS:
-        raise ConfigError("sweep", f"{total} points", f"at most {MAX_POINTS} points")
+    _check_size(grid)
     names = list(grid)
     return [dict(zip(names, combo)) for combo in itertools.product(*(grid[n] for n in names))]
 
@@ -162,7 +159,7 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
     :func:`archsim.loop.run.simulate` would reject.  With ``arch``, the algorithm and arm are the
     file's unless ``overrides`` or the point give them (:meth:`ArchSpec.with_overrides`).
     """
-    from archsim.experiments.jobs import ArchSpec, make_job  # noqa: PLC0415 - the loop's numerics: not for --help
+    from archsim.experiments.jobs import make_job  # noqa: PLC0415 - the loop's numerics: not for --help
 
     dims = dimensions()
     for key in ARCH_PARAMS:
@@ -173,17 +170,158 @@ def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str
             if key.startswith("timing."):
                 raise ConfigError(dims[key].flag, ",".join(map(str, grid[key])),
                                   "no value with --arch (the architecture's schedule fixes the timing)")
-    jobs = []
-    for point in points(grid):
-        cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
-        spec = None
-        if arch is not None:
-            spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples).with_overrides(
-                {**(overrides or {}), **point})
-        jobs.append(make_job(cfg, spec))
+    _check_size(grid)
+    jobs = _variant_jobs(grid, base, arch, samples, overrides)
+    if jobs is None:  # a value is rejected: made point by point, the first bad point raises, as it always did
+        jobs = [make_job(*_point_config(point, base, arch, samples, overrides)) for point in points(grid)]
+    return jobs
+
+
+def _check_size(grid: dict[str, list]) -> None:
+    total = 1
+    for values in grid.values():
+        total *= len(values)
+    if total > MAX_POINTS:
+        raise ConfigError("sweep", f"{total} points", f"at most {MAX_POINTS} points")
+
+
+def _point_config(point: dict, base: LoopConfig, arch: str | None, samples: int, overrides: dict | None) -> tuple:
+    """The loop config and architecture spec of one point, as :func:`archsim.experiments.jobs.make_job` takes them."""
+    from archsim.experiments.jobs import ArchSpec  # noqa: PLC0415 - the loop's numerics: not for --help
+
+    cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
+    spec = None
+    if arch is not None:
+        spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples).with_overrides(
+            {**(overrides or {}), **point})
+    return cfg, spec
+
+
+def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, samples: int,
+                  overrides: dict | None) -> list[Job] | None:
+    """:func:`sweep_jobs`' jobs, one :func:`make_job` per distinct algorithm, arm and architecture, the rest
+    :class:`~archsim.experiments.jobs.JobVariants` of it; None if a value is rejected.
+
+    A key that changes the loop's field as itself (the seed, the speed, the payload, ...) is a *plain*
+    dimension: each of its values is checked once and its piece of the key's JSON made once.  The
+    ``timing.*`` keys make one Timing (checked as it is built) per distinct combination.  Every other
+    key (the algorithm, its options, the architecture's) is *whole*: each distinct combination of them
+    is made by :func:`make_job` (validated in full), and each point of it is a variant, checked
+    against that job.  The result is the jobs :func:`make_job` gives point by point (~0.15 ms a job),
+    in grid order, at ~7 us a job.
+    """
+    names = list(grid)
+    whole, timing, plain, attrs = [], [], [], []
+    try:
+        for i, name in enumerate(names):
+            p = None if name in ARCH_PARAMS else registry.param(name)
+            if p is None or p.attr is None or p.attr in JobVariants.FIXED:
+                whole.append(i)
+            elif p.attr.startswith("timing."):
+                timing.append(i)
+            else:
+                plain.append(i)
+                attrs.append(p.attr)
+        # Per plain dimension, per value: (value, its piece of the key's text), the value checked once.
+        plain_values = [[(registry.param(names[i]).check(v), JobVariants.piece(attr, v)) for v in grid[names[i]]]
+                        for i, attr in zip(plain, attrs)]
+        open_fields = tuple(attrs) + (("timing",) if timing else ())
+        groups: dict[tuple, JobVariants] = {}
+        timings: dict[tuple, tuple] = {}
+        jobs = []
+        for idx in itertools.product(*(range(len(grid[n])) for n in names)):
+            values, pieces = {}, {}
+            for i, attr, column in zip(plain, attrs, plain_values):
+                values[attr], pieces[attr] = column[idx[i]]
+            if timing:
+                at = tuple(idx[i] for i in timing)
+                if at not in timings:
+                    t = base.with_values({names[i]: grid[names[i]][idx[i]] for i in timing}).timing
+                    timings[at] = (t, JobVariants.piece("timing", t))
+                values["timing"], pieces["timing"] = timings[at]
+            group = tuple(idx[i] for i in whole)
+            variants = groups.get(group)
+            if variants is None:
+                point = {n: grid[n][k] for n, k in zip(names, idx)}
+                variants = groups[group] = JobVariants(*_point_config(point, base, arch, samples, overrides),
+                                                     open_fields)
+                if variants.variant(values, pieces) != variants.job:
+                    return None  # not a variant after all (cannot happen by JobVariants' contract): point by point
+                jobs.append(variants.job)
+                continue
+            jobs.append(variants.variant(values, pieces))
+    except ConfigError:
+        return None
     return jobs
 
 
 def varied(grid: dict[str, list]) -> list[str]:
     """The keys with more than one value."""
     return [n for n in grid if len(grid[n]) > 1]
+
+
+class JobVariants:
+    """Jobs that differ from one :func:`~archsim.experiments.jobs.make_job` gives only in plain fields of
+    the loop (the seed, the speed, the payload, the Timing, ...), made at a few us each.
+
+    ``make_job`` costs ~0.15 ms a job (the deep copies of ``to_dict``, the
+    check of every parameter, the robot's file read and hashed for the key's
+    digests), almost all of it the same for every point of a sweep.  Here the
+    job is made once; its key's canonical JSON
+    (:func:`archsim.experiments.store.key_of`) is cut into one piece per field
+    of the loop, and a variant replaces the pieces of its fields (:meth:`piece`,
+    made once per distinct value by the caller) and hashes the joined text:
+    the same text, so the same key, as ``make_job`` gives
+    (tests/test_jobs_fast.py compares them; :func:`_variant_jobs` checks one
+    variant per instance against ``make_job``).
+
+    A variant is not checked: the caller checks each value once (``Param.check``;
+    a Timing checks itself when built).  Only fields that enter ``to_dict`` as
+    themselves can vary (``timing`` as its own ``to_dict``); the algorithm,
+    its options, the arm and the move (which ``to_dict`` resolves, and whose
+    files' digests the key holds) cannot.
+
+    This lives in the sweep module, not in jobs.py: jobs.py is in the code's
+    fingerprint (:mod:`archsim.experiments.codehash`), and editing it would
+    change every key of every store.
+    """
+
+    #: Fields a variant may not change: to_dict resolves them, or the key's file digests follow them.
+    FIXED = frozenset({"robot", "trajectory", "controller", "identifier", "lag_mode", "options"})
+    #: LoopConfig's fields.
+    FIELDS = frozenset(f.name for f in fields(LoopConfig))
+
+    def __init__(self, loop: LoopConfig, arch, open_fields: tuple[str, ...]):
+        from archsim.experiments.codehash import code_sha256  # noqa: PLC0415 - the loop's numerics: not for --help
+        from archsim.experiments.jobs import input_files, make_job, resolve_arch  # noqa: PLC0415
+        from archsim.experiments.store import canonical_json  # noqa: PLC0415
+
+        if not self.FIELDS.issuperset(open_fields) or self.FIXED.intersection(open_fields):
+            raise ValueError(f"not fields a variant can change: {sorted(set(open_fields) - (self.FIELDS - self.FIXED))}")
+        self.job = make_job(loop, arch)
+        key_arch = None if arch is None else resolve_arch(arch).key_part
+        d = {**self.job.loop.to_dict(), **input_files(self.job.loop)}  # make_job's key_of(...) argument
+        names = sorted(d)
+        self._pieces = [canonical_json(name) + ":" + canonical_json(d[name]) for name in names]
+        self._slot = {name: names.index(name) for name in open_fields}
+        # canonical_json({"loop": d, "arch": key_arch, "code": code}), its keys sorted: arch, code, loop.
+        self._head = '{"arch":' + canonical_json(key_arch) + ',"code":' + canonical_json(code_sha256()) + ',"loop":{'
+
+    @staticmethod
+    def piece(name: str, value) -> str:
+        """The text of the loop's field ``name`` = ``value`` in the key's canonical JSON."""
+        from archsim.experiments.store import canonical_json  # noqa: PLC0415
+
+        return canonical_json(name) + ":" + canonical_json(value.to_dict() if name == "timing" else value)
+
+    def variant(self, values: dict, pieces: dict) -> Job:
+        """The job with the loop's fields ``values`` (field -> value), ``pieces`` their texts (:meth:`piece`)."""
+        texts = self._pieces.copy()
+        for name, text in pieces.items():
+            texts[self._slot[name]] = text
+        key = hashlib.sha256((self._head + ",".join(texts) + "}}").encode()).hexdigest()
+        # The config replace(loop, **values) gives, without dataclasses.replace's __init__ (~10 us a job).
+        loop = object.__new__(LoopConfig)
+        loop.__dict__.update(self.job.loop.__dict__)
+        loop.__dict__.update(values)
+        return type(self.job)(loop=loop, key=key, arch_columns=dict(self.job.arch_columns))
