@@ -12,10 +12,11 @@ Run on its own (``python bench/sweep.py``; ``make bench``).  Prints, asserts not
    with other work the wall figures move with the load; the CPU efficiency
    (simulation CPU over the CPU of the submitting process and its workers)
    does not.
-2. **Store reads**: the same sweep run again with every result stored, at
-   each size, against the time computing it took (target < 15 %).
+2. **Store reads**: the same sweep run again with every result stored (its
+   jobs built again, as a re-run of the command does, then ``run_jobs``), at
+   each size, against the time computing it took, jobs included (target < 15 %).
 3. ``--big``: the same for 10^5 runs (target <= 6 min; takes minutes).
-4. A fully stored sweep of 10^5 runs coming back (``--stored``; target: seconds).
+4. A fully stored sweep of 10^5 runs coming back, jobs built included (``--stored``; target: seconds).
 
 Each size uses a fresh temporary store.
 """
@@ -73,10 +74,13 @@ def one_size(n: int, cores: int, store_dir: str) -> dict:
     t_run, cpu_run = time.perf_counter() - t0, _cpu() - c0
     assert table.attrs["computed"] == n
     t0 = time.perf_counter()
+    jobs = sweep_jobs(parse_grid(grid(n)))  # a re-run builds its jobs again
+    t_again_jobs = time.perf_counter() - t0
     again = run_jobs(jobs, store_dir, executor)
     t_read = time.perf_counter() - t0
     assert again.attrs["reused"] == n
-    return {"n": n, "jobs_s": t_jobs, "run_s": t_run, "read_s": t_read, "per_run_s": per_run,
+    return {"n": n, "jobs_s": t_jobs, "run_s": t_run, "read_s": t_read, "again_jobs_s": t_again_jobs,
+            "per_run_s": per_run,
             "per_run_cpu_s": per_run_cpu, "cpu_s": cpu_run, "load": load,
             "batch": batch_size(n, executor), "parts": len([f for f in os.listdir(store_dir) if f.startswith("part-")])}
 
@@ -97,8 +101,11 @@ def report(r: dict, cores: int, wall_target_s: float | None) -> None:
     sim_cpu = n * r["per_run_cpu_s"]
     print(f"  CPU efficiency  n x CPU per run / CPU of all     {100 * sim_cpu / r['cpu_s']:6.1f} %     "
           f"(driver + workers {r['cpu_s']:.1f} s CPU; overhead {r['cpu_s'] - sim_cpu:.1f} s, target < 10 %)")
-    print(f"  all stored: run again                            {r['read_s']:7.2f} s   "
-          f"{100 * r['read_s'] / r['run_s']:6.1f} % of computing it   target < 15 %")
+    print(f"  jobs built (sweep_jobs)                          {r['jobs_s']:7.2f} s   "
+          f"{1e6 * r['jobs_s'] / n:7.1f} us a job")
+    print(f"  all stored: run again (jobs {r['again_jobs_s']:.2f} s + run {r['read_s'] - r['again_jobs_s']:.2f} s) "
+          f"{r['read_s']:7.2f} s   "
+          f"{100 * r['read_s'] / wall:6.1f} % of computing it   target < 15 %")
 
 
 def stored_read(n: int, store_dir: str) -> None:
@@ -130,7 +137,7 @@ def stored_read(n: int, store_dir: str) -> None:
     t_read = time.perf_counter() - t0
     assert table.attrs["reused"] == n and len(table) == n
     print(f"\na fully stored sweep of {n} runs ({len(store.part_files())} parts; rows are copies, see stored_read)")
-    print(f"  jobs built (sweep_jobs)                          {t_jobs:7.2f} s")
+    print(f"  jobs built (sweep_jobs)                          {t_jobs:7.2f} s   {1e6 * t_jobs / n:7.1f} us a job")
     print(f"  run_jobs: keys looked up, rows read, job order   {t_read:7.2f} s")
     print(f"  together                                         {t_jobs + t_read:7.2f} s   target: seconds")
 
