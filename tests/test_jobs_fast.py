@@ -6,6 +6,7 @@ point's LoopConfig and ArchSpec, then ``make_job`` (its key being
 key for the same run is what lets a store written before find its rows.
 """
 
+import gc
 from dataclasses import replace
 
 import pytest
@@ -109,6 +110,7 @@ def test_a_bad_value_is_the_error_it_was(grid):
         sweep_jobs(grid)
     assert str(fast.value) == str(slow.value)
     assert len(str(fast.value).splitlines()) == 1
+    assert gc.isenabled()  # sweep_jobs builds with the collector off, and turns it back on
 
 
 def test_a_bad_base_is_the_error_it_was():

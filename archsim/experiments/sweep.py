@@ -16,6 +16,7 @@ architecture then fixes the timing, so no ``timing.*`` key can be swept with it.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import itertools
 from dataclasses import fields, replace
@@ -208,10 +209,11 @@ def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, sam
     key (the algorithm, its options, the architecture's) is *whole*: each distinct combination of them
     is made by :func:`make_job` (validated in full), and each point of it is a variant, checked
     against that job.  The result is the jobs :func:`make_job` gives point by point (~0.15 ms a job),
-    in grid order, at ~7 us a job.
+    in grid order, at ~6-8 us a job.
     """
     names = list(grid)
     whole, timing, plain, attrs = [], [], [], []
+    collecting = gc.isenabled()
     try:
         for i, name in enumerate(names):
             p = None if name in ARCH_PARAMS else registry.param(name)
@@ -229,6 +231,7 @@ def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, sam
         groups: dict[tuple, JobVariants] = {}
         timings: dict[tuple, tuple] = {}
         jobs = []
+        gc.disable()  # 10^5 jobs, no cycles among them: the collector's passes over them took ~40 % of the time
         for idx in itertools.product(*(range(len(grid[n])) for n in names)):
             values, pieces = {}, {}
             for i, attr, column in zip(plain, attrs, plain_values):
@@ -252,6 +255,9 @@ def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, sam
             jobs.append(variants.variant(values, pieces))
     except ConfigError:
         return None
+    finally:
+        if collecting:
+            gc.enable()
     return jobs
 
 
