@@ -200,8 +200,8 @@ def _point_config(point: dict, base: LoopConfig, arch: str | None, samples: int,
 
 def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, samples: int,
                   overrides: dict | None) -> list[Job] | None:
-    """:func:`sweep_jobs`' jobs, one :func:`make_job` per distinct algorithm, arm and architecture, the rest
-    :class:`~archsim.experiments.jobs.JobVariants` of it; None if a value is rejected.
+    """:func:`sweep_jobs`' jobs, one ``make_job`` per distinct algorithm, its options and architecture,
+    every other point a :class:`JobVariants` variant of it; None if a value is rejected.
 
     A key that changes the loop's field as itself (the seed, the speed, the payload, ...) is a *plain*
     dimension: each of its values is checked once and its piece of the key's JSON made once.  The
