@@ -248,10 +248,17 @@ def check_lags(jobs: list[Job]) -> None:
 
     Every distinct robot/trajectory/speed/period is resolved (a speed the
     trajectory cannot reach, a period or speed that makes too long a run:
-    docs/validation.md), and each job's lag must be shorter than its run.
+    docs/validation.md), and each job's lag must be shorter than its run: once per distinct
+    (robot, trajectory, speed, period, lag), in the jobs' order, so the first bad job is reported
+    (resolving a context reads and hashes its files: per job, 3/4 of a stored 10^5-run sweep).
     """
+    seen = set()
     for job in jobs:
         c = job.loop
+        what = (c.robot, c.trajectory, c.speed_m_s, c.timing.period_s, c.timing.lag_samples)
+        if what in seen:
+            continue
+        seen.add(what)
         ctx = context(c.robot, c.trajectory, c.speed_m_s, c.timing.period_s)
         n_samples = len(ctx.t_s) - 1
         if c.timing.lag_samples >= n_samples:
