@@ -12,9 +12,15 @@ unless asked, and the line says so.
 
 from __future__ import annotations
 
-import pandas as pd
+from typing import TYPE_CHECKING
 
 from archsim.loop.metrics import THRESHOLDS
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    #: A table: a DataFrame, or a list of row dicts (what ``archsim run`` has: no pandas to import).
+    Table = pd.DataFrame | list[dict]
 
 #: (result column, label, format, parameter key whose default marks the value) in the line's order.
 CONDITIONS = (
@@ -71,15 +77,31 @@ def _text(column: str, fmt: str, value) -> str:
     return fmt.format(value)
 
 
-def shared(df: pd.DataFrame) -> dict[str, object]:
-    """The condition columns of ``df`` with one value, the same in every row."""
+def _columns(df: Table) -> dict[str, list]:
+    """The condition columns of a table as lists of Python values."""
+    if isinstance(df, list):
+        names = {k for row in df for k in row}
+        return {c: [row.get(c) for row in df] for c in CONDITION_COLUMNS if c in names}
+    return {c: df[c].tolist() for c in CONDITION_COLUMNS if c in df.columns}
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and value != value)
+
+
+def _shared(columns: dict[str, list]) -> dict[str, object]:
     out = {}
-    for column, *_ in CONDITIONS:
-        if column in df.columns and len(df) and df[column].notna().all():
-            values = df[column].unique()
-            if len(values) == 1:
-                out[column] = values[0]
+    for column, values in columns.items():
+        if values and not any(_missing(v) for v in values):
+            first = values[0]
+            if all(v == first for v in values):
+                out[column] = first
     return out
+
+
+def shared(df: Table) -> dict[str, object]:
+    """The condition columns of ``df`` with one value, the same in every row."""
+    return _shared(_columns(df))
 
 
 def thresholds_text() -> str:
@@ -88,17 +110,18 @@ def thresholds_text() -> str:
             f"(|e| > {t.divergence_error_rad:g} rad){DEFAULT_MARK}")
 
 
-def conditions_line(df: pd.DataFrame, varying: str | None = "per row", prefix: str = "conditions: ",
+def conditions_line(df: Table, varying: str | None = "per row", prefix: str = "conditions: ",
                     shown=()) -> str:
     """``conditions: robot puma600*, trajectory thesis*, speed per row, ... (* = default)``.
 
     ``varying`` is what a condition that differs between rows says (``None``: leave it out);
     ``shown`` are the columns a plot's axes, panels or legend show, left out when they vary.
     """
-    same = shared(df)
+    columns = _columns(df)
+    same = _shared(columns)
     parts = []
     for column, label, fmt, key in CONDITIONS:
-        if column not in df.columns or df[column].isna().all() or (column in shown and column not in same):
+        if column not in columns or all(_missing(v) for v in columns[column]) or (column in shown and column not in same):
             continue
         if column in same:
             value = same[column]
@@ -125,18 +148,18 @@ def wrapped(line: str, width: int = 110, indent: str = "  ") -> str:
     return "\n".join(lines + [current])
 
 
-def per_row_columns(df: pd.DataFrame, columns) -> list[str]:
+def per_row_columns(df: Table, columns) -> list[str]:
     """``columns`` without the condition columns the line states once (those that do not vary)."""
     same = shared(df)
     return [c for c in columns if c not in same]
 
 
-def summary_frame(summary: dict) -> pd.DataFrame:
+def summary_frame(summary: dict) -> list[dict]:
     """One run's summary (:meth:`archsim.loop.run.RunResult.summary`) as a one-row table of the condition
-    columns, for :func:`conditions_line`."""
+    columns (a list of one row dict), for :func:`conditions_line`."""
     c = summary["config"]
     algorithm = c["controller"] + (f"/{c['identifier']}" if summary.get("identifier") else "")
-    return pd.DataFrame([{"robot": c["robot"], "trajectory": c["trajectory"], "speed_m_s": summary["speed_m_s"],
-                          "algorithm": algorithm, "lag_mode": c.get("lag_mode") if summary.get("identifier") else None,
-                          "noise_rad": c["noise_rad"], "payload_kg": c["payload_kg"], "model.scale": c["model_scale"],
-                          "period_s": c["timing"]["period_s"]}])
+    return [{"robot": c["robot"], "trajectory": c["trajectory"], "speed_m_s": summary["speed_m_s"],
+             "algorithm": algorithm, "lag_mode": c.get("lag_mode") if summary.get("identifier") else None,
+             "noise_rad": c["noise_rad"], "payload_kg": c["payload_kg"], "model.scale": c["model_scale"],
+             "period_s": c["timing"]["period_s"]}]
