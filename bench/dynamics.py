@@ -64,7 +64,7 @@ def main() -> None:
     print(f"  fastdyn.forward_dynamics, called from numba   {fd_nb:8.2f} us")
     print(f"  pin.aba, called from Python                   {aba:8.2f} us")
     print(f"per {SAMPLE_S * 1e3:.0f} ms sample (RK4, zero-order hold), and per {RUN_S} s run ({RUN_S / SAMPLE_S:.0f} samples):")
-    for n_sub in (8, 16):
+    for n_sub in (4, 8, 16):  # the default 4 ms step, 2 ms and 1 ms
         dt_s = SAMPLE_S / n_sub
         fast = _median_us(lambda: integrate.rk4_zoh(arm, q, qd, tau, dt_s, n_sub), 1000)
         ref = _median_us(lambda: integrate.rk4_zoh_pin(model, data, q, qd, tau, dt_s, n_sub, viscous=b), 50)

@@ -4,7 +4,8 @@ The job: the PUMA 600 on the thesis trajectory at its own
 speed, T = 16 ms, computed torque with the exact model
 ``tau = M(q) (qdd_d + K1 e' + K2 e) + h(q, qd)`` (K1 = 2 w, K2 = w^2,
 w = 10 rad/s, as ``--controller ct``), the torque held over each sample and
-the plant integrated by classical RK4 at 2 ms (8 steps per sample), no delay,
+the plant integrated by classical RK4 at the loop's default step (4 ms, 4 steps
+per sample: docs/plant.md, "The step"), no delay,
 no noise.  The hand-written loop is what a user would write with Pinocchio
 alone: ``pin.crba`` and ``pin.nonLinearEffects`` for the law, ``pin.aba`` in
 every RK4 stage, NumPy in between.  archsim runs it as
@@ -109,7 +110,8 @@ def figures(runs: int = 10) -> list[dict]:
 
 def main(runs: int = 10) -> int:
     r = compare(runs)
-    print(f"computed torque, PUMA 600, thesis trajectory, T = 16 ms, RK4 at 2 ms: {r['samples']} samples; "
+    step_ms = LoopConfig().substep_s * 1e3
+    print(f"computed torque, PUMA 600, thesis trajectory, T = 16 ms, RK4 at {step_ms:g} ms: {r['samples']} samples; "
           f"medians of {runs}+ runs after a warm-up")
     print(f"{'loop':<34}{'ms per run':>12}{'max |e| rad':>14}")
     print(f"{'archsim (compiled, fastdyn)':<34}{r['archsim_ms']:>12.2f}{r['max_error_archsim_rad']:>14.6f}")

@@ -94,19 +94,24 @@ def run_overhead_figures() -> list[dict]:
                 "dominated by its simulation", simulate_s >= 0.5 * total)]
 
 
-def schedule_figures(name: str = "array_thesis") -> list[dict]:
-    """In-process ``schedule`` of 5,000 samples against 100 ."""
+def schedule_figures() -> list[dict]:
+    """In-process ``schedule`` of 5,000 samples against 100, every shipped architecture (no schedule cache)."""
     from archsim.arch import schedule
 
-    times = {}
-    for samples in (100, 5000, 100, 5000):
-        t0 = time.perf_counter()
-        schedule(name, samples)
-        times.setdefault(samples, []).append(time.perf_counter() - t0)
-    short, long_ = min(times[100]), min(times[5000])
-    ratio = long_ / short
-    return [row(f"schedule {name}: K = 5000 against K = 100", f"{long_:.2f} s / {short:.2f} s = {ratio:.1f}x",
-                f"<= {SCHEDULE_RATIO:g}x", ratio <= SCHEDULE_RATIO)]
+    rows = []
+    for path in sorted((ROOT / "workloads" / "architectures").glob("*.toml")):
+        times = {}
+        for samples in (100, 5000, 100, 5000):
+            t0 = time.perf_counter()
+            result = schedule(str(path), samples)
+            times.setdefault(samples, []).append(time.perf_counter() - t0)
+        short, long_ = min(times[100]), min(times[5000])
+        ratio = long_ / short
+        how = "periodic" if result.periodic else "every sample simulated"
+        rows.append(row(f"schedule {path.stem}: K = 5000 against K = 100",
+                        f"{long_:.3f} s / {short:.3f} s = {ratio:.1f}x ({how})", f"<= {SCHEDULE_RATIO:g}x",
+                        ratio <= SCHEDULE_RATIO))
+    return rows
 
 
 def sweep_argv(n_runs: int, store: str, out: str) -> list[str]:
