@@ -9,6 +9,7 @@ take the shortcut.  And schedules are cached by content (archsim/arch/cache.py).
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import tempfile
 from pathlib import Path
@@ -16,17 +17,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
 from archsim.arch import cache as schedule_cache
-from archsim.arch.des import Simulation
+from archsim.arch.des import Plan, Simulation, Stage, Task
+from archsim.arch.periodic import PROBE_SAMPLES
 from archsim.arch.result import ScheduleResult
-from test_arch_properties import architecture
+from test_arch_properties import FIXED, architecture
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in (ROOT / "workloads" / "architectures").glob("*.toml"))
-#: Shipped architectures whose schedule never repeats: one CPU that falls further behind every sample.
+#: Shipped architectures whose schedule never repeats: one CPU that falls further behind every sample, with a
+#: second front (its controller's servo and yc run ahead of the oldest job): simulated in full.
 BACKLOG = {"uniprocessor"}
 
 
@@ -215,3 +219,142 @@ def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
     assert calls == ["pipeline.2modules.latched"]
     jobs._resolve_arch.cache_clear()
     schedule_cache.clear_memo()
+
+
+# -- saturated schedules: the drift shortcut (archsim/arch/periodic.py, DriftDetector) ------------
+
+def one_cpu(work_us: float, period_s: float = 0.016, tasks: int = 1) -> Plan:
+    """One CPU, one stage of ``tasks`` tasks in a chain (``work_us`` in all); each job waits for the previous one."""
+    ts = tuple(Task(f"t{i}", ("cpu",), work_us / tasks, after=(f"t{i - 1}",) if i else (),
+                    waits=(("x", -1),) if i == 0 else (), provides=("x",) if i == tasks - 1 else ())
+               for i in range(tasks))
+    return Plan("one", period_s, {"cpu": "cpu"}, (Stage("s", ts, skippable=False),), output_stage="s",
+                output_tasks=(ts[-1].name,))
+
+
+def both_plan(plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0):
+    out = []
+    for periodic in (False, True):
+        raw = Simulation(plan, samples, overrun, jitter_frac, 0, periodic=periodic).run()
+        out.append((raw, ScheduleResult.from_raw(plan, raw, samples, overrun, {}, "test")))
+    return out
+
+
+@pytest.mark.parametrize("samples", [200, 777])
+@pytest.mark.parametrize("tasks", [1, 3])
+def test_drift_on_one_overloaded_cpu_matches_the_hand_computed_latency(samples, tasks):
+    """Work W = 25 ms every T = 16 ms on one CPU under ``late``: job k starts when k - 1 is done, so its
+    torque is out at (k + 1) W and its latency is (k + 1) W - k T (ticks: W = 25e9, T = 16e9)."""
+    plan = one_cpu(25000.0, tasks=tasks)
+    full, short = both_plan(plan, samples)
+    assert_same(full, short)
+    lock = short[0].periodic
+    assert lock["kind"] == "drift" and lock["period_samples"] == 1
+    W, T = 25 * 10**9, 16 * 10**9
+    if tasks == 1:
+        assert lock["shift_ticks"] == W
+    assert lock["simulated_samples"] + lock["copies"] == samples
+    k = np.arange(samples, dtype=np.int64)
+    chain = tasks * int(round(25000.0 / tasks * 10**6))  # the chain of rounded task durations, in ticks
+    expected = ((k + 1) * chain - k * T) / 1e12
+    assert np.array_equal(np.asarray(short[1].latency_s), expected)
+    # every job is running when its successor is ready (the last: one period after its own ready time)
+    assert short[1].misses == samples
+    assert short[0].n_events < full[0].n_events
+
+
+def two_stages(cpus: int) -> Plan:
+    """An identifier (waits for its own Theta(k-1)) and a controller (waits for Theta(k), and on two CPUs its
+    identifier waits for the controller's u(k-1)): 17 + 9 ms of work every 16 ms, one front."""
+    ident_cpu, ctl_cpu = ("cpu", "cpu") if cpus == 1 else ("cpu1", "cpu2")
+    waits = (("theta", -1),) if cpus == 1 else (("theta", -1), ("u", -1))
+    ident = Stage("identifier", (Task("update", (ident_cpu,), 12000.0, waits=waits),
+                                 Task("theta", (ident_cpu,), 5000.0, after=("update",), provides=("theta",))))
+    ctl = Stage("control", (Task("law", (ctl_cpu,), 6000.0, waits=(("theta", 0),)),
+                            Task("out", (ctl_cpu,), 3000.0, after=("law",), provides=("u",))), skippable=False)
+    resources = {"cpu": "cpu"} if cpus == 1 else {"cpu1": "cpu", "cpu2": "cpu"}
+    return Plan(f"two.{cpus}", 0.016, resources, (ident, ctl), output_stage="control", output_tasks=("out",))
+
+
+@pytest.mark.parametrize("samples", [200, 777])
+@pytest.mark.parametrize("cpus", [1, 2])
+def test_drift_on_two_overloaded_stages(cpus, samples):
+    full, short = both_plan(two_stages(cpus), samples)
+    assert_same(full, short)
+    lock = short[0].periodic
+    assert lock["kind"] == "drift" and lock["shift_ticks"] > lock["period_samples"] * 16 * 10**9
+    assert short[0].n_events < full[0].n_events
+
+
+def test_drift_cost_does_not_grow_with_the_samples():
+    """Only the probe is simulated: the same events for 200 and 5000 samples (``events`` counts them)."""
+    plan = one_cpu(25000.0)
+    a = Simulation(plan, 200, "late").run()
+    b = Simulation(plan, 5000, "late").run()
+    assert a.periodic["kind"] == b.periodic["kind"] == "drift"
+    assert a.n_events == b.n_events == b.periodic["events"]
+    assert len(b.job_cols["sample"]) == 5000 and b.job_cols["finish_s"][-1] == 5000 * 25 * 10**9
+    full = Simulation(plan, 5000, "late", periodic=False).run()
+    assert b.n_events * 10 < full.n_events
+    for name in ("trace_cols", "latch_cols", "ready_cols", "job_cols"):
+        for col in getattr(full, name):
+            assert np.array_equal(getattr(full, name)[col], getattr(b, name)[col]), (name, col)
+
+
+def test_no_drift_with_jitter_or_skip():
+    plan = one_cpu(25000.0)
+    raw = Simulation(plan, 300, "late", 0.05, 7).run()
+    assert not raw.periodic
+    assert raw.n_events == Simulation(plan, 300, "late", 0.05, 7, periodic=False).run().n_events
+    assert Simulation(plan, 300, "late").run().periodic  # the same plan without jitter takes it
+    full, short = both_plan(plan, 300, "skip")
+    assert_same(full, short)
+    assert short[0].periodic.get("kind") != "drift"
+
+
+@pytest.mark.parametrize("samples", [50, 200, 777])
+def test_uniprocessor_backlog_equals_full_simulation(samples):
+    """Its controller's dependency-free tasks (servo, yc) run ahead of the oldest job, three controls a
+    sample: a second front between the processing front and the releases, so the state relative to the
+    processing front never repeats; the shortcut is not taken and every sample is simulated."""
+    cfg = load_config("uniprocessor")
+    plan = build_plan(cfg)
+    full, short = both(cfg, plan, samples)
+    assert_same(full, short)
+    assert not short[0].periodic
+
+
+def _overloaded(plan: Plan, factor: float) -> Plan:
+    """The plan with its period cut to its busiest resource's work per sample over ``factor``."""
+    busy: dict[str, float] = {}
+    for st in plan.stages:
+        for t in st.tasks:
+            for r in t.resources:
+                busy[r] = busy.get(r, 0.0) + t.duration_us / st.every
+    return dataclasses.replace(plan, period_s=max(busy.values()) * 1e-6 / factor)
+
+
+@pytest.mark.parametrize("group", ["every kind", "one-stage uniprocessor"])
+def test_drift_equals_full_simulation_on_generated_overloaded_architectures(group):
+    """The generators of tests/test_arch_properties.py, ``late``, no jitter, the period cut below the work."""
+    seen = {"examples": 0, "drift": 0}
+    kinds = st.sampled_from(["uniprocessor", "array", "pipeline", "dual-rate", "hierarchy"]).flatmap(architecture) \
+        if group == "every kind" else architecture("uniprocessor", algorithms=FIXED)
+
+    @settings(max_examples=20 if group == "every kind" else 8, deadline=None, derandomize=True, phases=[Phase.generate],
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(kinds, st.floats(1.2, 4.0))
+    def prop(arch, factor):
+        text = re.sub(r'(?m)^overrun = .*$', 'overrun = "late"', _no_jitter(arch[0]))
+        cfg, plan = _plan_of(text)
+        plan = _overloaded(plan, factor)
+        full, short = both_plan(plan, 2 * PROBE_SAMPLES + 11)
+        assert_same(full, short)
+        seen["examples"] += 1
+        seen["drift"] += short[0].periodic.get("kind") == "drift"
+
+    prop()
+    print(f"\noverloaded, {group}: {seen}")
+    assert seen["examples"] >= 8
+    if group != "every kind":  # one CPU, one stage: always a single front
+        assert seen["drift"] > 0

@@ -51,7 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import simpy
 
-from archsim.arch.periodic import Detector, extend
+from archsim.arch.periodic import Detector, drift_possible, drift_run, extend
 from archsim.arch.plan import KINDS, POLICIES, RESOURCE_KINDS, Plan, Stage, Task  # noqa: F401
 from archsim.arch.records import (INITIAL as _INITIAL, JOB_FIELDS, LABEL_FIELDS, LATCH_FIELDS,  # noqa: F401
                                   READY_FIELDS, TICKS_PER_S, TRACE_FIELDS, JobRecord, RawSchedule, ticks)
@@ -256,12 +256,36 @@ class Simulation:
                     detector.at_boundary(boundary // self.T)
                     boundary += self.T
                 env.step()
+            if detector.backlog and drift_possible(self):  # falling behind: a probe may find it does so periodically
+                raw = drift_run(self)
+                if raw is not None:
+                    return raw
             env.run()
-        cols = self._columns()
-        raw = RawSchedule(*cols, n_events=self.env.n_events, end_ticks=int(self.env.now), labels=tuple(self.labels))
+        raw = self.raw_schedule()
         if detector is not None and detector.lock is not None:
             raw = extend(raw, detector.lock, self)
         return raw
+
+    def run_probe(self, detector):
+        """Run to the end (horizon as set), showing ``detector`` every instant before its events are processed."""
+        for st in self.plan.stages:
+            self._new_job(st, 0)
+        env, last = self.env, None
+        while detector.active:
+            t = env.peek()
+            if t == math.inf:
+                break
+            if t != last:
+                detector.at_instant(t)
+                last = t
+            env.step()
+        env.run()
+        return detector
+
+    def raw_schedule(self) -> RawSchedule:
+        """The records of what was simulated."""
+        cols = self._columns()
+        return RawSchedule(*cols, n_events=self.env.n_events, end_ticks=int(self.env.now), labels=tuple(self.labels))
 
     def _columns(self):
         def cols(rows: list[tuple], names: tuple[str, ...]) -> dict:

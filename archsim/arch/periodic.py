@@ -29,7 +29,7 @@ from collections.abc import Mapping
 import numpy as np
 import simpy
 
-from archsim.arch.records import INITIAL as _INITIAL, RawSchedule
+from archsim.arch.records import INITIAL as _INITIAL, TICKS_PER_S, RawSchedule
 
 _PENDING = simpy.events.PENDING
 #: Generator locals that are not state: the simulation itself, the environment, constants.
@@ -51,6 +51,7 @@ class Detector:
         # Give up (simulate every sample) once this many jobs are open: a backlog that keeps
         # growing never repeats, and snapshots of it would cost more than the run.
         self.max_open = 4 * len(sim.plan.stages) + 4
+        self.backlog = False  # gave up because of it (the drift shortcut may apply: DriftDetector)
         self.boundaries = 0
 
     def at_boundary(self, k: int) -> None:
@@ -60,6 +61,7 @@ class Detector:
             return
         if len(sim.open_jobs) > self.max_open:
             self.active = False
+            self.backlog = True
             return
         sim.procs = {p for p in sim.procs if p.is_alive}
         self.boundaries += 1
@@ -79,141 +81,428 @@ class Detector:
     # -- the state, relative to boundary k ---------------------------------------
     def snapshot(self, k: int) -> str:
         sim = self.sim
-        tb = k * sim.T
-        events: dict[int, simpy.Event] = {}
-
-        def vrel(v):
-            return "init" if v == _INITIAL else v - k
-
-        def job_id(job):
-            return None if job is None else ("job", job.stage, job.sample - k)
-
-        def ident(obj):
-            d = getattr(obj, "_arch", None)
-            if isinstance(obj, simpy.Process):
-                return (d[0], d[1], d[2] - k, d[3])
-            if d is not None:
-                if d[0] == "data":
-                    return ("data", d[1], vrel(d[2]))
-                return (d[0], d[1], d[2] - k) + tuple(d[3:])
-            if isinstance(obj, simpy.Timeout):
-                return ("timeout", obj._at - tb)
-            if isinstance(obj, simpy.resources.resource.PriorityRequest):
-                pk, si, order = obj.priority
-                return ("req", sim.res_name[id(obj.resource)], pk - k, si, order)
-            if isinstance(obj, simpy.events.Condition):
-                return ("allof", tuple(ident(e) for e in obj._events))
-            if isinstance(obj, simpy.PriorityResource):
-                return ("resource", sim.res_name[id(obj)])
-            raise RuntimeError(f"periodic snapshot: no identity for {obj!r}")
-
-        def note(ev):
-            if ev is not None and id(ev) not in events:
-                events[id(ev)] = ev
-                if isinstance(ev, simpy.events.Condition):
-                    for e in ev._events:
-                        note(e)
-
-        def local(name, value):
-            if name in _TIMES:
-                return value - tb
-            if name in _PLAIN:
-                return value
-            if name == "k":
-                return value - k
-            if name == "v":
-                return vrel(value)
-            if name in ("st", "t"):
-                return value.name
-            if name in ("job", "prev"):
-                return job_id(value)
-            if name == "ext":
-                return tuple((d, vrel(v)) for d, v in value)
-            if name == "prio":
-                return (value[0] - k,) + tuple(value[1:])
-            if name in _EVENTS:
-                note(value)
-                return ident(value)
-            if name in _EVENT_LISTS:
-                for e in value:
-                    note(e)
-                return tuple(ident(e) for e in value)
-            if name == "reqs":
-                for _, e in value:
-                    note(e)
-                return tuple((r, ident(e)) for r, e in value)
-            raise RuntimeError(f"periodic snapshot: generator local {name!r} is not described")
-
-        procs = []
-        for proc in sim.procs:
-            frame = proc._generator.gi_frame
-            locs = frame.f_locals
-            state = tuple((n, local(n, v)) for n, v in sorted(locs.items()) if n not in _SKIP)
-            latched = ()
-            if "start" in locs and "finish" not in locs:  # running: its latches read the past only
-                latched = tuple(vrel(sim.newest_ready(d, locs["start"], locs["k"])) for d in locs["t"].latches)
-            note(proc._target)
-            procs.append(repr((ident(proc), proc._generator.gi_code.co_name, frame.f_lasti, state, latched,
-                               ident(proc._target) if proc._target is not None else None)))
-        procs.sort()
-        queue = []
-        for at, prio, _, ev in sorted(sim.env._queue, key=lambda e: e[:3]):
-            note(ev)
-            queue.append((at - tb, prio, ident(ev)))
-        resources = []
-        for name, res in sim.res.items():
-            for req in list(res.users) + list(res.queue):
-                note(req)
-            resources.append((name, tuple(ident(r) for r in res.users), tuple(ident(r) for r in res.queue)))
-        jobs = []
-        for job in sim.open_jobs.values():
-            note(job.done)
-            for e in job.tasks_done.values():
-                note(e)
-            jobs.append(repr((job_id(job), job.release_s - tb, None if job.ready_s is None else job.ready_s - tb,
-                              sorted(job.dropped))))
-        jobs.sort()
-        last = tuple((st, job_id(j), j.done.triggered) for st, j in sorted(sim.last_job.items()))
-        data = self._data(k, note, vrel)
-        described = sorted(repr((ident(e), e._value is not _PENDING, e.callbacks is None,
-                                 getattr(e, "_count", None),
-                                 tuple((cb.__func__.__name__, ident(cb.__self__)) for cb in (e.callbacks or ()))))
-                           for e in events.values())
-        return repr((procs, queue, resources, jobs, last, data, described))
+        desc = _Describer(sim, k, k * sim.T)
+        procs = sorted(desc.process(proc) for proc in sim.procs)
+        queue = desc.queue()
+        resources = desc.resources()
+        jobs = sorted(repr((desc.job_id(job), job.release_s - desc.tb,
+                            None if job.ready_s is None else job.ready_s - desc.tb, sorted(job.dropped)))
+                      for job in desc.noted_jobs(sim.open_jobs.values()))
+        last = tuple((st, desc.job_id(j), j.done.triggered) for st, j in sorted(sim.last_job.items()))
+        data = self._data(k, desc.note, desc.vrel)
+        return repr((procs, queue, resources, jobs, last, data, desc.described()))
 
     def _data(self, k: int, note, vrel) -> tuple:
-        """Per datum, the versions a reader of a sample still to come may ask for."""
         sim = self.sim
         samples = [j.sample for j in sim.open_jobs.values()] + [j.sample for j in sim.last_job.values()] + [k]
-        max_off = max([-off for st in sim.plan.stages for t in st.tasks for _, off in t.waits] + [0])
-        lo = min(samples) - max_off - 1
+        return _versions(sim, k, note, vrel, samples, sim.max_created)
+
+
+def _versions(sim, k: int, note, vrel, samples: list[int], hi: int) -> tuple:
+    """Per datum, the versions up to ``hi`` a reader of a sample still to come (at or after the oldest
+    of ``samples``) may ask for: ready, skipped, triggered."""
+    max_off = max([-off for st in sim.plan.stages for t in st.tasks for _, off in t.waits] + [0])
+    lo = min(samples) - max_off - 1
+    out = []
+    for d in sorted(sim.producer):
+        every = sim.producer[d].every
+        ready = sim.ready[d]
+        w = sim.version(d, lo)
+        while w >= 0 and w not in ready:
+            w -= every
+        first = max(w, 0)
+        flags = []
+        for v in range(first, hi + 1, every):
+            ev = sim.events.get((d, v))
+            if ev is not None:
+                note(ev)
+            flags.append((v - k, v in ready, (d, v) in sim.skipped_versions,
+                          None if ev is None else ev.triggered))
+        out.append((d, vrel(w) if w >= 0 else "init", tuple(flags)))
+    return tuple(out)
+
+
+class _Describer:
+    """Writes processes, events, queues and jobs down relative to sample ``k`` and time ``tb`` (ticks).
+
+    ``own_release``: a process's release locals (``release_s``, ``release``) are written relative to
+    its own sample's k T, not to ``tb`` (a saturated schedule's releases are behind it: they are read
+    no more).  The events referred to are noted on the way and described by :meth:`described`.
+    """
+
+    def __init__(self, sim, k: int, tb: int, own_release: bool = False):
+        self.sim, self.k, self.tb, self.own_release = sim, k, tb, own_release
+        self.events: dict[int, simpy.Event] = {}
+
+    def vrel(self, v):
+        return "init" if v == _INITIAL else v - self.k
+
+    def job_id(self, job):
+        return None if job is None else ("job", job.stage, job.sample - self.k)
+
+    def ident(self, obj):
+        k, sim = self.k, self.sim
+        d = getattr(obj, "_arch", None)
+        if isinstance(obj, simpy.Process):
+            return (d[0], d[1], d[2] - k, d[3])
+        if d is not None:
+            if d[0] == "data":
+                return ("data", d[1], self.vrel(d[2]))
+            return (d[0], d[1], d[2] - k) + tuple(d[3:])
+        if isinstance(obj, simpy.Timeout):
+            return ("timeout", obj._at - self.tb)
+        if isinstance(obj, simpy.resources.resource.PriorityRequest):
+            pk, si, order = obj.priority
+            return ("req", sim.res_name[id(obj.resource)], pk - k, si, order)
+        if isinstance(obj, simpy.events.Condition):
+            return ("allof", tuple(self.ident(e) for e in obj._events))
+        if isinstance(obj, simpy.PriorityResource):
+            return ("resource", sim.res_name[id(obj)])
+        raise RuntimeError(f"periodic snapshot: no identity for {obj!r}")
+
+    def note(self, ev):
+        if ev is not None and id(ev) not in self.events:
+            self.events[id(ev)] = ev
+            if isinstance(ev, simpy.events.Condition):
+                for e in ev._events:
+                    self.note(e)
+
+    def local(self, name, value, own: int):
+        if name in ("release_s", "release") and self.own_release:
+            return ("own", value - own * self.sim.T)
+        if name in _TIMES:
+            return value - self.tb
+        if name in _PLAIN:
+            return value
+        if name == "k":
+            return value - self.k
+        if name == "v":
+            return self.vrel(value)
+        if name in ("st", "t"):
+            return value.name
+        if name in ("job", "prev"):
+            return self.job_id(value)
+        if name == "ext":
+            return tuple((d, self.vrel(v)) for d, v in value)
+        if name == "prio":
+            return (value[0] - self.k,) + tuple(value[1:])
+        if name in _EVENTS:
+            self.note(value)
+            return self.ident(value)
+        if name in _EVENT_LISTS:
+            for e in value:
+                self.note(e)
+            return tuple(self.ident(e) for e in value)
+        if name == "reqs":
+            for _, e in value:
+                self.note(e)
+            return tuple((r, self.ident(e)) for r, e in value)
+        raise RuntimeError(f"periodic snapshot: generator local {name!r} is not described")
+
+    def process(self, proc) -> str:
+        sim = self.sim
+        frame = proc._generator.gi_frame
+        locs = frame.f_locals
+        own = proc._arch[2]
+        state = tuple((n, self.local(n, v, own)) for n, v in sorted(locs.items()) if n not in _SKIP)
+        latched = ()
+        if "start" in locs and "finish" not in locs:  # running: its latches read the past only
+            latched = tuple(self.vrel(sim.newest_ready(d, locs["start"], locs["k"])) for d in locs["t"].latches)
+        self.note(proc._target)
+        return repr((self.ident(proc), proc._generator.gi_code.co_name, frame.f_lasti, state, latched,
+                     self.ident(proc._target) if proc._target is not None else None))
+
+    def queue(self) -> list:
         out = []
-        for d in sorted(sim.producer):
-            every = sim.producer[d].every
-            ready = sim.ready[d]
-            w = sim.version(d, lo)
-            while w >= 0 and w not in ready:
-                w -= every
-            first = max(w, 0)
-            flags = []
-            for v in range(first, sim.max_created + 1, every):
-                ev = sim.events.get((d, v))
-                if ev is not None:
-                    note(ev)
-                flags.append((v - k, v in ready, (d, v) in sim.skipped_versions,
-                              None if ev is None else ev.triggered))
-            out.append((d, vrel(w) if w >= 0 else "init", tuple(flags)))
-        return tuple(out)
+        for at, prio, _, ev in sorted(self.sim.env._queue, key=lambda e: e[:3]):
+            self.note(ev)
+            out.append((at - self.tb, prio, self.ident(ev)))
+        return out
+
+    def resources(self, keep=lambda req: True) -> list:
+        out = []
+        for name, res in self.sim.res.items():
+            users = [r for r in res.users if keep(r)]
+            queued = [r for r in res.queue if keep(r)]
+            for req in users + queued:
+                self.note(req)
+            out.append((name, tuple(self.ident(r) for r in users), tuple(self.ident(r) for r in queued)))
+        return out
+
+    def noted_jobs(self, jobs):
+        """The jobs, their ``done`` and task events noted."""
+        for job in jobs:
+            self.note(job.done)
+            for e in job.tasks_done.values():
+                self.note(e)
+            yield job
+
+    def described(self) -> list:
+        """Every noted event: triggered, processed, its callbacks in order (they resume in that order)."""
+        return sorted(repr((self.ident(e), e._value is not _PENDING, e.callbacks is None,
+                            getattr(e, "_count", None),
+                            tuple((cb.__func__.__name__, self.ident(cb.__self__)) for cb in (e.callbacks or ()))))
+                      for e in self.events.values())
+
+
+# -- saturated schedules: the state relative to the processing front ----------------
+#: Samples a drift probe simulates (docs/des.md, "Saturated schedules"): a schedule of more samples
+#: that falls behind at a constant rate is this run with its period inserted.
+PROBE_SAMPLES = 96
+
+
+def drift_possible(sim) -> bool:
+    """Whether the drift shortcut may apply: ``late``, no jitter, nothing skipped, waits only backwards."""
+    return (sim.overrun == "late" and sim.jitter_frac == 0 and not sim.skipped_versions
+            and sim.samples >= 2 * PROBE_SAMPLES  # fewer: the probe would cost about what it saves
+            and all(off <= 0 for st in sim.plan.stages for t in st.tasks for _, off in t.waits))
+
+
+class DriftDetector:
+    """Watches a probe run (every job released early) at its front instants for a repeated front state.
+
+    The front is the oldest open job's sample f; a front instant is the first event instant t after
+    f changed, the state taken before it (everything before t processed, nothing at t).  The state
+    (:meth:`snapshot`) has three parts: per stage, the *dormant* tail, the open jobs from a_s to the
+    newest, each released and untouched (every process of it waits for an event not triggered, a
+    condition none of whose events has triggered, or a queued request) and all written down alike
+    relative to their own sample and release (one description per stage, and a_s - f); everything
+    else (the *active* part) relative to f and t, as :class:`Detector` writes it, its release times
+    relative to their own sample (they are behind it).  Looked for only once every job of the probe
+    is released, with a bounded active part and a dormant tail at least ``reach`` samples deep.
+    """
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.active = True
+        self.lock: dict | None = None
+        self.seen: dict[str, tuple] = {}
+        self.front: int | None = None
+        plan = sim.plan
+        every = {d: sim.producer[d].every for d in sim.producer}
+        # how far back (in samples) a job's waits reach: the jobs whose events it can wait for
+        self.reach = max([-off + every[d] - 1 for st in plan.stages for t in st.tasks for d, off in t.waits] + [0])
+        rel = max(list(sim.rel.values()) + list(sim.stage_rel.values()) + [0])
+        last = max(((sim.horizon - 1) // st.every) * st.every for st in plan.stages)
+        self.released_by = last * sim.T + rel  # every job and task of the run is released by then
+        self.max_active = 4 * len(plan.stages) + 4
+        self.ext = {st.name: bool(sim._external_waits(st, 0)) for st in plan.stages}
+        self.tails: dict[int, str] = {}  # a dormant job's description: it stays so until the job is touched
+
+    def at_instant(self, t: int) -> None:
+        sim = self.sim
+        if not sim.open_jobs:
+            return
+        f = min(j.sample for j in sim.open_jobs.values())
+        if f == self.front:
+            return
+        self.front = f
+        if t <= self.released_by:
+            return
+        state = self.snapshot(f, t)
+        if state is None:
+            return
+        key, starts = state
+        if max(starts.values()) + self.reach >= sim.horizon:  # the tail is too short for any later lock
+            self.active = False
+            return
+        prev = self.seen.get(key)
+        if prev is None:
+            self.seen[key] = (f, t, starts)
+            return
+        f1, t1, starts1 = prev
+        p, shift = f - f1, t - t1
+        if (p <= 0 or shift < p * sim.T or any(p % st.every for st in sim.plan.stages)
+                or max(starts1.values()) + p + self.reach > sim.horizon):
+            return
+        self.active = False
+        self.lock = {"kind": "drift", "from_sample": f1, "period_samples": p, "locked_at": f,
+                     "from_tick": t1, "locked_tick": t, "shift_ticks": shift, "period_s": shift / TICKS_PER_S,
+                     "copies": (sim.samples - sim.horizon) // p, "simulated_samples": sim.horizon}
+
+    def _dormant(self, job, procs, st) -> str | None:
+        """Job ``job``'s state relative to its own sample and release, if it is dormant; else None."""
+        if job.done.triggered or any(e.triggered for e in job.tasks_done.values()):
+            return None
+        if (job.ready_s is not None) if self.ext[st.name] else (job.ready_s != job.release_s):
+            return None
+        for proc in procs:
+            target = proc._target
+            if target is None or target.triggered:
+                return None
+            if isinstance(target, simpy.events.Condition) and any(e.triggered for e in target._events):
+                return None
+        known = self.tails.get(id(job))
+        if known is None:
+            desc = _Describer(self.sim, job.sample, job.release_s, own_release=True)
+            known = repr((sorted(desc.process(proc) for proc in procs),
+                          sorted(repr((desc.job_id(j), sorted(j.dropped))) for j in desc.noted_jobs([job])),
+                          desc.described()))
+            self.tails[id(job)] = known
+        return known
+
+    def snapshot(self, f: int, t: int):
+        """(key, {stage: a_s}) of the state before instant t with front f, or None (no dormant tail)."""
+        sim = self.sim
+        by_job: dict[tuple, list] = {}
+        for proc in sim.procs:
+            if proc.is_alive:
+                by_job.setdefault(proc._arch[1:3], []).append(proc)
+        jobs = {(j.stage, j.sample): j for j in sim.open_jobs.values()}
+        starts, tails, dormant = {}, [], set()
+        for st in sim.plan.stages:
+            mine = sorted(k for s, k in jobs if s == st.name)
+            # the newest jobs lack the successors that will wait for them in a longer run: dormant, written alike
+            # from the newest sample whose successors within reach all exist
+            edge = sim.horizon - 1 - self.reach
+            top = a = prev = None
+            for k in reversed(mine):
+                if prev is not None and k != prev - st.every:
+                    break
+                d = self._dormant(jobs[(st.name, k)], by_job.get((st.name, k), ()), st)
+                if d is None or (top is not None and d != top):
+                    break
+                prev = k
+                if k <= edge:
+                    top, a = d, k
+            if top is None:
+                return None
+            starts[st.name] = a
+            dormant.update((st.name, k) for k in mine if k >= a)
+            tails.append((st.name, a - f, top))
+        active = [j for key, j in jobs.items() if key not in dormant]
+        if len(active) > self.max_active:
+            return None
+        desc = _Describer(sim, f, t, own_release=True)
+        names = [st.name for st in sim.plan.stages]
+        procs = sorted(desc.process(proc) for key, ps in by_job.items() if key not in dormant for proc in ps)
+        queue = desc.queue()
+        resources = desc.resources(lambda req: (names[req.priority[1]], req.priority[0]) not in dormant)
+        job_rows = sorted(repr((desc.job_id(j), j.ready_s - t if self.ext[j.stage] and j.ready_s is not None
+                                else None, sorted(j.dropped))) for j in desc.noted_jobs(active))
+        hi = max(a - st.every for st, a in zip(sim.plan.stages, starts.values()))
+        data = _versions(sim, f, desc.note, desc.vrel, [j.sample for j in active] + [f], hi)
+        return repr((procs, queue, resources, job_rows, data, tuple(tails), desc.described())), starts
+
+
+def release_offsets(sim) -> np.ndarray:
+    """[stage label, task label] -> the release offset (ticks) of a task that waits for nothing (no
+    predecessor, no program order, no datum): it is ready when released.  -1 for every other task."""
+    out = np.full((len(sim.labels), len(sim.labels)), -1, dtype=np.int64)
+    for st in sim.plan.stages:
+        seen: set[str] = set()
+        for t in st.tasks:
+            first = t.resources[0]
+            bus = sim.plan.resources[first] == "bus"
+            if not t.after and not t.waits and (bus or first not in seen):
+                out[sim.label[st.name], sim.label[t.name]] = sim.rel[(st.name, t.name)]
+            if not bus:
+                seen.add(first)
+    return out
+
+
+def _release_limited(raw: RawSchedule, lock: dict, sim) -> bool:
+    """Whether a task that waits for something was ready only at its release, from the lock on (its copies'
+    ready time would then be neither the front's nor the release's alone): no shortcut."""
+    c = raw.trace_cols
+    off = release_offsets(sim)[c["stage"], c["task"]]
+    rel = np.array([sim.rel[(st.name, t.name)] for st in sim.plan.stages for t in st.tasks], dtype=np.int64)
+    table = np.zeros((len(sim.labels), len(sim.labels)), dtype=np.int64)
+    table[[sim.label[st.name] for st in sim.plan.stages for t in st.tasks],
+          [sim.label[t.name] for st in sim.plan.stages for t in st.tasks]] = rel
+    late = (c["finish_s"] >= lock["from_tick"]) & (off < 0)
+    return bool((c["ready_s"][late] == c["sample"][late] * sim.T + table[c["stage"], c["task"]][late]).any())
+
+
+def drift_run(sim) -> RawSchedule | None:
+    """The K-sample records of ``sim``'s plan from a probe of :data:`PROBE_SAMPLES` samples with a drift
+    lock, or None (no lock: simulate every sample).  The probe's horizon H is congruent to K modulo
+    the period (a second probe if the first is not)."""
+    spent = sim.env.n_events
+    horizon = PROBE_SAMPLES
+    for _ in range(2):
+        probe = type(sim)(sim.plan, sim.samples, sim.overrun, 0.0, 0, periodic=False)
+        probe.horizon = horizon
+        detector = probe.run_probe(DriftDetector(probe))
+        spent += probe.env.n_events
+        lock = detector.lock
+        if lock is None:
+            return None
+        off = (sim.samples - horizon) % lock["period_samples"]
+        if off:
+            horizon += off
+            if horizon >= sim.samples:
+                return None
+            continue
+        raw = probe.raw_schedule()
+        end = raw.end_ticks + lock["copies"] * lock["shift_ticks"]
+        last_release = max(((sim.samples - 1) // st.every) * st.every * sim.T for st in sim.plan.stages) + max(
+            list(sim.rel.values()) + list(sim.stage_rel.values()))
+        jc = raw.job_cols
+        if last_release >= end or (jc["finish_s"] < 0).any() or jc["skipped"].any() or _release_limited(raw, lock, probe):
+            return None
+        return extend_drift(raw, lock, probe, spent)
+    return None
+
+
+def extend_drift(raw: RawSchedule, lock: dict, sim, events: int) -> RawSchedule:
+    """The records of the K-sample run from those of the probe (H samples) with a drift lock.
+
+    Made by the front (shifted by p samples and D a copy): the trace, latches, ready versions, a job's
+    finish and, for a stage that waits for another's data, its ready time.  Made by the releases: a
+    job's release k T + offset and, for a stage that waits for no other, its ready time (the same).
+    """
+    win = window(lock, sim.T)
+    trace, latches, ready = _extend_streams(raw, win, (release_offsets(sim), sim.T))
+    K, T = sim.samples, sim.T
+    stages = sim.plan.stages
+    codes = np.array([sim.label[st.name] for st in stages], dtype=np.int64)
+    si = np.full(len(sim.labels), -1, dtype=np.int64)
+    si[codes] = np.arange(len(codes))
+    c = raw.job_cols
+    base = {"si": si[c["stage"]], "sample": c["sample"]}
+    ext = np.array([bool(sim._external_waits(st, 0)) for st in stages])
+    n = len(stages) * K
+    fields = {}
+    for name in ("ready_s", "finish_s"):
+        keep = ext[base["si"]] if name == "ready_s" else np.ones(len(c[name]), dtype=bool)
+        rows = _extend_rows({"si": base["si"][keep], "sample": base["sample"][keep], name: c[name][keep]}, name, win,
+                            samples=("sample",), times=(name,))
+        col = np.full(n, -1, dtype=np.int64)
+        col[rows["si"] * K + rows["sample"]] = rows[name]
+        fields[name] = col
+    made = np.concatenate([i * K + np.arange(0, K, st.every) for i, st in enumerate(stages)])
+    stage_i, sample = made // K, made % K
+    release = sample * T + np.array([sim.stage_rel[st.name] for st in stages], dtype=np.int64)[stage_i]
+    ready_col = np.where(ext[stage_i], fields["ready_s"][made], release)
+    jobs = {"stage": codes[stage_i], "sample": sample, "release_s": release, "ready_s": ready_col,
+            "finish_s": fields["finish_s"][made], "skipped": np.zeros(len(made), dtype=bool),
+            "reason": np.full(len(made), sim.label[""], dtype=np.int64),
+            "blocked_by": np.full(len(made), -1, dtype=np.int64)}
+    if (jobs["finish_s"] < 0).any() or (jobs["ready_s"] < 0).any():
+        raise RuntimeError("drift extension: a job without its ready or finish time (the decomposition is broken)")
+    info = dict(lock, events=events)
+    return RawSchedule(trace, latches, ready, jobs, n_events=events,
+                       end_ticks=raw.end_ticks + lock["copies"] * lock["shift_ticks"], labels=raw.labels, periodic=info)
 
 
 # -- extending the records ------------------------------------------------------
-def _extend_rows(cols: dict, at_name: str, lock: dict, T: int, samples=(), times=(), versions=()) -> dict:
-    """Rows before k1 T, the block [k1 T, k2 T) and ``copies`` more of it, then the rows from k2 T on,
-    each copy and the tail shifted by p samples and p T more (a version -1, the initial one, and a
+def window(lock: dict, T: int) -> tuple[int, int, int, int, int]:
+    """(lo, hi, p, dt, copies) of a lock: the block [lo, hi) of instants (ticks) is inserted ``copies``
+    more times, each p samples and dt ticks later (plain: k1 T, k2 T, p, p T; drift: t1, t2, p, D)."""
+    p = lock["period_samples"]
+    if lock.get("kind") == "drift":
+        return lock["from_tick"], lock["locked_tick"], p, lock["shift_ticks"], lock["copies"]
+    return lock["from_sample"] * T, lock["locked_at"] * T, p, p * T, lock["copies"]
+
+
+def _extend_rows(cols: dict, at_name: str, win: tuple, samples=(), times=(), versions=()) -> dict:
+    """Rows made before lo, the block [lo, hi) and ``copies`` more of it, then the rows from hi on,
+    each copy and the tail shifted by p samples and dt ticks more (a version -1, the initial one, and a
     sample -1, none, stay).  One array per column, filled in place."""
-    k1, k2, p, reps = lock["from_sample"], lock["locked_at"], lock["period_samples"], lock["copies"]
+    lo, hi, p, dt, reps = win
     at = cols[at_name]
-    pre, block, post = at < k1 * T, (at >= k1 * T) & (at < k2 * T), at >= k2 * T
+    pre, block, post = at < lo, (at >= lo) & (at < hi), at >= hi
     n_pre, n_block, n_post = int(pre.sum()), int(block.sum()), int(post.sum())
     total = n_pre + n_block * (reps + 1) + n_post
     out = {}
@@ -224,7 +513,7 @@ def _extend_rows(cols: dict, at_name: str, lock: dict, T: int, samples=(), times
         col[n_pre:n_pre + n_block] = b
         grid = col[n_pre + n_block:n_pre + n_block * (reps + 1)].reshape(reps, n_block)
         tail = v[post]
-        step = p if (name in samples or name in versions) else p * T if name in times else 0
+        step = p if (name in samples or name in versions) else dt if name in times else 0
         if step:
             shifts = np.arange(1, reps + 1, dtype=np.int64)[:, None] * step
             grid[:] = b[None, :] + shifts
@@ -249,13 +538,18 @@ class Extended(Mapping):
     same integers as from the full columns.
     """
 
-    def __init__(self, cols: dict, at_name: str, lock: dict, T: int, **shift):
-        self.cols, self.at_name, self.lock, self.T, self.shift = cols, at_name, lock, T, shift
+    def __init__(self, cols: dict, at_name: str, win: tuple, released: tuple | None = None, **shift):
+        self.cols, self.at_name, self.win, self.shift = cols, at_name, win, shift
+        self.released = released  # (offsets, T) of a drift lock: see _released_ready
         self._full: dict | None = None
+
+    def _rows(self, cols: dict) -> dict:
+        out = _extend_rows(cols, self.at_name, self.win, **self.shift)
+        return out if self.released is None else _released_ready(out, *self.released)
 
     def _get(self) -> dict:
         if self._full is None:
-            self._full = _extend_rows(self.cols, self.at_name, self.lock, self.T, **self.shift)
+            self._full = self._rows(self.cols)
         return self._full
 
     def __getitem__(self, name):
@@ -271,14 +565,12 @@ class Extended(Mapping):
         return {**self.__dict__, "_full": None}
 
     def where(self, mask: np.ndarray) -> dict:
-        sub = {n: v[mask] for n, v in self.cols.items()}
-        return _extend_rows(sub, self.at_name, self.lock, self.T, **self.shift)
+        return self._rows({n: v[mask] for n, v in self.cols.items()})
 
     def copies(self) -> np.ndarray:
         """How many times each simulated row appears in the K-sample run (1, or 1 + copies in the block)."""
-        at, k1, k2 = self.cols[self.at_name], self.lock["from_sample"], self.lock["locked_at"]
-        block = (at >= k1 * self.T) & (at < k2 * self.T)
-        return np.where(block, self.lock["copies"] + 1, 1)
+        at, (lo, hi, _, _, reps) = self.cols[self.at_name], self.win
+        return np.where((at >= lo) & (at < hi), reps + 1, 1)
 
 
 def rows_where(cols: Mapping, select) -> dict:
@@ -308,18 +600,36 @@ def extend(raw: RawSchedule, lock: dict, sim) -> RawSchedule:
     release, ready and finish fields each at its own time); see docs/des.md.
     """
     T = sim.T
-    trace = Extended(raw.trace_cols, "finish_s", lock, T, samples=("sample",), times=("ready_s", "start_s", "finish_s"))
-    latches = _extend_rows(raw.latch_cols, "at_s", lock, T, samples=("sample",), times=("time_s", "at_s"),
-                           versions=("version",))
-    ready = _extend_rows(raw.ready_cols, "time_s", lock, T, times=("time_s",), versions=("version",))
-    jobs = _extend_jobs(raw.job_cols, lock, T, sim)
+    win = window(lock, T)
+    trace, latches, ready = _extend_streams(raw, win)
+    jobs = _extend_jobs(raw.job_cols, win, sim)
     reps, p = lock["copies"], lock["period_samples"]
     info = dict(lock, events=raw.n_events)
     return RawSchedule(trace, latches, ready, jobs, n_events=raw.n_events,
                        end_ticks=raw.end_ticks + reps * p * T, labels=raw.labels, periodic=info)
 
 
-def _extend_jobs(cols: dict, lock: dict, T: int, sim) -> dict:
+def _released_ready(cols: dict, offsets: np.ndarray, T: int) -> dict:
+    """Trace rows of tasks that wait for nothing: ready at their release, k T + offset (made by the release)."""
+    off = offsets[cols["stage"], cols["task"]]
+    free = off >= 0
+    if free.any():
+        cols = dict(cols)
+        cols["ready_s"] = np.where(free, cols["sample"] * T + off, cols["ready_s"])
+    return cols
+
+
+def _extend_streams(raw: RawSchedule, win: tuple, released: tuple | None = None):
+    """The trace, latches and ready versions: each row made when its task finished (or its version was delivered)."""
+    trace = Extended(raw.trace_cols, "finish_s", win, released, samples=("sample",),
+                     times=("ready_s", "start_s", "finish_s"))
+    latches = _extend_rows(raw.latch_cols, "at_s", win, samples=("sample",), times=("time_s", "at_s"),
+                           versions=("version",))
+    ready = _extend_rows(raw.ready_cols, "time_s", win, times=("time_s",), versions=("version",))
+    return trace, latches, ready
+
+
+def _extend_jobs(cols: dict, win: tuple, sim) -> dict:
     """Jobs: each field made at its own instant (release, ready + skip decision, finish), joined by (stage, sample)."""
     codes = np.array([sim.label[st.name] for st in sim.plan.stages], dtype=np.int64)
     si = np.full(len(sim.labels), -1, dtype=np.int64)
@@ -343,7 +653,7 @@ def _extend_jobs(cols: dict, lock: dict, T: int, sim) -> dict:
         if what == "finish":
             keep = c["finish_s"] >= 0
             c = {name: v[keep] for name, v in c.items()}
-        ext = _extend_rows(c, at, lock, T, samples=("sample", "blocked_by"), times=times)
+        ext = _extend_rows(c, at, win, samples=("sample", "blocked_by"), times=times)
         idx = ext["si"] * K + ext["sample"]
         if what == "release":
             release[idx] = ext["release_s"]
@@ -360,4 +670,4 @@ def _extend_jobs(cols: dict, lock: dict, T: int, sim) -> dict:
             "skipped": skipped[made], "reason": reason[made], "blocked_by": blocked[made]}
 
 
-__all__ = ["Detector", "extend"]
+__all__ = ["Detector", "DriftDetector", "drift_possible", "drift_run", "extend", "extend_drift"]
