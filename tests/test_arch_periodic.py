@@ -25,7 +25,7 @@ from archsim.arch import cache as schedule_cache
 from archsim.arch.des import Plan, Simulation, Stage, Task
 from archsim.arch.periodic import PROBE_SAMPLES
 from archsim.arch.result import ScheduleResult
-from test_arch_properties import FIXED, architecture
+from test_arch_properties import FIXED, FROZEN, architecture
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in (ROOT / "workloads" / "architectures").glob("*.toml"))
@@ -334,21 +334,21 @@ def _overloaded(plan: Plan, factor: float) -> Plan:
     return dataclasses.replace(plan, period_s=max(busy.values()) * 1e-6 / factor)
 
 
-@pytest.mark.parametrize("group", ["every kind", "one-stage uniprocessor"])
+@pytest.mark.parametrize("group", ["every kind", "uniprocessor without identifier"])
 def test_drift_equals_full_simulation_on_generated_overloaded_architectures(group):
     """The generators of tests/test_arch_properties.py, ``late``, no jitter, the period cut below the work."""
     seen = {"examples": 0, "drift": 0}
     kinds = st.sampled_from(["uniprocessor", "array", "pipeline", "dual-rate", "hierarchy"]).flatmap(architecture) \
-        if group == "every kind" else architecture("uniprocessor", algorithms=FIXED)
+        if group == "every kind" else architecture("uniprocessor", algorithms=(*FIXED, FROZEN))
 
-    @settings(max_examples=20 if group == "every kind" else 8, deadline=None, derandomize=True, phases=[Phase.generate],
-              suppress_health_check=[HealthCheck.too_slow])
-    @given(kinds, st.floats(1.2, 4.0))
-    def prop(arch, factor):
+    @settings(max_examples=20 if group == "every kind" else 12, deadline=None, derandomize=True,
+              phases=[Phase.generate], suppress_health_check=[HealthCheck.too_slow])
+    @given(kinds, st.floats(1.05, 6.0), st.sampled_from([2 * PROBE_SAMPLES, 250, 333]))
+    def prop(arch, factor, samples):
         text = re.sub(r'(?m)^overrun = .*$', 'overrun = "late"', _no_jitter(arch[0]))
         cfg, plan = _plan_of(text)
         plan = _overloaded(plan, factor)
-        full, short = both_plan(plan, 2 * PROBE_SAMPLES + 11)
+        full, short = both_plan(plan, samples)
         assert_same(full, short)
         seen["examples"] += 1
         seen["drift"] += short[0].periodic.get("kind") == "drift"
@@ -356,5 +356,5 @@ def test_drift_equals_full_simulation_on_generated_overloaded_architectures(grou
     prop()
     print(f"\noverloaded, {group}: {seen}")
     assert seen["examples"] >= 8
-    if group != "every kind":  # one CPU, one stage: always a single front
+    if group != "every kind":  # a controller alone (its one stage, one CPU): one front
         assert seen["drift"] > 0
