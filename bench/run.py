@@ -80,18 +80,33 @@ def startup_figures(repeat: int = 5) -> list[dict]:
     return rows
 
 
+#: What a fresh ``archsim run`` spends its time on, measured in one fresh interpreter.
+_RUN_PROBE = """
+import json, time
+t0 = time.perf_counter()
+import archsim.loop.run as run
+t1 = time.perf_counter()
+cfg = run.LoopConfig()
+first = run.simulate(cfg)
+t2 = time.perf_counter()
+warm = run.simulate(cfg)
+print(json.dumps({"imports": t1 - t0, "first": t2 - t1, "warm": warm.wall_s}))
+"""
+
+
 def run_overhead_figures() -> list[dict]:
     """``archsim run`` (default config, caches warm): its wall time against the simulation it runs."""
     wall_s(ARCHSIM + ["run", "--json"])  # numba caches warm
-    total, proc = wall_s(ARCHSIM + ["run", "--json"])
-    simulate_s = json.loads(proc.stdout)["wall_s"]
-    probe = ("import time; t = time.perf_counter(); import archsim.loop.run; "
-             "print(time.perf_counter() - t)")
-    imports = float(wall_s([sys.executable, "-c", probe])[1].stdout)
+    total, _ = wall_s(ARCHSIM + ["run", "--json"])
+    wall_s([sys.executable, "-c", _RUN_PROBE])
+    parts = json.loads(wall_s([sys.executable, "-c", _RUN_PROBE])[1].stdout)
+    load = parts["first"] - parts["warm"]
+    rest = total - parts["imports"] - parts["first"]
     return [row("archsim run (default, caches warm)",
-                f"{total:.2f} s wall: simulate() {simulate_s:.2f} s (numba start, set-up, run), "
-                f"importing numba/Pinocchio/NumPy {imports:.2f} s, the rest {total - simulate_s - imports:.2f} s",
-                "dominated by its simulation", simulate_s >= 0.5 * total)]
+                f"{total:.2f} s wall: importing NumPy/numba/Pinocchio/archsim {parts['imports']:.2f} s, numba "
+                f"loading the cached kernel and set-up {load:.2f} s, the simulation {parts['warm'] * 1e3:.1f} ms, "
+                f"the interpreter and the command {rest:.2f} s",
+                "dominated by its simulation", parts["warm"] >= 0.5 * total)]
 
 
 def schedule_figures() -> list[dict]:
