@@ -101,3 +101,22 @@ def test_docs_parameter_reference_is_the_table():
     begin, end = "<!-- params:begin (archsim params --format md) -->\n", "<!-- params:end -->"
     assert begin in text and end in text
     assert text.split(begin, 1)[1].split(end, 1)[0] == markdown()
+
+
+def test_to_dict_is_the_deep_copy_of_every_field():
+    # to_dict copies LoopConfig's fields shallowly; that equals dataclasses.asdict (a deep copy) as long
+    # as every field but timing and options is a scalar or a string: checked here for a config that
+    # sets every kind of field.
+    import dataclasses
+
+    cfg = LoopConfig(speed_m_s=2.5, payload_kg=1.0, noise_rad=0.001, seed=3, lag_mode="literal",
+                     timing=Timing(lag_per_sample=(0, 2, 1), control_delay_s=0.004),
+                     options=(("identifier.kalman.r_factor", 10.0),))
+    for c in (LoopConfig(), cfg):
+        deep = dataclasses.asdict(c)
+        d = c.to_dict()
+        for name, value in deep.items():
+            if name not in ("timing", "options", "lag_mode", "trajectory"):
+                assert d[name] == value and type(d[name]) is type(value), name
+                assert not isinstance(value, (list, dict, tuple)), name
+        assert set(d) == set(deep)

@@ -161,11 +161,25 @@ def file_digest(name_or_path: str, directory: Path) -> str | None:
                     return None
             return None
     try:
-        import hashlib  # noqa: PLC0415
+        st = path.stat()
+        stamp = (str(path), st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        digest = _DIGESTS.get(stamp)
+        if digest is None:
+            import hashlib  # noqa: PLC0415
 
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+            if len(_DIGESTS) >= 256:
+                _DIGESTS.clear()
+            _DIGESTS[stamp] = digest
+        return digest
     except OSError:
         return None
+
+
+#: SHA-256 of the files :func:`file_digest` read, by path and what stat says of the file (inode, size,
+#: modification and change times, in ns): a file is hashed again once anything writes it (as git
+#: and make decide a file changed), not on each of the ~5 lookups of every run.
+_DIGESTS: dict[tuple, str] = {}
 
 
 def _content_key(name_or_path: str) -> tuple | None:

@@ -9,7 +9,7 @@ Any of them is read with :meth:`LoopConfig.get` and set with
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 from archsim.errors import ConfigError
 from archsim.loop import registry
@@ -117,9 +117,15 @@ class LoopConfig:
         return dict(sorted(out.items()))
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        # Every field but timing and options (both replaced below) is a scalar or a string: a shallow
+        # copy is what asdict's deep one gives, at a fifth of the cost (it is made for every run's row).
+        d = {f.name: getattr(self, f.name) for f in _FIELDS}
         d["timing"] = self.timing.to_dict()
         d["options"] = self.active_options()
         d["lag_mode"] = self.resolved_lag_mode()  # as run: the default spelt out, so both spellings are one key
         d["trajectory"] = self.resolved_trajectory()  # likewise
         return d
+
+
+#: LoopConfig's fields, in order (:meth:`LoopConfig.to_dict`).
+_FIELDS = fields(LoopConfig)
