@@ -1,7 +1,7 @@
 """Wall time of one closed-loop run: the compiled kernel, and the plain-Python oracle loop for scale.
 
 PUMA 600, thesis trajectory at its own speed (183 samples of 16 ms, RK4 at
-2 ms), one core.  Medians over ``RUNS`` runs after a warm-up run (numba
+the default 4 ms), one core.  Medians over ``RUNS`` runs after a warm-up run (numba
 compilation or cache load, the identifier's cached settings).  Then the
 default run (ACTC with the Kalman identifier) split into its Python set-up,
 the compiled call, and within that call the plant (the same ``rk4_zoh`` calls
