@@ -2,7 +2,7 @@
 
 Every result table (``compare``, ``sweep`` on stdout, their ``.md``, the Parquet's
 metadata) and every plot title names the robot, trajectory, speed, algorithm,
-noise, payload, model error, period and verdict thresholds of its runs.  A
+noise, payload, friction, model error, period and verdict thresholds of its runs.  A
 condition all rows share is written once, in the line; one that differs between
 rows is written ``per row`` (the table keeps its column, the plot its axis or
 panel).  A value equal to the parameter table's default is marked ``*``
@@ -31,6 +31,7 @@ CONDITIONS = (
     ("lag_mode", "lag mode", "{}", None),
     ("noise_rad", "noise", "{:g} rad", "plant.noise_rad"),
     ("payload_kg", "payload", "{:g} kg", "plant.payload_kg"),
+    ("plant.friction_nms_rad", "friction", "{:g} N m s/rad", "plant.friction_nms_rad"),
     ("model.scale", "model scale", "{:g}", "model.scale"),
     ("period_s", "period", "{:g} ms", "timing.period_s"),
 )
@@ -161,5 +162,6 @@ def summary_frame(summary: dict) -> list[dict]:
     algorithm = c["controller"] + (f"/{c['identifier']}" if summary.get("identifier") else "")
     return [{"robot": c["robot"], "trajectory": c["trajectory"], "speed_m_s": summary["speed_m_s"],
              "algorithm": algorithm, "lag_mode": c.get("lag_mode") if summary.get("identifier") else None,
-             "noise_rad": c["noise_rad"], "payload_kg": c["payload_kg"], "model.scale": c["model_scale"],
+             "noise_rad": c["noise_rad"], "payload_kg": c["payload_kg"],
+             "plant.friction_nms_rad": c["friction_nms_rad"], "model.scale": c["model_scale"],
              "period_s": c["timing"]["period_s"]}]
