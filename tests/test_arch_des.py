@@ -53,6 +53,22 @@ def test_simulation_tiny_plan_full_trace():
     assert raw.ready["x"] == pytest.approx({0: 15e-6, 1: 115e-6})
 
 
+def test_a_freed_processor_goes_to_the_highest_priority_task_ready_at_that_instant():
+    # One CPU, T = 4 ms, overloaded.  Stage "id": i0 (6 ms) then i1 (6 ms); stage "ctrl": c (1 ms),
+    # waiting for nothing.  Priority (sample, stage, program order): i1 of sample 0 is (0, 0, 1), c of
+    # sample 0 is (0, 1, 0).  When i0 ends at 6 ms, i1 becomes ready at that instant and c has been
+    # queued since 0: i1 goes first (a non-preemptive priority scheduler choosing among the tasks
+    # ready when the CPU is free).  Handing the CPU over before i1 could ask for it gave it to c.
+    plan = Plan("prio", 0.004, {"cpu": "cpu"}, (
+        Stage("id", (Task("i0", ("cpu",), 6000.0), Task("i1", ("cpu",), 6000.0, after=("i0",)))),
+        Stage("ctrl", (Task("c", ("cpu",), 1000.0),), skippable=False),
+    ), output_stage="ctrl", output_tasks=("c",))
+    raw = Simulation(plan, 2, "late").run()
+    got = sorted((round(r["start_s"] * 1e3, 9), r["sample"], r["task"]) for r in raw.trace)
+    # i0 s0 0-6, i1 s0 6-12, c s0 12-13, i0 s1 13-19 (released at 4), i1 s1 19-25, c s1 25-26.
+    assert got == [(0.0, 0, "i0"), (6.0, 0, "i1"), (12.0, 0, "c"), (13.0, 1, "i0"), (19.0, 1, "i1"), (25.0, 1, "c")]
+
+
 def test_uniprocessor_separate_trace(tmp_path):
     cfg = write(tmp_path, "u", 'arch = "uniprocessor"\ncontrol_cpu = "separate"\nbus_word_us = 2.0\n')
     res = schedule(cfg, 2)

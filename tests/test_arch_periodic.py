@@ -312,16 +312,16 @@ def test_no_drift_with_jitter_or_skip():
     assert short[0].periodic.get("kind") != "drift"
 
 
-@pytest.mark.parametrize("samples", [50, 200, 777])
+@pytest.mark.parametrize("samples", [50, 200, 777, pytest.param(5000, marks=pytest.mark.slow)])
 def test_uniprocessor_backlog_equals_full_simulation(samples):
-    """Its controller's dependency-free tasks (servo, yc) run ahead of the oldest job, three controls a
-    sample: a second front between the processing front and the releases, so the state relative to the
-    processing front never repeats; the shortcut is not taken and every sample is simulated."""
+    """One CPU, 68.7 ms of work a 16 ms sample under late: it falls behind with one processing front
+    (a freed CPU goes to the highest-priority task ready at that instant, the program's next one, not
+    to a newer sample's servo queued before it), so from 192 samples on the drift shortcut is taken."""
     cfg = load_config("uniprocessor")
     plan = build_plan(cfg)
     full, short = both(cfg, plan, samples)
     assert_same(full, short)
-    assert not short[0].periodic
+    assert (short[0].periodic.get("kind") == "drift") == (samples >= 192)
 
 
 def _overloaded(plan: Plan, factor: float) -> Plan:

@@ -57,6 +57,7 @@ from archsim.arch.records import (INITIAL as _INITIAL, JOB_FIELDS, LABEL_FIELDS,
                                   READY_FIELDS, TICKS_PER_S, TRACE_FIELDS, JobRecord, RawSchedule, ticks)
 
 _RELEASE_BASE = -(10**18)  # event ids of job releases: before every other event of their instant
+_LATE = 2  # after SimPy's NORMAL (1): a processor freed at t is handed on after every other event at t
 
 
 class _CountingEnvironment(simpy.Environment):
@@ -430,9 +431,14 @@ class Simulation:
             dur = int(round(dur * (1.0 + self.jitter_frac * float(self.rng.random()))))
         if dur > 0:
             yield self._timeout(dur)
-        for r, req in reqs:
-            self.res[r].release(req)
         finish = env.now
+        # The processor is handed on at the end of the instant, after everything that finishing makes
+        # ready at it (the program's next task, a waiting stage) has asked for it: the highest-priority
+        # ready task gets it, as on a non-preemptive priority scheduler.
+        freed = simpy.Event(env)
+        freed.callbacks.append(lambda _ev, reqs=tuple(reqs): [self.res[r].release(q) for r, q in reqs])
+        freed._ok, freed._value = True, None
+        env.schedule(freed, priority=_LATE)
         for d in t.latches:  # read at the start; looked up now so ties at the start instant count as ready
             v = self.newest_ready(d, start, k)
             self.latches.append((self.label[st.name], k, self.label[t.name], self.label[d], v, start, finish))

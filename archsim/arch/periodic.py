@@ -211,6 +211,12 @@ class _Describer:
         locs = frame.f_locals
         own = proc._arch[2]
         state = tuple((n, self.local(n, v, own)) for n, v in sorted(locs.items()) if n not in _SKIP)
+        if self.own_release and "ready" in locs and locs.get("ready") == locs.get("release"):
+            # ready at its own release (it waited for nothing, or for what was there): a function of its
+            # sample, like the release (a task ready later, at a release after the lock, is refused by
+            # records.release_limited)
+            state = tuple((n, ("own", v - own * sim.T) if n == "ready" else d)
+                          for (n, d), v in zip(state, (locs[n] for n, _ in state)))
         latched = ()
         if "start" in locs and "finish" not in locs:  # running: its latches read the past only
             latched = tuple(self.vrel(sim.newest_ready(d, locs["start"], locs["k"])) for d in locs["t"].latches)
