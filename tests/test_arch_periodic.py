@@ -29,8 +29,9 @@ from test_arch_properties import FIXED, FROZEN, architecture
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in (ROOT / "workloads" / "architectures").glob("*.toml"))
-#: Shipped architectures whose schedule never repeats: one CPU that falls further behind every sample, with a
-#: second front (its controller's servo and yc run ahead of the oldest job): simulated in full.
+#: Shipped architectures whose schedule never repeats relative to the sample boundary: one CPU that falls further
+#: behind every sample.  At the 150 samples below it is simulated in full (the drift shortcut needs K >= 2 x 96:
+#: test_uniprocessor_backlog_equals_full_simulation takes it).
 BACKLOG = {"uniprocessor"}
 
 
