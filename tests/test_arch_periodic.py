@@ -30,8 +30,7 @@ from test_arch_properties import FIXED, FROZEN, architecture
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in (ROOT / "workloads" / "architectures").glob("*.toml"))
 #: Shipped architectures whose schedule never repeats relative to the sample boundary: one CPU that falls further
-#: behind every sample.  At the 150 samples below it is simulated in full (the drift shortcut needs K >= 2 x 96:
-#: test_uniprocessor_backlog_equals_full_simulation takes it).
+#: behind every sample, at a constant rate (the drift shortcut, from K >= 2 x PROBE_SAMPLES on).
 BACKLOG = {"uniprocessor"}
 
 
@@ -76,7 +75,7 @@ def test_shortcut_equals_full_simulation_on_shipped_architectures(name):
     assert not full[0].periodic  # periodic=False simulates every sample
     assert_same(full, short)
     if name in BACKLOG:
-        assert not short[0].periodic
+        assert short[0].periodic.get("kind") == "drift"
     else:
         lock = short[0].periodic
         assert lock and lock["simulated_samples"] < 150 and short[0].n_events < full[0].n_events
@@ -317,12 +316,13 @@ def test_no_drift_with_jitter_or_skip():
 def test_uniprocessor_backlog_equals_full_simulation(samples):
     """One CPU, 68.7 ms of work a 16 ms sample under late: it falls behind with one processing front
     (a freed CPU goes to the highest-priority task ready at that instant, the program's next one, not
-    to a newer sample's servo queued before it), so from 192 samples on the drift shortcut is taken."""
+    to a newer sample's servo queued before it), so from 2 x PROBE_SAMPLES samples on the drift shortcut
+    is taken (its short probe locks)."""
     cfg = load_config("uniprocessor")
     plan = build_plan(cfg)
     full, short = both(cfg, plan, samples)
     assert_same(full, short)
-    assert (short[0].periodic.get("kind") == "drift") == (samples >= 192)
+    assert (short[0].periodic.get("kind") == "drift") == (samples >= 2 * PROBE_SAMPLES)
 
 
 def _overloaded(plan: Plan, factor: float) -> Plan:

@@ -139,6 +139,14 @@ class _Describer:
     def __init__(self, sim, k: int, tb: int, own_release: bool = False):
         self.sim, self.k, self.tb, self.own_release = sim, k, tb, own_release
         self.events: dict[int, simpy.Event] = {}
+        self._idents: dict[int, tuple] = {}  # ident() by id: every object it sees is alive while it describes
+
+    def ident(self, obj):
+        key = id(obj)
+        found = self._idents.get(key)
+        if found is None:
+            found = self._idents[key] = self._ident(obj)
+        return found
 
     def vrel(self, v):
         return "init" if v == _INITIAL else v - self.k
@@ -146,7 +154,7 @@ class _Describer:
     def job_id(self, job):
         return None if job is None else ("job", job.stage, job.sample - self.k)
 
-    def ident(self, obj):
+    def _ident(self, obj):
         k, sim = self.k, self.sim
         d = getattr(obj, "_arch", None)
         if isinstance(obj, simpy.Process):
@@ -259,8 +267,10 @@ class _Describer:
 
 # -- saturated schedules: the state relative to the processing front ----------------
 #: Samples a drift probe simulates (docs/des.md, "Saturated schedules"): a schedule of more samples
-#: that falls behind at a constant rate is this run with its period inserted.
-PROBE_SAMPLES = 96
+#: that falls behind at a constant rate is this run with its period inserted.  The short probe is
+#: tried first (a single CPU locks within it); a plan that needs a deeper tail gets the long one.
+PROBE_SAMPLES = 48
+LONG_PROBE_SAMPLES = 96
 
 
 def drift_possible(sim) -> bool:
@@ -398,10 +408,21 @@ class DriftDetector:
 
 
 def drift_run(sim) -> RawSchedule | None:
-    """The K-sample records of ``sim``'s plan from a probe of :data:`PROBE_SAMPLES` samples with a drift
-    lock, or None (no lock: simulate every sample).  The probe's horizon H is congruent to K modulo
-    the period (a second probe if the first is not)."""
-    horizon = PROBE_SAMPLES
+    """The K-sample records of ``sim``'s plan from a probe of :data:`PROBE_SAMPLES` samples (then, if
+    that finds no lock, of :data:`LONG_PROBE_SAMPLES`, when K >= twice it) with a drift lock, or None
+    (no lock: simulate every sample).  The probe's horizon H is congruent to K modulo the period (a
+    second probe of the same length if the first is not)."""
+    for base in (PROBE_SAMPLES, LONG_PROBE_SAMPLES):
+        if sim.samples < 2 * base:
+            break
+        raw = _drift_probe(sim, base)
+        if raw is not None:
+            return raw
+    return None
+
+
+def _drift_probe(sim, horizon: int) -> RawSchedule | None:
+    """:func:`drift_run` with probes of ``horizon`` samples (and its congruent correction)."""
     for _ in range(2):
         probe = type(sim)(sim.plan, sim.samples, sim.overrun, 0.0, 0, periodic=False)
         probe.horizon = horizon
