@@ -31,8 +31,8 @@ from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 
 ROOT = Path(__file__).resolve().parent.parent
 DASK = Path(sys.executable).with_name("dask")
-GRID = ["--lag", "0,1", "--speed", "1.25", "--noise", "0.001", "--seed", "0:19"]  # 40 runs
-N = 40
+GRID = ["--lag", "0,1", "--speed", "1.25", "--noise", "0.001", "--seed", "0:59"]  # 120 runs: long enough (60 batches) to be killed mid-sweep at ~4 ms a run
+N = 120
 FLAGS = ["--batch", "2", "--format", "none", "--no-plots"]
 SUMMARY = re.compile(r"(\d+) runs \((\d+) computed, (\d+) from ")
 LOST = re.compile(r"^archsim: error: lost the Dask scheduler (tcp://\S+) mid-run \((\d+) of (\d+) runs saved in (.+)\); "
