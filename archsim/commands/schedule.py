@@ -67,8 +67,14 @@ def run(args) -> int:
     print(f"  period            {d['period_s'] * 1e3:.3f} ms, {d['samples']} samples, overrun policy '{d['overrun']}'")
     if d["periodic"]:  # the DES stopped once its state repeated (docs/des.md)
         p = d["periodic"]
-        print(f"  periodic          from sample {p['from_sample']}, period {p['period_samples']} samples; "
-              f"simulated {p['simulated_samples']} samples ({d['events']} events), the rest repeats")
+        if p.get("kind") == "drift":  # a saturated machine: the same work, later every period (docs/des.md)
+            n = p["period_samples"]
+            print(f"  periodic          falls behind at a constant rate from front sample {p['from_sample']}: "
+                  f"{n} sample{'s' if n != 1 else ''} done every {p['period_s'] * 1e3:.3f} ms; simulated "
+                  f"{p['simulated_samples']} samples ({d['events']} events), the rest repeats, shifted")
+        else:
+            print(f"  periodic          from sample {p['from_sample']}, period {p['period_samples']} samples; "
+                  f"simulated {p['simulated_samples']} samples ({d['events']} events), the rest repeats")
     alg = d["config"].get("algorithm")
     mode = d["config"].get("lag_mode")
     print(f"  algorithm         {alg}{f' ({mode})' if mode else ''}; scheduled {' + '.join(d['scheduled'])}")
