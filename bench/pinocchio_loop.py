@@ -29,6 +29,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
+from archsim.dynamics import integrate
 from archsim.dynamics.robot import build_model
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import context, simulate
@@ -43,7 +44,7 @@ def pinocchio_loop(cfg: LoopConfig) -> np.ndarray:
     model = build_model(ctx.spec)   # the plant and, exact model, the controller's
     data = model.createData()
     period = cfg.timing.period_s
-    n_sub = max(1, int(np.ceil(period / cfg.substep_s - 1e-9)))
+    n_sub = integrate.substeps(period, cfg.substep_s)  # the loop's own step rule (frictionless arm)
     h = period / n_sub
     k1, k2 = 2.0 * cfg.omega_rad_s, cfg.omega_rad_s**2
     q, qd = ctx.q_des[0].copy(), np.zeros(model.nv)

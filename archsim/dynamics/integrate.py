@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 # The compiled forward dynamics' work layout and kernel: the integrator is fastdyn's companion.
-from archsim.dynamics.fastdyn import _NWORK, _fd_into
+from archsim.dynamics.fastdyn import _NWORK, _fd_into, mass_matrix
 
 
 @njit(cache=True)
@@ -137,8 +137,6 @@ def friction_rate_per_s(arm, q_path: np.ndarray) -> float:
     q_path : (K, n) array
         Joint positions (rad) at the samples of the commanded path.
     """
-    from archsim.dynamics.fastdyn import mass_matrix
-
     b = np.asarray(arm.viscous, dtype=float)
     if not np.any(b > 0):
         return 0.0
