@@ -18,6 +18,7 @@ import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.regressor import n_params, product_pairs, products
+from archsim.dynamics import portable
 from archsim.loop.kernel import FAIL_SINGULAR, OK
 from archsim.loop.plugins import ControllerSetup
 
@@ -46,10 +47,10 @@ def nominal_blocks(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: fl
     """(A', B', C') of the nominal model at q (4.16)."""
     mass = pin.crba(model, data, q)
     mass = np.triu(mass) + np.triu(mass, 1).T
-    dinv = np.linalg.inv(mass)
+    dinv = portable.inv(mass)  # fixed-order sums: the same bits on every CPU (archsim.dynamics.portable)
     g = pin.computeGeneralizedGravity(model, data, q)
     h1 = coriolis_columns(model, data, q)
-    return period_s * dinv, period_s * dinv @ g, period_s * dinv @ h1
+    return period_s * dinv, period_s * portable.matvec(dinv, g), period_s * portable.matmul(dinv, h1)
 
 
 def theta_from_blocks(a_p: np.ndarray, b_p: np.ndarray, c_p: np.ndarray) -> np.ndarray:

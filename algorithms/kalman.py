@@ -44,7 +44,7 @@ from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
 from archsim.algorithms.regressor import products_ref, regressor_ref
-from archsim.dynamics import fastdyn, integrate
+from archsim.dynamics import fastdyn, integrate, portable
 from archsim.dynamics.robot import build_model
 from archsim.loop.plugins import IdentifierSetup
 
@@ -194,7 +194,7 @@ def settings_rule(
     payload = np.abs(_scaled_params(theta_payload0, u_scale, yc_scale) - rows[0])
     p0 = (deviation + payload) ** 2
     steps = np.diff(rows, axis=0)
-    q_diag = q_factor * np.mean(steps**2, axis=0) if len(steps) else np.zeros_like(p0)
+    q_diag = q_factor * portable.mean_axis0(steps**2) if len(steps) else np.zeros_like(p0)
     r_var = np.maximum(np.asarray(residual_ms, dtype=float), np.finfo(float).tiny)
     return KalmanSettings(u_scale, yc_scale, p0, q_diag, r_var)
 
@@ -323,7 +323,7 @@ def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
         mass = pin.crba(model, data, q)
         mass = np.triu(mass) + np.triu(mass, 1).T
         bias = pin.nonLinearEffects(model, data, q, qd).copy()
-        u = mass @ (ctx.qdd_des[k] + k1 * (ctx.qd_des[k] - qd) + k2 * (ctx.q_des[k] - q)) + bias
+        u = portable.matvec(mass, ctx.qdd_des[k] + k1 * (ctx.qd_des[k] - qd) + k2 * (ctx.q_des[k] - q)) + bias
         taus.append(u)
         q, qd = integrate.rk4_zoh(arm, q, qd, u, h, n_sub)
         qs.append(q)
@@ -425,8 +425,8 @@ def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_ra
     for k in range(1, len(tau_run)):
         theta_k = nominal_theta(exact, exact_data, q_run[k - 1], period_s)
         psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
-        residual.append(qd_run[k] - theta_k.T @ psi)
-    residual_ms = np.mean(np.square(residual), axis=0)
+        residual.append(qd_run[k] - portable.matvec(np.ascontiguousarray(theta_k.T), psi))
+    residual_ms = portable.mean_axis0(np.square(residual))
     return settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
 
 
@@ -454,5 +454,5 @@ def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
                              np.ascontiguousarray(settings.r_var, dtype=float),
                              [1.0 if ident.lag_mode == "compensated" else 0.0]])
     return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + 2 * n + n * m,
-                           q_trace=float(np.sum(settings.q_diag)), reference=ident)
+                           q_trace=portable.total(settings.q_diag), reference=ident)
 

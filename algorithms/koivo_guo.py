@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from archsim.algorithms.position_model import dynamics_terms
+from archsim.dynamics import portable
 
 
 def n_params(n: int) -> int:
@@ -30,11 +31,11 @@ def initial_theta(model, data, q0: np.ndarray, period_s: float) -> np.ndarray:
     """Theta(0) as Sect. 4.4: A1 = 2I, A2 = -I, B2 = T^2 D^-1(q0), a0 = -T^2 D^-1 G(q0)."""
     mass, g, _ = dynamics_terms(model, data, q0)
     n = len(q0)
-    dinv = np.linalg.inv(mass)
+    dinv = portable.inv(mass)
     t2 = period_s * period_s
-    return np.vstack([2.0 * np.eye(n), -np.eye(n), (t2 * dinv).T, -t2 * dinv @ g])
+    return np.vstack([2.0 * np.eye(n), -np.eye(n), (t2 * dinv).T, portable.matvec(-t2 * dinv, g)])
 
 
 def inertia(theta: np.ndarray, n: int, period_s: float) -> np.ndarray:
     """The inertia matrix D = T^2 B2^-1 a Theta of (3.7) stands for."""
-    return period_s * period_s * np.linalg.inv(theta[2 * n:3 * n].T)
+    return period_s * period_s * portable.inv(theta[2 * n:3 * n].T)

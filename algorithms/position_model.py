@@ -31,6 +31,7 @@ import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import coriolis_columns
+from archsim.dynamics import portable
 
 
 def n_products(n: int) -> int:
@@ -87,20 +88,20 @@ def theta_from_blocks(a_p, b_p, c_p) -> np.ndarray:
 def true_theta(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float) -> np.ndarray:
     """Theta of (4.33) of the arm at q: A' = T^2 D^-1, B' = -T^2 D^-1 G, C' = -T^2 D^-1 H1 (4.28)-(4.30)."""
     mass, g, h1 = dynamics_terms(model, data, q)
-    dinv = np.linalg.inv(mass)
+    dinv = portable.inv(mass)
     t2 = period_s * period_s
-    return theta_from_blocks(t2 * dinv, -t2 * dinv @ g, -t2 * dinv @ h1)
+    return theta_from_blocks(t2 * dinv, portable.matvec(-t2 * dinv, g), portable.matmul(-t2 * dinv, h1))
 
 
 def physical(theta: np.ndarray, n: int, period_s: float) -> dict[str, np.ndarray]:
     """D, Q = D^-1 G and P = D^-1 H1 (4.36)-(4.37) that a Theta of (4.33) stands for."""
     t2 = period_s * period_s
     a_p = theta[2 * n:3 * n].T
-    return {"D": t2 * np.linalg.inv(a_p), "Q": -theta[3 * n] / t2, "P": -theta[3 * n + 1:].T / t2}
+    return {"D": t2 * portable.inv(a_p), "Q": -theta[3 * n] / t2, "P": -theta[3 * n + 1:].T / t2}
 
 
 def physical_true(model: pin.Model, data: pin.Data, q: np.ndarray) -> dict[str, np.ndarray]:
     """D, Q, P of the arm at q, straight from its dynamics (no Theta in between)."""
     mass, g, h1 = dynamics_terms(model, data, q)
-    dinv = np.linalg.inv(mass)
-    return {"D": mass, "Q": dinv @ g, "P": dinv @ h1}
+    dinv = portable.inv(mass)
+    return {"D": mass, "Q": portable.matvec(dinv, g), "P": portable.matmul(dinv, h1)}

@@ -35,24 +35,28 @@ def test_on_grid_delays_are_not_split():
 
 # A delay of exactly k sub-steps integrates as before the split existed: max |e| and the sum of the
 # final joint angles as the rounding loop gave them (commit 05f4efa, before exact delays), at the
-# 2 ms RK4 step they were recorded with.
+# 2 ms RK4 step they were recorded with.  Computed torque is not chaotic: exact.  The two adaptive
+# runs amplify a last bit (docs/spread.md), and their old figures were summed by a CPU-dependent
+# BLAS: they compare within a tolerance from their measured spread.  Over 16 runs with the speed
+# moved by 0-15 ulp, max |e| spread by 1.5e-7 (kalman) and 2.2e-7 (thesis) relative, the final q
+# sum by 2.3e-10 and 3.5e-7 rad; the tolerance is about 5 times that.
 ON_GRID = [
     (LoopConfig(controller="ct", speed_m_s=3.5, substep_s=0.002, timing=Timing(control_delay_s=0.008)),
-     0.03624655537933075, 3.1357333328493926),
+     0.03624655537933075, 3.1357333328493926, 0.0, 0.0),
     (LoopConfig(speed_m_s=3.5, substep_s=0.002, timing=Timing(control_delay_s=0.006)),
-     0.09324851259917466, 3.139644040857585),
+     0.09324851259917466, 3.139644040857585, 1e-6, 2e-6),
     (LoopConfig(identifier="thesis", speed_m_s=1.25, substep_s=0.002,
                 timing=Timing(control_delay_s=0.018, lag_samples=1),
                 options=(("identifier.thesis.alpha", 4e-8),)),  # the P(0) the numbers were recorded with
-     0.603264777930987, 3.4703304833208746),
+     0.603264777930987, 3.4703304833208746, 1e-6, 2e-6),
 ]
 
 
-@pytest.mark.parametrize("cfg, err, q_sum", ON_GRID)
-def test_a_delay_of_whole_sub_steps_gives_the_previous_result(cfg, err, q_sum):
+@pytest.mark.parametrize("cfg, err, q_sum, err_rel, q_sum_rad", ON_GRID)
+def test_a_delay_of_whole_sub_steps_gives_the_previous_result(cfg, err, q_sum, err_rel, q_sum_rad):
     r = simulate(cfg)
-    assert float(np.max(np.abs(r.q_des_rad - r.q_rad))) == err
-    assert float(r.q_rad[-1].sum()) == q_sum
+    assert float(np.max(np.abs(r.q_des_rad - r.q_rad))) == pytest.approx(err, rel=err_rel, abs=0.0)
+    assert float(r.q_rad[-1].sum()) == pytest.approx(q_sum, rel=0.0, abs=q_sum_rad)
 
 
 def test_no_jump_at_sub_step_boundaries():

@@ -56,6 +56,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from archsim.dynamics import portable
 from archsim.dynamics.frames import align_z, rx, rz, zxz
 from archsim.dynamics.robot import RobotSpec
 
@@ -125,7 +126,7 @@ class Arm(NamedTuple):
 
 def _point_inertia(c: np.ndarray) -> np.ndarray:
     """``|c|^2 E - c c^T``: the inertia of a unit point mass at ``c`` about the origin."""
-    return float(c @ c) * np.eye(3) - np.outer(c, c)
+    return portable.dot(c, c) * np.eye(3) - np.outer(c, c)
 
 
 def pack(
@@ -159,25 +160,25 @@ def pack(
     rots, poss = [], []
     for k in range(n):
         parent = align[k - 1] if k > 0 else np.eye(3)
-        rots.append(parent.T @ spec.placement_rot[k] @ align[k])
-        poss.append(parent.T @ spec.placement_m[k])
+        rots.append(portable.chain(parent.T, spec.placement_rot[k], align[k]))
+        poss.append(portable.chain(parent.T, spec.placement_m[k]))
     # 2. z-x-z: placement rotation Rz(phi_k) Rx(alpha_k) Rz(psi_k); kernel frame k = frame k' Rz(beta_k), beta_k = phi_{k+1}.
     angles = [zxz(r) for r in rots]
     beta = [angles[k + 1][0] if k + 1 < n else 0.0 for k in range(n)]
     alpha = np.array([a[1] for a in angles])
     offset = np.array([angles[k][2] + beta[k] for k in range(n)])
-    position = np.array([rz(-angles[k][0]) @ poss[k] for k in range(n)])
+    position = np.array([portable.chain(rz(-angles[k][0]), poss[k]) for k in range(n)])
     for k in range(n):
-        rebuilt = rz(angles[k][0]) @ rx(alpha[k]) @ rz(angles[k][2])
+        rebuilt = portable.chain(rz(angles[k][0]), rx(alpha[k]), rz(angles[k][2]))
         assert np.allclose(rebuilt, rots[k], rtol=0.0, atol=1e-12), "z-x-z decomposition"
-    frame = [align[k] @ rz(beta[k]) for k in range(n)]  # kernel frame k in spec frame k
+    frame = [portable.chain(align[k], rz(beta[k])) for k in range(n)]  # kernel frame k in spec frame k
     mass = mass_scale * np.asarray(spec.mass_kg, dtype=float)
-    com = np.array([frame[k].T @ spec.com_m[k] for k in range(n)], dtype=float).reshape(n, 3)
-    inertia = np.array([mass_scale * (frame[k].T @ spec.inertia_kg_m2[k] @ frame[k]) for k in range(n)],
+    com = np.array([portable.chain(frame[k].T, spec.com_m[k]) for k in range(n)], dtype=float).reshape(n, 3)
+    inertia = np.array([mass_scale * portable.chain(frame[k].T, spec.inertia_kg_m2[k], frame[k]) for k in range(n)],
                        dtype=float).reshape(n, 3, 3)
     if payload_kg > 0:
         # Merge the point mass at the tool point into link n (parallel-axis theorem).
-        tool = frame[-1].T @ spec.tool_m
+        tool = portable.chain(frame[-1].T, spec.tool_m)
         m, s = mass[-1], com[-1].copy()
         total = m + payload_kg
         c = (m * s + payload_kg * tool) / total
@@ -204,7 +205,7 @@ def pack(
         mass=mass,
         com=com,
         inertia=inertia,
-        gravity=rz(-beta0) @ np.asarray(spec.gravity_m_s2, dtype=float),
+        gravity=portable.chain(rz(-beta0), spec.gravity_m_s2),
         viscous=viscous,
         table=table,
     )

@@ -12,14 +12,18 @@ change of frames; :func:`archsim.dynamics.fastdyn.pack` applies them.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from archsim.dynamics import portable
 
 
 def rz(t: float) -> np.ndarray:
     """Rotation about z by ``t`` rad (exactly the identity for 0)."""
     if t == 0.0:
         return np.eye(3)
-    c, s = np.cos(t), np.sin(t)
+    c, s = math.cos(t), math.sin(t)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -35,11 +39,11 @@ def align_z(axis: np.ndarray) -> np.ndarray:
     if np.array_equal(a, (0.0, 1.0, 0.0)):
         return np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])  # Rx(-pi/2)
     v = np.cross((0.0, 0.0, 1.0), a)
-    s2, c = float(v @ v), float(a[2])
+    s2, c = portable.dot(v, v), float(a[2])
     vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
     if s2 < 1e-24:  # along -z up to round-off
         return np.diag([1.0, -1.0, -1.0])
-    return np.eye(3) + vx + vx @ vx * ((1.0 - c) / s2)
+    return np.eye(3) + vx + portable.matmul(vx, vx) * ((1.0 - c) / s2)
 
 
 def zxz(rot: np.ndarray) -> tuple[float, float, float, float, float]:
@@ -48,18 +52,18 @@ def zxz(rot: np.ndarray) -> tuple[float, float, float, float, float]:
     A pure ``Rx(alpha)`` (a DH placement) gives ``phi = psi = 0`` and its own cos, sin alpha entries.
     """
     r02, r12 = rot[0, 2], rot[1, 2]
-    phi = float(np.arctan2(r02, -r12)) if (r02 != 0.0 or r12 != 0.0) else 0.0
-    if phi > np.pi / 2:
-        phi -= np.pi
-    elif phi <= -np.pi / 2:
-        phi += np.pi
-    nrm = rz(-phi) @ rot  # = Rx(alpha) Rz(psi)
-    alpha = float(np.arctan2(-nrm[1, 2], nrm[2, 2]))
-    psi = float(np.arctan2(-nrm[0, 1], nrm[0, 0]))
+    phi = math.atan2(r02, -r12) if (r02 != 0.0 or r12 != 0.0) else 0.0
+    if phi > math.pi / 2:
+        phi -= math.pi
+    elif phi <= -math.pi / 2:
+        phi += math.pi
+    nrm = portable.matmul(rz(-phi), np.asarray(rot, dtype=float))  # = Rx(alpha) Rz(psi)
+    alpha = math.atan2(-nrm[1, 2], nrm[2, 2])
+    psi = math.atan2(-nrm[0, 1], nrm[0, 0])
     return phi, alpha, psi, float(nrm[2, 2]), float(-nrm[1, 2])
 
 
 def rx(alpha: float) -> np.ndarray:
     """Rotation about x by ``alpha`` rad."""
-    ca, sa = np.cos(alpha), np.sin(alpha)
+    ca, sa = math.cos(alpha), math.sin(alpha)
     return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])

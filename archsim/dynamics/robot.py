@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from archsim import schema
+from archsim.dynamics import portable
 from archsim.dynamics.frames import rx
 from archsim.errors import ConfigError
 from archsim.workloads import ROOT as WORKLOADS
@@ -124,8 +125,8 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
         turn = rx(alpha[i])
         if i + 1 < n:
             rot[i + 1], pos[i + 1] = turn, (a[i], 0.0, d[i])
-        com[i] = np.array([a[i], 0.0, d[i]]) + turn @ com_dh[i]
-        inertia[i] = turn @ np.diag(moments[i]) @ turn.T
+        com[i] = np.array([a[i], 0.0, d[i]]) + portable.chain(turn, com_dh[i])
+        inertia[i] = portable.chain(turn, np.diag(moments[i]), turn.T)
     return RobotSpec(
         name=name, source=source, joint_names=tuple(f"joint{i + 1}" for i in range(n)),
         placement_rot=rot, placement_m=pos, axis=np.tile([0.0, 0.0, 1.0], (n, 1)),
@@ -371,7 +372,7 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
         joint_names=tuple(model.names[1:]),
         placement_rot=np.array([model.jointPlacements[j].rotation for j in range(1, n + 1)]),
         placement_m=np.array([model.jointPlacements[j].translation for j in range(1, n + 1)]),
-        axis=axes / np.linalg.norm(axes, axis=1, keepdims=True),
+        axis=np.array([a / portable.norm(a) for a in axes]).reshape(-1, 3),
         mass_kg=np.array([model.inertias[j].mass for j in range(1, n + 1)]),
         com_m=np.array([model.inertias[j].lever for j in range(1, n + 1)]),
         inertia_kg_m2=np.array([model.inertias[j].inertia for j in range(1, n + 1)]),

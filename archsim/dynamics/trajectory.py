@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from archsim import schema
 from archsim.errors import ConfigError
+from archsim.dynamics import portable
 from archsim.dynamics.robot import RobotSpec, build_model
 from archsim.workloads import ROOT as WORKLOADS
 
@@ -187,7 +188,7 @@ def peak_tool_speed_m_s(move: Move, robot: RobotSpec, dt_s: float = 1e-3) -> flo
     for qk, vk in zip(q, qd):
         pin.forwardKinematics(model, data, qk, vk)
         v = pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
-        peak = max(peak, float(np.linalg.norm(v)))
+        peak = max(peak, portable.norm(v))
     return peak
 
 

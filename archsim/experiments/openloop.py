@@ -41,7 +41,7 @@ import numpy as np
 
 from archsim.algorithms import koivo_guo, model_reference, position_model
 from archsim.algorithms.rls import ThesisRLS
-from archsim.dynamics import fastdyn
+from archsim.dynamics import fastdyn, portable
 from archsim.dynamics.integrate import rk4_zoh
 from archsim.dynamics.robot import build_model, load_robot
 from archsim.dynamics.trajectory import load_move
@@ -72,14 +72,14 @@ class Excitation:
 
     def at(self, t: float):
         w = 2 * np.pi * self.freq_hz
-        s, c = np.sin(w * t + self.phase), np.cos(w * t + self.phase)
-        q = self.q0 + self.amp_rad * (s - np.sin(self.phase)).sum(axis=1)
+        s, c = portable.sin(w * t + self.phase), portable.cos(w * t + self.phase)
+        q = self.q0 + self.amp_rad * (s - portable.sin(self.phase)).sum(axis=1)
         return q, self.amp_rad * (w * c).sum(axis=1), -self.amp_rad * (w * w * s).sum(axis=1)
 
 
 def excitation(n: int, q0: np.ndarray, seed: int = SEED) -> Excitation:
     rng = np.random.default_rng(seed)
-    return Excitation(np.asarray(q0, float), np.geomspace(*BAND_HZ, SINES), RMS_RAD * np.sqrt(2.0 / SINES),
+    return Excitation(np.asarray(q0, float), portable.geomspace(*BAND_HZ, SINES), RMS_RAD * np.sqrt(2.0 / SINES),
                       rng.uniform(0.0, 2 * np.pi, (n, SINES)))
 
 
@@ -124,11 +124,11 @@ def run_excitation(robot: str = ROBOT, duration_s: float = DURATION_S, period_s:
 def perturbation(d0: np.ndarray, steps: int, period_s: float, seed: int = SEED) -> np.ndarray:
     """The torque perturbation, (steps, n): per joint a random-phase multisine of rms D_jj(q0) x 10 rad/s^2."""
     rng = np.random.default_rng(seed + 100)
-    f = np.geomspace(*PERTURBATION_BAND_HZ, PERTURBATION_SINES)
+    f = portable.geomspace(*PERTURBATION_BAND_HZ, PERTURBATION_SINES)
     phase = rng.uniform(0.0, 2 * np.pi, (len(d0), PERTURBATION_SINES))
     t = np.arange(steps)[:, None, None] * period_s
     amp = d0 * PERTURBATION_RMS_RAD_S2 * np.sqrt(2.0 / PERTURBATION_SINES)
-    return amp * np.sin(2 * np.pi * f * t + phase).sum(axis=2)
+    return amp * portable.sin(2 * np.pi * f * t + phase).sum(axis=2)
 
 
 def measured(exp: Experiment, noise_rad: float, seed: int = SEED) -> np.ndarray:
