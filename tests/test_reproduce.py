@@ -55,7 +55,9 @@ def _runs(sweep: pd.DataFrame, r: dict) -> pd.DataFrame:
 
 def test_one_entry_per_claim_and_identifier(rep):
     d, out = rep.doc, rep.out
-    assert json.loads((out / "claims.json").read_text()) == d
+    # The file is what was printed but for what no re-run reproduces (the wall time, how much was computed).
+    assert json.loads((out / "claims.json").read_text()) == {k: v for k, v in d.items() if k not in ("computed", "wall_s")}
+    assert d["wall_s"] > 0 and 0 <= d["computed"] <= d["distinct_simulations"]
     entries = d["claims"]
     for ident in claims.IDENTIFIERS:
         ids = [e["claim"] for e in entries if e["identifier"] == ident and e["robot"] == "puma600"]
@@ -267,3 +269,16 @@ def test_chapter4_figures_and_numbers_are_the_open_loop_runs(rep):
             np.testing.assert_array_equal(lines[0].get_ydata(), ch4[labels[0]].actual[key][(slice(None),) + idx])
             for line, label in zip(lines[1:], labels):
                 np.testing.assert_array_equal(line.get_ydata(), ch4[label].identified[key][(slice(None),) + idx])
+
+
+REFERENCE = Path(__file__).resolve().parent.parent / "results" / "reference" / "thesis"
+
+
+def test_the_committed_reference_is_regenerated_bit_for_bit(rep):
+    # `make reference` must give the committed files exactly, on any machine with the locked package
+    # versions (docs/plant.md, "The same bits on every machine"; docs/versions.md): every sum that
+    # feeds the loop runs in a fixed order, and the files hold no wall time.
+    made = sorted(p.name for p in rep.out.iterdir() if p.is_file())
+    assert made == sorted(p.name for p in REFERENCE.iterdir() if p.is_file())
+    differ = [name for name in made if (rep.out / name).read_bytes() != (REFERENCE / name).read_bytes()]
+    assert not differ, f"differ from results/reference/thesis (run `make reference`): {differ}"

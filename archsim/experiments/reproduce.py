@@ -179,10 +179,27 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
         "computed": int(table.attrs.get("computed", 0)),
         "wall_s": round(time.perf_counter() - t0, 2),
     }
-    (out / "claims.json").write_text(json.dumps(doc, indent=2) + "\n")
+    # The files hold only what the same arguments and package versions reproduce bit for bit
+    # (`make reference`): how long this run took and how much of it the store had are left out.
+    kept = {k: v for k, v in doc.items() if k not in ("computed", "wall_s")}
+    kept["made_with"] = _package_versions()
+    (out / "claims.json").write_text(json.dumps(kept, indent=2) + "\n")
     pd.DataFrame(entries).to_csv(out / "claims.csv", index=False)
-    (out / "report.md").write_text(report_markdown(doc, limits))
-    return doc
+    (out / "report.md").write_text(report_markdown(kept, limits))
+    return {**kept, "computed": doc["computed"], "wall_s": doc["wall_s"]}
+
+
+def _package_versions() -> dict[str, str]:
+    """The versions of the packages whose arithmetic the figures depend on (docs/versions.md)."""
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+
+    found = {}
+    for dist in ("numpy", "numba", "llvmlite", "pin", "simpy", "pandas", "matplotlib"):
+        try:
+            found[dist] = version(dist)
+        except PackageNotFoundError:
+            found[dist] = "absent"
+    return found
 
 
 def _entry(claim_id: str, ident: str, robot: str, lag_mode: str, measured: str, agrees: bool, why: str) -> dict:
@@ -255,8 +272,8 @@ def report_markdown(doc: dict, limits: pd.DataFrame) -> str:
         "# archsim reproduction of Waknis 1988",
         "",
         f"archsim {doc['archsim_version']}; {doc['simulations']} closed-loop runs asked for by the claims, "
-        f"{doc['distinct_simulations']} distinct (the store runs each once); "
-        f"{doc['wall_s']} s.",
+        f"{doc['distinct_simulations']} distinct (the store runs each once).",
+        "Made with " + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items()) + " (docs/versions.md).",
         "Verdicts from one set of thresholds (docs/verdicts.md): tracks <= 0.05 rad, fails > 0.2 rad or diverged.",
         "The closed-loop claims (T1-T7, T9; PUMA 600) are run with the thesis's RLS exactly as written (`thesis`, "
         "P(0) = 1000 I and lambda = 1 as Sect. 2.7) and with archsim's default identifier (`kalman`); the Chapter 4 "
