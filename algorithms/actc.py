@@ -14,42 +14,44 @@ the whole servo term, which is what is implemented (docs/algorithms.md).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.regressor import n_params, product_pairs, products
-from archsim.dynamics import portable
+from archsim.dynamics import fastdyn, portable
 from archsim.loop.kernel import FAIL_SINGULAR, OK
 from archsim.loop.plugins import ControllerSetup
 
 
-def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+def coriolis_columns(arm: fastdyn.Arm, q: np.ndarray) -> np.ndarray:
     """H1(q) of (4.2): ``H(q, qd) = H1(q) y_c(qd)``, H the Coriolis/centrifugal torque.
 
     Column of ``q_i'^2`` is ``H(q, e_i)``; column of ``q_i' q_j'`` is
     ``H(q, e_i + e_j) - H(q, e_i) - H(q, e_j)`` (H is a quadratic form in qd).
+    From the compiled dynamics (``arm`` from :func:`archsim.dynamics.fastdyn.pack`), not
+    Pinocchio, whose sine and cosine are the C library's: the same bits on every CPU.
     """
-    n = model.nv
-    g = pin.computeGeneralizedGravity(model, data, q)
+    q = np.ascontiguousarray(q, dtype=float)
+    n = q.shape[0]
     eye = np.eye(n)
-    single = [pin.nonLinearEffects(model, data, q, eye[i]) - g for i in range(n)]
+    g = fastdyn.bias(arm, q, np.zeros(n))
+    single = [fastdyn.bias(arm, q, eye[i]) - g for i in range(n)]
     cols = []
     for i, j in product_pairs(n):
         if i == j:
             cols.append(single[i])
         else:
-            both = pin.nonLinearEffects(model, data, q, eye[i] + eye[j]) - g
+            both = fastdyn.bias(arm, q, eye[i] + eye[j]) - g
             cols.append(both - single[i] - single[j])
     return np.column_stack(cols)
 
 
-def nominal_blocks(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float):
-    """(A', B', C') of the nominal model at q (4.16)."""
-    mass = pin.crba(model, data, q)
-    mass = np.triu(mass) + np.triu(mass, 1).T
+def nominal_blocks(arm: fastdyn.Arm, q: np.ndarray, period_s: float):
+    """(A', B', C') of the nominal model ``arm`` at q (4.16)."""
+    q = np.ascontiguousarray(q, dtype=float)
+    mass = fastdyn.mass_matrix(arm, q)
     dinv = portable.inv(mass)  # fixed-order sums: the same bits on every CPU (archsim.dynamics.portable)
-    g = pin.computeGeneralizedGravity(model, data, q)
-    h1 = coriolis_columns(model, data, q)
+    g = fastdyn.bias(arm, q, np.zeros(q.shape[0]))
+    h1 = coriolis_columns(arm, q)
     return period_s * dinv, period_s * portable.matvec(dinv, g), period_s * portable.matmul(dinv, h1)
 
 
@@ -59,9 +61,9 @@ def theta_from_blocks(a_p: np.ndarray, b_p: np.ndarray, c_p: np.ndarray) -> np.n
     return np.vstack([np.eye(n), a_p.T, b_p[None, :], c_p.T])
 
 
-def nominal_theta(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float) -> np.ndarray:
+def nominal_theta(arm: fastdyn.Arm, q: np.ndarray, period_s: float) -> np.ndarray:
     """Theta of the nominal model at q: the thesis's initialisation "once the initial position is known" (4.1.3)."""
-    return theta_from_blocks(*nominal_blocks(model, data, q, period_s))
+    return theta_from_blocks(*nominal_blocks(arm, q, period_s))
 
 
 @njit(cache=True)

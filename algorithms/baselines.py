@@ -12,10 +12,10 @@ inertia at q_0: the same bandwidth as the computed-torque gains, per joint.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains
+from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import bias, mass_matrix
 from archsim.loop.kernel import OK
 from archsim.loop.plugins import ControllerSetup
@@ -86,7 +86,8 @@ def _ct_setup(cfg, ctx, nominal) -> ControllerSetup:
 
 
 def _pid_setup(cfg, ctx, nominal) -> ControllerSetup:
-    data = nominal.createData()
-    kp, kd, ki = pid_gains(np.diag(pin.crba(nominal, data, ctx.q_des[0])), cfg.omega_rad_s)
+    arm = fastdyn.pack(ctx.spec, 0.0, float(cfg.model_scale))  # the nominal model, compiled (docs/plant.md)
+    kp, kd, ki = pid_gains(np.diag(mass_matrix(arm, np.ascontiguousarray(ctx.q_des[0], dtype=float))),
+                           cfg.omega_rad_s)
     return ControllerSetup(consts=np.concatenate([kp, kd, ki]), state_size=ctx.spec.n)
 

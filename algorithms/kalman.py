@@ -39,13 +39,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
 from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.dynamics import fastdyn, integrate, portable
-from archsim.dynamics.robot import build_model
 from archsim.loop.plugins import IdentifierSetup
 
 
@@ -303,15 +301,13 @@ def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, r
 def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
     """Computed torque with the exact model on the nominal arm along ``ctx``'s path: (q, qd, tau) per sample.
 
-    The run the settings rule takes its residual from: Pinocchio's mass matrix
-    and bias in the law (as in the loop's ``ct`` before the compiled loop existed;
-    the Kalman-identified loop amplifies a 1e-15 relative change of R to ~1e-3 rad,
-    docs/plant.md), the plant integrated by :func:`archsim.dynamics.integrate.rk4_zoh`
-    with no delay, no noise, T = ``ctx``'s period.  Stops early if the state
+    The run the settings rule takes its residual from: the compiled dynamics' mass
+    matrix and bias in the law, and products in a fixed order (the Kalman-identified
+    loop amplifies a 1e-15 relative change of R to ~1e-3 rad, docs/plant.md), the
+    plant integrated by :func:`archsim.dynamics.integrate.rk4_zoh` with no delay, no
+    noise, T = ``ctx``'s period.  Stops early if the state
     goes non-finite or the error passes 1 rad (then fewer samples enter R).
     """
-    model = build_model(spec)
-    data = model.createData()
     arm = fastdyn.pack(spec, 0.0, 1.0, 0.0)
     period = ctx.period_s
     n_sub = integrate.substeps(period, substep_s)  # the nominal arm has no friction
@@ -320,9 +316,8 @@ def nominal_ct_run(spec, ctx, omega_rad_s: float, substep_s: float):
     q, qd = ctx.q_des[0].copy(), np.zeros(spec.n)
     qs, qds, taus = [q], [qd], []
     for k in range(len(ctx.t_s) - 1):
-        mass = pin.crba(model, data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        bias = pin.nonLinearEffects(model, data, q, qd).copy()
+        mass = fastdyn.mass_matrix(arm, q)
+        bias = fastdyn.bias(arm, q, qd)
         u = portable.matvec(mass, ctx.qdd_des[k] + k1 * (ctx.qd_des[k] - qd) + k2 * (ctx.q_des[k] - q)) + bias
         taus.append(u)
         q, qd = integrate.rk4_zoh(arm, q, qd, u, h, n_sub)
@@ -342,7 +337,7 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
 
     Cached in the process and on disk beside the compiled kernels (``$ARCHSIM_KERNEL_DIR``, else
     ``~/.cache/archsim/kernels``), under a hash of everything they are computed from: the robot,
-    the commanded path, the arguments, Pinocchio's version and the source of the code that computes
+    the commanded path, the arguments and the source of the code that computes
     them.  A new process (a command, a Dask worker) then reads them instead of re-running the rule
     (about 80 ms, a tenth of ``archsim run``).
     """
@@ -364,7 +359,7 @@ def _stored_path(ctx, key) -> Path:
     import archsim.dynamics  # noqa: PLC0415
     from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
 
-    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode() + pin.__version__.encode())
+    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode())
     try:
         h.update(pickle.dumps(ctx.spec, protocol=4))
     except Exception:  # noqa: BLE001 - an unpicklable spec: its repr
@@ -406,24 +401,24 @@ def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_ra
                       q_factor: float) -> KalmanSettings:
     """The settings rule (:func:`settings_rule`) on the nominal model, the commanded path and a nominal run."""
     spec, period_s = ctx.spec, ctx.period_s
-    nominal = build_model(spec, mass_scale=model_scale)
-    data = nominal.createData()
+    nominal = fastdyn.pack(spec, 0.0, model_scale)
     k_path = len(ctx.t_s) - 1
-    theta_path = np.stack([nominal_theta(nominal, data, ctx.q_des[k], period_s) for k in range(k_path)])
-    loaded = build_model(spec, payload_kg=rated_payload_kg, mass_scale=model_scale)
-    theta_payload0 = nominal_theta(loaded, loaded.createData(), ctx.q_des[0], period_s)
-    tau_path = np.stack([pin.rnea(nominal, data, ctx.q_des[k], ctx.qd_des[k], ctx.qdd_des[k]) for k in range(k_path)])
+    theta_path = np.stack([nominal_theta(nominal, ctx.q_des[k], period_s) for k in range(k_path)])
+    loaded = fastdyn.pack(spec, rated_payload_kg, model_scale)
+    theta_payload0 = nominal_theta(loaded, ctx.q_des[0], period_s)
+    tau_path = np.stack([fastdyn.rnea(nominal, *(np.ascontiguousarray(a[k], dtype=float)
+                                                 for a in (ctx.q_des, ctx.qd_des, ctx.qdd_des)))
+                         for k in range(k_path)])
     yc_path = np.stack([products_ref(ctx.qd_des[k]) for k in range(k_path)])
 
     # Residual of the exact model in a nominal closed-loop run: computed torque on the unscaled
     # arm with its own model (the residual is the discretisation error of (4.13); a model scale
     # error changes it little, so it is not re-run per scale).
     q_run, qd_run, tau_run = nominal_ct_run(spec, ctx, omega_rad_s, substep_s)
-    exact = build_model(spec)
-    exact_data = exact.createData()
+    exact = fastdyn.pack(spec)
     residual = []
     for k in range(1, len(tau_run)):
-        theta_k = nominal_theta(exact, exact_data, q_run[k - 1], period_s)
+        theta_k = nominal_theta(exact, q_run[k - 1], period_s)
         psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
         residual.append(qd_run[k] - portable.matvec(np.ascontiguousarray(theta_k.T), psi))
     residual_ms = portable.mean_axis0(np.square(residual))

@@ -27,9 +27,9 @@ def regressor(y1, y2, u2) -> np.ndarray:
     return np.concatenate([y1, y2, u2, [1.0]])
 
 
-def initial_theta(model, data, q0: np.ndarray, period_s: float) -> np.ndarray:
+def initial_theta(arm, q0: np.ndarray, period_s: float) -> np.ndarray:
     """Theta(0) as Sect. 4.4: A1 = 2I, A2 = -I, B2 = T^2 D^-1(q0), a0 = -T^2 D^-1 G(q0)."""
-    mass, g, _ = dynamics_terms(model, data, q0)
+    mass, g, _ = dynamics_terms(arm, q0)
     n = len(q0)
     dinv = portable.inv(mass)
     t2 = period_s * period_s

@@ -27,11 +27,10 @@ counterparts (Fig. 4.3, 4.4): :func:`physical` turns Theta into them.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numba import njit
 
 from archsim.algorithms.actc import coriolis_columns
-from archsim.dynamics import portable
+from archsim.dynamics import fastdyn, portable
 
 
 def n_products(n: int) -> int:
@@ -72,11 +71,13 @@ def position_regressor_ref(y1, y2, u2, period_s: float) -> np.ndarray:
     return np.concatenate([y1, -np.asarray(y2), u2, [1.0], np.outer(v, v)[iu]])
 
 
-def dynamics_terms(model: pin.Model, data: pin.Data, q: np.ndarray):
-    """(D, G, H1) of the arm at q: inertia matrix, gravity torque, Coriolis/centrifugal columns (4.1)-(4.2)."""
-    mass = pin.crba(model, data, q)
-    mass = np.triu(mass) + np.triu(mass, 1).T
-    return mass, pin.computeGeneralizedGravity(model, data, q).copy(), coriolis_columns(model, data, q)
+def dynamics_terms(arm: fastdyn.Arm, q: np.ndarray):
+    """(D, G, H1) of the arm at q: inertia matrix, gravity torque, Coriolis/centrifugal columns (4.1)-(4.2).
+
+    From the compiled dynamics (``arm`` from :func:`archsim.dynamics.fastdyn.pack`): the same bits on every CPU.
+    """
+    q = np.ascontiguousarray(q, dtype=float)
+    return fastdyn.mass_matrix(arm, q), fastdyn.bias(arm, q, np.zeros(q.shape[0])), coriolis_columns(arm, q)
 
 
 def theta_from_blocks(a_p, b_p, c_p) -> np.ndarray:
@@ -85,9 +86,9 @@ def theta_from_blocks(a_p, b_p, c_p) -> np.ndarray:
     return np.vstack([2.0 * np.eye(n), np.eye(n), a_p.T, b_p[None, :], c_p.T])
 
 
-def true_theta(model: pin.Model, data: pin.Data, q: np.ndarray, period_s: float) -> np.ndarray:
+def true_theta(arm: fastdyn.Arm, q: np.ndarray, period_s: float) -> np.ndarray:
     """Theta of (4.33) of the arm at q: A' = T^2 D^-1, B' = -T^2 D^-1 G, C' = -T^2 D^-1 H1 (4.28)-(4.30)."""
-    mass, g, h1 = dynamics_terms(model, data, q)
+    mass, g, h1 = dynamics_terms(arm, q)
     dinv = portable.inv(mass)
     t2 = period_s * period_s
     return theta_from_blocks(t2 * dinv, portable.matvec(-t2 * dinv, g), portable.matmul(-t2 * dinv, h1))
@@ -100,8 +101,8 @@ def physical(theta: np.ndarray, n: int, period_s: float) -> dict[str, np.ndarray
     return {"D": t2 * portable.inv(a_p), "Q": -theta[3 * n] / t2, "P": -theta[3 * n + 1:].T / t2}
 
 
-def physical_true(model: pin.Model, data: pin.Data, q: np.ndarray) -> dict[str, np.ndarray]:
+def physical_true(arm: fastdyn.Arm, q: np.ndarray) -> dict[str, np.ndarray]:
     """D, Q, P of the arm at q, straight from its dynamics (no Theta in between)."""
-    mass, g, h1 = dynamics_terms(model, data, q)
+    mass, g, h1 = dynamics_terms(arm, q)
     dinv = portable.inv(mass)
     return {"D": mass, "Q": portable.matvec(dinv, g), "P": portable.matmul(dinv, h1)}

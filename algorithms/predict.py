@@ -24,6 +24,7 @@ from archsim.algorithms.actc import state_size as actc_state_size
 from archsim.algorithms.actc import actc_solve, critically_damped_gains, model_terms
 from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
+from archsim.dynamics import fastdyn
 from archsim.loop.plugins import ControllerSetup
 
 #: Prediction steps over the delay, fixed in advance: 2 (a delay of up to about a period, as the
@@ -121,15 +122,15 @@ def predict_graph(n: int) -> TaskGraph:
 
 
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
-    import pinocchio as pin  # noqa: PLC0415 - the hold torque, as the loop's
-
     n = ctx.spec.n
     k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
     delay = float(cfg.timing.control_delay_s)
     period = float(cfg.timing.period_s)
     hist_len = max(1, int(math.ceil(delay / period - 1e-9))) + 1
     hist_len = min(hist_len, len(ctx.t_s) + 1)  # a delay beyond the run: predicting it is pointless anyway
-    hold = pin.computeGeneralizedGravity(nominal, nominal.createData(), ctx.q_des[0])
+    # The hold torque as the loop's: the nominal model's gravity at q_0, from the compiled dynamics.
+    arm = fastdyn.pack(ctx.spec, 0.0, float(cfg.model_scale))
+    hold = fastdyn.bias(arm, np.ascontiguousarray(ctx.q_des[0], dtype=float), np.zeros(n))
     m = n * (n + 1) // 2
     consts = np.concatenate([k1, k2, [min(delay, hist_len * period), float(hist_len)], hold])
     size = actc_state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n

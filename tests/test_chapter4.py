@@ -16,7 +16,8 @@ import pytest
 from archsim.algorithms import koivo_guo, model_reference, position_model
 from archsim.algorithms.position_graph import position_regressor_graph, regressor_ops
 from archsim.algorithms.rls import ThesisRLS
-from archsim.dynamics.robot import build_model, load_robot
+from archsim.dynamics import fastdyn
+from archsim.dynamics.robot import load_robot
 from archsim.experiments import openloop
 from archsim.loop import registry
 from test_graph_counts import C, Counting, E, V, count
@@ -25,8 +26,7 @@ from test_graph_counts import C, Counting, E, V, count
 @pytest.fixture(scope="module")
 def arm():
     spec = load_robot("puma560")
-    model = build_model(spec)
-    return spec, model, model.createData()
+    return spec, fastdyn.pack(spec), None
 
 
 def test_position_regressor_is_its_numpy_reference():
@@ -55,7 +55,7 @@ def _residuals(period_s: float, substeps: int, model, data, inertia_factor: floa
     res, second = [], []
     psi, v = np.empty(position_model.n_params(n)), np.empty(n)
     for k in range(2, len(y)):
-        theta = position_model.true_theta(model, data, y[k - 2], period_s)
+        theta = position_model.true_theta(model, y[k - 2], period_s)
         theta[2 * n:3 * n] *= inertia_factor  # A' = T^2 D^-1
         position_model.position_regressor(y[k - 1], y[k - 2], exp.u_nm[k - 2], 1.0 / period_s, v, psi)
         res.append(np.abs(y[k] - theta.T @ psi).max())
@@ -82,12 +82,12 @@ def test_position_model_predicts_the_puma560_one_step_ahead_within_its_discretis
 def test_true_parameters_come_from_the_dynamics(arm):
     _, model, data = arm
     q = np.radians([10.0, -30.0, 60.0])
-    theta = position_model.true_theta(model, data, q, 0.016)
+    theta = position_model.true_theta(model, q, 0.016)
     np.testing.assert_allclose(theta[:6].T, np.hstack([2 * np.eye(3), np.eye(3)]))  # (4.33)'s known blocks
-    phys, true = position_model.physical(theta, 3, 0.016), position_model.physical_true(model, data, q)
+    phys, true = position_model.physical(theta, 3, 0.016), position_model.physical_true(model, q)
     for key in "DQP":
         np.testing.assert_allclose(phys[key], true[key], rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(koivo_guo.inertia(koivo_guo.initial_theta(model, data, q, 0.016), 3, 0.016), true["D"],
+    np.testing.assert_allclose(koivo_guo.inertia(koivo_guo.initial_theta(model, q, 0.016), 3, 0.016), true["D"],
                                rtol=1e-10)
 
 

@@ -3,10 +3,12 @@
 NumPy's products, norms and solves go to OpenBLAS, which picks a kernel for the
 CPU; the adaptive loop amplifies a last-bit change to ~1 % of max |e|.  Every
 sum that feeds the loop runs in a fixed order (:mod:`archsim.dynamics.portable`).
-The check: the same runs in fresh processes under the OpenBLAS kernels of an
-old CPU (Prescott: SSE3, no fused multiply-add) and of a new one (Haswell:
-AVX2 and FMA), with NumPy's own SIMD loops turned off on the old side, each
-with a fresh settings cache, must give identical bits.
+The sine and cosine are our own and Pinocchio is off that path (glibc's libm
+switches code by CPU too).  The check: the same runs in fresh processes under
+the OpenBLAS kernels of an old CPU (Prescott: SSE3, no fused multiply-add) and
+of a new one (Haswell: AVX2 and FMA), with NumPy's own SIMD loops turned off on
+the old side, with glibc's FMA code paths off, each with a fresh settings
+cache, must give identical bits.
 """
 
 from __future__ import annotations
@@ -63,36 +65,37 @@ def _fresh_like(first: Path, second: Path) -> None:
     shutil.copytree(kernels, second / "archsim" / "kernels", ignore=shutil.ignore_patterns("kalman_settings"))
 
 
-def test_old_and_new_cpu_kernels_give_the_same_bits(tmp_path):
-    old = _probe(tmp_path / "old", OPENBLAS_CORETYPE="Prescott",
-                 NPY_DISABLE_CPU_FEATURES=" ".join(_numpy_dispatched_features()))
-    _fresh_like(tmp_path / "old", tmp_path / "new")
-    assert not (tmp_path / "new" / "archsim" / "kernels" / "kalman_settings").exists()
-    new = _probe(tmp_path / "new", OPENBLAS_CORETYPE="Haswell")
+@pytest.fixture(scope="module")
+def old_cpu(tmp_path_factory):
+    """The probe as on an old CPU: OpenBLAS's Prescott kernels, NumPy's dispatched SIMD loops off; fresh caches."""
+    cache = tmp_path_factory.mktemp("old")
+    return cache, _probe(cache, OPENBLAS_CORETYPE="Prescott",
+                         NPY_DISABLE_CPU_FEATURES=" ".join(_numpy_dispatched_features()))
+
+
+def test_old_and_new_cpu_kernels_give_the_same_bits(old_cpu, tmp_path):
+    cache, old = old_cpu
+    _fresh_like(cache, tmp_path)
+    assert not (tmp_path / "archsim" / "kernels" / "kalman_settings").exists()
+    new = _probe(tmp_path, OPENBLAS_CORETYPE="Haswell")
     assert old == new
-    # Not vacuous: the runs differ from one another, and the thesis RLS run is the divergent one.
+    # Not vacuous: the three runs differ from one another.
     assert len({v[0] for v in new.values()}) == 3
 
 
+def test_a_cpu_without_fma_gives_the_same_bits(old_cpu, tmp_path):
+    # glibc's libm runs FMA-compiled sin, cos, exp, pow on CPUs with FMA and other code without: nothing on
+    # the path may call it (the dynamics' sine and cosine are portable.sin1 / cos1, Pinocchio is off the path).
+    cache, old = old_cpu
+    _fresh_like(cache, tmp_path)
+    assert _probe(tmp_path, GLIBC_TUNABLES="glibc.cpu.hwcaps=-AVX2,-FMA,-AVX,-AVX512F") == old
+
+
 @pytest.mark.slow
-def test_a_generic_numba_target_gives_the_same_bits(tmp_path):
+def test_a_generic_numba_target_gives_the_same_bits(old_cpu, tmp_path):
     # numba compiles for the host CPU; without fastmath it neither reassociates nor fuses, so code built
     # for a generic x86-64 must give the same bits (every numba function compiled again: ~1 min).
-    generic = _probe(tmp_path / "generic", NUMBA_CPU_NAME="generic", OPENBLAS_CORETYPE="Prescott")
-    _fresh_like(tmp_path / "generic", tmp_path / "host")
-    shutil.rmtree(tmp_path / "host" / "archsim" / "kernels")
-    host = _probe(tmp_path / "host")
-    assert generic == host
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="glibc's libm runs FMA-compiled sin/cos on CPUs with FMA; Pinocchio and "
-                   "the compiled dynamics call it (docs/plant.md: the one known machine dependence)")
-def test_a_cpu_without_fma_gives_the_same_bits(tmp_path):
-    with_fma = _probe(tmp_path / "fma")
-    _fresh_like(tmp_path / "fma", tmp_path / "nofma")
-    without = _probe(tmp_path / "nofma", GLIBC_TUNABLES="glibc.cpu.hwcaps=-AVX2,-FMA,-AVX")
-    assert with_fma == without
+    assert _probe(tmp_path, NUMBA_CPU_NAME="generic") == old_cpu[1]
 
 
 def _ordered_matmul(a, b):
@@ -139,3 +142,50 @@ def test_transcendentals_and_geomspace_match_numpy():
     np.testing.assert_allclose(portable.cos(x), np.cos(x), rtol=0, atol=2e-16)
     np.testing.assert_allclose(portable.geomspace(0.3, 4.0, 9), np.geomspace(0.3, 4.0, 9), rtol=1e-15)
     assert portable.norm(np.array([3.0, 4.0])) == 5.0
+
+
+def test_sine_and_cosine_within_one_ulp_of_the_c_library():
+    import math
+
+    rng = np.random.default_rng(11)
+    x = np.concatenate([rng.uniform(-20.0, 20.0, 20000), np.arange(-40, 41) * (math.pi / 4), [1e-300, -1e-9, 0.5]])
+    for mine, libm in ((portable.sin1, math.sin), (portable.cos1, math.cos)):
+        got = np.array([mine(float(v)) for v in x])
+        want = np.array([libm(float(v)) for v in x])
+        assert np.all(np.abs(got - want) <= np.spacing(np.abs(want)))
+        assert np.mean(got == want) > 0.9
+    assert math.copysign(1.0, portable.sin1(-0.0)) == -1.0 and portable.cos1(0.0) == 1.0
+    assert math.isnan(portable.sin1(math.inf)) and math.isnan(portable.cos1(math.nan))
+
+
+@pytest.mark.parametrize("robot", ["puma600", "puma560"])
+def test_the_compiled_terms_equal_pinocchio(robot):
+    # Theta(q), the hold torque and the tool speed left Pinocchio for the compiled dynamics: checked against it.
+    import pinocchio as pin
+
+    from archsim.algorithms.actc import nominal_theta
+    from archsim.dynamics import fastdyn, kinematics
+    from archsim.dynamics.robot import build_model, load_robot
+
+    spec = load_robot(robot)
+    arm, tool = fastdyn.pack(spec, 0.0, 1.3), kinematics.tool_point(spec)
+    model = build_model(spec, mass_scale=1.3)
+    data = model.createData()
+    fid = model.getFrameId("tool")
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        q, qd = rng.uniform(-2.0, 2.0, spec.n), rng.uniform(-2.0, 2.0, spec.n)
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        g = pin.computeGeneralizedGravity(model, data, q)
+        theta = nominal_theta(arm, q, 0.016)
+        n = spec.n
+        np.testing.assert_allclose(theta[n:2 * n].T @ mass, 0.016 * np.eye(n), atol=1e-12)  # A' = T D^-1
+        np.testing.assert_allclose(mass @ theta[2 * n], 0.016 * g, rtol=1e-10, atol=1e-10)  # B' = T D^-1 G
+        h = pin.nonLinearEffects(model, data, q, qd) - g
+        iu = np.triu_indices(n)
+        np.testing.assert_allclose(mass @ (theta[2 * n + 1:].T @ np.outer(qd, qd)[iu]), 0.016 * h,
+                                   rtol=1e-9, atol=1e-9)  # C' y_c = T D^-1 H
+        pin.forwardKinematics(model, data, q, qd)
+        v = pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        assert kinematics.tool_speed(arm, tool, q, qd) == pytest.approx(np.linalg.norm(v), rel=1e-12, abs=1e-14)

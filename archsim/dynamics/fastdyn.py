@@ -57,7 +57,8 @@ import numpy as np
 from numba import njit
 
 from archsim.dynamics import portable
-from archsim.dynamics.frames import align_z, rx, rz, zxz
+from archsim.dynamics.frames import kernel_frames, rx, rz
+from archsim.dynamics.portable import cos1, sin1
 from archsim.dynamics.robot import RobotSpec
 
 __all__ = [
@@ -155,23 +156,13 @@ def pack(
     n = spec.n
     if payload_kg < 0:
         raise ValueError(f"payload_kg = {payload_kg!r}: expected a mass >= 0 kg")
-    # 1. Align every axis with z: frame k' = frame k A_k (A_k e_z = axis_k).
-    align = [align_z(spec.axis[k]) for k in range(n)]
-    rots, poss = [], []
-    for k in range(n):
-        parent = align[k - 1] if k > 0 else np.eye(3)
-        rots.append(portable.chain(parent.T, spec.placement_rot[k], align[k]))
-        poss.append(portable.chain(parent.T, spec.placement_m[k]))
-    # 2. z-x-z: placement rotation Rz(phi_k) Rx(alpha_k) Rz(psi_k); kernel frame k = frame k' Rz(beta_k), beta_k = phi_{k+1}.
-    angles = [zxz(r) for r in rots]
-    beta = [angles[k + 1][0] if k + 1 < n else 0.0 for k in range(n)]
+    angles, beta, frame, poss, rots = kernel_frames(spec)
     alpha = np.array([a[1] for a in angles])
     offset = np.array([angles[k][2] + beta[k] for k in range(n)])
     position = np.array([portable.chain(rz(-angles[k][0]), poss[k]) for k in range(n)])
     for k in range(n):
         rebuilt = portable.chain(rz(angles[k][0]), rx(alpha[k]), rz(angles[k][2]))
         assert np.allclose(rebuilt, rots[k], rtol=0.0, atol=1e-12), "z-x-z decomposition"
-    frame = [portable.chain(align[k], rz(beta[k])) for k in range(n)]  # kernel frame k in spec frame k
     mass = mass_scale * np.asarray(spec.mass_kg, dtype=float)
     com = np.array([portable.chain(frame[k].T, spec.com_m[k]) for k in range(n)], dtype=float).reshape(n, 3)
     inertia = np.array([mass_scale * portable.chain(frame[k].T, spec.inertia_kg_m2[k], frame[k]) for k in range(n)],
@@ -240,8 +231,8 @@ def _trig(tab, q, work):
         x = q[k]
         if tab[k, _OFF] != 0.0:
             x = x + tab[k, _OFF]
-        work[k, _WC] = np.cos(x)
-        work[k, _WS] = np.sin(x)
+        work[k, _WC] = cos1(x)  # not libm's: the same bits on every CPU (portable.py)
+        work[k, _WS] = sin1(x)
 
 
 @njit(cache=True)
@@ -495,3 +486,4 @@ def forward_dynamics(arm, q, qd, tau):
     qdd = np.empty(n)
     _fd_into(arm.table, arm.gravity, q, qd, tau, np.empty((n, _NWORK)), np.empty((n, n)), qdd)
     return qdd
+

@@ -23,7 +23,7 @@ def rz(t: float) -> np.ndarray:
     """Rotation about z by ``t`` rad (exactly the identity for 0)."""
     if t == 0.0:
         return np.eye(3)
-    c, s = math.cos(t), math.sin(t)
+    c, s = portable.cos1(t), portable.sin1(t)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -65,5 +65,26 @@ def zxz(rot: np.ndarray) -> tuple[float, float, float, float, float]:
 
 def rx(alpha: float) -> np.ndarray:
     """Rotation about x by ``alpha`` rad."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
+    ca, sa = portable.cos1(alpha), portable.sin1(alpha)
     return np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+
+
+def kernel_frames(spec):
+    """The change to kernel frames (module docstring) of a :class:`~archsim.dynamics.robot.RobotSpec`.
+
+    Returns per joint the z-x-z angles of its axis-aligned placement rotation, the turn beta_k of
+    its frame, kernel frame k in spec frame k, the axis-aligned placement positions and rotations.
+    """
+    n = spec.n
+    # 1. Align every axis with z: frame k' = frame k A_k (A_k e_z = axis_k).
+    align = [align_z(spec.axis[k]) for k in range(n)]
+    rots, poss = [], []
+    for k in range(n):
+        parent = align[k - 1] if k > 0 else np.eye(3)
+        rots.append(portable.chain(parent.T, spec.placement_rot[k], align[k]))
+        poss.append(portable.chain(parent.T, spec.placement_m[k]))
+    # 2. z-x-z: placement rotation Rz(phi_k) Rx(alpha_k) Rz(psi_k); kernel frame k = frame k' Rz(beta_k), beta_k = phi_{k+1}.
+    angles = [zxz(r) for r in rots]
+    beta = [angles[k + 1][0] if k + 1 < n else 0.0 for k in range(n)]
+    frame = [portable.chain(align[k], rz(beta[k])) for k in range(n)]  # kernel frame k in spec frame k
+    return angles, beta, frame, poss, rots

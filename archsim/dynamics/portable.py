@@ -151,17 +151,17 @@ def chain(*arrays: np.ndarray) -> np.ndarray:
 @njit(cache=True)
 def _sin_into(x, out):
     for i in range(x.size):
-        out[i] = np.sin(x[i])
+        out[i] = sin1(x[i])
 
 
 @njit(cache=True)
 def _cos_into(x, out):
     for i in range(x.size):
-        out[i] = np.cos(x[i])
+        out[i] = cos1(x[i])
 
 
 def sin(x) -> np.ndarray:
-    """Elementwise sine by the C library's ``sin`` (NumPy's own loops switch to other code on AVX-512 CPUs)."""
+    """Elementwise :func:`sin1` (NumPy's own loops, and the C library, switch to other code by CPU)."""
     x = np.ascontiguousarray(x, dtype=float)
     out = np.empty_like(x)
     _sin_into(x.reshape(-1), out.reshape(-1))
@@ -169,7 +169,7 @@ def sin(x) -> np.ndarray:
 
 
 def cos(x) -> np.ndarray:
-    """Elementwise cosine by the C library's ``cos`` (as :func:`sin`)."""
+    """Elementwise :func:`cos1` (as :func:`sin`)."""
     x = np.ascontiguousarray(x, dtype=float)
     out = np.empty_like(x)
     _cos_into(x.reshape(-1), out.reshape(-1))
@@ -187,3 +187,115 @@ def geomspace(start: float, stop: float, num: int) -> np.ndarray:
     pts = [float(start) * math.pow(ratio, i / (num - 1)) for i in range(num)]
     pts[0], pts[-1] = float(start), float(stop)
     return np.array(pts)
+
+
+# --- sine and cosine by fixed arithmetic ------------------------------------------------------
+# glibc's libm runs FMA-compiled sin and cos on CPUs with FMA and other code on CPUs without it,
+# so their last bits depend on the machine.  These are FreeBSD's msun (fdlibm) kernels, k_sin.c
+# and k_cos.c, with e_rem_pio2.c's reduction for |x| < 2^20 pi/2: only IEEE + - * / in a fixed
+# order, so the same bits everywhere; error < 1 ulp, as libm's.
+
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+_INVPIO2 = 6.36619772367581382433e-01
+_PIO2_1 = 1.57079632673412561417e+00   # first 33 bits of pi/2
+_PIO2_1T = 6.07710050650619224932e-11  # pi/2 - _PIO2_1
+_PIO2_2 = 6.07710050630396597660e-11   # second 33 bits
+_PIO2_2T = 2.02226624879595063154e-21
+_PIO2_3 = 2.02226624871116645580e-21   # third 33 bits
+_PIO2_3T = 8.47842766036889956997e-32
+_PIO4 = 7.85398163397448278999e-01
+_MEDIUM = 1.64713e6                    # below 2^20 pi/2: the three-part reduction is exact enough
+
+
+@njit(cache=True)
+def _ksin(x, y, iy):
+    z = x * x
+    w = z * z
+    r = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    v = z * x
+    if iy == 0:
+        return x + v * (_S1 + z * r)
+    return x - ((z * (0.5 * y - v * r) - y) - v * _S1)
+
+
+@njit(cache=True)
+def _kcos(x, y):
+    z = x * x
+    w = z * z
+    r = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    return w + (((1.0 - w) - hz) + (z * r - x * y))
+
+
+@njit(cache=True)
+def _rem_pio2(x):
+    """``(n, y0, y1)`` with ``x = n pi/2 + y0 + y1``, |y0| <= ~pi/4 (e_rem_pio2.c, medium arguments)."""
+    fn = np.floor(x * _INVPIO2 + 0.5)
+    r = x - fn * _PIO2_1
+    w = fn * _PIO2_1T
+    y0 = r - w
+    j = math.frexp(x)[1]
+    if j - math.frexp(y0)[1] > 16:  # cancellation: a second round, good to 118 bits
+        t = r
+        w = fn * _PIO2_2
+        r = t - w
+        w = fn * _PIO2_2T - ((t - r) - w)
+        y0 = r - w
+        if j - math.frexp(y0)[1] > 49:  # a third, 151 bits
+            t = r
+            w = fn * _PIO2_3
+            r = t - w
+            w = fn * _PIO2_3T - ((t - r) - w)
+            y0 = r - w
+    y1 = (r - y0) - w
+    return int(fn), y0, y1
+
+
+@njit(cache=True)
+def sin1(x):
+    """sin x, the same bits on every CPU (above); |x| >= 2^20 pi/2 falls back to the C library."""
+    if abs(x) < 7.450580596923828e-09:  # 2^-27: sin x rounds to x (and keeps the sign of a zero)
+        return x
+    if abs(x) <= _PIO4:
+        return _ksin(x, 0.0, 0)
+    if not abs(x) < _MEDIUM:
+        return np.sin(x)  # non-finite (nan), or far beyond any joint angle
+    n, y0, y1 = _rem_pio2(x)
+    k = n & 3
+    if k == 0:
+        return _ksin(y0, y1, 1)
+    if k == 1:
+        return _kcos(y0, y1)
+    if k == 2:
+        return -_ksin(y0, y1, 1)
+    return -_kcos(y0, y1)
+
+
+@njit(cache=True)
+def cos1(x):
+    """cos x, the same bits on every CPU (as :func:`sin1`)."""
+    if abs(x) <= _PIO4:
+        return _kcos(x, 0.0)
+    if not abs(x) < _MEDIUM:
+        return np.cos(x)
+    n, y0, y1 = _rem_pio2(x)
+    k = n & 3
+    if k == 0:
+        return _kcos(y0, y1)
+    if k == 1:
+        return -_ksin(y0, y1, 1)
+    if k == 2:
+        return -_kcos(y0, y1)
+    return _ksin(y0, y1, 1)

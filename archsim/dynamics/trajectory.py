@@ -20,12 +20,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from archsim import schema
 from archsim.errors import ConfigError
-from archsim.dynamics import portable
-from archsim.dynamics.robot import RobotSpec, build_model
+from archsim.dynamics import fastdyn, kinematics
+from archsim.dynamics.robot import RobotSpec
 from archsim.workloads import ROOT as WORKLOADS
 
 TRAJ_DIR = WORKLOADS / "trajectories"
@@ -178,17 +177,19 @@ def load_move(name_or_path: str | None, robot: RobotSpec | None = None) -> Move:
 
 
 def peak_tool_speed_m_s(move: Move, robot: RobotSpec, dt_s: float = 1e-3) -> float:
-    """Peak linear speed of the tool point over the move, from forward kinematics (J(q) qd)."""
-    model = build_model(robot)
-    data = model.createData()
-    fid = model.getFrameId("tool")
+    """Peak linear speed of the tool point over the move, from forward kinematics (J(q) qd).
+
+    By the compiled dynamics' frames (:func:`archsim.dynamics.kinematics.tool_speed`), not Pinocchio's,
+    whose sine and cosine are the C library's: the speed scales the whole trajectory, so its last
+    bit must be the same on every CPU (docs/plant.md).
+    """
+    arm = fastdyn.pack(robot)
+    tool = kinematics.tool_point(robot)
     t = np.arange(0.0, move.move_s + dt_s, dt_s)
     q, qd, _ = move.sample(t)
     peak = 0.0
-    for qk, vk in zip(q, qd):
-        pin.forwardKinematics(model, data, qk, vk)
-        v = pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
-        peak = max(peak, portable.norm(v))
+    for qk, vk in zip(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float)):
+        peak = max(peak, float(kinematics.tool_speed(arm, tool, qk, vk)))
     return peak
 
 

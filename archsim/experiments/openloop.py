@@ -43,7 +43,7 @@ from archsim.algorithms import koivo_guo, model_reference, position_model
 from archsim.algorithms.rls import ThesisRLS
 from archsim.dynamics import fastdyn, portable
 from archsim.dynamics.integrate import rk4_zoh
-from archsim.dynamics.robot import build_model, load_robot
+from archsim.dynamics.robot import load_robot
 from archsim.dynamics.trajectory import load_move
 
 ROBOT = "puma560"
@@ -243,20 +243,19 @@ def run_chapter4(robot: str = ROBOT, seed: int = SEED) -> dict[str, Identificati
     """Every run of :data:`RUNS` on one excitation of the arm (module docstring)."""
     exp = run_excitation(robot, seed=seed)
     spec = load_robot(robot)
-    mdl = build_model(spec)
-    data = mdl.createData()
+    mdl = fastdyn.pack(spec)
     n = spec.n
     q0 = exp.q_rad[0]
     out = {}
     for label, (model, ident, noise) in RUNS.items():
         y = measured(exp, noise, seed)
         if model == "koivo-guo":
-            theta = identify_rls(y, exp.u_nm, koivo_guo.initial_theta(mdl, data, q0, PERIOD_S), model)
+            theta = identify_rls(y, exp.u_nm, koivo_guo.initial_theta(mdl, q0, PERIOD_S), model)
         elif ident == "thesis":  # position or position-known
-            theta = identify_rls(y, exp.u_nm, position_model.true_theta(mdl, data, q0, PERIOD_S), model)
+            theta = identify_rls(y, exp.u_nm, position_model.true_theta(mdl, q0, PERIOD_S), model)
         else:
-            theta = identify_model_reference(y, exp, position_model.true_theta(mdl, data, q0, PERIOD_S))
-        actual = [position_model.physical_true(mdl, data, q) for q in exp.q_rad[:len(theta)]]
+            theta = identify_model_reference(y, exp, position_model.true_theta(mdl, q0, PERIOD_S))
+        actual = [position_model.physical_true(mdl, q) for q in exp.q_rad[:len(theta)]]
         if model == "koivo-guo":
             identified = [{"D": koivo_guo.inertia(th, n, PERIOD_S)} for th in theta]
         else:

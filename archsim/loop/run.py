@@ -33,7 +33,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-import pinocchio as pin
 
 from archsim import __version__
 from archsim.algorithms.actc import nominal_theta
@@ -306,13 +305,14 @@ def _nominal_start(robot: str, digest: str | None, model_scale: float, q0: tuple
 
     Cached by the robot file's content, the model scale, q_0 and T: what every run of one
     configuration starts from.  The arrays are read-only (a run takes copies); the model is only
-    read (each user makes its own ``pin.Data``).
+    read (each user makes its own ``pin.Data``).  The torque and Theta come from the compiled
+    dynamics, not Pinocchio: the same bits on every CPU (docs/plant.md).
     """
     nominal = build_model(load_robot(robot), mass_scale=model_scale)
-    data = nominal.createData()
+    arm = _nominal_arm_of(robot, model_scale, digest)
     q0 = np.array(q0)
-    hold = pin.computeGeneralizedGravity(nominal, data, q0).copy()
-    theta = nominal_theta(nominal, data, q0, period_s)
+    hold = fastdyn.bias(arm, q0, np.zeros(q0.shape[0]))
+    theta = nominal_theta(arm, q0, period_s)
     hold.flags.writeable = False
     theta.flags.writeable = False
     return nominal, hold, theta
