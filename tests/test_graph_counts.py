@@ -208,7 +208,8 @@ def counted(kernel):
         names = dict(sys.modules[py.__module__].__dict__)
         names.update({k: _Callee(v) for k, v in names.items() if isinstance(v, Dispatcher)})
         # The kernels' own sine and cosine (archsim.dynamics.portable) count as one trig call each, as np's.
-        names.update({k: getattr(_NumpyShim, k[:3]) for k in ("sin1", "cos1") if k in names})
+        if "sincos1" in names:
+            names["sincos1"] = lambda x: (_NumpyShim.sin(x), _NumpyShim.cos(x))
         names.update(np=_NumpyShim(), _constant_=_constant)
         exec(compile(tree, inspect.getsourcefile(py), "exec"), names)
         _REWRITTEN[py] = names[py.__name__]

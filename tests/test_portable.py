@@ -140,7 +140,7 @@ def test_transcendentals_and_geomspace_match_numpy():
     x = np.linspace(-7.0, 7.0, 101).reshape(101, 1)
     np.testing.assert_allclose(portable.sin(x), np.sin(x), rtol=0, atol=2e-16)
     np.testing.assert_allclose(portable.cos(x), np.cos(x), rtol=0, atol=2e-16)
-    np.testing.assert_allclose(portable.geomspace(0.3, 4.0, 9), np.geomspace(0.3, 4.0, 9), rtol=1e-15)
+    np.testing.assert_allclose(portable.geomspace(0.3, 4.0, 9), np.geomspace(0.3, 4.0, 9), rtol=1e-14)
     assert portable.norm(np.array([3.0, 4.0])) == 5.0
 
 

@@ -58,7 +58,7 @@ from numba import njit
 
 from archsim.dynamics import portable
 from archsim.dynamics.frames import kernel_frames, rx, rz
-from archsim.dynamics.portable import cos1, sin1
+from archsim.dynamics.portable import sincos1
 from archsim.dynamics.robot import RobotSpec
 
 __all__ = [
@@ -231,8 +231,7 @@ def _trig(tab, q, work):
         x = q[k]
         if tab[k, _OFF] != 0.0:
             x = x + tab[k, _OFF]
-        work[k, _WC] = cos1(x)  # not libm's: the same bits on every CPU (portable.py)
-        work[k, _WS] = sin1(x)
+        work[k, _WS], work[k, _WC] = sincos1(x)  # not libm's: the same bits on every CPU (portable.py)
 
 
 @njit(cache=True)

@@ -15,8 +15,6 @@ what is covered and what is not.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -177,15 +175,30 @@ def cos(x) -> np.ndarray:
 
 
 def geomspace(start: float, stop: float, num: int) -> np.ndarray:
-    """``num`` points from ``start`` to ``stop`` in geometric progression, by the C library's ``pow``.
+    """``num`` points from ``start`` to ``stop`` in geometric progression, by IEEE arithmetic alone.
 
-    ``start * (stop / start) ** (i / (num - 1))``; the ends are exact.
+    The ratio ``r = (stop / start)^(1 / (num - 1))`` is Newton's root of ``r^(num-1) = stop / start``
+    (libm's ``pow`` differs by CPU in its last bit); point i is ``start * r^i`` by repeated
+    multiplication, the last one ``stop`` exactly.  Within a few tens of ulps of ``np.geomspace``.
     """
+    start, stop = float(start), float(stop)
     if num == 1:
-        return np.array([float(start)])
-    ratio = float(stop) / float(start)
-    pts = [float(start) * math.pow(ratio, i / (num - 1)) for i in range(num)]
-    pts[0], pts[-1] = float(start), float(stop)
+        return np.array([start])
+    m = num - 1
+    ratio = stop / start
+    r = 1.0 + (ratio - 1.0) / m  # above the root for ratio > 1 (Bernoulli), so Newton falls to it
+    for _ in range(200):
+        p = 1.0
+        for _ in range(m - 1):
+            p *= r
+        step = (p * r - ratio) / (m * p)
+        if not abs(step) > 4e-16 * abs(r):
+            break
+        r -= step
+    pts = [start]
+    for _ in range(m - 1):
+        pts.append(pts[-1] * r)
+    pts.append(stop)
     return np.array(pts)
 
 
@@ -246,14 +259,16 @@ def _rem_pio2(x):
     r = x - fn * _PIO2_1
     w = fn * _PIO2_1T
     y0 = r - w
-    j = math.frexp(x)[1]
-    if j - math.frexp(y0)[1] > 16:  # cancellation: a second round, good to 118 bits
+    # fdlibm takes a second round when x's exponent exceeds y0's by more than 16, a third past 49; these
+    # tests hold whenever those do (and sometimes besides, which only adds accuracy), without frexp.
+    ax = abs(x)
+    if abs(y0) < ax * 3.0517578125e-05:  # 2^-15: cancellation, a second round, good to 118 bits
         t = r
         w = fn * _PIO2_2
         r = t - w
         w = fn * _PIO2_2T - ((t - r) - w)
         y0 = r - w
-        if j - math.frexp(y0)[1] > 49:  # a third, 151 bits
+        if abs(y0) < ax * 3.552713678800501e-15:  # 2^-48: a third, 151 bits
             t = r
             w = fn * _PIO2_3
             r = t - w
@@ -299,3 +314,23 @@ def cos1(x):
     if k == 2:
         return -_kcos(y0, y1)
     return _ksin(y0, y1, 1)
+
+
+@njit(cache=True)
+def sincos1(x):
+    """``(sin x, cos x)`` as :func:`sin1` and :func:`cos1` give them, sharing one reduction."""
+    if abs(x) <= _PIO4:
+        return sin1(x), _kcos(x, 0.0)
+    if not abs(x) < _MEDIUM:
+        return np.sin(x), np.cos(x)
+    n, y0, y1 = _rem_pio2(x)
+    s = _ksin(y0, y1, 1)
+    c = _kcos(y0, y1)
+    k = n & 3
+    if k == 0:
+        return s, c
+    if k == 1:
+        return c, -s
+    if k == 2:
+        return -s, -c
+    return -c, s
