@@ -1,4 +1,15 @@
-"""Shared test helpers: which matplotlib figure a PNG on disk came from.
+"""Shared test helpers: every cache in a temporary folder; which matplotlib figure a PNG on disk came from.
+
+No test reads or writes the user's caches (``~/.cache/archsim``: the compiled
+kernels, the Kalman settings beside them, the schedules).  Before collection,
+:func:`pytest_configure` points ``ARCHSIM_KERNEL_DIR``, ``ARCHSIM_SCHEDULE_CACHE``
+and ``XDG_CACHE_HOME`` (the default of both, and of any cache that follows it)
+at one temporary folder for the session, in ``os.environ``, so the
+subprocesses of the tests (commands, Dask workers, the fault server) inherit
+it; the autouse fixture :func:`session_caches` sets them again for every test,
+so a test that changed them cannot hand its change on.  The session shares one
+folder because the compiled kernel costs about 35 s of CPU to build; a test of
+cache behaviour takes :func:`fresh_caches`, empty folders of its own.
 
 A plot test that only checks that a file exists passes for an empty or a wrong
 picture.  :func:`recording_figures` records every figure saved while it is
@@ -13,7 +24,10 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import os
+import shutil
 import struct
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -25,6 +39,45 @@ _hypothesis_settings.register_profile("archsim", database=None, derandomize=True
 _hypothesis_settings.load_profile("archsim")
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: The environment variables that decide where archsim caches, and their folder under the session's.
+CACHE_VARS = {"XDG_CACHE_HOME": "xdg", "ARCHSIM_KERNEL_DIR": "xdg/archsim/kernels",
+              "ARCHSIM_SCHEDULE_CACHE": "xdg/archsim/schedules"}
+_SESSION_CACHE: list[Path] = []
+
+
+def cache_env(base: Path) -> dict[str, str]:
+    """The cache variables pointing into ``base``."""
+    return {var: str(base / sub) for var, sub in CACHE_VARS.items()}
+
+
+def pytest_configure(config):
+    base = Path(tempfile.mkdtemp(prefix="archsim-test-cache-"))
+    _SESSION_CACHE.append(base)
+    os.environ.update(cache_env(base))
+
+
+def pytest_unconfigure(config):
+    for base in _SESSION_CACHE:
+        shutil.rmtree(base, ignore_errors=True)
+
+
+@pytest.fixture(autouse=True)
+def session_caches(monkeypatch) -> Path:
+    """The session's cache folder, set (again) for this test; see the module docstring."""
+    base = _SESSION_CACHE[0]
+    for var, value in cache_env(base).items():
+        monkeypatch.setenv(var, value)
+    return base
+
+
+@pytest.fixture
+def fresh_caches(monkeypatch, tmp_path) -> Path:
+    """Empty cache folders of this test's own (for tests of cache behaviour)."""
+    base = tmp_path / "caches"
+    for var, value in cache_env(base).items():
+        monkeypatch.setenv(var, value)
+    return base
 
 
 class SavedFigures:
