@@ -38,9 +38,6 @@ GRID_B = ["--lag", "1,2", "--speed", "1.25,2.5", "--noise", "0.001", "--seed", "
 FLAGS = ["--workers", "0", "--batch", "1", "--quiet", "--format", "none", "--no-plots"]
 SUMMARY = re.compile(r"(\d+) runs \((\d+) computed, (\d+) from ")
 
-#: Kills survived in this session, by kind (printed by the last test; see the module docstring).
-SURVIVED: dict[str, int] = {}
-
 
 class Server:
     def __init__(self, workdir: Path):
@@ -139,10 +136,6 @@ def check_resumed(res: dict, store: Path, out: Path, done: int, tmps: int, refer
     assert not any(p.name.startswith(TMP_PREFIX) for p in store.iterdir())
 
 
-def _survived(kind: str) -> None:
-    SURVIVED[kind] = SURVIVED.get(kind, 0) + 1
-
-
 # -- kills inside write_part ------------------------------------------------------
 
 INJECTED = [("write", 1, 0.0), ("write", 2, 0.5), ("write", N, 0.9), ("replace", 1, None), ("replace", N // 2, None),
@@ -159,7 +152,6 @@ def run_injected(server, reference, tmp_path, cases) -> None:
         assert done == (part if where == "renamed" else part - 1)
         assert tmps == (0 if where == "renamed" else 1)
         check_resumed(server.sweep(GRID, store, out), store, out, done, tmps, reference)
-        _survived(f"in write_part ({where})")
 
 
 def test_kills_inside_write_part_lose_only_the_part_being_written(server, reference, tmp_path):
@@ -183,7 +175,6 @@ def run_random(server, reference, tmp_path, kills: int, seed: int) -> dict:
             stats["finished_first"] += 1
         else:
             stats["kills"] += 1
-            _survived("at a random moment")
         done, tmps = check_partial(store, reference)
         stats["no_progress"] += done == before
         stats["tmp_left"] += tmps
@@ -343,7 +334,6 @@ def test_kills_inside_a_compaction_keep_every_row_exactly_once(server, reference
         stats = check_compaction_kill(server, reference, tmp_path, f"c{i}", kill)
         assert stats["killed"], (where, n)
         seen.append(stats["replaced_left"])
-        _survived(f"in compact ({where})")
     assert max(seen) > 0  # some kills came between a merged part's rename and its sources' deletion
 
 
@@ -354,13 +344,7 @@ def test_kills_at_random_moments_of_a_compaction(server, reference, tmp_path):
     for i in range(8):
         stats = check_compaction_kill(server, reference, tmp_path, f"r{i}", {"at_s": rng.uniform(0.0, 1.2 * whole)})
         killed += stats["killed"]
-        _survived("in compact (random moment)") if stats["killed"] else None
     assert killed >= 1
-
-
-def test_zz_report_kills(capsys):
-    with capsys.disabled():
-        print(f"\nkills survived: {sum(SURVIVED.values())} {SURVIVED}")
 
 
 # -- the long variant ------------------------------------------------------------------------
@@ -382,4 +366,4 @@ def test_many_kills(server, reference, tmp_path):
              for n in range(1, N + 1)]
     run_injected(server, reference, tmp_path / "injected", cases)
     stats = run_random(server, reference, tmp_path / "random", kills=150, seed=2)
-    print(f"\nrandom kills: {stats}; kills survived: {sum(SURVIVED.values())} {SURVIVED}")
+    print(f"\nrandom kills: {stats}")
