@@ -19,7 +19,7 @@ from numba import njit
 
 from archsim.algorithms.regressor import n_params, product_pairs, products
 from archsim.loop.kernel import FAIL_SINGULAR, OK
-from archsim.loop.plugins import ControllerSetup
+from archsim.loop.plugins import ControllerSetup, Path
 
 
 def coriolis_columns(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -190,9 +190,41 @@ def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
     return actc_solve(refresh, consts, state, qm, qdm, path.q[k], path.qd[k], path.qdd[k], theta, period_s, u)
 
 
+class ActcReference:
+    """The ACTC law step by step in Python (the oracle's, :class:`~archsim.loop.plugins.ControllerSetup`):
+    the model terms kept from the last refresh, the servo term, Gaussian elimination of ``A' U = rhs``."""
+
+    bitwise = True
+
+    def __init__(self, n: int, k1: np.ndarray, k2: np.ndarray, period_s: float, path):
+        self.k1, self.k2, self.period_s, self.path = k1, k2, period_s, path
+        self.a_mat, self.b_vec = np.zeros((n, n)), np.zeros(n)
+        self._yc, self._servo, self._work = np.zeros(n * (n + 1) // 2), np.zeros(n), np.zeros((n, n + 1))
+
+    def solve(self, refresh, q, qd, q_d, qd_d, qdd_d, theta):
+        """(U, code) for a state and a reference, as :func:`actc_solve`."""
+        if refresh:
+            model_terms(theta, qd, self.a_mat, self.b_vec, self._yc)
+        servo_term(q, qd, q_d, qd_d, qdd_d, self.k1, self.k2, self.period_s, self._servo)
+        u = np.zeros(len(q))
+        rel_pivot = gauss_solve(self.a_mat, self._servo + self.b_vec, u, self._work)
+        return u, (OK if rel_pivot > 1e-14 else FAIL_SINGULAR)
+
+    def torque(self, k, refresh, qm, qdm, theta):
+        p = self.path
+        return self.solve(refresh, qm, qdm, p.q[k], p.qd[k], p.qdd[k], theta)
+
+
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
-    k1, k2 = critically_damped_gains(ctx.spec.n, cfg.omega_rad_s)
-    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=state_size(ctx.spec.n))
+    n = ctx.spec.n
+    k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
+    ref = ActcReference(n, k1, k2, cfg.timing.period_s, commanded_path(ctx))
+    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=state_size(n), reference=ref)
+
+
+def commanded_path(ctx) -> Path:
+    """The run's commanded path as the compiled steps get it."""
+    return Path(ctx.q_des, ctx.qd_des, ctx.qdd_des)
 
 
 __all__ = [

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from archsim.algorithms.actc import critically_damped_gains
+from archsim.algorithms.actc import commanded_path, critically_damped_gains
 from archsim.dynamics.fastdyn import bias, mass_matrix
 from archsim.loop.kernel import OK
 from archsim.loop.plugins import ControllerSetup
@@ -79,14 +79,62 @@ def pid_gravity_step(k, refresh, arm, consts, state, qm, qdm, path, theta, perio
     return OK
 
 
+class CtReference:
+    """Computed torque with Pinocchio's D and H + G of the nominal model (the oracle's); fastdyn's agree to ~1e-12."""
+
+    bitwise = False
+
+    def __init__(self, nominal, k1, k2, path):
+        self.nominal, self.k1, self.k2, self.path = nominal, k1, k2, path
+        self.data = None
+        n = len(k1)
+        self.mass, self.bias = np.zeros((n, n)), np.zeros(n)
+
+    def torque(self, k, refresh, qm, qdm, theta):
+        if self.data is None:
+            self.data = self.nominal.createData()
+        if refresh:
+            mass = pin.crba(self.nominal, self.data, qm)
+            self.mass = np.triu(mass) + np.triu(mass, 1).T
+            self.bias = pin.nonLinearEffects(self.nominal, self.data, qm, qdm).copy()
+        p = self.path
+        return self.mass @ (p.qdd[k] + self.k1 * (p.qd[k] - qdm) + self.k2 * (p.q[k] - qm)) + self.bias, OK
+
+
+class PidReference:
+    """Craig (10.27), and (10.28) with Pinocchio's nominal gravity (the oracle's; bitwise without it)."""
+
+    def __init__(self, kp, kd, ki, period_s, path, gravity_model=None):
+        self.kp, self.kd, self.ki, self.period_s, self.path = kp, kd, ki, period_s, path
+        self.gravity_model = gravity_model
+        self.bitwise = gravity_model is None
+        self.e_int = np.zeros(len(kp))
+        self.data = None
+
+    def torque(self, k, refresh, qm, qdm, theta):
+        e = self.path.q[k] - qm
+        self.e_int += e * self.period_s
+        u = pid_torque(e, self.path.qd[k] - qdm, self.e_int, self.kp, self.kd, self.ki)
+        if self.gravity_model is not None:
+            self.data = self.data or self.gravity_model.createData()
+            u = u + pin.computeGeneralizedGravity(self.gravity_model, self.data, qm)
+        return u, OK
+
+
 def _ct_setup(cfg, ctx, nominal) -> ControllerSetup:
     n = ctx.spec.n
     k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
-    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=n * n + 2 * n)
+    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=n * n + 2 * n,
+                           reference=CtReference(nominal, k1, k2, commanded_path(ctx)))
 
 
-def _pid_setup(cfg, ctx, nominal) -> ControllerSetup:
+def _pid_setup(cfg, ctx, nominal, gravity: bool = False) -> ControllerSetup:
     data = nominal.createData()
     kp, kd, ki = pid_gains(np.diag(pin.crba(nominal, data, ctx.q_des[0])), cfg.omega_rad_s)
-    return ControllerSetup(consts=np.concatenate([kp, kd, ki]), state_size=ctx.spec.n)
+    ref = PidReference(kp, kd, ki, cfg.timing.period_s, commanded_path(ctx), nominal if gravity else None)
+    return ControllerSetup(consts=np.concatenate([kp, kd, ki]), state_size=ctx.spec.n, reference=ref)
+
+
+def _pid_gravity_setup(cfg, ctx, nominal) -> ControllerSetup:
+    return _pid_setup(cfg, ctx, nominal, gravity=True)
 

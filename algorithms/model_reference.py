@@ -156,10 +156,72 @@ def work_size(w: int, n: int) -> int:
     return 2 * w + 2 * n
 
 
+class ModelReferenceIdentifier:
+    """:func:`model_reference_step` written out in Python on (rows, F) (the oracle's reference,
+    :class:`~archsim.loop.plugins.IdentifierSetup`): the model's regressor and the compensated error
+    by the module docstring's formulas, the adaptation by :func:`~archsim.algorithms.rls.rls_step`
+    (the thesis's RLS reference calls it too), the model's output and its history."""
+
+    def __init__(self, consts: np.ndarray, f0: np.ndarray, outputs0: np.ndarray):
+        self.consts, self.f0, self.outputs0 = consts, f0, outputs0
+        self.kind, self.lam, self.inv_t = int(consts[0]), consts[1], consts[2]
+        self.hist, self.known_blocks, self.model_input = int(consts[3]), int(consts[4]), consts[5] > 0.5
+
+    def initial_state(self, theta0: np.ndarray):
+        return (initial_rows(theta0, self.outputs0), self.f0.copy())
+
+    def theta(self, state) -> np.ndarray:
+        return state[0][: state[0].shape[0] - self.hist]
+
+    def _phi(self, psi, rows, npar, n, w):
+        known, kind = self.known_blocks * n, self.kind
+        if kind == LINEAR:
+            na = rows.shape[0] - npar
+            return np.concatenate([-rows[npar:npar + na].reshape(-1), psi[na * n:w]])
+        if kind == VELOCITY:
+            yh = rows[npar]
+            heads, outer = psi[known:known + w - n * (n + 1) // 2], [-yh[i] * yh[j] for i in range(n) for j in range(i, n)]
+        else:
+            dv = [(rows[npar, i] - rows[npar + 1, i]) for i in range(n)]
+            heads = psi[known:known + n + 1]
+            outer = [dv[i] * self.inv_t * dv[j] * self.inv_t for i in range(n) for j in range(i, n)]
+        return np.concatenate([heads, outer])
+
+    def update(self, prev, lag, psi, y, n_lag=1):
+        rows_prev, f_prev = prev
+        rows_lag, f_lag = lag
+        n = rows_prev.shape[1]
+        npar, known = rows_prev.shape[0] - self.hist, self.known_blocks * n
+        w = npar - known
+        phi = self._phi(psi, rows_prev, npar, n, w)
+        target = {VELOCITY: y - psi[:n], POSITION: y - 2.0 * psi[:n] - psi[n:2 * n], LINEAR: y.copy()}[self.kind]
+        rows, f = rows_prev.copy(), np.empty_like(f_prev)
+        temp, gain = rls_step(rows_prev[known:npar], f_prev, rows_lag[known:npar], f_lag, phi, target, self.lam,
+                              rows[known:npar], f, np.empty(w), np.empty(n))
+        x = phi.copy()
+        if self.model_input and self.kind != LINEAR:
+            x[:n] = psi[npar:npar + n]
+        out = np.empty(n)
+        for j in range(n):
+            acc = 0.0
+            for i in range(w):
+                acc += rows[known + i, j] * x[i]
+            if self.kind == VELOCITY:
+                acc += rows_prev[npar, j]
+            elif self.kind == POSITION:
+                acc += 2.0 * rows_prev[npar, j] - rows_prev[npar + 1, j]
+            out[j] = acc
+        rows[npar + 1:] = rows_prev[npar:-1]
+        rows[npar] = out
+        ok = temp > 0.0 and np.isfinite(gain)
+        return (rows, f), gain, ok, ("" if ok else "model-reference adaptation gain lost positive definiteness")
+
+
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     npar, n = theta0.shape
     w = npar - n
     rows = initial_rows(theta0, np.zeros(n))  # the closed loop starts at rest: model velocity 0
     consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * unit, 1)
     cov0 = cfg.get("identifier.model-reference.alpha") * np.eye(w)
-    return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0)
+    return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0,
+                           reference=ModelReferenceIdentifier(consts, cov0, np.zeros(n)))

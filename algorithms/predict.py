@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import state_size as actc_state_size
-from archsim.algorithms.actc import actc_solve, critically_damped_gains, model_terms
+from archsim.algorithms.actc import ActcReference, actc_solve, commanded_path, critically_damped_gains, model_terms
 from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 from archsim.loop.plugins import ControllerSetup
@@ -120,6 +120,53 @@ def predict_graph(n: int) -> TaskGraph:
     return TaskGraph("actc-predict", "archsim.algorithms.predict.predict_step", n, steps, sizes, law.notes)
 
 
+class PredictReference:
+    """The prediction and the law step by step in Python (the oracle's): (4.13) over the delay in
+    :data:`PIECES` steps under the torques acting then, the reference at kT + d, then :class:`ActcReference`."""
+
+    bitwise = True
+
+    def __init__(self, law: ActcReference, delay_s: float, hold: np.ndarray):
+        self.law, self.delay_s, self.hold = law, delay_s, hold
+        self.u_past: dict[int, np.ndarray] = {}
+        n = len(hold)
+        self._a, self._b, self._yc = np.zeros((n, n)), np.zeros(n), np.zeros(n * (n + 1) // 2)
+
+    def predicted(self, k, qm, qdm, theta):
+        """(q, qd) at kT + d."""
+        period_s, delay = self.law.period_s, self.delay_s
+        q, qd = qm.copy(), qdm.copy()
+        dt = delay / PIECES
+        for piece in range(PIECES):
+            j = k + math.floor((piece * dt - delay) / period_s + _EPS)
+            acting = self.u_past[j] if j >= 0 else self.hold
+            model_terms(theta, qd, self._a, self._b, self._yc)
+            qd_new = np.array([qd[i] + dt * _acc(-self._b[i], self._a[i], acting) / period_s for i in range(len(q))])
+            q = np.array([q[i] + dt * 0.5 * (qd[i] + qd_new[i]) for i in range(len(q))])
+            qd = qd_new
+        return q, qd
+
+    def torque(self, k, refresh, qm, qdm, theta):
+        q, qd = self.predicted(k, qm, qdm, theta)
+        path = self.law.path
+        last = len(path.q) - 1
+        x = min(k + self.delay_s / self.law.period_s, float(last))
+        i0 = min(math.floor(x), last - 1)
+        w = x - i0
+        ref = [a[i0] + w * (a[i0 + 1] - a[i0]) for a in (path.q, path.qd, path.qdd)]
+        u, code = self.law.solve(refresh, q, qd, *ref, theta)
+        self.u_past[k] = u
+        return u, code
+
+
+def _acc(start: float, row, x) -> float:
+    """``start + sum_c row_c x_c``, summed in :func:`predict_state`'s order (from ``start``, left to right)."""
+    acc = start
+    for a, b in zip(row, x):
+        acc += a * b
+    return acc
+
+
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
     import pinocchio as pin  # noqa: PLC0415 - the hold torque, as the loop's
 
@@ -133,5 +180,6 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
     m = n * (n + 1) // 2
     consts = np.concatenate([k1, k2, [min(delay, hist_len * period), float(hist_len)], hold])
     size = actc_state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n
-    return ControllerSetup(consts=consts, state_size=size)
+    ref = PredictReference(ActcReference(n, k1, k2, period, commanded_path(ctx)), float(consts[2 * n]), hold)
+    return ControllerSetup(consts=consts, state_size=size, reference=ref)
 

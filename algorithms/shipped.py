@@ -135,6 +135,6 @@ PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", par
                  setup=_code("baselines", "_pid_setup"), step=_code("baselines", "pid_step"), graph=pid_loop_graph,
                  model_steps=LOOP_MODEL_STEPS)
 PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
-                         params=(), uses_identifier=False, setup=_code("baselines", "_pid_setup"),
+                         params=(), uses_identifier=False, setup=_code("baselines", "_pid_gravity_setup"),
                          step=_code("baselines", "pid_gravity_step"), graph=pid_gravity_graph,
                          model_steps=LOOP_MODEL_STEPS)

@@ -1,22 +1,23 @@
 """The closed loop in plain Python: the oracle the compiled kernel is held equal to.
 
 This is the per-sample loop of :mod:`archsim.loop.run` written out step by
-step on the NumPy-level identifiers (``IdentifierSetup.reference``:
-``ThesisRLS``, ``KalmanIdentifier``, ``FrozenIdentifier``), Pinocchio for the
-baselines' model terms, and either plant backend (``numba`` = fastdyn RK4,
-``pinocchio`` = ``pin.aba`` per RK4 stage).  ACTC and PID runs must equal the
-kernel bit for bit; the computed-torque baselines to ~1e-12 (fastdyn's mass
-matrix in the kernel, Pinocchio's here).  It lives in tests/ because nothing
-in the product needs it.
+step on the NumPy-level references the plug-ins' set-ups give: the
+identifier's (``IdentifierSetup.reference``: ``KalmanIdentifier``,
+``ThesisRLS``, ``FrozenIdentifier``, ``ModelReferenceIdentifier``) and the
+controller's law (``ControllerSetup.reference``: ``ActcReference``,
+``PredictReference``, ``CtReference``, ``PidReference``; the baselines' model
+terms from Pinocchio), and either plant backend (``numba`` = fastdyn RK4,
+``pinocchio`` = ``pin.aba`` per RK4 stage).  Nothing here names a plug-in, so
+a new one is run by the oracle as it is registered, and a plug-in without a
+reference is an error.  A law whose reference says ``bitwise`` must equal the
+kernel bit for bit; the others (Pinocchio's model where the kernel has
+fastdyn's) to ~1e-12.  It lives in tests/ because nothing in the product needs it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
-from archsim.algorithms.actc import gauss_solve, model_terms, servo_term
-from archsim.algorithms.baselines import pid_torque
 from archsim.algorithms.regressor import n_params, regressor
 from archsim.dynamics.plant import Plant
 from archsim.loop import kernel, registry
@@ -39,6 +40,18 @@ def run_oracle(cfg, plant_backend: str = "numba", record_theta: bool = False):
                      wall_s=0.0, theta=out.theta)
 
 
+def reference_law(run: Run):
+    """The controller's NumPy-level law for this run (``ControllerSetup.reference``); an error if it gives none."""
+    law = run.ctrl.reference
+    assert law is not None, f"controller {run.cfg.controller}: its set-up gives no reference (ControllerSetup)"
+    return law
+
+
+def bitwise(cfg) -> bool:
+    """Whether the oracle's run of ``cfg`` equals the kernel's bit for bit: its law's reference says."""
+    return setup(cfg).ctrl.reference.bitwise
+
+
 def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = False) -> LoopOutput:
     """The per-sample loop in plain Python (module docstring)."""
     theta_log = [] if record_theta and run.ident is not None else None
@@ -48,11 +61,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     period = timing.period_s
     n = ctx.spec.n
     n_samples = len(ctx.t_s) - 1
-    nominal = run.nominal
-    ndata = nominal.createData()
     n_sub, h, delay_sub, hold = run.n_sub, run.h_s, run.delay_sub, run.hold
-    n_gain = ctx.spec.n
-    k1, k2 = run.ctrl.consts[:n_gain], run.ctrl.consts[n_gain:2 * n_gain]
 
     q = ctx.q_des[0].copy()
     qd = np.zeros(n)
@@ -64,21 +73,16 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     gain = np.full(n_samples, np.nan)
     q_log[0], qd_log[0] = q, qd
 
-    # Controller state.
+    # Controller state: the identifier's NumPy-level reference and the law's (their set-ups give them).
     m_rate = timing.id_every
     unit = run.unit
-    ident = run.ident.reference if run.ident is not None else None
+    uses_identifier = registry.controller(cfg.controller).uses_identifier
+    ident = run.ident.reference if uses_identifier else None
+    assert not uses_identifier or ident is not None, f"identifier {cfg.identifier}: its set-up gives no reference"
+    law = reference_law(run)
     hist: list = [ident.initial_state(run.theta0)] if ident is not None else []
-    a_mat = np.zeros((n, n))
-    b_vec = np.zeros(n)
-    yc_work = np.zeros(n * (n + 1) // 2)
-    servo = np.zeros(n)
-    gauss_work = np.zeros((n, n + 1))
     psi = np.zeros(n_params(n))
-    kp, kd, ki = (run.ctrl.consts[i * n_gain:(i + 1) * n_gain] for i in range(3)) if cfg.controller.startswith("pid") else (None,) * 3
-    e_int = np.zeros(n)
-    ct_mass = np.zeros((n, n))
-    ct_bias = np.zeros(n)
+    theta_c = np.zeros((n_params(n), n))
 
     noise_prev = run.noise[0] if run.noise is not None else np.zeros(n)
     stop = -1
@@ -96,7 +100,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
         e = ctx.q_des[k] - qm
         e_dot = ctx.qd_des[k] - qdm
 
-        if cfg.controller == "actc":
+        if uses_identifier:
             state = hist[-1]
             if k >= unit and k % m_rate == 0:
                 regressor(y_meas[k - unit], u_id[k - unit], psi)
@@ -104,10 +108,8 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
                 lag_state = hist[max(k - n_id, 0)]
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm, n_id)
                 gain[k] = g
-                code = kernel.OK
-                if cfg.identifier != "frozen":
-                    cov = state[1] if state[1].ndim == 3 else state[1][None]
-                    code = kernel.identifier_code(ok, g, state[0], cov, run.p_limit)
+                cov = run.ident.cov0 if len(state) < 2 else state[1] if state[1].ndim == 3 else state[1][None]
+                code = kernel.identifier_code(ok, g, state[0], cov, run.p_limit)  # a state without one: the set-up's
                 if code != kernel.OK:
                     stop, n_states, n_tau = k, k + 1, k
                     failure = why if code == kernel.FAIL_COVARIANCE else FAILURES[code]
@@ -119,24 +121,10 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
                 theta_log.append(_from_unit(ident.theta(state), n, unit).copy())
             if k % timing.model_every == 0:
                 theta_c = _from_unit(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, unit)
-                model_terms(theta_c, qdm, a_mat, b_vec, yc_work)
-            servo_term(qm, qdm, ctx.q_des[k], ctx.qd_des[k], ctx.qdd_des[k], k1, k2, period, servo)
-            u = np.zeros(n)
-            rel_pivot = gauss_solve(a_mat, servo + b_vec, u, gauss_work)
-            if not rel_pivot > 1e-14:
-                stop, failure, n_states, n_tau = k, FAILURES[kernel.FAIL_SINGULAR], k + 1, k
-                break
-        elif cfg.controller == "ct":
-            if k % timing.model_every == 0:
-                ct_mass = pin.crba(nominal, ndata, qm)
-                ct_mass = np.triu(ct_mass) + np.triu(ct_mass, 1).T
-                ct_bias = pin.nonLinearEffects(nominal, ndata, qm, qdm).copy()
-            u = ct_mass @ (ctx.qdd_des[k] + k1 * e_dot + k2 * e) + ct_bias
-        else:
-            e_int += e * period
-            u = pid_torque(e, e_dot, e_int, kp, kd, ki)
-            if cfg.controller == "pid-gravity":
-                u = u + pin.computeGeneralizedGravity(nominal, ndata, qm)
+        u, code = law.torque(k, k % timing.model_every == 0, qm, qdm, theta_c)
+        if code != kernel.OK:
+            stop, failure, n_states, n_tau = k, FAILURES[code], k + 1, k
+            break
         tau[k] = u
         if not np.all(np.isfinite(u)) or np.max(np.abs(u)) > THRESHOLDS.divergence_torque_nm:
             stop, failure, n_states, n_tau = k, FAILURES[kernel.FAIL_TORQUE], k + 1, k + 1

@@ -21,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from archsim.cli import main
+from archsim.loop import registry
 
 COUNTS: Counter = Counter()
 _DIR = Path(tempfile.mkdtemp(prefix="archsim-fuzz-cli-"))
@@ -45,6 +46,11 @@ def int_bad(low: int):
     return st.one_of(NOT_AN_INT, st.integers(-10**6, low - 1).map(str))
 
 
+#: The plug-in names, from the registry (a new plug-in's name is valid, so never drawn as a bad one).
+CONTROLLERS = tuple(p.name for p in registry.controllers())
+IDENTIFIERS = tuple(p.name for p in registry.identifiers())
+
+
 def name_bad(valid: tuple):
     return WORD.filter(lambda w: w not in valid).map(lambda w: "no_" + w)
 
@@ -61,8 +67,8 @@ RUN = {
     "--speed": st.one_of(number_bad(True), st.floats(36.6, 1e6).map(repr), st.floats(1e-9, 0.011).map(repr)),
     "--period-s": st.one_of(number_bad(True), st.floats(0.1001, 1e3).map(repr), st.floats(1e-12, 1e-4).map(repr)),
     "--delay-s": st.one_of(NOT_A_NUMBER, neg()),
-    "--controller": name_bad(("actc", "ct", "pid", "pid-gravity")),
-    "--identifier": name_bad(("kalman", "thesis", "frozen")),
+    "--controller": name_bad(CONTROLLERS),
+    "--identifier": name_bad(IDENTIFIERS),
     "--id-mode": name_bad(("skip", "period")), "--id-input": name_bad(("applied", "computed")),
     "--engine": name_bad(("numba", "python")), "--plant": name_bad(("numba", "pinocchio")),
     "--robot": name_bad(()), "--trajectory": name_bad(()), "--arch": name_bad(()),
@@ -75,8 +81,8 @@ SWEEP = {  # a comma list is a valid sweep value, so the bad values here are ran
     "--speed": st.one_of(BAD_RANGE, st.sampled_from(["0", "1:2", "40", "1,100", "0.001"])),
     "--payload": st.one_of(BAD_RANGE, neg().map(str)), "--noise": st.one_of(BAD_RANGE, neg().map(str)),
     "--seed": st.one_of(BAD_INT_RANGE, st.integers(-10**6, -1).map(str)),
-    "--controller": name_bad(("actc", "ct", "pid", "pid-gravity")),
-    "--identifier": name_bad(("kalman", "thesis", "frozen")), "--id-mode": name_bad(("skip", "period")),
+    "--controller": name_bad(CONTROLLERS),
+    "--identifier": name_bad(IDENTIFIERS), "--id-mode": name_bad(("skip", "period")),
     "--processors": st.sampled_from(["2", "1:4"]),   # without --arch
     "--unit-us": st.sampled_from(["25", "10:30:10"]),  # without --arch
     "--omega": number_bad(True), "--samples": int_bad(1), "--format": name_bad(()),
@@ -85,8 +91,8 @@ SWEEP = {  # a comma list is a valid sweep value, so the bad values here are ran
 COMPARE = {
     "--speeds": st.one_of(BAD_RANGE, st.sampled_from(["0", "40", "1.5,100", "0.0001"])),
     "--payload-kg": number_bad(False), "--noise-rad": number_bad(False), "--seed": int_bad(0),
-    "--samples": st.one_of(int_bad(1), st.just("1000001")), "--controller": name_bad(("actc", "ct", "pid", "pid-gravity")),
-    "--identifier": name_bad(("kalman", "thesis", "frozen")), "--format": name_bad(()), "CONFIG": name_bad(()),
+    "--samples": st.one_of(int_bad(1), st.just("1000001")), "--controller": name_bad(CONTROLLERS),
+    "--identifier": name_bad(IDENTIFIERS), "--format": name_bad(()), "CONFIG": name_bad(()),
 }
 SCHEDULE = {
     "--samples": st.one_of(int_bad(1), st.integers(100_001, 10**9).map(str)),

@@ -33,6 +33,7 @@ from hypothesis import strategies as st
 from archsim import schema
 from archsim.arch.kinds import architecture_table
 from archsim.cli import main
+from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate
 from oracle_loop import run_oracle
@@ -68,8 +69,9 @@ def loop_configs(draw) -> LoopConfig:
     return LoopConfig(
         robot="puma560", trajectory="puma560",
         speed_m_s=draw(st.one_of(st.none(), st.floats(0.2, 5.0))),
-        controller=draw(st.sampled_from(["actc", "actc", "ct", "pid", "pid-gravity"])),
-        identifier=draw(st.sampled_from(["kalman", "thesis", "frozen"])),
+        # every registered plug-in (the default controller drawn twice as often)
+        controller=draw(st.sampled_from([registry.DEFAULT_CONTROLLER] + [p.name for p in registry.controllers()])),
+        identifier=draw(st.sampled_from([p.name for p in registry.identifiers()])),
         timing=draw(timings()),
         payload_kg=draw(st.one_of(st.just(0.0), st.floats(0.0, 20.0))),
         model_scale=draw(st.floats(0.5, 2.0)),

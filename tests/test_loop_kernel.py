@@ -16,7 +16,8 @@ from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
 from archsim.algorithms.kalman import kalman_theta
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate
-from oracle_loop import run_oracle
+from oracle_loop import bitwise, run_oracle
+from archsim.loop import registry
 from archsim.dynamics.robot import ROBOT_DIR
 from archsim.loop.timing import Timing
 
@@ -93,11 +94,47 @@ CASES = {
 }
 
 
+def registry_cases() -> dict[str, LoopConfig]:
+    """Every registered controller, with every registered identifier in each of its lag modes if it uses one.
+
+    Enumerated from the registry, so a new plug-in is an oracle case as it is registered.  A lag, a
+    control delay (what actc-predict predicts over) and a dual-rate model, so every part of a step runs.
+    """
+    timing = Timing(lag_samples=1, control_delay_s=0.005, model_every=2)
+    cases = {}
+    for ctrl in registry.controllers():
+        if not ctrl.uses_identifier:
+            cases[ctrl.name] = LoopConfig(**P3, controller=ctrl.name, timing=timing)
+            continue
+        for ident in registry.identifiers():
+            for mode in ident.lag_modes:
+                cases[f"{ctrl.name}/{ident.name}/{mode}"] = LoopConfig(
+                    **P3, controller=ctrl.name, identifier=ident.name, lag_mode=mode, timing=timing)
+    return cases
+
+
+REGISTRY_CASES = registry_cases()
+
+
+@pytest.mark.parametrize("name", list(REGISTRY_CASES))
+def test_every_registered_plug_in_equals_its_reference(name):
+    cfg = REGISTRY_CASES[name]
+    fast, ref = run_both(cfg)
+    assert_same_run(fast, ref, bitwise=bitwise(cfg))
+    assert len(fast.tau_nm) > 20, (name, fast.failure)  # it ran long enough to test something
+
+
+def test_the_registry_cases_cover_every_plug_in():
+    names = {part for case in REGISTRY_CASES for part in case.split("/")}
+    assert {p.name for p in registry.controllers() + registry.identifiers()} <= names
+    assert {"model-reference", "actc-predict"} <= names  # the two the oracle once left out
+
+
 @pytest.mark.parametrize("name", list(CASES))
 def test_compiled_loop_equals_the_reference(name):
     cfg = CASES[name]
     fast, ref = run_both(cfg)
-    assert_same_run(fast, ref, bitwise=cfg.controller in ("actc", "pid"))
+    assert_same_run(fast, ref, bitwise=bitwise(cfg))
 
 
 # One configuration per failure reason, with the reason it must stop for.
@@ -156,7 +193,7 @@ def test_each_failure_stops_at_the_same_sample_for_the_same_reason(reason):
     identifier_reasons = ("covariance", "identifier")
     assert fast.stopped_by == ("identifier" if any(w in reason for w in identifier_reasons) else "loop")
     # pid touches no dynamics model, so it too is bitwise.
-    assert_same_run(fast, ref, bitwise=cfg.controller in ("actc", "pid"))
+    assert_same_run(fast, ref, bitwise=bitwise(cfg))
 
 
 def test_singular_a_prime_stops_both_engines(tmp_path):

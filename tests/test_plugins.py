@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 from numba import njit
 
+from archsim.algorithms import shipped
 from archsim.cli import main
 from archsim.errors import ConfigError
 from archsim.loop import build, registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.params import Param
-from archsim.loop.plugins import Identifier, IdentifierSetup
+from archsim.loop.plugins import Controller, Identifier, IdentifierSetup
 from archsim.loop.run import simulate
 from archsim.loop.timing import Timing
 from oracle_loop import run_oracle
@@ -134,10 +135,12 @@ def test_lagged_toy_matches_the_oracle(toy):
 
 
 def test_no_shipped_plugin_can_be_unregistered():
-    """The compiled loop numbers the shipped plug-ins: removing one (model-reference too) would shift them."""
-    for plugin in registry.identifiers() + registry.controllers():
-        if plugin.name in {"kalman", "thesis", "frozen", "model-reference", "actc", "actc-predict", "ct", "pid",
-                           "pid-gravity"}:
-            with pytest.raises(ValueError, match="shipped"):
-                registry.unregister(plugin.name)
-    assert {"model-reference"} <= {p.name for p in registry.identifiers()}
+    """The compiled loop numbers the shipped plug-ins: removing one would shift them.  The shipped ones are
+    every declaration in archsim.algorithms.shipped, so a new one is covered as it is declared."""
+    declared = [v for v in vars(shipped).values() if isinstance(v, (Identifier, Controller))]
+    assert len(declared) >= 9
+    registered = {p.name: p for p in registry.identifiers() + registry.controllers()}
+    for plugin in declared:
+        assert registered.get(plugin.name) is plugin, f"{plugin.name} is declared in shipped.py but not registered"
+        with pytest.raises(ValueError, match="shipped"):
+            registry.unregister(plugin.name)

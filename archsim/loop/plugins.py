@@ -159,8 +159,14 @@ class Identifier:
 
 @dataclass(frozen=True)
 class ControllerSetup:
+    """What a controller packs for one run (module docstring)."""
+
     consts: np.ndarray          # (s,) constants of the compiled step (gains)
     state_size: int             # length of its state array (model terms, integrators, work)
+    # NumPy-level law, the oracle's (tests/oracle_loop.py): ``torque(k, refresh, qm, qdm, theta) -> (u, code)``
+    # with the code of the compiled step, and ``bitwise``: whether it equals the compiled step bit for bit
+    # (False where it computes the model with Pinocchio and the step with fastdyn).  Optional.
+    reference: object = None
 
 
 @dataclass(frozen=True)
