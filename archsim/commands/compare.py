@@ -6,6 +6,7 @@ import sys
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, robot_note, values_from_args
+from archsim.commands.outputs import writable_dir
 from archsim.commands.run import TIMING_KEYS
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import dimensions, parse_values
@@ -85,6 +86,8 @@ def stop_notes(df) -> list[str]:
 def run(args) -> int:
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    writable_dir(args.out, "--out")
+    writable_dir(args.store, "--store")
     from archsim.loop.config import LoopConfig
 
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")

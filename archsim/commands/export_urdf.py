@@ -14,6 +14,9 @@ def add_arguments(p):
 
 
 def run(args) -> int:
+    from archsim.commands.outputs import writable_file
+
+    writable_file(args.out, "OUT.urdf", formats=None)
     from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - Pinocchio: not for --help
     from archsim.dynamics.urdf import write_urdf  # noqa: PLC0415
 

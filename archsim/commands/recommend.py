@@ -9,6 +9,7 @@ from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.outputs import writable_dir
 from archsim.commands.run import TIMING_KEYS, number
 from archsim.errors import ConfigError
 
@@ -70,6 +71,8 @@ def run(args) -> int:
     if args.show_space:
         sys.stdout.write(space_text(args.space)[0])
         return 0
+    writable_dir(args.out, "--out")
+    writable_dir(args.store, "--store")
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
     values = values_from_args(args, skip=SKIP)
     algorithm = None

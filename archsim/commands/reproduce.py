@@ -26,6 +26,10 @@ def add_arguments(p):
 def run(args) -> int:
     if args.target != "thesis":
         raise ConfigError("target", args.target, "'thesis'")
+    from archsim.commands.outputs import writable_dir
+
+    writable_dir(args.out, "--out")
+    writable_dir(args.store, "--store")
     workers = None
     if args.workers is not None:
         try:

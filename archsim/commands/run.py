@@ -68,6 +68,9 @@ def config_from_args(args):
 
 
 def run(args) -> int:
+    from archsim.commands.outputs import writable_file
+
+    writable_file(args.plot, "--plot")
     cfg = config_from_args(args)  # bad input is reported before numba and Pinocchio are imported
     from archsim.loop.run import simulate  # noqa: PLC0415
 

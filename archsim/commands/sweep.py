@@ -8,6 +8,7 @@ from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, robot_note, algorithm_values, given
+from archsim.commands.outputs import writable_dir
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
@@ -69,6 +70,8 @@ def add_arguments(p):
 def run(args) -> int:
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    writable_dir(args.out or Path("results") / "sweeps", "--out")
+    writable_dir(args.store, "--store")
     from archsim.loop.config import LoopConfig
 
     texts = given(args)
