@@ -215,13 +215,17 @@ def test_timing_beyond_the_run(timing, key):
         simulate(LoopConfig(**P3, timing=timing))
 
 
-def test_a_delay_beyond_the_run_is_a_result_not_an_overflow():
+def test_an_architectures_delay_beyond_the_run_is_a_result_not_an_overflow_and_a_hand_given_one_an_error():
     # A too slow architecture (the shipped uniprocessor at 25 us: 5.8 s) delays the torque past the run.
     for delay in (10.0, 1e300):
-        fast = simulate(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
-        ref = run_oracle(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
+        slow = Timing(control_delay_s=delay, source="uniprocessor_thesis.toml")
+        fast = simulate(LoopConfig(**P3, timing=slow))
+        ref = run_oracle(LoopConfig(**P3, timing=slow))
         assert fast.summary()["verdict"] == "fails" and fast.failure == ref.failure
         np.testing.assert_array_equal(fast.q_rad, ref.q_rad)
+        with pytest.raises(ConfigError, match="--delay-s") as exc:  # by hand: the torque would never act
+            simulate(LoopConfig(**P3, timing=Timing(control_delay_s=delay)))
+        assert "shorter than the run" in exc.value.allowed
 
 
 @pytest.mark.parametrize("kwargs, key", [

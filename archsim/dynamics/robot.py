@@ -350,6 +350,10 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
                               "is not a serial chain (docs/robots.md)", where)
         axis = _REVOLUTE[short]
         axes[j - 1] = axis if axis is not None else np.asarray(model.joints[j].extract().axis, dtype=float)
+        norm = float(np.linalg.norm(axes[j - 1]))
+        if not (np.isfinite(norm) and norm > 1e-9):  # <axis xyz="0 0 0"/>: no direction to turn about
+            raise ConfigError(f"joint {joint} axis", tuple(float(x) for x in axes[j - 1]),
+                              "a non-zero direction x y z (the axis the joint turns about)", where)
     lo, hi = np.asarray(model.lowerPositionLimit, dtype=float), np.asarray(model.upperPositionLimit, dtype=float)
     for i in range(n):
         if not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] < hi[i]):
@@ -384,16 +388,25 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
     return spec
 
 
-def check_mass_matrix(spec: RobotSpec, where: str | None = None) -> None:
-    """Every joint must move some inertia: M(q) positive definite at mid-range (else forward dynamics is undefined)."""
+def check_mass_matrix(spec: RobotSpec, where: str | None = None, q_path: np.ndarray | None = None) -> None:
+    """Every joint must move some inertia: M(q) positive definite at mid-range, or at every row of ``q_path``
+    (else forward dynamics is undefined there: a zero-mass, zero-inertia link whose children's mass lies on
+    a joint's axis at some pose).  The ConfigError names the joint and, for a path, the first pose."""
     model = build_model(spec)
-    q = 0.5 * (spec.q_min_rad + spec.q_max_rad)
-    mm = pin.crba(model, model.createData(), q)
-    mm = np.triu(mm) + np.triu(mm, 1).T
+    data = model.createData()
+    poses = np.atleast_2d(0.5 * (spec.q_min_rad + spec.q_max_rad) if q_path is None else q_path)
+    mm = np.empty((len(poses), spec.n, spec.n))
+    for k, q in enumerate(poses):
+        m = pin.crba(model, data, np.ascontiguousarray(q, dtype=float))
+        mm[k] = np.triu(m) + np.triu(m, 1).T
     eig = np.linalg.eigvalsh(mm)
-    if not eig[0] > 1e-12 * max(1.0, eig[-1]):
-        raise ConfigError("--robot", spec.name, "links whose inertia every joint moves (M(q) is singular: a joint "
-                          "carries no mass or inertia about its axis)", where)
+    bad = np.flatnonzero(~(eig[:, 0] > 1e-12 * np.maximum(1.0, eig[:, -1])))
+    if bad.size:
+        k = int(bad[0])
+        joint = spec.joint_names[int(np.argmin(np.diag(mm[k])))]
+        at = "" if q_path is None else f" at sample {k} of the trajectory, q = {np.round(poses[k], 4).tolist()} rad"
+        raise ConfigError("--robot", spec.name, f"links whose inertia every joint moves (M(q) is singular{at}: "
+                          f"joint {joint} carries no mass or inertia about its axis)", where)
 
 
 def _joint_model(axis: np.ndarray):

@@ -26,7 +26,7 @@ from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
 from archsim.dynamics.robot import ROBOT_DIR, file_digest
-from archsim.loop.run import context, simulate
+from archsim.loop.run import check_run, context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
 from archsim.experiments.store import canonical_json, key_of
 
@@ -248,22 +248,21 @@ def check_lags(jobs: list[Job]) -> None:
 
     Every distinct robot/trajectory/speed/period is resolved (a speed the
     trajectory cannot reach, a period or speed that makes too long a run:
-    docs/validation.md), and each job's lag must be shorter than its run: once per distinct
-    (robot, trajectory, speed, period, lag), in the jobs' order, so the first bad job is reported
+    docs/validation.md), and each job passes :func:`archsim.loop.run.check_run` (a lag or a hand-given
+    delay not shorter than its run, friction too stiff for the step bound): once per distinct
+    (robot, trajectory, speed, timing, step, plant), in the jobs' order, so the first bad job is reported
     (resolving a context reads and hashes its files: per job, 3/4 of a stored 10^5-run sweep).
     """
     seen = set()
     for job in jobs:
         c = job.loop
-        what = (c.robot, c.trajectory, c.speed_m_s, c.timing.period_s, c.timing.lag_samples)
+        t = c.timing
+        what = (c.robot, c.trajectory, c.speed_m_s, t.period_s, t.lag_samples, t.control_delay_s, t.source,
+                c.substep_s, c.payload_kg, c.friction_nms_rad)
         if what in seen:
             continue
         seen.add(what)
-        ctx = context(c.robot, c.trajectory, c.speed_m_s, c.timing.period_s)
-        n_samples = len(ctx.t_s) - 1
-        if c.timing.lag_samples >= n_samples:
-            raise ConfigError("--lag", c.timing.lag_samples, f"a lag shorter than the run ({n_samples} samples"
-                              + (f" at {c.speed_m_s:g} m/s)" if c.speed_m_s is not None else ")"))
+        check_run(c, context(c.robot, c.trajectory, c.speed_m_s, t.period_s))
 
 
 #: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.

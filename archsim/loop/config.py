@@ -18,6 +18,11 @@ from archsim.loop.timing import Timing
 
 _DEFAULT = {p.key: p.default for p in CORE}
 
+#: Most RK4 sub-steps per sample (docs/plant.md, "The step"): RK4's error falls as h^4, below the round-off
+#: a run accumulates from about 100 steps per 16 ms sample on; 1024 leaves a factor of 10 past that for
+#: checks against a finer reference, and bounds a run's cost at 256 times the default step's.
+MAX_SUBSTEPS = 1024
+
 
 @dataclass(frozen=True)
 class LoopConfig:
@@ -84,7 +89,20 @@ class LoopConfig:
         for p in table.values():
             if p.attr is None or not p.attr.startswith("timing."):  # the Timing checks its own fields
                 p.check(self.get(p.key))
+        self._check_step()
         self.resolved_lag_mode()
+
+    def _check_step(self) -> None:
+        """The RK4 step against T: not longer (the default 4 ms means "or T if shorter"), at most
+        :data:`MAX_SUBSTEPS` per sample."""
+        period, step = self.timing.period_s, self.substep_s
+        if step > period and step != _DEFAULT["plant.substep_s"]:
+            raise ConfigError("--substep-s", step, f"a step <= the sample period T = {period:g} s (the plant is "
+                              "integrated in steps of T at most: docs/plant.md, The step)")
+        if period / step > MAX_SUBSTEPS * (1 + 1e-9):
+            raise ConfigError("--substep-s", step, f"a step >= T / {MAX_SUBSTEPS} = {period / MAX_SUBSTEPS:.3g} s "
+                              f"(at most {MAX_SUBSTEPS} RK4 steps per sample; a finer one buys no accuracy: "
+                              "docs/plant.md, The step)")
 
     def resolved_lag_mode(self) -> str | None:
         """The lag mode the run uses: the one given, else its identifier's default (None without an identifier)."""

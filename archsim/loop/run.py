@@ -39,11 +39,11 @@ from archsim import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
 from archsim.dynamics import fastdyn, integrate
-from archsim.dynamics.robot import ROBOT_DIR, build_model, file_digest, load_robot
+from archsim.dynamics.robot import ROBOT_DIR, build_model, check_mass_matrix, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
 from archsim.errors import ConfigError
 from archsim.loop import build, kernel, registry
-from archsim.loop.config import LoopConfig
+from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
 from archsim.loop.plugins import Path
 
@@ -157,6 +157,8 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
                           f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
+    # Forward dynamics must be defined along the path, not only at the mid-range pose load_robot checks.
+    check_mass_matrix(spec, robot if robot.lower().endswith((".toml", ".urdf")) else None, q)
     return Context((robot, trajectory, speed_m_s, period_s, digest), spec, move, speed, t, q, qd, qdd)
 
 
@@ -233,16 +235,11 @@ def setup(cfg: LoopConfig) -> Run:
     spec = ctx.spec
     n = spec.n
     n_samples = len(ctx.t_s) - 1
-    if timing.lag_samples >= n_samples:
-        raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
+    n_sub = check_run(cfg, ctx)
     digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
     nominal, hold, theta_t = _nominal_start(cfg.robot, digest, float(cfg.model_scale), tuple(ctx.q_des[0]), period)
     hold = hold.copy()
-    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter)
-    # and, with friction, stable for its fastest mode (integrate.substeps).
-    plant = (cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
-    plant_arm = _plant_arm(*plant)
-    n_sub = integrate.substeps(period, cfg.substep_s, _friction_rate(*plant, ctx.key))
+    plant_arm = _plant_arm(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
     h = period / n_sub
     delay_sub, delay_frac = split_delay(timing.control_delay_s, h, (n_samples + 1) * n_sub)
     # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
@@ -260,6 +257,35 @@ def setup(cfg: LoopConfig) -> Run:
     ctrl = controller.setup(cfg, ctx, nominal)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
                delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+
+
+def check_run(cfg: LoopConfig, ctx: Context) -> int:
+    """What the run's length and plant make impossible or meaningless, as a ConfigError (docs/validation.md);
+    else its RK4 sub-steps per sample.
+
+    A lag not shorter than the run; a delay given by hand (``timing.source == "by hand"``) not shorter than
+    the run (its torque would never act: an architecture's delay that long is a result, what a too slow
+    machine does); a plant whose friction needs more than :data:`~archsim.loop.config.MAX_SUBSTEPS` RK4
+    steps per sample for stability.
+    """
+    timing = cfg.timing
+    n_samples = len(ctx.t_s) - 1
+    at = f" at {cfg.speed_m_s:g} m/s" if cfg.speed_m_s is not None else ""
+    if timing.lag_samples >= n_samples:
+        raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples{at})")
+    duration_s = n_samples * timing.period_s
+    if timing.source == "by hand" and timing.control_delay_s >= duration_s:
+        raise ConfigError("--delay-s", timing.control_delay_s, f"a delay shorter than the run ({duration_s:.4g} s{at}; "
+                          "a torque delayed past its end never acts)")
+    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter)
+    # and, with friction, stable for its fastest mode (integrate.substeps).
+    digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
+    rate = _friction_rate(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad), ctx.key)
+    n_sub = integrate.substeps(timing.period_s, cfg.substep_s, rate)
+    if n_sub > MAX_SUBSTEPS:
+        raise ConfigError("--friction", cfg.friction_nms_rad, f"a friction RK4 can integrate in at most {MAX_SUBSTEPS} "
+                          f"steps per sample (its fastest mode, {rate:.3g}/s, needs {n_sub}: docs/plant.md, The step)")
+    return n_sub
 
 
 def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
