@@ -133,8 +133,8 @@ CT = Controller(name="ct", summary="computed torque with the fixed nominal model
                 step=_code("baselines", "ct_step"), graph=ct_graph.ct_graph, model_steps=ct_graph.MODEL_STEPS)
 PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", params=(), uses_identifier=False,
                  setup=_code("baselines", "_pid_setup"), step=_code("baselines", "pid_step"), graph=pid_loop_graph,
-                 model_steps=LOOP_MODEL_STEPS)
+                 model_steps=LOOP_MODEL_STEPS, refreshes_model=False)
 PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
                          params=(), uses_identifier=False, setup=_code("baselines", "_pid_setup"),
                          step=_code("baselines", "pid_gravity_step"), graph=pid_gravity_graph,
-                         model_steps=LOOP_MODEL_STEPS)
+                         model_steps=LOOP_MODEL_STEPS, refreshes_model=False)

@@ -94,7 +94,12 @@ def file_algorithm(data: dict, where: str):
     controller = data.get("controller", "actc")
     identifier = data.get("identifier", "thesis" if "controller" not in data else None)
     try:
-        return Algorithm(controller, identifier, data.get("lag_mode"))
+        alg = Algorithm(controller, identifier, data.get("lag_mode"))
     except ConfigError as exc:
         key = {"--controller": "controller", "--identifier": "identifier", "--lag-mode": "lag_mode"}.get(exc.key, "controller")
         raise ConfigError(key, data.get(key), exc.allowed, where) from None
+    for key in ("identifier", "lag_mode"):  # a key that would do nothing is an error
+        if alg.identifier is None and key in data:
+            raise ConfigError(key, data[key], f"no value (controller = {controller!r} uses no identifier: the key "
+                              "would do nothing)", where)
+    return alg

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, robot_note, values_from_args
+from archsim.commands.loop_args import add_loop_arguments, check_idle, given, robot_note, values_from_args
 from archsim.commands.outputs import writable_dir
 from archsim.commands.run import TIMING_KEYS
 from archsim.errors import ConfigError
@@ -91,7 +91,8 @@ def run(args) -> int:
     from archsim.loop.config import LoopConfig
 
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
-    values = values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",))
+    skip = TIMING_KEYS + ("speed_m_s",)
+    values = values_from_args(args, skip=skip)
     base = LoopConfig().with_values(values)
     samples = samples_from_args(args)
     # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
@@ -100,6 +101,9 @@ def run(args) -> int:
     from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
 
     executor = executor_from_args(args)
+    from archsim.experiments.compare import compare_jobs  # noqa: PLC0415
+
+    check_idle([j.loop for j in compare_jobs(args.configs, speeds, base, samples, values)], given(args, skip))
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
     df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)
     report_store(df)

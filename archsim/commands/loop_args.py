@@ -78,6 +78,25 @@ def given(args, skip: tuple[str, ...] = ()) -> dict[str, tuple[str, str]]:
     return out
 
 
+def check_idle(configs, texts: dict[str, tuple[str, str]]) -> None:
+    """A parameter given (``texts``: :func:`given`) that changes nothing in every one of ``configs`` is an
+    error saying why (:meth:`archsim.loop.config.LoopConfig.idle`); one that matters in some is kept (a
+    sweep across controllers: docs/validation.md)."""
+    idle, seen = None, set()
+    for cfg in configs:
+        what = (cfg.controller, cfg.identifier, cfg.timing.id_every, cfg.noise_rad == 0, cfg.timing.control_delay_s == 0)
+        if what in seen:
+            continue
+        seen.add(what)
+        here = cfg.idle(texts if idle is None else idle)
+        idle = here if idle is None else {k: idle[k] for k in idle if k in here}
+        if not idle:
+            return
+    for key, why in (idle or {}).items():
+        where, text = texts[key]
+        raise ConfigError(where, text, f"no value ({why}: the flag would do nothing)")
+
+
 def values_from_args(args, skip: tuple[str, ...] = ()) -> dict:
     """The given parameters parsed and checked: ``{key: value}`` (``--algorithm`` as its controller and identifier)."""
     values = {key: registry.param(key).parse(text, where) for key, (where, text) in given(args, skip).items()}

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.loop_args import add_loop_arguments, check_idle, given, values_from_args
 from archsim.errors import ConfigError
 
 NAME = "run"
@@ -64,6 +64,7 @@ def config_from_args(args):
         # The architecture's algorithm, arm and Timing (make_job), unless given here.
         cfg = make_job(cfg, ArchSpec(args.arch).with_overrides(values)).loop
     cfg.validate()
+    check_idle([cfg], given(args))
     return cfg
 
 

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, robot_note, algorithm_values, given
+from archsim.commands.loop_args import add_loop_arguments, check_idle, robot_note, algorithm_values, given
 from archsim.commands.outputs import writable_dir
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
@@ -92,6 +92,7 @@ def run(args) -> int:
 
         arch_path(args.arch, resolve_path)
     jobs = sweep_jobs(grid, base, args.arch, samples, overrides={**fixed, **algorithm_values(args, fixed)})  # every point checked before anything runs
+    check_idle([j.loop for j in jobs], texts)
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
     from archsim.report.conditions import conditions_line, per_row_columns, wrapped

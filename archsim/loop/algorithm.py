@@ -53,6 +53,9 @@ class Algorithm:
         """``CONTROLLER[/IDENTIFIER]`` -> Algorithm; a ConfigError naming ``where`` otherwise."""
         controller, _, identifier = str(text).partition("/")
         names = ", ".join(known_names())
+        known = {c.name: c for c in registry.controllers()}
+        if identifier and controller in known and not known[controller].uses_identifier:
+            raise ConfigError(where, text, f"{controller} alone ({controller} uses no identifier) or one of {names}")
         try:
             return cls(controller, identifier or None, lag_mode)
         except ConfigError as exc:

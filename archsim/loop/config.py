@@ -18,6 +18,10 @@ from archsim.loop.timing import Timing
 
 _DEFAULT = {p.key: p.default for p in CORE}
 
+#: The loop's own keys that only the identifier reads: a controller without one ignores them.
+IDENTIFIER_KEYS = ("identifier", "identifier.lag_mode", "identifier.input", "timing.lag_samples",
+                   "timing.id_every", "timing.id_mode")
+
 #: Most RK4 sub-steps per sample (docs/plant.md, "The step"): RK4's error falls as h^4, below the round-off
 #: a run accumulates from about 100 steps per 16 ms sample on; 1024 leaves a factor of 10 past that for
 #: checks against a finer reference, and bounds a run's cost at 256 times the default step's.
@@ -103,6 +107,41 @@ class LoopConfig:
             raise ConfigError("--substep-s", step, f"a step >= T / {MAX_SUBSTEPS} = {period / MAX_SUBSTEPS:.3g} s "
                               f"(at most {MAX_SUBSTEPS} RK4 steps per sample; a finer one buys no accuracy: "
                               "docs/plant.md, The step)")
+
+    def idle(self, keys) -> dict[str, str]:
+        """Of the parameter ``keys`` given, those that change nothing in this run, each with why.
+
+        Given by hand, such a key is an error (docs/validation.md, "A flag that does nothing"): a plug-in's
+        option when another plug-in runs, the identifier's keys under a controller without one, the reading
+        of a reduced-rate identifier that updates every sample, ``model_every`` for a controller that keeps
+        no model terms, the identifier's input without a delay (applied = computed), the seed without noise.
+        """
+        ctrl = registry.controller(self.controller)
+        ident = self.identifier if ctrl.uses_identifier else None
+        owners = {p.key: ("--identifier", i.name) for i in registry.identifiers() for p in i.params}
+        owners.update({p.key: ("--controller", c.name) for c in registry.controllers() for p in c.params})
+        none = f"--controller {self.controller} uses no identifier"
+        out = {}
+        for key in keys:
+            why = None
+            if key in owners:
+                flag, name = owners[key]
+                used = self.controller if flag == "--controller" else ident
+                if name != used:
+                    why = f"it is an option of {flag} {name}, " + (f"and this run's is {used}" if used else "and " + none)
+            elif key in IDENTIFIER_KEYS and ident is None:
+                why = none
+            elif key == "timing.id_mode" and self.timing.id_every == 1:
+                why = "the identifier updates every sample (--id-every 1), where both readings are one"
+            elif key == "timing.model_every" and not ctrl.refreshes_model:
+                why = f"--controller {self.controller} keeps no model terms to refresh"
+            elif key == "identifier.input" and self.timing.control_delay_s == 0:
+                why = "without a control delay the torque that acted over an interval is the one computed"
+            elif key == "seed" and self.noise_rad == 0:
+                why = "it seeds the encoder noise, and --noise-rad is 0"
+            if why:
+                out[key] = why
+        return out
 
     def resolved_lag_mode(self) -> str | None:
         """The lag mode the run uses: the one given, else its identifier's default (None without an identifier)."""

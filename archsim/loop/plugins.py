@@ -183,6 +183,9 @@ class Controller:
     model_steps : tuple of str
         The graph's steps that need the model (Theta for ACTC, D and h for computed torque):
         what a dual-rate architecture refreshes every ``model_every`` samples; the rest is the servo.
+    refreshes_model : bool
+        Whether its step keeps model terms between samples, refreshed when the loop says so
+        (``refresh``, every ``timing.model_every`` samples); False: ``model_every`` changes nothing.
     """
 
     name: str
@@ -193,3 +196,4 @@ class Controller:
     step: object
     graph: Callable | None = None
     model_steps: tuple[str, ...] = ()
+    refreshes_model: bool = True
