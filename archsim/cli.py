@@ -66,6 +66,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # Ctrl-C: one line (what a sweep saved, how to resume), no traceback
         sys.stderr.write(f"archsim: {exc.args[0] if exc.args else 'interrupted'}\n")
         return 130
+    except SystemError as exc:  # Ctrl-C while numba's compiled code called back into Python: numba wraps it
+        if not _interrupted(exc):
+            raise
+        sys.stderr.write("archsim: interrupted\n")
+        return 130
     except BrokenPipeError:  # output piped into `head` and the like
         sys.stderr.close()
         return 0
@@ -76,6 +81,18 @@ def main(argv: list[str] | None = None) -> int:
             # of a command that loaded numba (a quarter of `archsim run`).  Exit itself (atexit
             # handlers, flushing, finalisers) is unchanged.
             gc.freeze()
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among the causes of ``exc`` (numba's ``SystemError: ... returned a
+    result with an exception set`` has it as its cause)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 if __name__ == "__main__":

@@ -75,7 +75,11 @@ def run(args) -> int:
     cfg = config_from_args(args)  # bad input is reported before numba and Pinocchio are imported
     from archsim.loop.run import simulate  # noqa: PLC0415
 
-    result = simulate(cfg)
+    shown = RunProgress(sys.stderr)
+    try:
+        result = simulate(cfg, progress=shown)
+    finally:
+        shown.end()
     summary = result.summary()
     if args.plot:
         from archsim.report.plots import plot_tracking_error
@@ -88,6 +92,35 @@ def run(args) -> int:
         return 0
     print(format_summary(summary))
     return 0
+
+
+class RunProgress:
+    """``run: 1200/20000 samples (6%), 4.1 s`` on stderr while a long run goes on (:mod:`archsim.loop.watch`
+    calls it every 0.5 s): redrawn in place on a terminal, else the first line and one every 10 s."""
+
+    def __init__(self, stream):
+        import time
+
+        self.stream, self.clock = stream, time.perf_counter
+        self.t0, self.last, self.drawn = self.clock(), None, False
+        self.tty = bool(getattr(stream, "isatty", lambda: False)())
+
+    def __call__(self, done: int, total: int) -> None:
+        now = self.clock()
+        line = f"run: {done}/{total} samples ({100 * done / total:.0f}%), {now - self.t0:.1f} s"
+        if self.tty:
+            self.stream.write("\r" + line)
+            self.drawn = True
+        elif self.last is None or now - self.last >= 10.0:
+            self.stream.write(line + "\n")
+            self.last = now
+        self.stream.flush()
+
+    def end(self) -> None:
+        """End a redrawn line, so what follows starts on a line of its own."""
+        if self.drawn:
+            self.stream.write("\n")
+            self.stream.flush()
 
 
 def format_summary(s: dict) -> str:

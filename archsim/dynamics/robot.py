@@ -389,24 +389,37 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
 
 
 def check_mass_matrix(spec: RobotSpec, where: str | None = None, q_path: np.ndarray | None = None) -> None:
-    """Every joint must move some inertia: M(q) positive definite at mid-range, or at every row of ``q_path``
-    (else forward dynamics is undefined there: a zero-mass, zero-inertia link whose children's mass lies on
-    a joint's axis at some pose).  The ConfigError names the joint and, for a path, the first pose."""
+    """Every joint must move some inertia: M(q) positive definite at mid-range; along ``q_path``, M(q)
+    invertible at every row (what the controllers' set-up and the friction rate do with it: a zero-mass,
+    zero-inertia link whose children's mass lies on a joint's axis at some pose breaks them; an
+    ill-conditioned one is a result, the loop's "singular A'").  The ConfigError names the joint and, for
+    a path, the first pose."""
     model = build_model(spec)
     data = model.createData()
     poses = np.atleast_2d(0.5 * (spec.q_min_rad + spec.q_max_rad) if q_path is None else q_path)
     mm = np.empty((len(poses), spec.n, spec.n))
     for k, q in enumerate(poses):
-        m = pin.crba(model, data, np.ascontiguousarray(q, dtype=float))
-        mm[k] = np.triu(m) + np.triu(m, 1).T
-    eig = np.linalg.eigvalsh(mm)
-    bad = np.flatnonzero(~(eig[:, 0] > 1e-12 * np.maximum(1.0, eig[:, -1])))
+        mm[k] = pin.crba(model, data, np.ascontiguousarray(q, dtype=float))
+    mm = np.triu(mm) + np.swapaxes(np.triu(mm, 1), 1, 2)  # crba fills the upper triangle
+    if q_path is None:
+        eig = np.linalg.eigvalsh(mm)
+        bad = np.flatnonzero(~(eig[:, 0] > 1e-12 * np.maximum(1.0, eig[:, -1])))
+    else:
+        bad = np.array([] if _invertible(mm) else [k for k in range(len(mm)) if not _invertible(mm[k])], dtype=int)
     if bad.size:
         k = int(bad[0])
         joint = spec.joint_names[int(np.argmin(np.diag(mm[k])))]
         at = "" if q_path is None else f" at sample {k} of the trajectory, q = {np.round(poses[k], 4).tolist()} rad"
         raise ConfigError("--robot", spec.name, f"links whose inertia every joint moves (M(q) is singular{at}: "
                           f"joint {joint} carries no mass or inertia about its axis)", where)
+
+
+def _invertible(m: np.ndarray) -> bool:
+    try:
+        np.linalg.inv(m)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _joint_model(axis: np.ndarray):

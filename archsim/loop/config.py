@@ -93,10 +93,10 @@ class LoopConfig:
         for p in table.values():
             if p.attr is None or not p.attr.startswith("timing."):  # the Timing checks its own fields
                 p.check(self.get(p.key))
-        self._check_step()
+        self.check_step()
         self.resolved_lag_mode()
 
-    def _check_step(self) -> None:
+    def check_step(self) -> None:
         """The RK4 step against T: not longer (the default 4 ms means "or T if shorter"), at most
         :data:`MAX_SUBSTEPS` per sample."""
         period, step = self.timing.period_s, self.substep_s

@@ -31,6 +31,7 @@ from archsim.algorithms.regressor import regressor
 # Why a run stopped (archsim.loop.run maps them to the reasons' text).
 OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
 FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
+INTERRUPTED = 8  # Sim.flags[0] was set: the caller stops the run (Ctrl-C), nothing of it is a result
 
 
 class Sim(NamedTuple):
@@ -51,6 +52,8 @@ class Sim(NamedTuple):
     has_noise: bool
     hold: np.ndarray       # (n,) torque before the first computed one acts
     id_applied: bool       # the identifier sees the torque that acted (else the computed one)
+    flags: np.ndarray      # (2,) int64: [0] set non-zero by another thread stops the run before the next
+                           # sample (INTERRUPTED); [1] the kernel writes the sample it is at (progress)
 
 
 class IdentState(NamedTuple):
@@ -173,6 +176,10 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
     theta_new = np.zeros((npar, n))
 
     for k in range(n_samples):
+        # numba's code never sees Python's signals: Ctrl-C reaches it as this flag (archsim.loop.watch).
+        sim.flags[1] = k
+        if sim.flags[0] != 0:
+            return k + 1, k, INTERRUPTED, k
         if sim.has_noise:
             for i in range(n):
                 qm[i] = q[i] + noise[k + 1, i]

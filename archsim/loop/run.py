@@ -42,7 +42,7 @@ from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import ROBOT_DIR, build_model, check_mass_matrix, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
 from archsim.errors import ConfigError
-from archsim.loop import build, kernel, registry
+from archsim.loop import build, kernel, registry, watch
 from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
 from archsim.loop.plugins import Path
@@ -162,16 +162,18 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
     return Context((robot, trajectory, speed_m_s, period_s, digest), spec, move, speed, t, q, qd, qdd)
 
 
-def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
+def simulate(cfg: LoopConfig, record_theta: bool = False, progress=None) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
     ``record_theta`` keeps the identifier's newest Theta (per-T units) of every
     sample in ``RunResult.theta`` (controllers that use an identifier).
+    ``progress(done, total)`` is called about every 0.5 s of a long run with the
+    samples done (:mod:`archsim.loop.watch`, which also makes Ctrl-C stop the run).
     """
     cfg.validate()
     wall0 = time.perf_counter()
     run = setup(cfg)
-    out = _run_compiled(run, record_theta)
+    out = _run_compiled(run, record_theta, progress)
     ctx = run.ctx
     result = RunResult(
         config=cfg,
@@ -268,6 +270,7 @@ def check_run(cfg: LoopConfig, ctx: Context) -> int:
     machine does); a plant whose friction needs more than :data:`~archsim.loop.config.MAX_SUBSTEPS` RK4
     steps per sample for stability.
     """
+    cfg.check_step()  # also here: a sweep's points are checked by key, not each by validate()
     timing = cfg.timing
     n_samples = len(ctx.t_s) - 1
     at = f" at {cfg.speed_m_s:g} m/s" if cfg.speed_m_s is not None else ""
@@ -355,8 +358,8 @@ def _nominal_arm_of(robot: str, model_scale: float, digest: str | None) -> fastd
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
 
 
-def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
-    """The samples of ``run`` in one call of the compiled loop."""
+def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
+    """The samples of ``run`` in one call of the compiled loop (watched: :mod:`archsim.loop.watch`)."""
     cfg, ctx = run.cfg, run.ctx
     timing = cfg.timing
     n = ctx.spec.n
@@ -385,7 +388,7 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
         timing.id_every, run.unit,
         timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
-        cfg.id_input == "applied",
+        cfg.id_input == "applied", watch.new_flags(),
     )
     log_theta = record_theta and uses_identifier
     npar = n_params(n)
@@ -393,8 +396,9 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
                      np.full(n_samples, np.nan), np.zeros((n_samples, n)),
                      np.zeros((n_samples, npar, n) if log_theta else (1, 1, 1)), log_theta)
     path = Path(ctx.q_des, ctx.qd_des, ctx.qdd_des)
-    n_states, n_tau, code, stop = build.kernel().run_loop(
-        run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
+    args = (run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
+    shown = None if progress is None else (lambda k: progress(k, n_samples))
+    n_states, n_tau, code, stop = watch.call(build.kernel().run_loop, args, sim.flags, n_samples * run.n_sub, shown)
     # Theta is logged after the identifier's update of each sample: also in the sample whose control
     # solve then failed (a singular A'), not in one whose update failed.
     theta = out.theta_log[: n_tau + (1 if code == kernel.FAIL_SINGULAR else 0)] if log_theta else None
