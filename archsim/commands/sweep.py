@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
-from archsim.commands.loop_args import add_loop_arguments, robot_note, algorithm_values, given
+from archsim.commands.loop_args import add_loop_arguments, check_idle, robot_note, algorithm_values, given
+from archsim.commands.outputs import writable_dir
 from archsim.commands.run import arch_path
 from archsim.errors import ConfigError
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
@@ -69,6 +70,8 @@ def add_arguments(p):
 def run(args) -> int:
     if args.format not in FORMATS:
         raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    writable_dir(args.out or Path("results") / "sweeps", "--out")
+    writable_dir(args.store, "--store")
     from archsim.loop.config import LoopConfig
 
     texts = given(args)
@@ -89,6 +92,7 @@ def run(args) -> int:
 
         arch_path(args.arch, resolve_path)
     jobs = sweep_jobs(grid, base, args.arch, samples, overrides={**fixed, **algorithm_values(args, fixed)})  # every point checked before anything runs
+    check_idle([j.loop for j in jobs], texts)
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
     from archsim.report.conditions import conditions_line, per_row_columns, wrapped

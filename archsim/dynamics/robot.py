@@ -351,6 +351,10 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
                               "is not a serial chain (docs/robots.md)", where)
         axis = _REVOLUTE[short]
         axes[j - 1] = axis if axis is not None else np.asarray(model.joints[j].extract().axis, dtype=float)
+        norm = float(np.linalg.norm(axes[j - 1]))
+        if not (np.isfinite(norm) and norm > 1e-9):  # <axis xyz="0 0 0"/>: no direction to turn about
+            raise ConfigError(f"joint {joint} axis", tuple(float(x) for x in axes[j - 1]),
+                              "a non-zero direction x y z (the axis the joint turns about)", where)
     lo, hi = np.asarray(model.lowerPositionLimit, dtype=float), np.asarray(model.upperPositionLimit, dtype=float)
     for i in range(n):
         if not (np.isfinite(lo[i]) and np.isfinite(hi[i]) and lo[i] < hi[i]):
@@ -385,16 +389,38 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
     return spec
 
 
-def check_mass_matrix(spec: RobotSpec, where: str | None = None) -> None:
-    """Every joint must move some inertia: M(q) positive definite at mid-range (else forward dynamics is undefined)."""
+def check_mass_matrix(spec: RobotSpec, where: str | None = None, q_path: np.ndarray | None = None) -> None:
+    """Every joint must move some inertia: M(q) positive definite at mid-range; along ``q_path``, M(q)
+    invertible at every row (what the controllers' set-up and the friction rate do with it: a zero-mass,
+    zero-inertia link whose children's mass lies on a joint's axis at some pose breaks them; an
+    ill-conditioned one is a result, the loop's "singular A'").  The ConfigError names the joint and, for
+    a path, the first pose."""
     model = build_model(spec)
-    q = 0.5 * (spec.q_min_rad + spec.q_max_rad)
-    mm = pin.crba(model, model.createData(), q)
-    mm = np.triu(mm) + np.triu(mm, 1).T
-    eig = np.linalg.eigvalsh(mm)
-    if not eig[0] > 1e-12 * max(1.0, eig[-1]):
-        raise ConfigError("--robot", spec.name, "links whose inertia every joint moves (M(q) is singular: a joint "
-                          "carries no mass or inertia about its axis)", where)
+    data = model.createData()
+    poses = np.atleast_2d(0.5 * (spec.q_min_rad + spec.q_max_rad) if q_path is None else q_path)
+    mm = np.empty((len(poses), spec.n, spec.n))
+    for k, q in enumerate(poses):
+        mm[k] = pin.crba(model, data, np.ascontiguousarray(q, dtype=float))
+    mm = np.triu(mm) + np.swapaxes(np.triu(mm, 1), 1, 2)  # crba fills the upper triangle
+    if q_path is None:
+        eig = np.linalg.eigvalsh(mm)
+        bad = np.flatnonzero(~(eig[:, 0] > 1e-12 * np.maximum(1.0, eig[:, -1])))
+    else:
+        bad = np.array([] if _invertible(mm) else [k for k in range(len(mm)) if not _invertible(mm[k])], dtype=int)
+    if bad.size:
+        k = int(bad[0])
+        joint = spec.joint_names[int(np.argmin(np.diag(mm[k])))]
+        at = "" if q_path is None else f" at sample {k} of the trajectory, q = {np.round(poses[k], 4).tolist()} rad"
+        raise ConfigError("--robot", spec.name, f"links whose inertia every joint moves (M(q) is singular{at}: "
+                          f"joint {joint} carries no mass or inertia about its axis)", where)
+
+
+def _invertible(m: np.ndarray) -> bool:
+    try:
+        np.linalg.inv(m)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def _joint_model(axis: np.ndarray):

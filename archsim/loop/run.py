@@ -38,11 +38,11 @@ from archsim import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
 from archsim.dynamics import fastdyn, integrate
-from archsim.dynamics.robot import ROBOT_DIR, build_model, file_digest, load_robot
+from archsim.dynamics.robot import ROBOT_DIR, build_model, check_mass_matrix, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
 from archsim.errors import ConfigError
-from archsim.loop import build, kernel, registry
-from archsim.loop.config import LoopConfig
+from archsim.loop import build, kernel, registry, watch
+from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
 from archsim.loop.plugins import Path
 
@@ -156,19 +156,23 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
                           f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
+    # Forward dynamics must be defined along the path, not only at the mid-range pose load_robot checks.
+    check_mass_matrix(spec, robot if robot.lower().endswith((".toml", ".urdf")) else None, q)
     return Context((robot, trajectory, speed_m_s, period_s, digest), spec, move, speed, t, q, qd, qdd)
 
 
-def simulate(cfg: LoopConfig, record_theta: bool = False) -> RunResult:
+def simulate(cfg: LoopConfig, record_theta: bool = False, progress=None) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
     ``record_theta`` keeps the identifier's newest Theta (per-T units) of every
     sample in ``RunResult.theta`` (controllers that use an identifier).
+    ``progress(done, total)`` is called about every 0.5 s of a long run with the
+    samples done (:mod:`archsim.loop.watch`, which also makes Ctrl-C stop the run).
     """
     cfg.validate()
     wall0 = time.perf_counter()
     run = setup(cfg)
-    out = _run_compiled(run, record_theta)
+    out = _run_compiled(run, record_theta, progress)
     ctx = run.ctx
     result = RunResult(
         config=cfg,
@@ -232,16 +236,11 @@ def setup(cfg: LoopConfig) -> Run:
     spec = ctx.spec
     n = spec.n
     n_samples = len(ctx.t_s) - 1
-    if timing.lag_samples >= n_samples:
-        raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples)")
+    n_sub = check_run(cfg, ctx)
     digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
     nominal, hold, theta_t = _nominal_start(cfg.robot, digest, float(cfg.model_scale), tuple(ctx.q_des[0]), period)
     hold = hold.copy()
-    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter)
-    # and, with friction, stable for its fastest mode (integrate.substeps).
-    plant = (cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
-    plant_arm = _plant_arm(*plant)
-    n_sub = integrate.substeps(period, cfg.substep_s, _friction_rate(*plant, ctx.key))
+    plant_arm = _plant_arm(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad))
     h = period / n_sub
     delay_sub, delay_frac = split_delay(timing.control_delay_s, h, (n_samples + 1) * n_sub)
     # All of a run's random numbers, drawn before the loop.  Row 0 is the reading before t = 0.
@@ -259,6 +258,36 @@ def setup(cfg: LoopConfig) -> Run:
     ctrl = controller.setup(cfg, ctx, nominal)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
                delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+
+
+def check_run(cfg: LoopConfig, ctx: Context) -> int:
+    """What the run's length and plant make impossible or meaningless, as a ConfigError (docs/validation.md);
+    else its RK4 sub-steps per sample.
+
+    A lag not shorter than the run; a delay given by hand (``timing.source == "by hand"``) not shorter than
+    the run (its torque would never act: an architecture's delay that long is a result, what a too slow
+    machine does); a plant whose friction needs more than :data:`~archsim.loop.config.MAX_SUBSTEPS` RK4
+    steps per sample for stability.
+    """
+    cfg.check_step()  # also here: a sweep's points are checked by key, not each by validate()
+    timing = cfg.timing
+    n_samples = len(ctx.t_s) - 1
+    at = f" at {cfg.speed_m_s:g} m/s" if cfg.speed_m_s is not None else ""
+    if timing.lag_samples >= n_samples:
+        raise ConfigError("--lag", timing.lag_samples, f"a lag shorter than the run ({n_samples} samples{at})")
+    duration_s = n_samples * timing.period_s
+    if timing.source == "by hand" and timing.control_delay_s >= duration_s:
+        raise ConfigError("--delay-s", timing.control_delay_s, f"a delay shorter than the run ({duration_s:.4g} s{at}; "
+                          "a torque delayed past its end never acts)")
+    # The RK4 step is T / n_sub, the largest such step not above substep_s (T itself when T is shorter)
+    # and, with friction, stable for its fastest mode (integrate.substeps).
+    digest = ctx.key[-1][0]  # the robot file's content (inputs_digest)
+    rate = _friction_rate(cfg.robot, digest, float(cfg.payload_kg), float(cfg.friction_nms_rad), ctx.key)
+    n_sub = integrate.substeps(timing.period_s, cfg.substep_s, rate)
+    if n_sub > MAX_SUBSTEPS:
+        raise ConfigError("--friction", cfg.friction_nms_rad, f"a friction RK4 can integrate in at most {MAX_SUBSTEPS} "
+                          f"steps per sample (its fastest mode, {rate:.3g}/s, needs {n_sub}: docs/plant.md, The step)")
+    return n_sub
 
 
 def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
@@ -329,8 +358,8 @@ def _nominal_arm_of(robot: str, model_scale: float, digest: str | None) -> fastd
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
 
 
-def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
-    """The samples of ``run`` in one call of the compiled loop."""
+def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
+    """The samples of ``run`` in one call of the compiled loop (watched: :mod:`archsim.loop.watch`)."""
     cfg, ctx = run.cfg, run.ctx
     timing = cfg.timing
     n = ctx.spec.n
@@ -359,7 +388,7 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
         timing.id_every, run.unit,
         timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
-        cfg.id_input == "applied",
+        cfg.id_input == "applied", watch.new_flags(),
     )
     log_theta = record_theta and uses_identifier
     npar = n_params(n)
@@ -367,8 +396,9 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
                      np.full(n_samples, np.nan), np.zeros((n_samples, n)),
                      np.zeros((n_samples, npar, n) if log_theta else (1, 1, 1)), log_theta)
     path = Path(ctx.q_des, ctx.qd_des, ctx.qdd_des)
-    n_states, n_tau, code, stop = build.kernel().run_loop(
-        run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
+    args = (run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
+    shown = None if progress is None else (lambda k: progress(k, n_samples))
+    n_states, n_tau, code, stop = watch.call(build.kernel().run_loop, args, sim.flags, n_samples * run.n_sub, shown)
     # Theta is logged after the identifier's update of each sample: also in the sample whose control
     # solve then failed (a singular A'), not in one whose update failed.
     theta = out.theta_log[: n_tau + (1 if code == kernel.FAIL_SINGULAR else 0)] if log_theta else None
