@@ -90,9 +90,11 @@ def test_another_algorithm_mapped_onto_an_architecture_is_scheduled_and_run():
     assert json.loads(ct.columns["scheduled"]) == ["control"]
     assert ct.loop_values["controller"] == "ct" and "identifier" not in ct.loop_values
     # computed torque's model every sample (RNEA + CRBA, 1458 mult + 1158 add for n = 6) takes ~33 ms of a
-    # 25 us-a-unit CPU: it does not fit the 16 ms sample, so the torque falls further behind (Craig's
-    # dual rate is the answer: dual_rate_craig)
-    assert ct.columns["deadline_met"] is False and ct.timing.control_delay_s > 1.0
+    # 25 us-a-unit CPU: it does not fit the 16 ms sample, so the torque falls further behind and the machine
+    # cannot keep up: no Timing, no delay made up (Craig's dual rate is the answer: dual_rate_craig)
+    assert ct.columns["deadline_met"] is False and ct.columns["keeps_up"] is False
+    assert ct.columns["drift_s"] > 0.016 and ct.columns["latency_s"] is None
+    assert ct.timing.control_delay_s == 0 and ct.timing.source.endswith("cannot keep up, not simulated")
     assert resolve_arch(ArchSpec("dual_rate_craig")).columns["deadline_met"] is True
     kalman = resolve_arch(ArchSpec("array_thesis", identifier="kalman"))
     assert kalman.loop_values["identifier"] == "kalman" and kalman.loop_values["identifier.lag_mode"] == "compensated"
@@ -112,7 +114,8 @@ def test_run_arch_runs_the_files_algorithm_and_arm(capsys):
     assert main(["run", "--arch", "array_newest", "--algorithm", "actc/kalman", "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert (s["controller"], s["identifier"], s["config"]["lag_mode"]) == ("actc", "kalman", "compensated")
-    assert s["config"]["timing"]["lag_samples"] > 1  # the filter bank does not keep up: the lag the schedule gives
+    # the filter bank does not keep up: that is the result, with no lag or Timing made up from the schedule
+    assert s["verdict"] == "cannot keep up" and s["config"]["timing"] is None and s["drift_s"] > 0
 
 
 MAPPED = [(name, None) for name in SHIPPED if name != "hierarchy_puma560"] + [

@@ -102,7 +102,7 @@ def runs(tmp_path_factory):
 
 def _brute_choice(rows: list[dict], speed: float, requirement: float = THRESHOLDS.tracks_rad):
     """The cheapest row that keeps up, did not diverge and is within the requirement; else the lowest error."""
-    at = [r for r in rows if r["speed_m_s"] == speed and r["deadline_met"]]
+    at = [r for r in rows if r["speed_m_s"] == speed and r["keeps_up"]]
     for r in at:
         r["cost"] = r["processors"] * 25.0 / r["unit_us"]
     ok = [r for r in at if r["diverged_at_s"] is None and r["max_abs_error_rad"] <= requirement]
@@ -138,7 +138,7 @@ def test_recommend_names_the_configuration_a_brute_force_sweep_finds_cheapest(ru
         assert math.isclose(rec["margin_rad"], THRESHOLDS.tracks_rad - row["max_abs_error_rad"], rel_tol=0, abs_tol=ABS)
         assert math.isclose(rec["cost"], row["cost"])
         # The choice is not trivial: something cheaper keeps up but does not track.
-        cheaper = [r for r in runs["brute"] if r["speed_m_s"] == speed and r["deadline_met"] and r["cost"] < row["cost"]]
+        cheaper = [r for r in runs["brute"] if r["speed_m_s"] == speed and r["keeps_up"] and r["cost"] < row["cost"]]
         assert cheaper and all(r["verdict"] != "tracks" for r in cheaper)
         nxt = rec["next_cheaper"]
         top = max(r["cost"] for r in cheaper)
@@ -164,7 +164,7 @@ def test_the_pareto_front_is_the_brute_force_front_without_diverged_runs(runs):
     for rec in runs["recommended"]:
         speed = rec["speed_m_s"]
         rows = [dict(r, cost=r["processors"] * 25.0 / r["unit_us"]) for r in runs["brute"]
-                if r["speed_m_s"] == speed and r["deadline_met"] and r["diverged_at_s"] is None]
+                if r["speed_m_s"] == speed and r["keeps_up"] and r["diverged_at_s"] is None]
         front = [r for r in rows if not any(o["cost"] <= r["cost"] and o["max_abs_error_rad"] < r["max_abs_error_rad"]
                                             or o["cost"] < r["cost"] and o["max_abs_error_rad"] <= r["max_abs_error_rad"]
                                             for o in rows)]

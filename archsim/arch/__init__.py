@@ -20,7 +20,7 @@ from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
 from archsim.loop.timing import Timing
 
-__all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "load_config", "schedule", "timing_for"]
+__all__ = ["ArchConfig", "Plan", "ScheduleResult", "build_plan", "keep_up", "load_config", "schedule", "timing_for"]
 
 
 def build_plan(cfg: ArchConfig) -> Plan:
@@ -75,6 +75,18 @@ def schedule(cfg: ArchConfig | str, samples: int | None = None, unit_us: float |
     if isinstance(k, bool) or not isinstance(k, int) or not 1 <= k <= MAX_DES_SAMPLES:
         raise ConfigError("--samples", k, f"an integer in 1..{MAX_DES_SAMPLES}")
     return run_plan(build_plan(cfg), cfg, k)
+
+
+def keep_up(cfg: ArchConfig, plan: Plan | None = None):
+    """Whether the machine keeps up (:mod:`archsim.arch.keepup`, the one rule) and the schedule it was read from.
+
+    Schedules :data:`archsim.arch.keepup.RULE_SAMPLES` samples whatever the caller schedules (from the
+    schedule cache when it has them).  Returns ``(KeepUp, ScheduleResult)``.
+    """
+    from archsim.arch.keepup import RULE_SAMPLES, judge
+
+    res = run_plan(plan if plan is not None else build_plan(cfg), cfg, RULE_SAMPLES, cached=True)
+    return judge(res, cfg.jitter_frac), res
 
 
 def timing_for(config_path: str, samples: int = 100, unit_us: float | None = None) -> tuple[Timing, ScheduleResult]:

@@ -19,6 +19,7 @@ from archsim.algorithms.control_graph import control_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
 from archsim.arch import build_plan, load_config, run_plan
+from archsim.arch.keepup import ALL_VERDICTS, VERDICT as KEEPUP_VERDICT
 from archsim.errors import ConfigError
 from archsim.loop.run import LoopConfig
 from archsim.loop.metrics import THRESHOLDS, lag_gain_bound
@@ -99,6 +100,8 @@ def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, Loop
 
 
 def _fmt(s: dict) -> str:
+    if s["verdict"] == KEEPUP_VERDICT:  # nothing was simulated: no error to give
+        return f"{KEEPUP_VERDICT} (falls behind {s['drift_s'] * 1e3:.1f} ms a sample)"
     if s.get("diverged_at_s") is not None:  # its max |e| is up to where it stopped, not a tracking error
         return f"diverged at {s['diverged_at_s']:.2f} s, fails"
     return f"{s['max_abs_error_rad']:.3f} rad {s['verdict']}"
@@ -184,11 +187,13 @@ def judge_t5(runs: dict[str, dict], mode: str) -> tuple[str, bool, str]:
 
 def _rank(s: dict) -> tuple[int, float]:
     """Order runs by verdict, then by error; two failed runs rank equal (neither tracks)."""
-    order = ("tracks", "degraded", "fails").index(s["verdict"])
-    return order, (0.0 if s["verdict"] == "fails" else s["max_abs_error_rad"])
+    order = ALL_VERDICTS.index(s["verdict"])
+    return order, (0.0 if s["verdict"] in ("fails", KEEPUP_VERDICT) else s["max_abs_error_rad"])
 
 
 def _why_not_tracking(s: dict) -> str:
+    if s["verdict"] == KEEPUP_VERDICT:
+        return _fmt(s)
     if s.get("diverged_at_s") is not None:
         return f"diverged at {s['diverged_at_s']:.2f} s ({s['failure']})"
     return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the {THRESHOLDS.tracks_rad:g} rad 'tracks' threshold"
@@ -373,25 +378,31 @@ def judge_t12(rls_noisy: dict, known_noisy: dict, mr_noisy: dict, mr_clean: dict
     return measured, False, why
 
 
+def _timing_text(s: dict) -> str:
+    if s["verdict"] == KEEPUP_VERDICT:
+        return f"{KEEPUP_VERDICT}, no Timing"
+    return f"lag {s['lag_samples']}, torque {s['control_delay_s'] * 1e3:.1f} ms after its sample"
+
+
 def judge_t9(array_runs: list[dict], pipeline_runs: list[dict]) -> tuple[str, bool, str]:
     parts, better = [], []
     for a, p in zip(array_runs, pipeline_runs):
         parts.append(f"{a['speed_m_s']:.2f} m/s: array {_fmt(a)}, pipeline {_fmt(p)}")
         better.append(_rank(a) < _rank(p))
     a0, p0 = array_runs[0], pipeline_runs[0]
-    timing = (f" (array: lag {a0['lag_samples']}, torque {a0['control_delay_s'] * 1e3:.1f} ms after its sample; "
-              f"pipeline: lag {p0['lag_samples']}, {p0['control_delay_s'] * 1e3:.1f} ms)")
+    timing = f" (array: {_timing_text(a0)}; pipeline: {_timing_text(p0)})"
     measured = "; ".join(parts) + timing
     agrees = all(better)
     if agrees:
         return measured, True, ""
     worse = [f"{a['speed_m_s']:.2f} m/s" for a, b in zip(array_runs, better) if not b]
-    if all(a["verdict"] == "fails" and p["verdict"] == "fails" for a, p in zip(array_runs, pipeline_runs)):
+    if all(a["verdict"] in ("fails", KEEPUP_VERDICT) and p["verdict"] in ("fails", KEEPUP_VERDICT)
+           for a, p in zip(array_runs, pipeline_runs)):
         why = "both fail at " + ", ".join(worse) + ": " + "; ".join(
             f"array {_why_not_tracking(a)}, pipeline {_why_not_tracking(p)}" for a, p in zip(array_runs, pipeline_runs))
     else:
         why = "the array does not do better at " + ", ".join(worse)
-    if a0["control_delay_s"] > 0.5 * a0.get("period_s", 0.016):
+    if a0["verdict"] != KEEPUP_VERDICT and a0["control_delay_s"] > 0.5 * a0.get("period_s", 0.016):
         why += (f"; the array's controller waits for Theta(k), so its torque comes {a0['control_delay_s'] * 1e3:.1f} ms after the sample, "
                 "a delay the thesis's simulation (which gave the array no lag and no delay) did not include")
     return measured, False, why

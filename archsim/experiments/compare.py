@@ -31,7 +31,7 @@ DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
 #: parallel width ``sweep --processors`` sets (array, dual-rate identifier; empty for the others).
 COLUMNS = ("config", "architecture", "plan", "robot", "trajectory", "algorithm", "controller", "identifier",
            "lag_mode", "scheduled", "period_s", "noise_rad", "payload_kg", "processors", "pes", "unit_us",
-           "latency_s", "lag_samples", "deadline_met", "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict",
+           "latency_s", "lag_samples", "deadline_met", "keeps_up", "drift_s", "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict",
            "diverged_at_s", "failure")
 
 #: Shown in the Markdown table (a diverged run's max error is only that of the samples before it stopped).
@@ -40,7 +40,8 @@ SHOWN = COLUMNS
 #: The terminal's first table, one row per configuration (what its schedule gives); the conditions all
 #: rows share are left out (the conditions line states them).  The runs are the grid below it.
 TERMINAL_COLUMNS = ("config", "architecture", "robot", "trajectory", "algorithm", "lag_mode", "period_ms",
-                    "noise_rad", "payload_kg", "processors", "unit_us", "latency_ms", "lag", "deadline")
+                    "noise_rad", "payload_kg", "processors", "unit_us", "latency_ms", "lag", "deadline",
+                    "behind_ms")
 
 
 def labels_for(configs: Sequence[str]) -> list[str]:
@@ -84,7 +85,8 @@ def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
     """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or what stopped
     the run and when: ``div 0.61 s``, ``id 1.57 s``, :func:`stop_code`)."""
     stops = df["stopped_by"] if "stopped_by" in df.columns else [None] * len(df)
-    cells = df.assign(cell=[(f"{stop_code(b, d)} {d:.2f} s" if pd.notna(d) else f"{e:.3f}")
+    cells = df.assign(cell=[v if pd.isna(e) and pd.isna(d) else  # not simulated: the verdict is all there is
+                            (f"{stop_code(b, d)} {d:.2f} s" if pd.notna(d) else f"{e:.3f}")
                             + f" {'FAILS' if v == 'fails' else v}"
                             for e, v, d, b in zip(df["max_abs_error_rad"], df["verdict"], df["diverged_at_s"], stops)])
     order = list(dict.fromkeys(df["config"]))

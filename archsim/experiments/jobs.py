@@ -8,7 +8,9 @@ returns the table.  A job is a pure function of its :class:`LoopConfig`
 When the Timing comes from an architecture (:class:`ArchSpec`), the DES is run
 here, in the submitting process, and the job carries the resolved Timing; the
 key then also covers the architecture file's content and the overrides, so two
-architectures that happen to give the same Timing still give two rows.
+architectures that happen to give the same Timing still give two rows.  A machine
+that cannot keep up (:mod:`archsim.arch.keepup`, the one rule) has no Timing: its
+job is not simulated and its row says ``cannot keep up`` (:func:`unsimulated_row`).
 """
 
 from __future__ import annotations
@@ -87,11 +89,12 @@ class Job:
     key: str
     arch_columns: dict = field(default_factory=dict)
     labels: dict = field(default_factory=dict)
+    keeps_up: bool = True      # False: the machine cannot keep up; the row is its verdict, nothing is simulated
 
 
 @dataclass(frozen=True)
 class ResolvedArch:
-    timing: object            # archsim.loop.timing.Timing
+    timing: object            # archsim.loop.timing.Timing (lag and delay 0 when it cannot keep up: never run)
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
     loop_values: dict         # what the loop takes from it: the algorithm, and the file's robot and trajectory
@@ -118,7 +121,8 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
 
 @lru_cache(maxsize=256)
 def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
-    from archsim.arch import build_plan, load_config, run_plan
+    from archsim.arch import build_plan, keep_up, load_config, run_plan
+    from archsim.arch.keepup import VERDICT
     from archsim.arch.config import resolve_path
     from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
@@ -145,11 +149,16 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
         cfg = replace(cfg, opts={**cfg.opts, width_key: processors})
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_DES_SAMPLES:
         raise ConfigError("--samples", samples, f"an integer in 1..{MAX_DES_SAMPLES}")
-    sched = run_plan(build_plan(cfg), cfg, samples, cached=True)  # by content: archsim.arch.cache
+    plan = build_plan(cfg)
+    sched = run_plan(plan, cfg, samples, cached=True)  # by content: archsim.arch.cache
+    keeping, _ = keep_up(cfg, plan)
     # The Timing's source names the file as given; keep only its name so the key
     # does not depend on where the checkout is or how the path was spelt.
     timing = sched.timing()
     timing = replace(timing, source=timing.source.replace(cfg.where, file.name))
+    if not keeping.keeps_up:  # its latency and lag grow with the samples scheduled: no Timing to run
+        timing = replace(timing, lag_samples=0, lag_per_sample=(), control_delay_s=0.0,
+                         source=f"{timing.source}: {VERDICT}, not simulated")
     summary = sched.to_dict()
     for volatile in ("wall_s", "source"):
         summary.pop(volatile, None)
@@ -161,8 +170,10 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
         "arch_sha256": content_sha,
         "processors": int(summary["processors"]),
         "unit_us": float(cfg.ops.t_mul_us + cfg.ops.t_add_us),
-        "latency_s": summary["latency_s"],
+        "latency_s": summary["latency_s"] if keeping.keeps_up else None,
         "deadline_met": bool(summary["deadline_met"]),
+        "keeps_up": keeping.keeps_up,
+        "drift_s": keeping.drift_s,
         "utilization": canonical_json(summary["utilization"]),
         "schedule_json": canonical_json(summary),
         "arch_json": canonical_json(summary.get("config", {})),
@@ -190,15 +201,17 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
     """
     arch_columns: dict = {}
     key_arch = None
+    keeps = True
     if arch is not None:
         resolved = resolve_arch(arch)
         loop = replace(loop.with_values(resolved.loop_values), timing=resolved.timing)
         check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
+        keeps = bool(resolved.columns["keeps_up"])
     loop.validate()
     key = key_of({**loop.to_dict(), **input_files(loop)}, key_arch, code_sha256())
-    return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}))
+    return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}), keeps_up=keeps)
 
 
 def input_files(loop: LoopConfig) -> dict:
@@ -278,9 +291,30 @@ PARAM_COLUMNS = {
 
 
 def row_of(job: Job) -> dict:
-    """Run one job's simulation and flatten its summary into one store row."""
+    """Run one job's simulation and flatten its summary into one store row (a machine that cannot keep
+    up: :func:`unsimulated_row`)."""
+    if not job.keeps_up:
+        return unsimulated_row(job)
     summary = simulate(job.loop).summary()
     return flatten(summary, job)
+
+
+def unsimulated_row(job: Job) -> dict:
+    """The row of a machine that cannot keep up: its verdict, its configuration and its schedule's columns;
+    no error, lag or control delay (there is no Timing to run the loop on)."""
+    from archsim import __version__
+    from archsim.arch.keepup import VERDICT
+
+    cfg = job.loop
+    ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, cfg.timing.period_s)
+    summary = {"verdict": VERDICT, "max_abs_error_rad": math.nan, "max_error_rad": [], "rms_error_rad": [],
+               "peak_torque_nm": [], "lag_samples": None, "speed_m_s": float(ctx.speed_m_s),
+               "duration_s": float(ctx.t_s[-1]), "diverged_at_s": None, "failure": None, "stopped_by": None,
+               "gain_median": None, "gain_max": None, "gain_bound": None, "controller": cfg.controller,
+               "identifier": cfg.identifier if registry.controller(cfg.controller).uses_identifier else None,
+               "robot": cfg.robot, "seed": cfg.seed, "wall_s": 0.0, "archsim_version": __version__,
+               "config": cfg.to_dict()}
+    return {**flatten(summary, job), "control_delay_s": math.nan}
 
 
 def run_batch(jobs: list[Job]) -> list[dict]:

@@ -2,8 +2,8 @@
 
 Every candidate of the space (:mod:`archsim.experiments.space`: a complete
 architecture file with the algorithm it runs) is scheduled once by the DES; a
-candidate whose schedule misses its deadline cannot keep up with the sample
-period and is not simulated.  The others become sweep jobs
+candidate that cannot keep up with the sample period (:mod:`archsim.arch.keepup`,
+the rule every command applies) is not simulated.  The others become sweep jobs
 (:func:`archsim.experiments.sweep.sweep_jobs`: one per speed and condition)
 and run through :func:`archsim.experiments.distributed.run_jobs` into the
 result store, so a second run, or one interrupted, reuses what is stored.
@@ -39,9 +39,6 @@ from archsim.loop.metrics import THRESHOLDS, VERDICTS
 
 #: The unit of computation cost is counted in: the thesis's 25 us (Sect. 5.3.1) costs 1 a processor.
 REFERENCE_UNIT_US = 25.0
-#: Samples of the feasibility schedule: a schedule that misses its deadline within them misses it for good
-#: (the DES is causal: the first K samples of a longer schedule are the same).
-FEASIBILITY_SAMPLES = 4
 #: Samples of the schedule that gives the Timing ("auto"): at least as many as every other command schedules
 #: by default, so ``archsim compare`` of a written file gives the identical row (the loop carries a
 #: last-bit difference in the control delay to ~1e-5..1e-2 of max |e|), ...
@@ -115,7 +112,7 @@ class Scheduled:
 
     candidate: str
     samples: int
-    deadline_met: bool
+    keeps_up: bool
     columns: dict
     jobs: tuple = ()
     error: tuple | None = None   # a ConfigError as (key, value, allowed, where), re-raised where it was submitted
@@ -128,13 +125,12 @@ def settled(lags: list[int]) -> bool:
 
 
 def auto_samples(path: str) -> int:
-    """The samples the candidate's schedule needs (:data:`MIN_SAMPLES`, :data:`RATE_CYCLES`)."""
-    if not resolve_arch(ArchSpec(path, samples=FEASIBILITY_SAMPLES)).columns["deadline_met"]:
-        return FEASIBILITY_SAMPLES
+    """The samples the candidate's schedule needs (:data:`MIN_SAMPLES`, :data:`RATE_CYCLES`); one that cannot
+    keep up needs no more than :data:`MIN_SAMPLES` (it is not simulated)."""
     k = MIN_SAMPLES
     while True:
         res = resolve_arch(ArchSpec(path, samples=k))
-        if not res.columns["deadline_met"] or k >= MAX_SAMPLES:
+        if not res.columns["keeps_up"] or k >= MAX_SAMPLES:
             return k
         t = res.timing
         need = RATE_CYCLES * max(t.id_every, t.model_every, len(t.lag_per_sample) or 1)
@@ -158,9 +154,10 @@ def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: L
         c = res.columns
         columns = {"architecture": c["architecture"], "processors": int(c["processors"]),
                    "unit_us": float(c["unit_us"]), "latency_s": c["latency_s"], "deadline_met": bool(c["deadline_met"]),
+                   "keeps_up": bool(c["keeps_up"]), "drift_s": float(c["drift_s"]),
                    "timing_lag_samples": int(t.lag_samples), "timing_control_delay_s": float(t.control_delay_s),
                    "id_every": int(t.id_every), "model_every": int(t.model_every), "period_s": float(t.period_s)}
-        if not c["deadline_met"]:
+        if not c["keeps_up"]:
             return Scheduled(candidate.name, k, False, columns)
         keys = [key for key in grid if key != "speed_m_s"]
         jobs = sweep_jobs(grid, base, path, k)
@@ -272,7 +269,7 @@ def _effective(error: float, diverged: bool) -> float:
 
 def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataFrame, speeds: list[float]) -> pd.DataFrame:
     """One row per (simulated candidate, speed): its worst case over the conditions."""
-    info = {c.name: (c, s) for c, s in zip(cands, scheduled) if s.deadline_met}
+    info = {c.name: (c, s) for c, s in zip(cands, scheduled) if s.keeps_up}
     rows = []
     if len(runs):
         runs = runs.assign(diverged=runs["diverged_at_s"].notna() | runs["failure"].notna())

@@ -13,6 +13,7 @@ Theta is compared with the truth run in this process.  Judgements:
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from dataclasses import replace
@@ -36,14 +37,14 @@ FIGURES = {  # thesis figure -> (run label, caption)
     "fig5_4": ("T3.N3", "Tracking error with pipelining, N = 3, 1.25 m/s (thesis Fig. 5.4)"),
 }
 _ROW_KEYS = ("verdict", "max_abs_error_rad", "speed_m_s", "diverged_at_s", "failure", "gain_max", "gain_median", "lag_samples",
-             "control_delay_s", "latency_s")
+             "control_delay_s", "latency_s", "drift_s")
 
 
 def _summaries(df: pd.DataFrame) -> dict[str, dict]:
     out = {}
     for _, r in df.iterrows():
         d = {k: (None if pd.isna(r[k]) else r[k]) if k in r else None for k in _ROW_KEYS}
-        d["max_abs_error_rad"] = float(d["max_abs_error_rad"])
+        d["max_abs_error_rad"] = math.nan if d["max_abs_error_rad"] is None else float(d["max_abs_error_rad"])
         out[r["label"]] = d
     return out
 

@@ -26,7 +26,7 @@ COLUMNS: dict[str, str] = {
     "rms_error_rad": "object",        # JSON list, per joint
     "peak_torque_nm": "object",       # JSON list, per joint
     "rms_worst_rad": "float64",       # max over joints of rms_error_rad
-    "lag_samples": "int64",
+    "lag_samples": "Int64",           # null: a machine that cannot keep up (not simulated)
     "speed_m_s": "float64",
     "duration_s": "float64",
     "diverged_at_s": "float64",
@@ -58,6 +58,8 @@ COLUMNS: dict[str, str] = {
     "unit_us": "float64",
     "latency_s": "float64",
     "deadline_met": "boolean",
+    "keeps_up": "boolean",            # the machine keeps up with its period (archsim.arch.keepup); null: no arch
+    "drift_s": "float64",             # s a sample its slowest stage falls behind (0 when it keeps up)
     "utilization": "object",          # JSON dict
     "schedule_json": "object",        # ScheduleResult.to_dict() as JSON
     "arch_json": "object",            # the architecture's resolved settings as JSON
