@@ -79,10 +79,24 @@ def one_size(n: int, cores: int, store_dir: str) -> dict:
     again = run_jobs(jobs, store_dir, executor)
     t_read = time.perf_counter() - t0
     assert again.attrs["reused"] == n
-    return {"n": n, "jobs_s": t_jobs, "run_s": t_run, "read_s": t_read, "again_jobs_s": t_again_jobs,
+    plots_s = plot_time(again)
+    return {"n": n, "plots_s": plots_s, "jobs_s": t_jobs, "run_s": t_run, "read_s": t_read, "again_jobs_s": t_again_jobs,
             "per_run_s": per_run,
             "per_run_cpu_s": per_run_cpu, "cpu_s": cpu_run, "load": load,
             "batch": batch_size(n, executor), "parts": len([f for f in os.listdir(store_dir) if f.startswith("part-")])}
+
+
+def plot_time(table) -> float:
+    """Wall seconds of a sweep's plots (``archsim.report.sweep_plots.plot_all``) of ``table``, warm."""
+    from archsim.report.sweep_plots import plot_all
+    from archsim.report.tables import presented
+
+    df = presented(table)
+    with tempfile.TemporaryDirectory() as out:
+        plot_all(df, out)  # matplotlib and its fonts loaded: what a second sweep in a session pays
+        t0 = time.perf_counter()
+        plot_all(df, out)
+        return time.perf_counter() - t0
 
 
 def report(r: dict, cores: int, wall_target_s: float | None) -> None:
@@ -106,6 +120,7 @@ def report(r: dict, cores: int, wall_target_s: float | None) -> None:
     print(f"  all stored: run again (jobs {r['again_jobs_s']:.2f} s + run {r['read_s'] - r['again_jobs_s']:.2f} s) "
           f"{r['read_s']:7.2f} s   "
           f"{100 * r['read_s'] / wall:6.1f} % of computing it   target < 15 %")
+    print(f"  plots of them (sweep_plots.plot_all)             {r['plots_s']:7.2f} s   target <= 0.5 s")
 
 
 def stored_read(n: int, store_dir: str) -> None:

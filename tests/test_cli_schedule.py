@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from archsim.arch import schedule, timing_for
+from archsim.arch import keep_up, load_config, schedule, timing_for
 from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
 from archsim.loop.timing import Timing
@@ -29,29 +29,55 @@ def test_schedule_json(name, capsys):
     assert main(["schedule", path, "--samples", "40", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert KEYS <= set(d)
-    # Field for field the summary of the same schedule through the API (the DES wall time aside).
+    keeping = d.pop("keeps_up")
+    assert keeping == json.loads(json.dumps(keep_up(load_config(path))[0].to_dict()))  # the one rule
+    # Field for field the summary of the same schedule through the API (the DES wall time aside); a machine
+    # that cannot keep up has no latency, lag, control delay or Timing (they would be those of 40 samples).
     api = json.loads(json.dumps(schedule(path, 40).to_dict(), default=str))
+    grows = ("latency_s", "latency_mean_s", "lag_samples", "control_delay_s", "timing")
+    if not keeping["keeps_up"]:
+        assert all(d[k] is None for k in grows) and keeping["verdict"] == "cannot keep up"
+        api.update({k: None for k in grows})
     assert {k: v for k, v in d.items() if k != "wall_s"} == {k: v for k, v in api.items() if k != "wall_s"}
     assert d["processors"] == len(d["processor_names"]) >= 1
     assert set(d["processor_names"]) <= set(d["utilization"])
     assert all(0.0 <= u <= 1.0 for u in d["utilization"].values())
-    assert d["latency_s"] > 0 and d["samples"] == 40
-    Timing(**{**d["timing"], "lag_per_sample": tuple(d["timing"]["lag_per_sample"])})  # a valid Timing
+    assert d["samples"] == 40
+    if keeping["keeps_up"]:
+        assert d["latency_s"] > 0
+        Timing(**{**d["timing"], "lag_per_sample": tuple(d["timing"]["lag_per_sample"])})  # a valid Timing
 
 
 def test_schedule_text_and_unit_override(capsys):
-    assert main(["schedule", "array_thesis", "--samples", "10", "--unit-us", "40"]) == 0
+    assert main(["schedule", "array_thesis", "--samples", "10", "--unit-us", "28"]) == 0
     out = capsys.readouterr().out.splitlines()
-    d = schedule("array_thesis", 10, unit_us=40.0).to_dict()
-    assert "unit 40 us" in out[0]
+    d = schedule("array_thesis", 10, unit_us=28.0).to_dict()
+    assert "unit 28 us" in out[0]
+    assert "  keeps up          yes (docs/des.md, Keeping up)" in out
     assert f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)" in out
-    assert (f"  throughput        missed: every processor's work of a sample within a period ({d['misses']} misses, "
+    assert (f"  throughput        met: every processor's work of a sample within a period ({d['misses']} misses, "
             f"{d['actions_total']} policy actions)") in out
-    assert f"  latency           {d['latency_s'] * 1e3:.2f} ms > T (the torque after the next sample)" in out
     assert f"  processors        7  ({', '.join(d['processor_names'])})" in out
     assert d["processor_names"] == [f"array.pe{i}" for i in range(1, 7)] + ["control.cpu"]
-    # 40 us a unit is past the thesis's 25-30 us (Sect. 5.3.1): six PEs no longer fit 16 ms.
-    assert not d["deadline_met"] and d["misses"] > 0 and d["latency_s"] > 0.016
+
+
+def _text(capsys, *args) -> str:
+    assert main(["schedule", *args]) == 0
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args", [("uniprocessor",), ("array_thesis", "--unit-us", "40")])
+def test_a_machine_that_cannot_keep_up_says_so_whatever_the_samples(capsys, args):
+    """No latency that depends on --samples (uniprocessor: 1069.5 ms at 20, 5283.5 ms at 100): the verdict and
+    the rate it falls behind at, the same text for every K."""
+    texts = {k: _text(capsys, *args, "--samples", str(k)) for k in (20, 100, 400)}
+    assert texts[20] == texts[100] == texts[400]
+    text = texts[100]
+    assert "  verdict           cannot keep up: its " in text and "latency (max)" not in text
+    assert "1069.5" not in text and "5283.5" not in text
+    if args == ("uniprocessor",):  # one CPU, 68.675 ms of work a sample (the drift lock's period) against 16 ms
+        assert "falls behind 52.675 ms a sample (period 16 ms)" in text
+        assert "1 sample done every 68.675 ms" in text
 
 
 def test_gantt_png_draws_the_schedule(tmp_path, capsys, figures):

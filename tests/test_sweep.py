@@ -164,8 +164,8 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     labels = [("id" if b == "identifier" else "div") if pd.notna(d) else f"{e:.3f}"
               for d, e, b in zip(table["diverged_at_s"], table["max_abs_error_rad"], table["stopped_by"])]
     assert sorted(t.get_text() for t in ax.texts) == sorted(labels)
-    assert sorted(p.name for p in out.iterdir()) == ["error_vs_speed.png", "table.csv", "table.md", "table.parquet",
-                                                     "verdicts.png"]
+    assert sorted(p.name for p in out.iterdir()) == [".archsim-files.json", "error_vs_speed.png", "table.csv",
+                                                     "table.md", "table.parquet", "verdicts.png"]
 
     # Again: everything from the store, the same table.
     assert main(args + ["--format", "none"]) == 0

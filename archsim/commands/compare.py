@@ -6,13 +6,13 @@ import sys
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, robot_note, values_from_args
+from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.commands.run import TIMING_KEYS
-from archsim.errors import ConfigError
 from archsim.experiments.sweep import dimensions, parse_values
 
 NAME = "compare"
 HELP = "Schedule each architecture config, run its closed loop at each speed, and tabulate timing against tracking."
-FORMATS = ("table", "csv", "md", "json")
+FORMATS = ("table", "csv", "md", "json", "none")
 
 
 def add_arguments(p):
@@ -20,7 +20,7 @@ def add_arguments(p):
                    help="architecture configs (files, or names in workloads/architectures/)")
     p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
-    p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
+    add_output_arguments(p, FORMATS)
     p.add_argument("--out", default=None, metavar="DIR", help="also write compare.csv, .md, .parquet and plots here")
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
     add_loop_arguments(p, skip=TIMING_KEYS + ("speed_m_s",))  # the architectures fix the timing; --speeds
@@ -47,6 +47,9 @@ def terminal_report(df, colour: bool = False) -> str:
     parts = [wrapped(conditions_line(df)), "", text_table(per_config(df), TERMINAL_COLUMNS), "",
              text_table(grid, list(grid.columns), colour=colour)]
     notes = stop_notes(df)
+    if "behind_ms" in parts[2].splitlines()[0]:
+        notes.append("behind_ms = how much later, each sample, a machine that cannot keep up finishes "
+                     "(its latency grows without bound: no Timing, not simulated; docs/verdicts.md)")
     return "\n".join(parts + ([""] + notes if notes else []))
 
 
@@ -60,6 +63,9 @@ def per_config(df):
     first = df.drop_duplicates("config")
     out = first.assign(period_ms=first["period_s"] * 1e3, latency_ms=first["latency_s"] * 1e3,
                        lag=first["lag_samples"], deadline=first["deadline_met"])
+    behind = first["keeps_up"].eq(False) if "keeps_up" in first.columns else None
+    if behind is not None and behind.any():  # ms a sample a machine that cannot keep up falls further behind
+        out = out.assign(behind_ms=(first["drift_s"] * 1e3).where(behind))
     cols = [c for c in per_row_columns(df, TERMINAL_COLUMNS) if c in out.columns]
     if df["period_s"].nunique(dropna=False) == 1:
         cols.remove("period_ms")
@@ -83,8 +89,7 @@ def stop_notes(df) -> list[str]:
 
 
 def run(args) -> int:
-    if args.format not in FORMATS:
-        raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    fmt = output_format(args)
     from archsim.loop.config import LoopConfig
 
     speeds = parse_values(args.speeds, dimensions()["speed_m_s"], "--speeds")
@@ -101,19 +106,18 @@ def run(args) -> int:
     df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)
     report_store(df)
     conditions = conditions_line(df)
-    if args.format == "table":
+    if fmt == "table":
         print(terminal_report(df, colour=use_colour(sys.stdout)))
-    else:  # Markdown is read: the line heads it; CSV and JSON carry the conditions as columns, the line on stderr
-        if args.format == "md":
+    elif fmt != "none":  # Markdown is read: the line heads it; CSV and JSON carry the conditions as columns
+        if fmt == "md":
             sys.stdout.write(conditions + "\n\n")
         else:
             sys.stderr.write(f"archsim: {conditions}\n")
-        sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
+        sys.stdout.write(render(df, COLUMNS, fmt).rstrip("\n") + "\n")
     sys.stderr.write(robot_note(df))
     if args.out:
-        from archsim.report.sweep_plots import plot_all
+        from archsim.commands.output_args import write_out
 
-        files = write_tables(df, args.out, "compare", SHOWN, conditions)
-        plots = plot_all(with_algorithm_labels(df), args.out, series="config")
-        sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
+        write_out(args.out, lambda: write_tables(df, args.out, "compare", SHOWN, conditions),
+                  lambda: (with_algorithm_labels(df), "config"))
     return 0

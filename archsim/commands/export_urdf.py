@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 NAME = "export-urdf"
@@ -23,5 +24,5 @@ def run(args) -> int:
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(text)
     tmp.replace(out)
-    print(f"wrote {out} ({spec.name}, {spec.n} joints)")
+    sys.stderr.write(f"archsim: wrote {out} ({spec.name}, {spec.n} joints)\n")
     return 0

@@ -8,6 +8,7 @@ import json
 
 from archsim.algorithms.control_graph import control_graph
 from archsim.algorithms.rls_graph import n_params, rls_graph
+from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.errors import ConfigError
 
 NAME = "optable"
@@ -39,7 +40,7 @@ def add_arguments(p):
     g = p.add_mutually_exclusive_group()
     g.add_argument("--robot", default=None, help="robot name or .toml (n from its links; default puma600)")
     g.add_argument("--joints", type=int, default=None, metavar="N", help="number of joints n")
-    p.add_argument("--format", default="table", choices=("table", "csv", "json"))
+    add_output_arguments(p, ("table", "csv", "json"))
 
 
 def _n(args) -> int:
@@ -53,15 +54,16 @@ def _n(args) -> int:
 
 
 def run(args) -> int:
+    fmt = output_format(args)
     n = _n(args)
     graphs = (rls_graph(n), control_graph(n))
     rows = [r for g in graphs for r in g.rows()]
     totals = {g.name: dict(g.total._asdict()) for g in graphs}
     notes = thesis_notes()
-    if args.format == "json":
+    if fmt == "json":
         print(json.dumps({"n": n, "p": n_params(n), "rows": rows, "totals": totals, "notes": notes}, indent=2))
         return 0
-    if args.format == "csv":
+    if fmt == "csv":
         buf = io.StringIO()
         w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
         w.writeheader()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from archsim.errors import ConfigError
+from archsim.commands.output_args import add_output_arguments, output_format
 
 NAME = "params"
 HELP = "List every parameter of the closed loop: dotted key (for --set), flag, type, default, unit, range, reason."
@@ -13,7 +13,7 @@ FORMATS = ("table", "md", "json")
 
 
 def add_arguments(p):
-    p.add_argument("--format", default="table", help="one of " + " | ".join(FORMATS) + " (default table)")
+    add_output_arguments(p, FORMATS)
 
 
 def rows() -> list[dict]:
@@ -39,19 +39,29 @@ def markdown() -> str:
 
 
 def run(args) -> int:
-    if args.format not in FORMATS:
-        raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
-    if args.format == "json":
+    fmt = output_format(args)
+    if fmt == "json":
         json.dump(rows(), sys.stdout, indent=2)
         sys.stdout.write("\n")
-    elif args.format == "md":
+    elif fmt == "md":
         sys.stdout.write(markdown())
     else:
-        table = rows()
-        width = max(len(r["key"]) for r in table)
-        fwidth = max(len(r["flag"]) for r in table)
-        dwidth = max(len(r["default_shown"]) for r in table)
-        sys.stdout.write(f"{'key':<{width}}  {'flag':<{fwidth}}  {'default':<{dwidth}}  allowed\n")
-        for r in table:
-            sys.stdout.write(f"{r['key']:<{width}}  {r['flag']:<{fwidth}}  {r['default_shown']:<{dwidth}}  {r['allowed']}\n")
+        sys.stdout.write(text())
     return 0
+
+
+def text(width: int = 110) -> str:
+    """The terminal table: key, flag, default, allowed; each parameter's reason wrapped below it."""
+    import textwrap
+
+    table = rows()
+    kw = max(len(r["key"]) for r in table)
+    fw = max(len(r["flag"]) for r in table)
+    dw = max(len(r["default_shown"]) for r in table)
+    indent = " " * (kw + 2)
+    lines = [f"{'key':<{kw}}  {'flag':<{fw}}  {'default':<{dw}}  allowed", f"{'':<{kw}}  reason"]
+    for r in table:
+        lines.append(f"{r['key']:<{kw}}  {r['flag']:<{fw}}  {r['default_shown']:<{dw}}  {r['allowed']}")
+        if r["reason"]:
+            lines += textwrap.wrap(str(r["reason"]), width, initial_indent=indent, subsequent_indent=indent)
+    return "\n".join(lines) + "\n"

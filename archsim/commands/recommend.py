@@ -9,6 +9,7 @@ from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.commands.run import TIMING_KEYS, number
 from archsim.errors import ConfigError
 
@@ -48,7 +49,7 @@ def add_arguments(p):
     g.add_argument("--samples", default="auto", metavar="K|auto",
                    help="samples the DES schedules per candidate (default auto: 100, or more: 8 periods of its "
                         "slowest rate, until its lag settles)")
-    p.add_argument("--json", action="store_true", help="print a JSON list, one object per speed")
+    add_output_arguments(p, ("table", "json"))  # json: a list, one object per speed
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write each speed's configuration as an architecture file DIR/<config>.toml, with "
                         "recommend.json and the table of every candidate (candidates.csv/.md/.parquet)")
@@ -67,6 +68,7 @@ def run(args) -> int:
     from archsim.loop.config import LoopConfig
     from archsim.loop.metrics import THRESHOLDS
 
+    fmt = output_format(args)
     if args.show_space:
         sys.stdout.write(space_text(args.space)[0])
         return 0
@@ -117,13 +119,13 @@ def run(args) -> int:
     if len(found.runs):
         report_store(found.runs)
     runs = found.runs
-    simulated = sum(1 for s in found.scheduled if s.deadline_met)
+    simulated = sum(1 for s in found.scheduled if s.keeps_up)
     sys.stderr.write(f"archsim: recommend: {len(cands)} candidates, {simulated} keep up; {len(runs)} runs "
                      f"({runs.attrs.get('computed', 0)} computed, {runs.attrs.get('reused', 0)} from {args.store})\n")
     header = conditions(found, base, loop_values, space, cands, speeds, requirement)
     files = write_out(found, cands, header, args.out) if args.out else {}
     records = [record(c, header, files) for c in found.choices]
-    if args.json:
+    if fmt == "json":
         sys.stdout.write(json.dumps(records, indent=2, default=_jsonable) + "\n")
     else:
         sys.stdout.write(text(found, header, files, speeds))
@@ -300,9 +302,9 @@ def _machine(r: dict) -> str:
 def text(found, header: dict, files: dict, speeds) -> str:
     lines = header_lines(header)
     sched = found.scheduled
-    missed = sum(1 for s in sched if not s.deadline_met)
-    lines.append(f"schedules: {len(sched) - missed} candidates keep up with their period and were simulated; "
-                 f"{missed} miss their deadline (cannot keep up): not simulated")
+    behind = sum(1 for s in sched if not s.keeps_up)
+    lines.append(f"schedules: {len(sched) - behind} candidates keep up with their period and were simulated; "
+                 f"{behind} cannot keep up (their latency grows without bound): not simulated")
     for choice in found.choices:
         lines.append("")
         best, req = choice["best"], choice["requirement_rad"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.errors import ConfigError
 
 NAME = "reproduce"
@@ -20,10 +21,11 @@ def add_arguments(p):
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
     p.add_argument("--no-gain-sweep", action="store_true", help="skip the gain-vs-lag sweep")
     p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--json", action="store_true", help="print the JSON document instead of the table")
+    add_output_arguments(p, ("table", "json"))  # json: the document claims.json holds
 
 
 def run(args) -> int:
+    fmt = output_format(args)
     if args.target != "thesis":
         raise ConfigError("target", args.target, "'thesis'")
     workers = None
@@ -38,12 +40,13 @@ def run(args) -> int:
     from archsim.experiments.reproduce import run_thesis
 
     doc = run_thesis(args.out, executor=executor, store=args.store, gain_sweep=not args.no_gain_sweep)
-    if args.json:
+    if fmt == "json":
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")
-        return 0
-    print(format_table(doc))
-    print(f"\nwrote {args.out}/claims.json, report.md, {len(doc['figures'])} figures ({doc['wall_s']} s)")
+    else:
+        print(format_table(doc))
+    sys.stderr.write(f"archsim: wrote {args.out}/claims.json, report.md, {len(doc['figures'])} figures "
+                     f"({doc['wall_s']} s)\n")
     return 0
 
 

@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
+from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.errors import ConfigError
 
 NAME = "run"
 HELP = "Run one closed loop (robot, trajectory, controller, timing) and print its metrics and verdict."
 #: Parameters an architecture's schedule fixes (``--arch``): given with it, they are an error.
+FORMATS = ("table", "json")
 TIMING_KEYS = ("timing.lag_samples", "timing.id_every", "timing.id_mode", "timing.control_delay_s",
                "timing.model_every", "timing.period_s")
 
@@ -22,7 +24,7 @@ def add_arguments(p):
                    help="take the Timing from this architecture's schedule of the algorithm it was built for (or "
                         "of --algorithm; then no timing.* parameter may be given)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the per-joint tracking error over time (like thesis Fig. 4.1)")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the text summary")
+    add_output_arguments(p, FORMATS)
     add_loop_arguments(p)
 
 
@@ -45,8 +47,9 @@ def arch_path(name: str, resolve) -> None:
         raise ConfigError("--arch", name, exc.allowed) from None
 
 
-def config_from_args(args):
-    """The run's LoopConfig: the table's defaults, the given parameters, the architecture's Timing."""
+def job_from_args(args):
+    """The run as a :class:`~archsim.experiments.jobs.Job`: the table's defaults, the given parameters, the
+    architecture's Timing (``keeps_up`` False: the architecture cannot keep up, and has none)."""
     from archsim.loop.config import LoopConfig
 
     values = values_from_args(args)
@@ -62,27 +65,56 @@ def config_from_args(args):
             p = registry.param(fixed[0])
             raise ConfigError(p.flag, values[fixed[0]], "no value with --arch (the architecture's schedule fixes the timing)")
         # The architecture's algorithm, arm and Timing (make_job), unless given here.
-        cfg = make_job(cfg, ArchSpec(args.arch).with_overrides(values)).loop
+        return make_job(cfg, ArchSpec(args.arch).with_overrides(values))
     cfg.validate()
-    return cfg
+    from archsim.experiments.jobs import Job
+
+    return Job(cfg, "")
 
 
 def run(args) -> int:
-    cfg = config_from_args(args)  # bad input is reported before numba and Pinocchio are imported
+    fmt = output_format(args)
+    job = job_from_args(args)  # bad input is reported before numba and Pinocchio are imported
+    if not job.keeps_up:  # a result, not an error: there is no Timing to run the loop on
+        return cannot_keep_up(job, args, fmt)
     from archsim.loop.run import simulate  # noqa: PLC0415
 
-    result = simulate(cfg)
+    result = simulate(job.loop)
     summary = result.summary()
     if args.plot:
         from archsim.report.plots import plot_tracking_error
 
         plot_tracking_error(result, args.plot)
         sys.stderr.write(f"archsim: wrote {Path(args.plot).resolve()}\n")
-    if args.json:
+    if fmt == "json":
         json.dump(summary, sys.stdout, indent=2)
         sys.stdout.write("\n")
         return 0
     print(format_summary(summary))
+    return 0
+
+
+def cannot_keep_up(job, args, fmt: str) -> int:
+    """``archsim run --arch`` of a machine that cannot keep up: its verdict and drift (nothing simulated)."""
+    from archsim.arch.keepup import VERDICT
+
+    c = job.arch_columns
+    period_s = job.loop.timing.period_s
+    cfg = job.loop
+    doc = {"verdict": VERDICT, "architecture": c["arch_name"], "plan": c["architecture"], "robot": cfg.robot,
+           "algorithm": c["algorithm"], "controller": cfg.controller, "identifier": c["algorithm"].partition("/")[2]
+           or None, "period_s": period_s, "drift_s": c["drift_s"], "simulated": False,
+           "config": {**cfg.to_dict(), "timing": None}}  # no Timing: the schedule's grows with its samples
+    if args.plot:
+        sys.stderr.write(f"archsim: no plot {args.plot}: nothing was simulated ({VERDICT})\n")
+    if fmt == "json":
+        json.dump(doc, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"verdict            {VERDICT}\n"
+          f"architecture       {doc['architecture']} ({doc['plan']}), {doc['algorithm']}, robot {doc['robot']}\n"
+          f"falls behind       {doc['drift_s'] * 1e3:.3f} ms a sample (period {period_s * 1e3:g} ms): its latency "
+          f"grows without bound, so there is no Timing and the loop was not run (archsim schedule {args.arch})")
     return 0
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, robot_note, algorithm_values, given
+from archsim.commands.output_args import add_output_arguments, output_format, write_out
 from archsim.commands.run import arch_path
-from archsim.errors import ConfigError
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
 from archsim.loop import registry
 
@@ -19,7 +19,7 @@ FORMATS = ("table", "csv", "md", "json", "none")
 
 #: Metric columns of the printed table (after the swept dimensions' columns).
 METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict", "diverged_at_s", "failure")
-ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met")
+ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met", "drift_s")
 
 
 #: Columns the terminal table keeps even when every row has the same value (what the sweep measured).
@@ -61,14 +61,13 @@ def add_arguments(p):
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="where the table (table.csv/.md/.parquet) and plots go (default: results/sweeps/<sweep id>)")
-    p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
+    add_output_arguments(p, FORMATS)
     p.add_argument("--no-plots", action="store_true", help="write the table only")
     add_executor_arguments(p)
 
 
 def run(args) -> int:
-    if args.format not in FORMATS:
-        raise ConfigError("--format", args.format, "one of " + ", ".join(FORMATS))
+    fmt = output_format(args)
     from archsim.loop.config import LoopConfig
 
     texts = given(args)
@@ -102,29 +101,37 @@ def run(args) -> int:
         shown += list(ARCH_COLUMNS)
     shown = list(dict.fromkeys(shown + list(METRICS)))
     conditions = conditions_line(df)
-    files = write_tables(df, out, "table", shown, conditions)
-    series = "lag_samples" if "timing.lag_samples" in grid or not args.arch else (
-        "unit_us" if "unit_us" in varied(grid) else "pes")
-    plots = [] if args.no_plots else plot(df, out, series)
-    if args.format in ("table", "md"):
-        sys.stdout.write((wrapped(conditions) if args.format == "table" else conditions) + "\n\n")
-    elif args.format != "none":
+    series = series_of(grid, df, bool(args.arch))
+    if fmt in ("table", "md"):
+        sys.stdout.write((wrapped(conditions) if fmt == "table" else conditions) + "\n\n")
+    elif fmt != "none":
         sys.stderr.write(f"archsim: {conditions}\n")
-    if args.format != "none":
-        cols, notes = (terminal_columns(df, per_row_columns(df, shown)) if args.format == "table"  # the line states the rest
+    if fmt != "none":
+        cols, notes = (terminal_columns(df, per_row_columns(df, shown)) if fmt == "table"  # the line states the rest
                        else (shown, []))
-        text = render(df, cols, args.format, colour=use_colour(sys.stdout) and args.format == "table")
+        text = render(df, cols, fmt, colour=use_colour(sys.stdout) and fmt == "table")
         sys.stdout.write(text.rstrip("\n") + "\n" + "".join(f"{note}\n" for note in notes))
     sys.stderr.write(robot_note(df))
+    from archsim.arch.keepup import ALL_VERDICTS, VERDICT
+
     counts = df["verdict"].value_counts()
-    tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ("tracks", "degraded", "fails"))
+    tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ALL_VERDICTS if v != VERDICT or counts.get(v, 0))
     sys.stderr.write(f"archsim: sweep {sweep_id}: {len(df)} runs ({df.attrs['computed']} computed, "
                      f"{df.attrs['reused']} from {args.store}): {tally}\n")
-    sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
+    write_out(out, lambda: write_tables(df, out, "table", shown, conditions),
+              lambda: None if args.no_plots else (df, series))
     return 0
 
 
-def plot(df, out: Path, series: str) -> list[str]:
-    from archsim.report.sweep_plots import plot_all
+def series_of(grid: dict, df, arch: bool) -> str:
+    """What the plots draw one series (and a heatmap row) of: the lag, else with an architecture its unit
+    time or PEs, else the first other dimension swept (``--set plant.friction_nms_rad=0:2:0.5``)."""
+    from archsim.report.tables import SHOWN_AS
 
-    return plot_all(df, str(out), series=series)
+    if "timing.lag_samples" in varied(grid):
+        return "lag_samples"
+    if arch and ("unit_us" in varied(grid) or "processors" in varied(grid)):
+        return "unit_us" if "unit_us" in varied(grid) else "pes"
+    swept = [SHOWN_AS.get(column_of(k), column_of(k)) for k in varied(grid) if k != "speed_m_s"]
+    # with an architecture and nothing else swept, its algorithm: one row (the lag may be its schedule's or none)
+    return next((c for c in swept if c in df.columns), "algorithm" if arch else "lag_samples")

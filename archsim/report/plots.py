@@ -20,7 +20,8 @@ def _save(fig, path: str) -> None:
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.stem + ".tmp" + out.suffix)
-    fig.savefig(tmp, dpi=120)
+    # zlib level 1: a tenth of the default's encoding time for a few per cent more bytes (flat-colour plots)
+    fig.savefig(tmp, dpi=120, **({"pil_kwargs": {"compress_level": 1}} if out.suffix.lower() == ".png" else {}))
     tmp.replace(out)
 
 

@@ -14,12 +14,14 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from archsim.loop.metrics import THRESHOLDS, VERDICTS
+from archsim.loop.metrics import THRESHOLDS
 from archsim.report.conditions import conditions_line, wrapped
+from archsim.report.plot_style import (BEHIND, RANK as _RANK, VERDICT_COLOUR as _VERDICT_COLOUR, bin_label as _bin_label,
+                                       bins as _bins, label as _label, layout, log_y, series_colours, series_markers,
+                                       sort_key as _sort_key, tick as _tick)
 from archsim.report.plots import _pyplot, _save
 
-_VERDICT_COLOUR = {"tracks": "#2ca02c", "degraded": "#ff9f1c", "fails": "#d62728"}
-_RANK = {v: i for i, v in enumerate(VERDICTS)}
+VERDICTS = tuple(_RANK)  # the loop's verdicts and a machine's "cannot keep up"
 
 #: Columns that distinguish runs (a varied one that is not plotted becomes panels, or is maximised over).
 DISTINGUISHING = ("config", "architecture", "plan", "controller", "identifier", "lag_mode", "id_mode", "pes",
@@ -30,24 +32,27 @@ DISTINGUISHING = ("config", "architecture", "plan", "controller", "identifier", 
 MAX_PANELS = 12
 #: Most columns of a verdict heatmap before its column values are binned (a page's width).
 MAX_HEAT_COLUMNS = 16
+#: Most speeds ``vs_processors`` draws a series (and a legend entry) of; more are maximised over.
+MAX_SPEED_SERIES = 24
 #: Where stopped runs are drawn: this factor above the divergence threshold, one step per series.
 _STOP_BAND = 1.25
 
 
 def effective_error(df: pd.DataFrame) -> pd.Series:
-    """max |e|, or the divergence threshold for a run that diverged."""
-    diverged = df["diverged_at_s"].notna()
+    """max |e|, or the divergence threshold for a run that diverged (or a machine that cannot keep up)."""
+    diverged = df["diverged_at_s"].notna() | df["verdict"].eq(BEHIND)
     return df["max_abs_error_rad"].where(~diverged, THRESHOLDS.divergence_error_rad)
 
 
 def worst(df: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     """Per group of ``by``: the largest effective error, the worst verdict, whether any diverged."""
     ident = df["stopped_by"].eq("identifier") if "stopped_by" in df.columns else pd.Series(False, index=df.index)
-    d = df.assign(_err=effective_error(df), _rank=df["verdict"].map(_RANK), _div=df["diverged_at_s"].notna(),
-                  _id=ident.fillna(False).astype(bool))
+    behind = df["verdict"].eq(BEHIND)  # not simulated: drawn with the stopped runs, never on a line or front
+    d = df.assign(_err=effective_error(df), _rank=df["verdict"].map(_RANK), _div=df["diverged_at_s"].notna() | behind,
+                  _id=ident.fillna(False).astype(bool), _behind=behind)
     g = d.groupby(by, dropna=False, sort=True)
     out = g.agg(error=("_err", "max"), rank=("_rank", "max"), diverged=("_div", "any"),
-                identifier_failed=("_id", "any")).reset_index()
+                identifier_failed=("_id", "any"), behind=("_behind", "any")).reset_index()
     out["verdict"] = [VERDICTS[int(r)] for r in out["rank"]]
     return out
 
@@ -97,12 +102,6 @@ def _grid(plt, n: int, width: float, height: float, most_cols: int = 3, **kw):
     return fig, flat[:n]
 
 
-def _label(column: str) -> str:
-    return {"lag_samples": "lag", "speed_m_s": "speed (m/s)", "pes": "PEs", "unit_us": "unit (us)",
-            "payload_kg": "payload (kg)", "noise_rad": "noise (rad)", "processors": "processors",
-            "model.scale": "model scale", "lag_mode": "lag mode"}.get(column, column)
-
-
 def _title(main: str, df: pd.DataFrame, plotted: list[str], rest: list[str] | None = None, width: int = 90) -> str:
     """The plot's title: what it shows, what it maximises over (if anything), the conditions line."""
     rest = others(df, plotted) if rest is None else rest
@@ -127,20 +126,25 @@ def _stop_y(i: int) -> float:
 def _stops(ax, grp: pd.DataFrame, x: str, colour, i: int = 0) -> None:
     """Runs that stopped, in the band above the divergence threshold: x where the loop diverged, a diamond
     where the identifier failed (one height per series ``i``, so they do not hide each other)."""
-    ident = grp["identifier_failed"]
+    ident, behind = grp["identifier_failed"], grp["behind"]
     y = _stop_y(i)
-    loop = grp[grp["diverged"] & ~ident]
-    ax.plot(loop[x], [y] * len(loop), ls="none", marker="x", ms=8, mew=2, color=colour)
-    failed = grp[grp["diverged"] & ident]
-    ax.plot(failed[x], [y] * len(failed), ls="none", marker="D", ms=6, mfc="none", mew=1.5, color=colour)
+    for sel, style in ((grp["diverged"] & ~ident & ~behind, dict(marker="x", ms=8, mew=2)),
+                       (grp["diverged"] & ident & ~behind, dict(marker="D", ms=6, mfc="none", mew=1.5)),
+                       (behind, dict(marker="s", ms=6, mfc="none", mew=1.5))):
+        if sel.any():
+            ax.plot(grp.loc[sel, x], [y] * int(sel.sum()), ls="none", color=colour, **style)
 
 
-def _thresholds(ax, stopped: bool = False) -> None:
+#: The legend entry of the band of stopped runs (and, after it, of machines that cannot keep up).
+STOPPED_LABEL = "stopped runs: x diverged,\ndiamond identifier failed"
+
+
+def _thresholds(ax, stopped: bool = False, behind: bool = False) -> None:
     ax.axhline(THRESHOLDS.tracks_rad, color=_VERDICT_COLOUR["tracks"], ls="--", lw=0.8, label="tracks limit")
     ax.axhline(THRESHOLDS.fails_rad, color=_VERDICT_COLOUR["fails"], ls="--", lw=0.8, label="fails limit")
     if stopped:  # the band of stopped runs: their error is not a result
         ax.axhspan(THRESHOLDS.divergence_error_rad * 1.1, _stop_y(7) * 1.1, color="0.92", zorder=0,
-                   label="stopped runs: x diverged,\ndiamond identifier failed")
+                   label=STOPPED_LABEL + (f",\nsquare {BEHIND}" if behind else ""))
 
 
 def _beside(fig, legend, room: float) -> None:
@@ -171,8 +175,9 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
     fig, axes = _grid(plt, len(parts), 10 if len(parts) == 1 else 4.6, 4.5 if len(parts) == 1 else 3.6,
                       sharey=True)
     values = sorted(df[series].dropna().unique(), key=_sort_key)
-    colour = {v: f"C{i % 10}" for i, v in enumerate(values)}
-    stopped = bool(df["diverged_at_s"].notna().any())
+    colour = series_colours(values)
+    behind = bool(df["verdict"].eq(BEHIND).any())
+    stopped = bool(df["diverged_at_s"].notna().any()) or behind
     for ax, (name, sub) in zip(axes, parts):
         w = worst(sub, plotted)
         for value, grp in w.groupby(series, sort=True):
@@ -181,8 +186,8 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
             ax.plot(grp["speed_m_s"], _broken(grp), marker="o", ms=4, color=colour[value],
                     label=_series_name(series, value))
             _stops(ax, grp, "speed_m_s", colour[value], i)
-        _thresholds(ax, stopped)
-        ax.set_yscale("log")
+        _thresholds(ax, stopped, behind)
+        log_y(ax)
         ax.set_xlabel("peak tool speed (m/s)")
         ax.grid(alpha=0.3, which="both")
         if name:
@@ -192,23 +197,12 @@ def plot_error_vs_speed(df: pd.DataFrame, path: str, series: str = "lag_samples"
     room = _legend_room(fig, labels)
     legend = fig.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.88),
                title=_label(series) if series != "config" else None, title_fontsize=7)
-    fig.suptitle(_title("Max tracking error against speed", df, plotted + panel, rest), fontsize=9)
-    fig.tight_layout(rect=(0, 0, room, 1))
+    title = _title("Max tracking error against speed", df, plotted + panel, rest)
+    fig.suptitle(title, fontsize=9)
+    layout(fig, room, title, panel_titles=bool(panel))
     _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
-
-
-def _bins(values: list, most: int) -> list[list]:
-    """Consecutive values in at most ``most`` bins of (nearly) equal count."""
-    if len(values) <= most:
-        return [[v] for v in values]
-    edges = np.linspace(0, len(values), most + 1).round().astype(int)
-    return [values[a:b] for a, b in zip(edges[:-1], edges[1:]) if b > a]
-
-
-def _bin_label(values: list) -> str:
-    return _tick(values[0]) if len(values) == 1 else f"{_tick(values[0])}-{_tick(values[-1])}"
 
 
 def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples", cols: str = "speed_m_s") -> None:
@@ -238,7 +232,8 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
             i, j = row_vals.index(r[rows]), int(r["_bin"])
             grid[i, j] = r["rank"]
             any_stop |= bool(r["diverged"])
-            text = ("id" if r["identifier_failed"] else "div") if r["diverged"] else f"{r['error']:.3f}"
+            text = ("behind" if r["behind"] else "id" if r["identifier_failed"] else "div") if r["diverged"] \
+                else f"{r['error']:.3f}"
             ax.text(j, i, text, ha="center", va="center", fontsize=6.5,
                     color="white" if r["rank"] == 2 else "black")
         ax.imshow(grid, cmap=cmap, vmin=-0.5, vmax=len(VERDICTS) - 0.5, aspect="auto", origin="lower")
@@ -249,17 +244,18 @@ def plot_verdict_heatmap(df: pd.DataFrame, path: str, rows: str = "lag_samples",
         ax.set_ylabel(_label(rows), fontsize=8)
         if name:
             ax.set_title(name, fontsize=8)
-    handles = [plt.Rectangle((0, 0), 1, 1, color=_VERDICT_COLOUR[v]) for v in VERDICTS]
-    names = list(VERDICTS)
+    names = [v for v in VERDICTS if v != BEHIND or df["verdict"].eq(BEHIND).any()]
+    handles = [plt.Rectangle((0, 0), 1, 1, color=_VERDICT_COLOUR[v]) for v in names]
     if any_stop:  # say what the cell texts of stopped runs mean
         handles += [plt.Rectangle((0, 0), 1, 1, fill=False, lw=0)] * 2
         names += ["div: diverged", "id: identifier failed"]
     fig.set_figwidth(fig.get_figwidth() + 1.4)  # room for the legend beside the panels
     room = 1 - 1.4 / fig.get_figwidth()
     legend = fig.legend(handles, names, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.9))
-    fig.suptitle(_title("Verdicts (cells: max |e| in rad)", df, plotted + panel, rest,
-                        width=max(50, int(fig.get_figwidth() * 11))), fontsize=8)
-    fig.tight_layout(rect=(0, 0, room, 1))
+    title = _title("Verdicts (cells: max |e| in rad)", df, plotted + panel, rest, width=max(50, int(fig.get_figwidth() * 11)))
+    fig.suptitle(title, fontsize=8)
+    layout(fig, room, title, fontsize=8, left_in=0.25 + label_in, bottom_in=1.0 if binned else 0.6,
+           panel_titles=bool(panel))
     _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
@@ -283,7 +279,8 @@ def _dodge(keys: list, width: float = 0.3) -> dict:
 
 def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     """Max error (a colour per unit time or config if they vary, a marker per speed) and latency against the
-    processor count; series at the same count are set slightly apart."""
+    processor count; series at the same count are set slightly apart.  More than :data:`MAX_SPEED_SERIES`
+    speeds: the worst over them (a legend of each would not fit; the title says so)."""
     plt = _pyplot()
     from matplotlib.lines import Line2D
 
@@ -292,14 +289,18 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
     rest = _determined(df, varying)
     series = ["speed_m_s"] + rest
     d = df.assign(processors=df[x].astype(float))
+    n_speeds = int(df["speed_m_s"].nunique(dropna=True))
+    over = f" (worst over {n_speeds} speeds)" if n_speeds > MAX_SPEED_SERIES else ""
+    if over:
+        d = d.assign(speed_m_s="all")
     w = worst(d, series + [x])
     keys = [tuple(r) for r in w[rest].drop_duplicates().sort_values(rest).itertuples(index=False)] if rest else [()]
     speeds = sorted(w["speed_m_s"].dropna().unique())
-    markers = dict(zip(speeds, "osD^vP*Xh<>p"))
-    colour = {k: f"C{i % 10}" for i, k in enumerate(keys)}
-    by_speed = {v: f"C{i % 10}" for i, v in enumerate(speeds)}  # with nothing but speed varying, colour it too
+    markers = series_markers(speeds)
+    colour = series_colours(keys)
+    by_speed = series_colours(speeds)  # with nothing but speed varying, colour it too
     shift = _dodge(keys)
-    stopped = bool(w["diverged"].any())
+    stopped, behind = bool(w["diverged"].any()), bool(w["behind"].any())
     fig, (ax_e, ax_l) = plt.subplots(2, 1, figsize=(12 if rest else 10, 6.5), sharex=True)
     for value, grp in w.groupby(series, sort=True):
         grp = grp.sort_values(x)
@@ -310,8 +311,8 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
         grp = grp.assign(**{x: grp[x] + shift.get(key, 0.0)})
         ax_e.plot(grp[x], _broken(grp), marker=markers.get(value[0], "o"), ms=4, color=c, label=name)
         _stops(ax_e, grp, x, c, speeds.index(value[0]))
-    _thresholds(ax_e, stopped)
-    ax_e.set_yscale("log")
+    _thresholds(ax_e, stopped, behind)
+    log_y(ax_e)
     ax_e.set_ylabel("max |e| (rad)")
     ax_e.grid(alpha=0.3, which="both")
     handles = [Line2D([], [], color=colour[k], lw=2, label=", ".join(_series_name(c, v) for c, v in zip(rest, k)))
@@ -320,10 +321,12 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
                        label=f"{_label('speed_m_s')} {_tick(v)}") for v in speeds]
     handles += [Line2D([], [], color="k", ls=":", label="period T")]
     if stopped:
-        handles += [plt.Rectangle((0, 0), 1, 1, color="0.92", label="stopped runs: x diverged,\ndiamond identifier failed")]
+        handles += [plt.Rectangle((0, 0), 1, 1, color="0.92",
+                                  label=STOPPED_LABEL + (f",\nsquare {BEHIND}" if behind else ""))]
     room = _legend_room(fig, [h.get_label() for h in handles])
     legend = fig.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(room, 0.93))
-    ax_e.set_title(_title("Error and latency against processor count", df, series + [x] + varying), fontsize=9)
+    title = _title("Error and latency against processor count" + over, df, series + [x] + varying)
+    ax_e.set_title(title, fontsize=9)
     lat = d.dropna(subset=["latency_s"])
     if not lat.empty:
         for key in keys:
@@ -336,12 +339,12 @@ def plot_vs_processors(df: pd.DataFrame, path: str) -> None:
             ax_l.annotate(f"T = {period * 1e3:g} ms", (1.0, period * 1e3), xycoords=("axes fraction", "data"),
                           xytext=(-2, 2), textcoords="offset points", ha="right", va="bottom", fontsize=7)
         if lat["latency_s"].max() > 20 * lat["latency_s"].min() > 0:  # one slow machine would flatten the rest
-            ax_l.set_yscale("log")
+            log_y(ax_l)
     _integer_ticks(ax_l, d[x])
     ax_l.set_ylabel("sample-to-torque latency (ms)")
     ax_l.set_xlabel("processors (all, counted by the DES)")
     ax_l.grid(alpha=0.3, which="both")
-    fig.tight_layout(rect=(0, 0, room, 1))
+    layout(fig, room, title)
     _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
@@ -426,7 +429,7 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
                     ax.annotate(str(number[r[named]]), (px, r["error"]), xytext=(px + 0.25, h), fontsize=6.5,
                                 va="center", arrowprops=dict(arrowstyle="-", lw=0.4, color="0.6"))
         _thresholds(ax, bool(len(stop)))
-        ax.set_yscale("log")
+        log_y(ax)
         _integer_ticks(ax, w["processors"], right=1.0)
         ax.set_xlabel("processors (all, counted by the DES)")
         ax.grid(alpha=0.3, which="both")
@@ -442,47 +445,53 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
     room = _legend_room(fig, labels)
     legend = fig.legend(handles, labels, fontsize=7, loc="upper left",
                bbox_to_anchor=(room, 0.9))
-    fig.suptitle(_title("Pareto front: error against processors (stopped runs never on it)", data, by + panel, rest),
-                 fontsize=9)
-    fig.tight_layout(rect=(0, 0, room, 1))
+    title = _title("Pareto front: error against processors (stopped runs never on it)", data, by + panel, rest)
+    fig.suptitle(title, fontsize=9)
+    layout(fig, room, title, panel_titles=bool(panel))
     _beside(fig, legend, room)
     _save(fig, path)
     plt.close(fig)
 
 
-def _sort_key(v):
-    return (0, float(v)) if isinstance(v, (int, float, np.integer, np.floating)) else (1, str(v))
+def not_drawn(df: pd.DataFrame, series: str) -> dict[str, str | None]:
+    """Per plot of :func:`plot_all`, why it is not drawn for ``df`` (None: it is)."""
+    def count(c):
+        return int(df[c].nunique(dropna=True)) if c in df.columns else 0
+
+    def one(c):
+        vals = df[c].dropna().unique() if c in df.columns else []
+        return _tick(vals[0]) if len(vals) == 1 else "none"
+
+    speeds = count("speed_m_s") > 1
+    if not df["verdict"].ne(BEHIND).any():
+        error = f"nothing was simulated (every machine: {BEHIND})"
+    else:
+        error = None if speeds else f"one speed ({one('speed_m_s')} m/s): it draws max |e| against speed"
+    if "processors" not in df.columns or not df["processors"].notna().any():
+        processors = "no architecture (--arch): it draws against the processor count"
+    elif count("processors") > 1 or count("config") > 1:
+        processors = None
+    else:
+        processors = f"one processor count ({one('processors')}) and one configuration"
+    return {"error_vs_speed.png": error,
+            "verdicts.png": (f"no {_label(series)} in the rows" if not count(series) else
+                             None if count(series) > 1 or speeds else f"one {_label(series)} and one speed: one cell"),
+            "vs_processors.png": processors, "pareto.png": processors}
 
 
-def _tick(v) -> str:
-    if isinstance(v, (float, np.floating)):
-        return f"{v:g}"
-    return str(v)
-
-
-def plot_all(df: pd.DataFrame, out_dir: str, series: str = "lag_samples") -> list[str]:
-    """The plots that make sense for what varies in ``df``; returns the paths written."""
+def plot_all(df: pd.DataFrame, out_dir: str, series: str = "lag_samples") -> tuple[list[str], list[str]]:
+    """The plots that make sense for what varies in ``df``: (paths written, one line per plot not drawn
+    saying why)."""
     from pathlib import Path
 
-    out = Path(out_dir)
-    written = []
-
-    def varies(c):
-        return c in df.columns and df[c].nunique(dropna=True) > 1
-
-    if varies("speed_m_s"):
-        p = str(out / "error_vs_speed.png")
-        plot_error_vs_speed(df, p, series=series)
-        written.append(p)
-    if varies(series) or varies("speed_m_s"):
-        p = str(out / "verdicts.png")
-        plot_verdict_heatmap(df, p, rows=series, cols="speed_m_s")
-        written.append(p)
-    if "processors" in df.columns and df["processors"].notna().any() and (varies("processors") or varies("config")):
-        p = str(out / "vs_processors.png")
-        plot_vs_processors(df, p)
-        written.append(p)
-        p = str(out / "pareto.png")
-        plot_pareto(df, p)
-        written.append(p)
-    return written
+    draw = {"error_vs_speed.png": lambda p: plot_error_vs_speed(df, p, series=series),
+            "verdicts.png": lambda p: plot_verdict_heatmap(df, p, rows=series, cols="speed_m_s"),
+            "vs_processors.png": lambda p: plot_vs_processors(df, p), "pareto.png": lambda p: plot_pareto(df, p)}
+    written, skipped = [], []
+    for name, why in not_drawn(df, series).items():
+        if why is None:
+            draw[name](str(Path(out_dir) / name))
+            written.append(str(Path(out_dir) / name))
+        else:
+            skipped.append(f"{name} not drawn: {why}")
+    return written, skipped
