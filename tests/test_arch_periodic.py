@@ -197,7 +197,7 @@ def test_cache_off_and_a_broken_file(tmp_path, monkeypatch):
 
 
 def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
-    """The jobs of a sweep over speeds resolve their architecture through the cache: one DES run."""
+    """The jobs of a sweep over speeds resolve their architecture through the cache: one DES run of each schedule."""
     from archsim.experiments import jobs
 
     monkeypatch.setenv("ARCHSIM_SCHEDULE_CACHE", str(tmp_path))
@@ -216,7 +216,8 @@ def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
     jobs._resolve_arch.cache_clear()  # a new process would start here: the disk cache answers
     schedule_cache.clear_memo()
     jobs.resolve_arch(spec)
-    assert calls == ["pipeline.2modules.latched"]
+    # the schedule of its samples and the keep-up rule's (archsim.arch.keepup): each simulated once
+    assert calls == ["pipeline.2modules.latched"] * 2
     jobs._resolve_arch.cache_clear()
     schedule_cache.clear_memo()
 

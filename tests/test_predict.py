@@ -43,6 +43,9 @@ def test_mapped_onto_the_array_its_prediction_is_scheduled_and_costs_its_ops():
     pred = resolve_arch(ArchSpec("array_thesis", controller="actc-predict"))
     steps = json.loads(pred.columns["schedule_json"])["scheduled_steps"]["control"]
     assert steps[:2] == ["predict", "reference"]
-    assert pred.timing.control_delay_s > plain.timing.control_delay_s  # the prediction is work too
+    # the prediction is work too: on the control CPU (16 ms of the plain law's 12.9) it no longer fits the
+    # 16 ms period, so the array cannot keep up (1.06 ms later every sample): no Timing, nothing simulated
+    assert plain.columns["keeps_up"] and not pred.columns["keeps_up"]
+    assert pred.columns["drift_s"] == pytest.approx(0.0010625, abs=1e-9)
     job = make_job(LoopConfig(speed_m_s=1.25), ArchSpec("array_thesis", controller="actc-predict"))
-    assert job.loop.controller == "actc-predict" and job.loop.timing.control_delay_s == pred.timing.control_delay_s
+    assert job.loop.controller == "actc-predict" and not job.keeps_up
