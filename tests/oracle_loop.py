@@ -54,7 +54,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     n_gain = ctx.spec.n
     k1, k2 = run.ctrl.consts[:n_gain], run.ctrl.consts[n_gain:2 * n_gain]
 
-    q = ctx.q_des[0].copy()
+    q = run.q0.copy()
     qd = np.zeros(n)
     q_log = np.zeros((n_samples + 1, n))
     qd_log = np.zeros((n_samples + 1, n))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 
+from archsim.commands.ensemble_args import add_ensemble_argument, ensemble_from_args
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, robot_note, values_from_args
 from archsim.commands.run import TIMING_KEYS
@@ -23,6 +24,7 @@ def add_arguments(p):
     p.add_argument("--format", default="table", help="stdout format: " + " | ".join(FORMATS) + " (default table)")
     p.add_argument("--out", default=None, metavar="DIR", help="also write compare.csv, .md, .parquet and plots here")
     p.add_argument("--samples", default="100", metavar="K", help="samples the DES schedules (default 100)")
+    add_ensemble_argument(p)
     add_loop_arguments(p, skip=TIMING_KEYS + ("speed_m_s",))  # the architectures fix the timing; --speeds
     add_executor_arguments(p)
 
@@ -91,14 +93,16 @@ def run(args) -> int:
     values = values_from_args(args, skip=TIMING_KEYS + ("speed_m_s",))
     base = LoopConfig().with_values(values)
     samples = samples_from_args(args)
+    members = ensemble_from_args(args, values)
     # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
     from archsim.experiments.compare import COLUMNS, SHOWN, compare  # noqa: PLC0415
+    from archsim.experiments.ensemble import with_ensemble  # noqa: PLC0415
     from archsim.report.conditions import conditions_line  # noqa: PLC0415
     from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
 
     executor = executor_from_args(args)
     # compare() resolves and checks every job before it runs any (bad input: nothing written).
-    df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values)
+    df = compare(args.configs, args.store, speeds, base, executor, samples, overrides=values, ensemble=members)
     report_store(df)
     conditions = conditions_line(df)
     if args.format == "table":
@@ -108,12 +112,12 @@ def run(args) -> int:
             sys.stdout.write(conditions + "\n\n")
         else:
             sys.stderr.write(f"archsim: {conditions}\n")
-        sys.stdout.write(render(df, COLUMNS, args.format).rstrip("\n") + "\n")
+        sys.stdout.write(render(df, with_ensemble(COLUMNS, members), args.format).rstrip("\n") + "\n")
     sys.stderr.write(robot_note(df))
     if args.out:
         from archsim.report.sweep_plots import plot_all
 
-        files = write_tables(df, args.out, "compare", SHOWN, conditions)
+        files = write_tables(df, args.out, "compare", with_ensemble(SHOWN, members), conditions)
         plots = plot_all(with_algorithm_labels(df), args.out, series="config")
         sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files + plots)}\n")
     return 0

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from archsim.commands.ensemble_args import add_ensemble_argument, ensemble_from_args
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.commands.run import TIMING_KEYS, number
@@ -17,6 +18,8 @@ HELP = ("Search a space of architectures (kinds, processors, unit times, pipelin
         "print, per speed, the cheapest that tracks, its margins and the Pareto front of cost against error.")
 #: Loop parameters the candidates fix (their schedules give the timing; --speeds gives the speed).
 SKIP = TIMING_KEYS + ("speed_m_s",)
+#: A row's ensemble figures (--ensemble K > 1), in its JSON object too.
+ENSEMBLE = ("ensemble", "straddles", "members_stopped", "max_abs_error_median", "max_abs_error_min", "max_abs_error_max")
 
 
 def add_arguments(p):
@@ -48,6 +51,7 @@ def add_arguments(p):
     g.add_argument("--samples", default="auto", metavar="K|auto",
                    help="samples the DES schedules per candidate (default auto: 100, or more: 8 periods of its "
                         "slowest rate, until its lag settles)")
+    add_ensemble_argument(p)
     p.add_argument("--json", action="store_true", help="print a JSON list, one object per speed")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write each speed's configuration as an architecture file DIR/<config>.toml, with "
@@ -101,6 +105,7 @@ def run(args) -> int:
             samples = samples_from_args(args)
         except ConfigError as exc:
             raise ConfigError("--samples", args.samples, "auto or " + exc.allowed) from None
+    members = ensemble_from_args(args, loop_values)
     robust = robust_texts(args.robust, loop_values) if args.robust else None
     space = load_space(args.space)
     if kinds is not None and not set(kinds) & set(space.kinds()):
@@ -113,7 +118,7 @@ def run(args) -> int:
         raise ConfigError(flag, algorithm.name if algorithm is not None else (ident or mode),
                           "an algorithm some family of the space (with --kinds) can host")
     executor = executor_from_args(args)
-    found = search(cands, speeds, base, ResultStore(args.store), executor, robust, samples, requirement)
+    found = search(cands, speeds, base, ResultStore(args.store), executor, robust, samples, requirement, members)
     if len(found.runs):
         report_store(found.runs)
     runs = found.runs
@@ -136,6 +141,12 @@ def _jsonable(v):
     if hasattr(v, "item"):
         return v.item()
     raise TypeError(f"not JSON: {v!r}")
+
+
+def _plain(v):
+    """A table's value as JSON takes it: NumPy scalars as Python's, nan as None."""
+    v = v.item() if hasattr(v, "item") else v
+    return None if isinstance(v, float) and math.isnan(v) else v
 
 
 def _num(v) -> float | None:
@@ -182,6 +193,7 @@ def conditions(found, base, given: dict, space, cands, speeds, requirement: floa
         "conditions": len(found.conditions),
         "cost": "processors x 25 us / unit_us",
         "omega_rad_s": base.get("servo.omega_rad_s"),
+        **({"ensemble": int(table["ensemble"].iloc[0])} if len(table) and "ensemble" in table.columns else {}),
     }
 
 
@@ -214,7 +226,8 @@ def _row(r: dict) -> dict:
             "algorithm": r["algorithm"], "lag_mode": r["lag_mode"], "lag_samples": int(r["lag_samples"]),
             "control_delay_s": float(r["control_delay_s"]), "max_abs_error_rad": float(r["max_abs_error_rad"]),
             "verdict": r["verdict"], "diverged_at_s": _num(r["diverged_at_s"]),
-            "failure": r["failure"] if isinstance(r["failure"], str) else None}
+            "failure": r["failure"] if isinstance(r["failure"], str) else None,
+            **({k: _plain(r[k]) for k in ENSEMBLE if k in r} if r.get("ensemble", 1) > 1 else {})}
 
 
 def write_out(found, cands, header: dict, out: str) -> dict:
@@ -276,7 +289,8 @@ def header_lines(h: dict) -> list[str]:
         f"space: {space['name']} ({space['where']}): {space['candidates']} candidates of "
         f"{', '.join(space['kinds'])}; algorithms {', '.join(space['algorithms'])}",
         f"cost: {h['cost']} (thesis-speed processors, docs/recommend.md)",
-    ]
+    ] + ([f"ensemble: {h['ensemble']} members a run, q(0) moved by a few ulps (docs/spread.md); a candidate is "
+          "judged by its worst member: a marginal one does not meet the requirement"] if h.get("ensemble") else [])
 
 
 def _describe(r: dict, requirement: float) -> str:
@@ -288,7 +302,14 @@ def _describe(r: dict, requirement: float) -> str:
     e = r["max_abs_error_rad"]
     m = requirement - e
     where = f"{m:.4f} rad under the required {requirement:g}" if m >= 0 else f"{-m:.4f} rad over the required {requirement:g}"
-    return f"max|e| {e:.4f} rad, {r['verdict']}: {where} ({THRESHOLDS.fails_rad - e:.4f} rad from fails)"
+    spread = ""
+    if r.get("ensemble", 1) > 1:
+        straddles = f" {r['straddles']}" if isinstance(r.get("straddles"), str) else ""
+        spread = (f" (worst of {r['ensemble']} members; median {r['max_abs_error_median']:.4f}, "
+                  f"range {r['max_abs_error_min']:.4f}-{r['max_abs_error_max']:.4f})")
+        if straddles:
+            spread += f", marginal{straddles}: not all members meet it"
+    return (f"max|e| {e:.4f} rad{spread}, {r['verdict']}: {where} ({THRESHOLDS.fails_rad - e:.4f} rad from fails)")
 
 
 def _machine(r: dict) -> str:

@@ -7,6 +7,7 @@ import math
 import sys
 from pathlib import Path
 
+from archsim.commands.ensemble_args import add_ensemble_argument, ensemble_from_args
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.errors import ConfigError
 
@@ -23,6 +24,7 @@ def add_arguments(p):
                         "of --algorithm; then no timing.* parameter may be given)")
     p.add_argument("--plot", default=None, metavar="PNG", help="draw the per-joint tracking error over time (like thesis Fig. 4.1)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the text summary")
+    add_ensemble_argument(p)
     add_loop_arguments(p)
 
 
@@ -69,10 +71,17 @@ def config_from_args(args):
 
 def run(args) -> int:
     cfg = config_from_args(args)  # bad input is reported before numba and Pinocchio are imported
+    members = ensemble_from_args(args, values_from_args(args))
     from archsim.loop.run import simulate  # noqa: PLC0415
 
     result = simulate(cfg)
     summary = result.summary()
+    if members > 1:  # member 0 is this run; the rest add the spread (docs/spread.md)
+        from archsim.loop.ensemble import member_config, summaries_figures  # noqa: PLC0415
+
+        rest = [simulate(member_config(cfg, i)).summary() for i in range(1, members)]
+        summary["ensemble"] = summaries_figures([summary] + rest)
+        summary["verdict"] = summary["ensemble"]["verdict"]
     if args.plot:
         from archsim.report.plots import plot_tracking_error
 
@@ -90,9 +99,11 @@ def format_summary(s: dict) -> str:
     joints = "  ".join(f"{e:.4f}" for e in s["max_error_rad"])
     lines = [
         f"robot              {s['robot']} ({len(s['max_error_rad'])} joints), trajectory {s['config']['trajectory']}",
-        f"verdict            {s['verdict']}",
+        f"verdict            {s['verdict']}" + (f" ({' / '.join(s['ensemble']['straddles'])}: the members straddle "
+                                                   "a threshold)" if s.get("ensemble", {}).get("straddles") else ""),
         f"max |e|            {s['max_abs_error_rad']:.4f} rad"
         + (f" (up to {s['diverged_at_s']:.3f} s, when it stopped)" if s["diverged_at_s"] is not None else ""),
+        *ensemble_lines(s.get("ensemble")),
         f"max |e| per joint  {joints}",
         "rms e per joint    " + "  ".join(f"{e:.4f}" for e in s["rms_error_rad"]),
         "peak |tau|         " + "  ".join(f"{t:.4g}" for t in s["peak_torque_nm"]) + " N m",
@@ -118,3 +129,17 @@ def format_summary(s: dict) -> str:
 
     lines.append(wrapped(conditions_line(summary_frame(s)), 110))
     return "\n".join(lines)
+
+
+def ensemble_lines(ens: dict | None) -> list[str]:
+    """The ensemble's lines of the text summary (none for a plain run)."""
+    if not ens:
+        return []
+
+    def rng(f):
+        return f"median {f['median']:.4f}, range {f['min']:.4f}-{f['max']:.4f} rad ({100 * f['relative_range']:.2g} %)"
+
+    stopped = f"; {ens['stopped']} stopped early" if ens["stopped"] else ""
+    return [f"ensemble           {ens['members']} members ({ens['perturbation']}, docs/spread.md){stopped}",
+            f"  max |e|          {rng(ens['max_abs_error_rad'])}",
+            f"  worst rms e      {rng(ens['rms_worst_rad'])}"]

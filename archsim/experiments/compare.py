@@ -19,6 +19,7 @@ import pandas as pd
 
 from archsim.experiments.columns import presented
 from archsim.experiments.distributed import Executor, run_jobs
+from archsim.experiments.ensemble import collapse, member_jobs, with_ensemble
 from archsim.experiments.jobs import ArchSpec, Job, make_job
 from archsim.loop.config import LoopConfig
 from archsim.experiments.store import ResultStore
@@ -66,10 +67,18 @@ def compare_jobs(configs: Sequence[str], speeds: Sequence[float] = DEFAULT_SPEED
 
 def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[float] = DEFAULT_SPEEDS,
             base: LoopConfig = LoopConfig(), executor: Executor = Executor(), samples: int = 100,
-            overrides: dict | None = None) -> pd.DataFrame:
-    """The compare table (:data:`COLUMNS` first, then every stored column)."""
-    df = presented(run_jobs(compare_jobs(configs, speeds, base, samples, overrides), store, executor, label="compare"))
-    front = [c for c in COLUMNS if c in df.columns]
+            overrides: dict | None = None, ensemble: int = 1) -> pd.DataFrame:
+    """The compare table (:data:`COLUMNS` first, then every stored column).
+
+    ``ensemble`` > 1: every (config, speed) runs that many last-bit perturbed members (through the
+    executor, each stored under its own key) and its row holds the plain run's columns, the members'
+    spread and their verdict (:mod:`archsim.experiments.ensemble`).
+    """
+    jobs = member_jobs(lambda cfg: compare_jobs(configs, speeds, cfg, samples, overrides), base, ensemble)
+    df = presented(run_jobs(jobs, store, executor, label="compare"))
+    if ensemble > 1:
+        df = collapse(df, ensemble)
+    front = [c for c in with_ensemble(COLUMNS, ensemble) if c in df.columns]
     return df[front + [c for c in df.columns if c not in front]]
 
 
@@ -84,9 +93,13 @@ def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
     """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or what stopped
     the run and when: ``div 0.61 s``, ``id 1.57 s``, :func:`stop_code`)."""
     stops = df["stopped_by"] if "stopped_by" in df.columns else [None] * len(df)
+    spreads = (zip(df["max_abs_error_min"], df["max_abs_error_max"], df["straddles"]) if "ensemble" in df.columns
+               else [(None, None, None)] * len(df))
     cells = df.assign(cell=[(f"{stop_code(b, d)} {d:.2f} s" if pd.notna(d) else f"{e:.3f}")
-                            + f" {'FAILS' if v == 'fails' else v}"
-                            for e, v, d, b in zip(df["max_abs_error_rad"], df["verdict"], df["diverged_at_s"], stops)])
+                            + (f" ({lo:.3f}-{hi:.3f})" if lo is not None and pd.isna(d) else "")
+                            + f" {'FAILS' if v == 'fails' else v}" + (f" {s}" if isinstance(s, str) else "")
+                            for e, v, d, b, (lo, hi, s) in zip(df["max_abs_error_rad"], df["verdict"],
+                                                              df["diverged_at_s"], stops, spreads)])
     order = list(dict.fromkeys(df["config"]))
     wide = cells.pivot_table(index="config", columns="speed_m_s", values="cell", aggfunc="first")
     wide = wide.reindex(order)

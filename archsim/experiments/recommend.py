@@ -35,6 +35,7 @@ from archsim.experiments.space import Candidate, materialise
 from archsim.experiments.sweep import parse_grid, points, sweep_jobs
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
+from archsim.loop.ensemble import figures, member_config
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 
 #: The unit of computation cost is counted in: the thesis's 25 us (Sect. 5.3.1) costs 1 a processor.
@@ -144,8 +145,9 @@ def auto_samples(path: str) -> int:
 
 
 def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: LoopConfig,
-                       samples: int | None, conditions: list[tuple]) -> Scheduled:
-    """Schedule one candidate and, if it keeps up, make its jobs (one per condition and speed).
+                       samples: int | None, conditions: list[tuple], members: int = 1) -> Scheduled:
+    """Schedule one candidate and, if it keeps up, make its jobs (one per condition and speed, and ensemble
+    member: ``members`` > 1, labelled ``member``; docs/spread.md).
 
     Runs in this process or on a Dask worker (it writes the candidate's file under ``directory``
     itself); a ConfigError comes back as :attr:`Scheduled.error`.
@@ -163,30 +165,31 @@ def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: L
         if not c["deadline_met"]:
             return Scheduled(candidate.name, k, False, columns)
         keys = [key for key in grid if key != "speed_m_s"]
-        jobs = sweep_jobs(grid, base, path, k)
         index = {cond: i for i, cond in enumerate(conditions)}
         labelled = tuple(replace(job, labels={"config": candidate.name,
-                                              "condition": index[tuple(point[key] for key in keys)]})
-                         for job, point in zip(jobs, points(grid)))
+                                              "condition": index[tuple(point[key] for key in keys)],
+                                              **({"member": i} if members > 1 else {})})
+                         for i in range(members)
+                         for job, point in zip(sweep_jobs(grid, member_config(base, i), path, k), points(grid)))
         return Scheduled(candidate.name, k, True, columns, labelled)
     except ConfigError as exc:
         return Scheduled(candidate.name, 0, False, {}, (), (exc.key, exc.value, exc.allowed, exc.where))
 
 
 def schedule_all(cands: list[Candidate], directory: str, grid: dict, base: LoopConfig, samples: int | None,
-                 conditions: list[tuple], client=None, progress: bool = True) -> list[Scheduled]:
+                 conditions: list[tuple], client=None, progress: bool = True, members: int = 1) -> list[Scheduled]:
     """:func:`schedule_candidate` for every candidate, here or on ``client``'s workers, in candidate order."""
     bar = Progress(len(cands), "recommend: schedules", enabled=progress)
     if client is None:
         out = []
         for cand in cands:
-            out.append(schedule_candidate(cand, directory, grid, base, samples, conditions))
+            out.append(schedule_candidate(cand, directory, grid, base, samples, conditions, members))
             bar.update(1)
     else:
         from dask.distributed import as_completed
 
         futures = client.map(schedule_candidate, cands, directory=directory, grid=grid, base=base, samples=samples,
-                             conditions=conditions, pure=False)
+                             conditions=conditions, members=members, pure=False)
         try:
             for _ in as_completed(futures):
                 bar.update(1)
@@ -231,8 +234,11 @@ class Search:
 
 def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store, executor: Executor = Executor(),
            robust: dict | None = None, samples: int | None = None,
-           requirement_rad: float = THRESHOLDS.tracks_rad) -> Search:
+           requirement_rad: float = THRESHOLDS.tracks_rad, members: int = 1) -> Search:
     """Schedule every candidate, run those that keep up at every speed and condition, and choose.
+
+    ``members`` > 1: each run is an ensemble of that many last-bit perturbed members (docs/spread.md)
+    and a candidate is judged by its worst member, so a marginal one does not meet the requirement.
 
     ``robust``: ``{key: (where, values)}`` of the condition set (:func:`robust_texts`); None: one condition,
     ``base`` itself.  ``samples``: DES samples for every candidate; None = "auto" (:func:`auto_samples`).
@@ -245,7 +251,8 @@ def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store,
     grid = {**cond_grid, "speed_m_s": list(speeds)}
     with tempfile.TemporaryDirectory(prefix="archsim-recommend-") as directory, \
             cluster_for(executor) as (client, run_executor):
-        scheduled = schedule_all(cands, directory, grid, base, samples, conditions, client, executor.progress)
+        scheduled = schedule_all(cands, directory, grid, base, samples, conditions, client, executor.progress,
+                                 members)
         jobs = [job for s in scheduled for job in s.jobs]
         runs = run_jobs(jobs, store, run_executor, label="recommend") if jobs else pd.DataFrame()
     table = summarise(cands, scheduled, runs, speeds)
@@ -290,13 +297,27 @@ def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataF
                 "speed_m_s": float(speed), "max_abs_error_rad": float(worst["max_abs_error_rad"]),
                 "verdict": max(group["verdict"], key=VERDICTS.index), "diverged": bool(group["diverged"].any()),
                 "diverged_at_s": worst["diverged_at_s"], "failure": worst["failure"],
-                "conditions": int(len(group)), "worst_condition": int(worst["condition"]),
+                "conditions": int(group["condition"].nunique()), "worst_condition": int(worst["condition"]),
                 "robot": worst["robot"], "trajectory": worst["trajectory"], "samples": sched.samples,
+                **(ensemble_columns(group) if "member" in group.columns else {}),
             })
     table = pd.DataFrame(rows)
     if len(table):
         table = table.sort_values(["speed_m_s", "cost", "max_abs_error_rad", "config"], kind="stable")
     return table.reset_index(drop=True)
+
+
+def ensemble_columns(group: pd.DataFrame) -> dict:
+    """An ensemble candidate's figures at one speed: per member its worst case over the conditions, then
+    their spread and verdict (:func:`archsim.loop.ensemble.figures`); ``max_abs_error_rad`` stays the
+    worst member's, which is what :func:`meets` judges."""
+    per_member = group.groupby("member", sort=True)
+    f = figures(per_member["max_abs_error_rad"].max().tolist(), [None] * per_member.ngroups,
+                [max(v, key=VERDICTS.index) for _, v in per_member["verdict"]], per_member["diverged"].any().tolist())
+    e = f["max_abs_error_rad"]
+    return {"verdict": f["verdict"], "ensemble": f["members"], "straddles": "/".join(f["straddles"]) or None,
+            "members_stopped": f["stopped"], "max_abs_error_median": e["median"], "max_abs_error_min": e["min"],
+            "max_abs_error_max": e["max"]}
 
 
 def meets(row, requirement_rad: float) -> bool:

@@ -51,6 +51,7 @@ class Sim(NamedTuple):
     has_noise: bool
     hold: np.ndarray       # (n,) torque before the first computed one acts
     id_applied: bool       # the identifier sees the torque that acted (else the computed one)
+    q0: np.ndarray         # (n,) the arm's q(0) (q_des(0) but for an ensemble member: archsim.loop.ensemble)
 
 
 class IdentState(NamedTuple):
@@ -159,7 +160,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
     period_s = sim.period_s
     noise = sim.noise
 
-    q = path.q[0].copy()
+    q = sim.q0.copy()
     qd = np.zeros(n)
     out.q_log[0] = q
     out.qd_log[0] = qd

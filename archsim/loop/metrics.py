@@ -39,6 +39,31 @@ def verdict(max_abs_error_rad: float, diverged: bool, thresholds: Thresholds = T
     return "degraded"
 
 
+#: The verdict of an ensemble whose members do not all get the same one (docs/verdicts.md, Marginal).
+MARGINAL = "marginal"
+
+
+def ensemble_verdict(verdicts) -> tuple[str, tuple[str, ...]]:
+    """An ensemble's verdict and what it straddles: the members' one verdict and ``()`` if they agree,
+    else ``"marginal"`` and the best and worst of the members' verdicts (``("tracks", "degraded")``).
+
+    The thresholds stay where they are; a member's verdict is :func:`verdict` of its run, so an
+    ensemble is marginal exactly when its range of max |e| crosses a threshold (or some members
+    diverge and others do not).
+    """
+    seen = sorted(set(verdicts), key=VERDICTS.index)
+    if not seen:
+        raise ValueError("an ensemble of no members")
+    if len(seen) == 1:
+        return seen[0], ()
+    return MARGINAL, (seen[0], seen[-1])
+
+
+def verdict_text(verdict_name: str, straddles) -> str:
+    """How a table writes an ensemble's verdict: ``marginal tracks/degraded``, else the verdict itself."""
+    return f"{verdict_name} {'/'.join(straddles)}" if straddles else verdict_name
+
+
 def error_metrics(error_rad: np.ndarray, tau_nm: np.ndarray) -> dict:
     """Per-joint max |e| and RMS e (rad), overall max |e|, per-joint peak |tau| (N m)."""
     abs_e = np.abs(error_rad)

@@ -139,6 +139,12 @@ class Param:
             raise ConfigError(name, text, self.allowed) from None
 
 
+#: The largest ensemble member index (``--member``; ``--ensemble K`` takes at most :data:`MAX_ENSEMBLE` members).
+MAX_MEMBER = 999_999
+#: The most members one ``--ensemble K`` may have (docs/spread.md: 16 resolve a spread of a few per cent).
+MAX_ENSEMBLE = 256
+
+
 def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
     return Param(key, kind, default, unit, reason, flag, **kw)
 
@@ -190,6 +196,9 @@ CORE: tuple[Param, ...] = (
        "old, 6-7 on the newest; compensated = innovation corrected to the newest Theta, P from P(k-N) "
        "(docs/algorithms.md, Lag modes).", "--lag-mode", choices=("literal", "compensated"), attr="lag_mode",
        allowed_text="one of literal, compensated", default_text="the identifier's own"),
+    _p("ensemble.member", "int", 0, "", "The plain run. Member i > 0 of an ensemble (--ensemble K) starts the arm "
+       "1-4 ulps of max(|q_j(0)|, 1 rad) away from q(0) on each joint, drawn from i alone (docs/spread.md).",
+       "--member", low=0, high=MAX_MEMBER, allowed_text=f"an integer in 0..{MAX_MEMBER}"),
     _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
        "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
        attr="id_input"),

@@ -44,6 +44,7 @@ from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak
 from archsim.errors import ConfigError
 from archsim.loop import build, kernel, registry
 from archsim.loop.config import LoopConfig
+from archsim.loop.ensemble import MEMBER_KEY, start_state
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
 from archsim.loop.plugins import Path
 
@@ -204,6 +205,7 @@ class Run:
     delay_frac_s: float      # ... and the part of the next one (split_delay)
     noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
     hold: np.ndarray         # nominal gravity torque at q_0, held before the first torque acts
+    q0: np.ndarray           # the arm's q(0): q_des(0), moved by a few ulps for an ensemble member > 0
     unit: int                # the identifier's model is discretised at unit * T
     theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's unit (if it has one)
     ident: object            # IdentifierSetup (controllers that use an identifier), else None
@@ -258,8 +260,9 @@ def setup(cfg: LoopConfig) -> Run:
         if ident.q_trace is not None:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
+    q0 = start_state(ctx.q_des[0], cfg.get(MEMBER_KEY))
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
-               delay_frac_s=delay_frac, noise=noise, hold=hold, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
 
 
 def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
@@ -359,7 +362,7 @@ def _run_compiled(run: Run, record_theta: bool) -> LoopOutput:
         timing.id_every, run.unit,
         timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
-        cfg.id_input == "applied",
+        cfg.id_input == "applied", run.q0,
     )
     log_theta = record_theta and uses_identifier
     npar = n_params(n)
