@@ -1,7 +1,8 @@
 """Result tables as text: an aligned terminal table, Markdown, CSV, JSON, and the files of ``--out``.
 
 The terminal table marks verdicts so they stand out: ``FAILS`` in capitals,
-and on a colour terminal green / yellow / red (``NO_COLOR`` turns colour off).
+and on a colour terminal green / yellow / red, an ensemble's ``marginal`` magenta
+(``NO_COLOR`` turns colour off).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import pandas as pd
 
 from archsim.experiments.columns import JOINT_COLUMNS, SHOWN_AS, joint_columns, presented  # noqa: F401 - re-exported
 
-_COLOUR = {"tracks": "\033[32m", "degraded": "\033[33m", "fails": "\033[1;31m"}
+_COLOUR = {"tracks": "\033[32m", "degraded": "\033[33m", "fails": "\033[1;31m", "marginal": "\033[35m"}
 _RESET = "\033[0m"
 
 
