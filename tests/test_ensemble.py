@@ -193,3 +193,18 @@ def test_the_spread_helper_gives_a_tolerance_from_the_measured_table():
     assert spread_rtol("actc/kalman") >= spread_rtol("actc/kalman", 4.25)
     with pytest.raises(KeyError):
         spread_rtol("no/such")
+
+
+def test_recommend_judges_an_ensemble_by_its_worst_member_so_a_marginal_candidate_does_not_meet():
+    from archsim.experiments.recommend import ensemble_columns, meets
+
+    # Two conditions x three members; per member the worst condition counts, then the worst member.
+    errors = {(0, 0): 0.030, (0, 1): 0.0495, (1, 0): 0.031, (1, 1): 0.0502, (2, 0): 0.029, (2, 1): 0.0498}
+    group = pd.DataFrame([{"member": m, "condition": c, "max_abs_error_rad": e, "verdict": verdict(e, False),
+                           "diverged": False, "effective": e} for (m, c), e in errors.items()])
+    cols = ensemble_columns(group)
+    assert (cols["verdict"], cols["straddles"], cols["ensemble"]) == ("marginal", "tracks/degraded", 3)
+    assert (cols["max_abs_error_min"], cols["max_abs_error_max"]) == (0.0495, 0.0502)
+    worst = {"diverged": False, "max_abs_error_rad": group["max_abs_error_rad"].max()}
+    assert not meets(worst, 0.05)
+    assert meets({"diverged": False, "max_abs_error_rad": 0.0495}, 0.05)  # member 0 alone would have met it
