@@ -63,7 +63,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     n_samples = len(ctx.t_s) - 1
     n_sub, h, delay_sub, hold = run.n_sub, run.h_s, run.delay_sub, run.hold
 
-    q = ctx.q_des[0].copy()
+    q = run.q0.copy()
     qd = np.zeros(n)
     q_log = np.zeros((n_samples + 1, n))
     qd_log = np.zeros((n_samples + 1, n))

@@ -54,6 +54,7 @@ class Sim(NamedTuple):
     id_applied: bool       # the identifier sees the torque that acted (else the computed one)
     flags: np.ndarray      # (2,) int64: [0] set non-zero by another thread stops the run before the next
                            # sample (INTERRUPTED); [1] the kernel writes the sample it is at (progress)
+    q0: np.ndarray         # (n,) the arm's q(0) (q_des(0) but for an ensemble member: archsim.loop.ensemble)
 
 
 class IdentState(NamedTuple):
@@ -162,7 +163,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
     period_s = sim.period_s
     noise = sim.noise
 
-    q = path.q[0].copy()
+    q = sim.q0.copy()
     qd = np.zeros(n)
     out.q_log[0] = q
     out.qd_log[0] = qd
