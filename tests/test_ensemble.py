@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
 from archsim.experiments.compare import compare, verdict_grid
 from archsim.experiments.distributed import Executor, run_jobs
@@ -148,14 +149,19 @@ def test_ensemble_1_is_todays_run_output(capsys, fmt):
 
 
 def test_compare_ensemble_1_is_todays_table_and_k_members_give_the_same_numbers_serial_or_on_dask(capsys, tmp_path):
-    args = ["compare", "array_newest", "--speeds", "1.25,4.25", "--algorithm", "actc/kalman", "--quiet"]
+    # At the thesis's 25 us the array cannot keep up with the Kalman identifier (nothing is simulated); a unit
+    # of 6.25 us (recommend's cheapest tracking array) keeps up, so the members are runs.
+    arch = tmp_path / "array_fast.toml"
+    arch.write_text((ARCH_DIR / "array_newest.toml").read_text().replace("unit_us = 25.0", "unit_us = 6.25")
+                    .replace('name = "array_newest"', 'name = "array_fast"'))
+    args = ["compare", str(arch), "--speeds", "1.25,4.25", "--algorithm", "actc/kalman", "--quiet"]
     assert main(args + ["--store", str(tmp_path / "a"), "--workers", "0", "--format", "csv"]) == 0
     plain = capsys.readouterr().out
     assert main(args + ["--store", str(tmp_path / "b"), "--workers", "0", "--format", "csv", "--ensemble", "1"]) == 0
     assert capsys.readouterr().out == plain
-    serial = compare(["array_newest"], tmp_path / "c", [1.25, 4.25], LoopConfig(), SERIAL, overrides={
+    serial = compare([str(arch)], tmp_path / "c", [1.25, 4.25], LoopConfig(), SERIAL, overrides={
         "controller": "actc", "identifier": "kalman"}, ensemble=4)
-    dask = compare(["array_newest"], tmp_path / "d", [1.25, 4.25], LoopConfig(), Executor(workers=2, progress=False),
+    dask = compare([str(arch)], tmp_path / "d", [1.25, 4.25], LoopConfig(), Executor(workers=2, progress=False),
                    overrides={"controller": "actc", "identifier": "kalman"}, ensemble=4)
     cols = ["max_abs_error_rad", "verdict", "max_abs_error_median", "max_abs_error_min", "max_abs_error_max"]
     assert serial[cols].equals(dask[cols])

@@ -104,6 +104,9 @@ class LoopConfig:
             raise ConfigError("--substep-s", step, f"a step <= the sample period T = {period:g} s (the plant is "
                               "integrated in steps of T at most: docs/plant.md, The step)")
         if period / step > MAX_SUBSTEPS * (1 + 1e-9):
+            if step == _DEFAULT["plant.substep_s"]:  # the step was not asked for: the period is what is too long
+                raise ConfigError("--period-s", period, f"a period of at most {MAX_SUBSTEPS} steps of the default "
+                                  f"{step:g} s RK4 step ({MAX_SUBSTEPS * step:g} s), or a coarser --substep-s")
             raise ConfigError("--substep-s", step, f"a step >= T / {MAX_SUBSTEPS} = {period / MAX_SUBSTEPS:.3g} s "
                               f"(at most {MAX_SUBSTEPS} RK4 steps per sample; a finer one buys no accuracy: "
                               "docs/plant.md, The step)")

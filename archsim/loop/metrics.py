@@ -51,7 +51,8 @@ def ensemble_verdict(verdicts) -> tuple[str, tuple[str, ...]]:
     ensemble is marginal exactly when its range of max |e| crosses a threshold (or some members
     diverge and others do not).
     """
-    seen = sorted(set(verdicts), key=VERDICTS.index)
+    # A verdict not of the loop's (the architecture's "cannot keep up": no member was simulated) ranks last.
+    seen = sorted(set(verdicts), key=lambda v: VERDICTS.index(v) if v in VERDICTS else len(VERDICTS))
     if not seen:
         raise ValueError("an ensemble of no members")
     if len(seen) == 1:
