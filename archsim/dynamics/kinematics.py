@@ -48,3 +48,14 @@ def tool_speed(arm, tool, q, qd):
         w2 += qd[k]
     t0, t1, t2 = _cross(w0, w1, w2, tool[0], tool[1], tool[2])
     return np.sqrt((v0 + t0) * (v0 + t0) + (v1 + t1) * (v1 + t1) + (v2 + t2) * (v2 + t2))
+
+
+@njit(cache=True)
+def peak_tool_speed(arm, tool, q, qd):
+    """The largest :func:`tool_speed` over the rows of ``q``, ``qd`` (K, n): a path's peak, in one call."""
+    peak = 0.0
+    for k in range(q.shape[0]):
+        v = tool_speed(arm, tool, q[k], qd[k])
+        if v > peak:
+            peak = v
+    return peak

@@ -187,10 +187,8 @@ def peak_tool_speed_m_s(move: Move, robot: RobotSpec, dt_s: float = 1e-3) -> flo
     tool = kinematics.tool_point(robot)
     t = np.arange(0.0, move.move_s + dt_s, dt_s)
     q, qd, _ = move.sample(t)
-    peak = 0.0
-    for qk, vk in zip(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float)):
-        peak = max(peak, float(kinematics.tool_speed(arm, tool, qk, vk)))
-    return peak
+    return float(kinematics.peak_tool_speed(arm, tool, np.ascontiguousarray(q, dtype=float),
+                                            np.ascontiguousarray(qd, dtype=float)))
 
 
 def move_at_speed(move: Move, robot: RobotSpec, speed_m_s: float, tol: float = 1e-6,

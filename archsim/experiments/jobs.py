@@ -267,15 +267,18 @@ def check_lags(jobs: list[Job]) -> None:
     (resolving a context reads and hashes its files: per job, 3/4 of a stored 10^5-run sweep).
     """
     seen = set()
+    contexts = {}  # here, not only context()'s LRU cache: a grid of more speeds than it holds revisits each per lag
     for job in jobs:
         c = job.loop
         t = c.timing
-        what = (c.robot, c.trajectory, c.speed_m_s, t.period_s, t.lag_samples, t.control_delay_s, t.source,
-                c.substep_s, c.payload_kg, c.friction_nms_rad)
+        where = (c.robot, c.trajectory, c.speed_m_s, t.period_s)
+        what = where + (t.lag_samples, t.control_delay_s, t.source, c.substep_s, c.payload_kg, c.friction_nms_rad)
         if what in seen:
             continue
         seen.add(what)
-        check_run(c, context(c.robot, c.trajectory, c.speed_m_s, t.period_s))
+        if where not in contexts:
+            contexts[where] = context(*where)
+        check_run(c, contexts[where])
 
 
 #: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.
