@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from archsim.cli import _interrupted, main
-from archsim.commands.outputs import IMAGE_FORMATS
+from archsim.commands.writable import IMAGE_FORMATS
 from archsim.errors import ConfigError
 from archsim.loop import kernel, watch
 from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
@@ -107,7 +107,7 @@ def test_an_out_folder_that_is_a_file(places, capsys):
 
 
 def test_a_writable_folder_is_left_as_it_was(tmp_path):
-    from archsim.commands.outputs import writable_dir, writable_file
+    from archsim.commands.writable import writable_dir, writable_file
 
     writable_dir(tmp_path / "a" / "b", "--out")
     writable_file(tmp_path / "c" / "plot.svg", "--plot")

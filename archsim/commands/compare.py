@@ -8,7 +8,7 @@ from archsim.commands.ensemble_args import add_ensemble_argument, ensemble_from_
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, check_idle, given, robot_note, values_from_args
 from archsim.commands.output_args import add_output_arguments, output_format
-from archsim.commands.outputs import writable_dir
+from archsim.commands.writable import writable_dir
 from archsim.commands.run import TIMING_KEYS
 from archsim.experiments.sweep import dimensions, parse_values
 

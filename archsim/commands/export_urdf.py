@@ -15,7 +15,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    from archsim.commands.outputs import writable_file
+    from archsim.commands.writable import writable_file
 
     writable_file(args.out, "OUT.urdf", formats=None)
     from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - Pinocchio: not for --help

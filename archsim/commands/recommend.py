@@ -11,7 +11,7 @@ from archsim.commands.ensemble_args import add_ensemble_argument, ensemble_from_
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store
 from archsim.commands.loop_args import add_loop_arguments, values_from_args
 from archsim.commands.output_args import add_output_arguments, output_format
-from archsim.commands.outputs import writable_dir
+from archsim.commands.writable import writable_dir
 from archsim.commands.run import TIMING_KEYS, number
 from archsim.errors import ConfigError
 

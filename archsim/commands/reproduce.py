@@ -28,7 +28,7 @@ def run(args) -> int:
     fmt = output_format(args)
     if args.target != "thesis":
         raise ConfigError("target", args.target, "'thesis'")
-    from archsim.commands.outputs import writable_dir
+    from archsim.commands.writable import writable_dir
 
     writable_dir(args.out, "--out")
     writable_dir(args.store, "--store")

@@ -80,7 +80,7 @@ def job_from_args(args):
 
 
 def run(args) -> int:
-    from archsim.commands.outputs import writable_file
+    from archsim.commands.writable import writable_file
 
     fmt = output_format(args)
     writable_file(args.plot, "--plot")

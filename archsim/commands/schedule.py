@@ -35,7 +35,7 @@ def run(args) -> int:
         raise ConfigError("--unit-us", args.unit_us, "a time > 0 us")
     if args.gantt is not None and not Path(args.gantt).parent.exists():
         raise ConfigError("--gantt", args.gantt, "a path in an existing directory")
-    from archsim.commands.outputs import writable_file
+    from archsim.commands.writable import writable_file
 
     writable_file(args.gantt, "--gantt")
     cfg = args.config

@@ -9,7 +9,7 @@ from pathlib import Path
 from archsim.commands.executor_args import add_executor_arguments, executor_from_args, report_store, samples_from_args
 from archsim.commands.loop_args import add_loop_arguments, check_idle, robot_note, algorithm_values, given
 from archsim.commands.output_args import add_output_arguments, output_format, write_out
-from archsim.commands.outputs import writable_dir
+from archsim.commands.writable import writable_dir
 from archsim.commands.run import arch_path
 from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
 from archsim.loop import registry
