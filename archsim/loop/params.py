@@ -172,7 +172,7 @@ CORE: tuple[Param, ...] = (
        allowed_text="a standard deviation >= 0 rad"),
     _p("plant.substep_s", "float", 0.004, "s", "RK4 step: 4 per 16 ms sample, within the 1e-6 rad error "
        "budget (1e-8 rad frictionless); friction's fast modes may need a smaller step (docs/plant.md, The step).", "--substep-s", low=0, low_open=True, attr="substep_s",
-       allowed_text="an RK4 step > 0 s"),
+       allowed_text="an RK4 step > 0 s, <= T and >= T / 1024 (docs/validation.md)"),
     _p("model.scale", "float", 1.0, "", "The controller's nominal masses and inertias = the true ones times this.",
        "--model-scale", low=0, low_open=True, attr="model_scale", allowed_text="a factor > 0"),
     _p("servo.omega_rad_s", "float", 10.0, "rad/s", "Servo bandwidth: K1 = 2w, K2 = w^2 (critically damped, "
