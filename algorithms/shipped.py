@@ -104,6 +104,7 @@ FROZEN = Identifier(
     step=_code("frozen", "frozen_step"),
     theta=_code("frozen", "frozen_theta"),
     lag_modes=("literal", "compensated"),  # no lag to handle: both are the same
+    adapts=False,
 )
 
 ACTC = Controller(

@@ -136,6 +136,8 @@ def test_the_image_formats_are_ones_matplotlib_writes():
     (["--id-mode", "period"], "--id-mode", "--id-every 1"),
     (["--id-input", "computed"], "--id-input", "without a control delay"),
     (["--seed", "3"], "--seed", "--noise-rad is 0"),
+    (["--identifier", "frozen", "--lag", "3"], "--lag", "--identifier frozen does not adapt"),
+    (["--identifier", "frozen", "--lag-mode", "compensated"], "--lag-mode", "does not adapt"),
 ])
 def test_run_refuses_pathological_and_idle_settings(args, key, more, places, capsys):
     refused(["run", *args, "--plot", places["out"] / "e.png"], key, capsys, places, more=more)

@@ -134,6 +134,8 @@ class LoopConfig:
                     why = f"it is an option of {flag} {name}, " + (f"and this run's is {used}" if used else "and " + none)
             elif key in IDENTIFIER_KEYS and ident is None:
                 why = none
+            elif key in IDENTIFIER_KEYS and key != "identifier" and not registry.identifier(ident).adapts:
+                why = f"--identifier {ident} does not adapt (Theta stays its value at q_0)"
             elif key == "timing.id_mode" and self.timing.id_every == 1:
                 why = "the identifier updates every sample (--id-every 1), where both readings are one"
             elif key == "timing.model_every" and not ctrl.refreshes_model:

@@ -144,6 +144,9 @@ class Identifier:
         ``graph(n, lag_mode) -> TaskGraph``: what one update computes, op counts from n
         (:mod:`archsim.algorithms.taskgraph`); what an architecture schedules.  None: it
         computes nothing per sample (frozen) or is not modelled; no architecture can schedule it.
+    adapts : bool
+        False for an identifier whose Theta never moves (frozen): then a lag, its mode, a reduced
+        rate and the identifier's input change nothing, and given by hand they are an error.
     """
 
     name: str
@@ -155,6 +158,7 @@ class Identifier:
     theta: object
     lag_modes: tuple[str, ...] = ("literal",)
     graph: Callable | None = None
+    adapts: bool = True
 
 
 @dataclass(frozen=True)
