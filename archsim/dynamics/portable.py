@@ -1,4 +1,4 @@
-"""Linear algebra whose sums run in one fixed order, the same on every x86-64 CPU.
+"""Arithmetic that gives the same bits on every x86-64 CPU: sums in one fixed order, our own sine and cosine.
 
 NumPy's ``@``, ``np.dot``, ``np.linalg.norm``, ``inv`` and ``solve`` call
 OpenBLAS / LAPACK, which picks its kernel for the CPU it finds (Prescott,
@@ -9,8 +9,10 @@ Everything that feeds the loop (the robot's frames, the trajectory's speed
 scaling, Theta(q_0), the default identifier's settings) goes through these
 functions instead: plain loops, compiled by numba without ``fastmath`` (so no
 reassociation and no contraction into fused multiply-adds), each sum taken
-from index 0 upwards.  docs/plant.md "The same bits on every machine" lists
-what is covered and what is not.
+from index 0 upwards.  The C library's sine and cosine switch code by CPU too
+(glibc's FMA variants), so the dynamics take theirs from :func:`sincos1`.
+docs/plant.md "The same bits on every machine" lists what is covered and what
+is not.
 """
 
 from __future__ import annotations
