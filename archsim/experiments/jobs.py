@@ -150,8 +150,11 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_DES_SAMPLES:
         raise ConfigError("--samples", samples, f"an integer in 1..{MAX_DES_SAMPLES}")
     plan = build_plan(cfg)
-    sched = run_plan(plan, cfg, samples, cached=True)  # by content: archsim.arch.cache
-    keeping, _ = keep_up(cfg, plan)
+    keeping, rule_sched = keep_up(cfg, plan)
+    # By content (archsim.arch.cache).  A machine that cannot keep up gets no Timing, so its K-sample schedule
+    # is not made: its columns are those of the rule's own schedule (an overloaded machine's schedule costs
+    # seconds: recommend's space has 71 of them).
+    sched = run_plan(plan, cfg, samples, cached=True) if keeping.keeps_up else rule_sched
     # The Timing's source names the file as given; keep only its name so the key
     # does not depend on where the checkout is or how the path was spelt.
     timing = sched.timing()
