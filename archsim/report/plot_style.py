@@ -40,7 +40,7 @@ def layout(fig, room: float, title: str, fontsize: float = 9, left_in: float = 0
     labels and axis labels at the left and bottom (sizes in inches, as the fonts are)."""
     w, h = fig.get_figwidth(), fig.get_figheight()
     lines = title.count("\n") + 1
-    top_in = lines * fontsize * 1.3 / 72 + 0.15
+    top_in = lines * fontsize * 1.3 / 72 + 0.15 + (0.25 if panel_titles else 0.0)  # the top row's panel titles
     rows = max((ax.get_subplotspec().get_gridspec().nrows for ax in fig.axes if ax.get_subplotspec()), default=1)
     cols = max((ax.get_subplotspec().get_gridspec().ncols for ax in fig.axes if ax.get_subplotspec()), default=1)
     gap_h = bottom_in + (0.3 if panel_titles else 0.1)

@@ -401,6 +401,7 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
     parts = panels_of(data, panel)
     fig, axes = _grid(plt, len(parts), 7 if len(parts) == 1 else 4.0, 4.5 if len(parts) == 1 else 4.0, sharey=True)
     fig.set_figwidth(fig.get_figwidth() * 1.3)  # and the key
+    any_behind = bool(data["verdict"].eq(BEHIND).any())  # the same legend entries in every panel
     named = next((c for c in ("config", "unit_us", "pes") if c in data.columns and data[c].nunique() > 1), None)
     names = sorted(data[named].dropna().unique(), key=_sort_key) if named else []
     # a point's label: its configuration's number in the key, or its PEs / unit time itself
@@ -411,11 +412,18 @@ def plot_pareto(df: pd.DataFrame, path: str) -> None:
         w = w.assign(processors=w["processors"].astype(float))
         ran = w[~w["diverged"]]
         for verdict in VERDICTS:  # in the verdicts' order, every panel alike
+            if verdict == BEHIND:  # not simulated: drawn in the stopped band, below
+                continue
             grp = ran[ran["verdict"] == verdict]
             ax.scatter(grp["processors"], grp["error"], color=_VERDICT_COLOUR[verdict], label=verdict, zorder=3)
-        stop = w[w["diverged"]]
+        stop = w[w["diverged"] & ~w["behind"]]
         ax.scatter(stop["processors"], [_stop_y(0)] * len(stop), marker="x", color="k", label="stopped (off the front)",
                    zorder=3)
+        if any_behind:  # as in the other plots: an open square in the stopped band
+            late = w[w["behind"]]
+            ax.scatter(late["processors"], [_stop_y(0)] * len(late), marker="s", facecolors="none",
+                       edgecolors=_VERDICT_COLOUR[BEHIND], linewidths=1.5, label=f"{BEHIND} (off the front)", zorder=3)
+        stop = w[w["diverged"]]
         front = pareto_front(w)
         ax.plot(front["processors"], front["error"], color="k", lw=1.2, drawstyle="steps-post", marker="o", ms=11,
                 mfc="none", label="Pareto front", zorder=2)
