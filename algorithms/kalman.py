@@ -30,64 +30,77 @@ N <= 1 both modes are the same arithmetic (bit for bit).
 
 from __future__ import annotations
 
-import hashlib
-import os
-import pickle
-import tempfile
-import zipfile
-from dataclasses import dataclass
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import critically_damped_gains, nominal_theta
 from archsim.algorithms.regressor import products_ref, regressor_ref
+from archsim.algorithms.safeguard import clamp_rows, gated_variance, gated_variance_ref, safeguards, walk
+from archsim.algorithms.settings_store import cached
 from archsim.dynamics import fastdyn, integrate, portable
 from archsim.loop.plugins import IdentifierSetup
 
 
 @njit(cache=True)
-def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_out, pphi):
+def add_rows_times(p, x, out):
+    """``out[a] += sum_b p[a, b] x[b]`` for every row a of the square ``p``, each sum in the order b = 0, 1, ...
+
+    Four rows side by side: their sums are independent chains, so bit for bit the row-by-row loop (the
+    covariance-times-regressor product of both Kalman identifiers, step 2 of their graphs).
+    """
+    m = p.shape[0]
+    a = 0
+    while a + 4 <= m:
+        acc0 = out[a]
+        acc1 = out[a + 1]
+        acc2 = out[a + 2]
+        acc3 = out[a + 3]
+        for b in range(m):
+            v = x[b]
+            acc0 += p[a, b] * v
+            acc1 += p[a + 1, b] * v
+            acc2 += p[a + 2, b] * v
+            acc3 += p[a + 3, b] * v
+        out[a] = acc0
+        out[a + 1] = acc1
+        out[a + 2] = acc2
+        out[a + 3] = acc3
+        a += 4
+    while a < m:
+        acc = out[a]
+        for b in range(m):
+            acc += p[a, b] * x[b]
+        out[a] = acc
+        a += 1
+
+
+@njit(cache=True)
+def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_out, pphi, guard):
     """One scalar-measurement Kalman update per output j into ``th_out``, ``p_out``.
 
     Shapes: ``th (n, m)``, ``p (n, m, m)``, ``phi (m)``, ``dy (n)``, ``q_diag (n, m)``,
-    ``r_var (n)``.  Returns ``(gain_max, s_min)``: the largest per-output gain
+    ``r_var (n)``, ``guard = (chi2, cap (n, m))``.  Returns ``(gain_max, s_min)``: the largest per-output gain
     ``g_j = phi^T P phi / (phi^T P phi + R_j)`` (the analogue of RLS's r / (1 + r))
     and the smallest innovation variance (<= 0 means a covariance lost
     positive definiteness).  The gain is nan if an innovation variance or a
     gain is (P, phi or R not finite).
+
+    Safeguards (:mod:`archsim.algorithms.safeguard`): the random walk ``Q_ja`` is added only while
+    ``P_lag[j, a, a] < cap[j, a]`` (``inf``: always), and an innovation with ``e^2 > chi2 s`` updates with
+    ``s = e^2 / chi2`` (``chi2 <= 0``: never).  The gain reported is the one applied.
     """
     nout, m = th_prev.shape
+    chi2, cap = guard
     gain_max = 0.0
     s_min = np.inf
     finite = True
     for j in range(nout):
-        # (P_lag + Q) phi, four rows side by side: their sums are independent chains (each row's
-        # additions in its own order b = 0, 1, ..., so bit for bit the row-by-row loop).
-        a = 0
-        while a + 4 <= m:
-            acc0 = q_diag[j, a] * phi[a]
-            acc1 = q_diag[j, a + 1] * phi[a + 1]
-            acc2 = q_diag[j, a + 2] * phi[a + 2]
-            acc3 = q_diag[j, a + 3] * phi[a + 3]
-            for b in range(m):
-                x = phi[b]
-                acc0 += p_lag[j, a, b] * x
-                acc1 += p_lag[j, a + 1, b] * x
-                acc2 += p_lag[j, a + 2, b] * x
-                acc3 += p_lag[j, a + 3, b] * x
-            pphi[a] = acc0
-            pphi[a + 1] = acc1
-            pphi[a + 2] = acc2
-            pphi[a + 3] = acc3
-            a += 4
-        while a < m:
-            acc = q_diag[j, a] * phi[a]
-            for b in range(m):
-                acc += p_lag[j, a, b] * phi[b]
-            pphi[a] = acc
-            a += 1
+        # (P_lag + Q) phi: each row's sum starts from its walk term, then add_rows_times
+        for a in range(m):
+            pphi[a] = walk(q_diag[j, a], p_lag[j, a, a], cap[j, a]) * phi[a]
+        add_rows_times(p_lag[j], phi, pphi)
         quad = 0.0
         pred = 0.0
         for a in range(m):
@@ -104,17 +117,18 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
                 for b in range(m):
                     p_out[j, a, b] = p_prev[j, a, b]
             continue
+        e = dy[j] - pred
+        s = gated_variance(e, s, chi2)
         g = quad / s
         if g > gain_max:
             gain_max = g
         elif g != g:
             finite = False
-        e = dy[j] - pred
         for a in range(m):
             th_out[j, a] = th_prev[j, a] + pphi[a] / s * e
         for a in range(m):  # the upper triangle, mirrored
             ka = pphi[a] / s
-            p_out[j, a, a] = (p_prev[j, a, a] - ka * pphi[a]) + q_diag[j, a]
+            p_out[j, a, a] = (p_prev[j, a, a] - ka * pphi[a]) + walk(q_diag[j, a], p_lag[j, a, a], cap[j, a])
             for b in range(a + 1, m):
                 v = p_prev[j, a, b] - ka * pphi[b]
                 p_out[j, a, b] = v
@@ -122,18 +136,20 @@ def kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th_out, p_ou
     return (gain_max if finite else np.nan), s_min
 
 
-def kf_step_ref(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var):
-    """NumPy reference of :func:`kf_step`."""
+def kf_step_ref(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, chi2=0.0, cap=None):
+    """NumPy reference of :func:`kf_step` (its safeguards: ``chi2``, ``cap``; off by default)."""
     th = th_prev.copy()
     p = p_prev.copy()
     gains = []
     for j in range(th_prev.shape[0]):
-        pl = p_lag[j] + np.diag(q_diag[j])
+        q = q_diag[j] if cap is None else np.where(np.diag(p_lag[j]) < cap[j], q_diag[j], 0.0)
+        pl = p_lag[j] + np.diag(q)
         pphi = pl @ phi
-        s = phi @ pphi + r_var[j]
+        e = dy[j] - th_lag[j] @ phi
+        s = gated_variance_ref(e, phi @ pphi + r_var[j], chi2)
         k = pphi / s
-        th[j] = th_prev[j] + k * (dy[j] - th_lag[j] @ phi)
-        p[j] = p_prev[j] + np.diag(q_diag[j]) - np.outer(k, pphi)
+        th[j] = th_prev[j] + k * e
+        p[j] = p_prev[j] + np.diag(q) - np.outer(k, pphi)
         gains.append(phi @ pphi / s)
     return th, p, max(gains)
 
@@ -147,6 +163,9 @@ class KalmanSettings:
     p0_diag: np.ndarray   # (n, m)
     q_diag: np.ndarray    # (n, m)
     r_var: np.ndarray     # (n,) (rad/s)^2
+
+
+_FIELDS = ("u_scale", "yc_scale", "p0_diag", "q_diag", "r_var")
 
 
 def _scaled_params(theta: np.ndarray, u_scale: np.ndarray, yc_scale: np.ndarray) -> np.ndarray:
@@ -204,6 +223,21 @@ class KalmanIdentifier:
     settings: KalmanSettings
     lag_mode: str = "literal"
     name: str = "kalman"
+    gate_chi2: float = 0.0               # the innovation gate's bound (0: off; docs/algorithms.md, Safeguards)
+    walk_cap: np.ndarray | None = None   # (n, m) the variances past which the walk stops (None: no cap)
+    box: np.ndarray | None = None        # (n, m) half-widths of the parameters' box about their start (None: none)
+    start: np.ndarray | None = None      # (n, m) the scaled rows the box is centred on (with a box)
+
+    def cap(self) -> np.ndarray:
+        """The walk's caps, (n, m); inf where there is none."""
+        return np.full_like(self.settings.q_diag, np.inf) if self.walk_cap is None else self.walk_cap
+
+    def bounds(self, rows0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The projection's box (low, high), flattened: rows0 -+ the half-widths; +-inf without a box."""
+        if self.box is None:
+            inf = np.full(rows0.size, np.inf)
+            return -inf, inf
+        return (rows0 - self.box).ravel(), (rows0 + self.box).ravel()
 
     def phi_scale(self) -> np.ndarray:
         s = self.settings
@@ -228,7 +262,10 @@ class KalmanIdentifier:
         th = np.empty_like(th_prev)
         p_new = np.empty_like(p_prev)
         work = np.empty(th_prev.shape[1])
-        gain, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, self.settings.r_var, th, p_new, work)
+        gain, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, self.settings.r_var, th, p_new, work,
+                              (self.gate_chi2, self.cap()))
+        if self.box is not None:
+            clamp_rows(th, *(b.reshape(th.shape) for b in self.bounds(self.start)))
         ok = s_min > 0.0 and np.isfinite(gain)
         return (th, p_new), gain, ok, ("" if ok else "Kalman covariance lost positive definiteness")
 
@@ -252,7 +289,8 @@ def compensated_dy(th_prev, th_lag, phi, dy, out):
 
 
 # The plug-in (archsim.loop.plugins): state rows = the scaled per-output rows (n, m), covariance
-# stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n), compensated (0 or 1)];
+# stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n), compensated (0 or 1), gate chi2 (1),
+# walk caps (n m)];
 # work = phi (m), dy (n), P phi (m), corrected dy (n), N Q (n m).
 
 @njit(cache=True)
@@ -293,8 +331,12 @@ def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, r
             for a in range(m):
                 q_n[j, a] = n_lag * q_diag[j, a]
         q_diag = q_n
+    guard = m + n * m + n + 1  # the safeguards: chi2, then the walk's caps, the rows' low and high bounds (n, m)
+    nm = n * m
     gain, s_min = kf_step(rows_prev, p_base, rows_lag, cov_lag, phi, dy, q_diag, r_var, rows_out, cov_out,
-                          work[m + n:m + n + m])
+                          work[m + n:m + n + m], (consts[guard], consts[guard + 1:guard + 1 + nm].reshape((n, m))))
+    clamp_rows(rows_out, consts[guard + 1 + nm:guard + 1 + 2 * nm].reshape((n, m)),
+               consts[guard + 1 + 2 * nm:guard + 1 + 3 * nm].reshape((n, m)))
     return gain, s_min > 0.0 and np.isfinite(gain)
 
 
@@ -342,64 +384,19 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
     (about 80 ms, a tenth of ``archsim run``).
     """
     key = (ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
-    if key in _SETTINGS:
-        return _SETTINGS[key]
-    path = _stored_path(ctx, key)
-    settings = _read_stored(path)
-    if settings is None:
-        settings = _compute_settings(ctx, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
-        _store(path, settings)
-    if len(_SETTINGS) >= 64:
-        _SETTINGS.pop(next(iter(_SETTINGS)))
-    _SETTINGS[key] = settings
-    return settings
-
-
-def _stored_path(ctx, key) -> Path:
-    import archsim.dynamics  # noqa: PLC0415
-    from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
-
-    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode())
-    try:
-        h.update(pickle.dumps(ctx.spec, protocol=4))
-    except Exception:  # noqa: BLE001 - an unpicklable spec: its repr
-        h.update(repr(ctx.spec).encode())
-    for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
-        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    here = Path(__file__).resolve().parent
-    sources = [here / f for f in ("kalman.py", "actc.py", "regressor.py")]
-    sources += sorted(Path(archsim.dynamics.__file__).resolve().parent.glob("*.py"))
-    for f in sources:
-        h.update(f.name.encode() + b"\0" + f.read_bytes())
-    return kernel_dir() / "kalman_settings" / f"{h.hexdigest()[:24]}.npz"
-
-
-_FIELDS = ("u_scale", "yc_scale", "p0_diag", "q_diag", "r_var")
-
-
-def _read_stored(path: Path) -> KalmanSettings | None:
-    try:
-        with np.load(path) as z:
-            return KalmanSettings(*(z[f].copy() for f in _FIELDS))
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):  # none yet, or unreadable: computed again
-        return None
-
-
-def _store(path: Path, settings: KalmanSettings) -> None:
-    """Written whole and renamed (no reader sees half a file); a folder that cannot be written: not stored."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **{f: getattr(settings, f) for f in _FIELDS})
-        os.replace(tmp, path)
-    except OSError:
-        pass
+    return cached(_SETTINGS, ctx, key, lambda: _compute_settings(ctx, *key[1:]), "kalman_settings", KalmanSettings,
+                  _FIELDS)
 
 
 def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,
                       q_factor: float) -> KalmanSettings:
     """The settings rule (:func:`settings_rule`) on the nominal model, the commanded path and a nominal run."""
+    return settings_rule(*prior_inputs(ctx, model_scale, rated_payload_kg, omega_rad_s, substep_s), q_factor)
+
+
+def prior_inputs(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float):
+    """What a settings rule is computed from: ``(theta_path, theta_payload0, tau_path, yc_path, residual_ms)``
+    (:func:`settings_rule`'s arguments) from the nominal model, the commanded path and a nominal run."""
     spec, period_s = ctx.spec, ctx.period_s
     nominal = fastdyn.pack(spec, 0.0, model_scale)
     k_path = len(ctx.t_s) - 1
@@ -422,32 +419,50 @@ def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_ra
         psi = regressor_ref(qd_run[k - 1], tau_run[k - 1])
         residual.append(qd_run[k] - portable.matvec(np.ascontiguousarray(theta_k.T), psi))
     residual_ms = portable.mean_axis0(np.square(residual))
-    return settings_rule(theta_path, theta_payload0, tau_path, yc_path, residual_ms, q_factor)
+    return theta_path, theta_payload0, tau_path, yc_path, residual_ms
+
+
+def adjusted_settings(settings: KalmanSettings, r_factor: float, noise_rad: float, period_s: float,
+                      unit: int) -> KalmanSettings:
+    """The rule's settings for one run: R times the gain sweep's factor, plus a known encoder noise's share,
+    and the covariances of the identifier's model at ``unit`` samples a step (docs/algorithms.md)."""
+    r_var = settings.r_var
+    if r_factor != 1.0:
+        # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
+        r_var = r_var * r_factor
+    if noise_rad > 0:
+        # A known encoder noise sigma enters dy = y(k) - y(k-1) through the
+        # differenced velocity (n_k - 2 n_(k-1) + n_(k-2)) / T: variance 6 sigma^2 / T^2.
+        r_var = r_var + 6.0 * noise_rad**2 / period_s**2
+    p0, q_diag = settings.p0_diag, settings.q_diag
+    if unit > 1:  # the identifier's model at unit * T: covariances scale
+        p0, q_diag, r_var = p0 * unit**2, q_diag * unit**3, r_var * unit
+    return KalmanSettings(settings.u_scale, settings.yc_scale, p0, q_diag, r_var)
+
+
+def rule_settings(cfg, ctx, unit: int, prefix: str = "identifier.kalman") -> KalmanSettings:
+    """The rule's settings for one run (:func:`kalman_settings`, then :func:`adjusted_settings`).
+
+    ``prefix`` names the plug-in whose ``q_factor``, ``r_factor`` and ``rated_payload_kg`` apply
+    (the bank's own, or the shared filter's: :mod:`archsim.algorithms.kalman_shared`).
+    """
+    settings = kalman_settings(ctx, cfg.model_scale, cfg.get(f"{prefix}.rated_payload_kg"),
+                               cfg.omega_rad_s, cfg.substep_s, cfg.get(f"{prefix}.q_factor"))
+    return adjusted_settings(settings, cfg.get(f"{prefix}.r_factor"), cfg.noise_rad, ctx.period_s, unit)
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    settings = kalman_settings(ctx, cfg.model_scale, cfg.get("identifier.kalman.rated_payload_kg"),
-                               cfg.omega_rad_s, cfg.substep_s, cfg.get("identifier.kalman.q_factor"))
-    r_factor = cfg.get("identifier.kalman.r_factor")
-    if r_factor != 1.0:
-        # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
-        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag,
-                                  settings.r_var * r_factor)
-    if cfg.noise_rad > 0:
-        # A known encoder noise sigma enters dy = y(k) - y(k-1) through the
-        # differenced velocity (n_k - 2 n_(k-1) + n_(k-2)) / T: variance 6 sigma^2 / T^2.
-        extra = 6.0 * cfg.noise_rad**2 / ctx.period_s**2
-        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag, settings.q_diag,
-                                  settings.r_var + extra)
-    if unit > 1:  # the identifier's model at unit * T: covariances scale (docs/algorithms.md)
-        settings = KalmanSettings(settings.u_scale, settings.yc_scale, settings.p0_diag * unit**2,
-                                  settings.q_diag * unit**3, settings.r_var * unit)
-    ident = KalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode())
+    settings = rule_settings(cfg, ctx, unit)
+    chi2, cap, box = safeguards(cfg, settings.p0_diag)
+    ident = KalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode(), gate_chi2=chi2, walk_cap=cap, box=box)
     rows, p0 = ident.initial_state(theta0)
+    ident = replace(ident, start=rows.copy())
     n, m = rows.shape
     consts = np.concatenate([ident.phi_scale(), np.ascontiguousarray(settings.q_diag, dtype=float).ravel(),
                              np.ascontiguousarray(settings.r_var, dtype=float),
-                             [1.0 if ident.lag_mode == "compensated" else 0.0]])
+                             [1.0 if ident.lag_mode == "compensated" else 0.0, chi2], ident.cap().ravel(),
+                             *ident.bounds(rows)])
     return IdentifierSetup(rows0=rows, cov0=p0, consts=consts, work_size=2 * m + 2 * n + n * m,
                            q_trace=portable.total(settings.q_diag), reference=ident)
+
 

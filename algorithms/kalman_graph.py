@@ -55,7 +55,8 @@ def kalman_theta_ops(n: int) -> Ops:
     return Ops(mult=n * n_filter_params(n))
 
 
-def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
+def kalman_graph(n: int, lag_mode: str = "compensated", m: int | None = None, regressors: int = 1,
+                 gate: bool = True) -> TaskGraph:
     """One update of the n per-output Kalman filters (module docstring), in ``lag_mode``.
 
     Parameters
@@ -66,18 +67,24 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
         As the identifier's ``--lag-mode`` (its default: compensated).  Compensated
         adds step 1c (the innovation corrected to the newest rows), N Q in step 0,
         and steps 2, 7ii and 7iii start from P(k-N) + N Q.
+    m, regressors : int, optional
+        Parameters per filter (default n + 1 + n(n+1)/2) and the number of scaled regressors x of that
+        length that step 0 forms (1; the arm/wrist decomposition, :mod:`archsim.algorithms.kalman_split_graph`,
+        has one per joint group, each filter reading its group's).
+    gate : bool
+        Whether the kernel has the innovation gate (the bank's; the decomposition runs none).
     """
     if n < 1:
         raise ValueError("n must be >= 1")
     if lag_mode not in LAG_MODES:
         raise ValueError(f"lag_mode {lag_mode!r} not in {LAG_MODES}")
     comp = lag_mode == "compensated"
-    m = n_filter_params(n)
+    m = n_filter_params(n) if m is None else m
     tri = m * (m + 1) // 2
     q_in = ("NQ",) if comp else ()  # literal: Q is a constant, no datum
     steps = [
         Step("0", "x = S psi[n:] (scaled regressor)" + ("; NQ = N Q" if comp else ""), "p", m,
-             per_item=Ops(mult=1 + (n if comp else 0)),  # one scale per parameter (+ N Q_ja for every filter)
+             per_item=Ops(mult=regressors + (n if comp else 0)),  # a scale per parameter (+ N Q_ja every filter)
              inputs=("psi",), outputs=("x",) + q_in),
     ]
     steps.append(Step("1", "e_j = y_j - y_j(k-1) - rows_j(k-N) x", "n", n,
@@ -96,11 +103,15 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
         Step("2", f"PHI_j = (P_j(k-N) + {q_term}) x, every j", "p", m,
              per_item=Ops(mult=n * (m + 1), add=n * m),  # per filter: Q_aa x_a + an m-term row product
              inputs=("P", "x") + q_in, outputs=("phi",), after=("0",), prev=("P",)),
-        Step("3", "s_j = R_j + x^T PHI_j; g_j = x^T PHI_j / s_j", "p", m,
+        Step("3", "s_j = R_j + x^T PHI_j; the innovation gate; g_j = x^T PHI_j / s_j", "p", m,
              per_item=Ops(mult=n, add=n), per_part=Ops(add=-n),
-             reduce_base=Ops(add=n, div=n), reduce_per_part=Ops(add=n),  # + R_j, the gain; combine n partial sums
+             # + R_j, the gate (e_j^2, chi2 s_j and, where it acts, s_j = e_j^2 / chi2), the gain;
+             # combine n partial sums
+             reduce_base=Ops(mult=2 * n if gate else 0, add=n, div=2 * n if gate else n), reduce_per_part=Ops(add=n),
              inputs=("x", "phi"), outputs=("temp",), after=("0", "2"),
-             note="the n divisions are the gain g_j, the loop's identifier diagnostic"),
+             note="n of the divisions are the gain g_j, the loop's identifier diagnostic; the gate's 2 n "
+                  "multiplications and n divisions are counted as if it acted on every output (a machine budgets "
+                  "for them; noise-free it is off and does none: docs/algorithms.md, Safeguards)"),
         Step("4", "K_j = PHI_j / s_j, every j", "p", m,
              per_item=Ops(div=2 * n),
              inputs=("phi", "temp"), outputs=("L",), after=("2", "3"),
@@ -120,7 +131,7 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
              per_item=Ops(add=n), inputs=("P",) + q_in, outputs=("P",),
              after=(("0",) if comp else ()) + ("7ii",)),
     ]
-    sizes = {"y": n, "psi": n_params(n), "x": m, "theta": n * m, "P": n * tri, "e": n, "phi": n * m, "temp": n,
+    sizes = {"y": n, "psi": n_params(n), "x": regressors * m, "theta": n * m, "P": n * tri, "e": n, "phi": n * m, "temp": n,
              "L": n * m, "EL": n * m, "LPHI": n * tri}
     if comp:
         sizes.update({"NQ": n * m})
@@ -130,6 +141,8 @@ def kalman_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
         "Step names follow the RLS graph: 1 innovation, 2 P x, 3 innovation variance (TEMP), 4 gain, 5-6 rows "
         "update, 7i-7iii covariance update (7iii adds Q where RLS divides by lambda); 0 (the scaling) and, "
         "compensated, 1c (the correction) are new.",
+        "The safeguards (archsim.algorithms.safeguard): the innovation gate is in step 3 (worst case); the "
+        "covariance cap and the parameter projection are comparisons, no arithmetic.",
         f"Not in this graph: the loop's regressor psi (regressor_ops) and, at each model refresh, Theta for the "
         f"controller from the scaled rows (kalman_theta_ops: {kalman_theta_ops(n).mult} multiplications).",
     )

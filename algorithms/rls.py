@@ -92,10 +92,11 @@ def rls_step_ref(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam):
 class ThesisRLS:
     """RLS of Sect. 5.1 with ``P(0) = alpha I`` and forgetting factor ``lam``.
 
-    Defaults (docs/algorithms.md): ``lam = 1`` and ``alpha = 1000``, the thesis's
-    only stated setting (Sect. 2.7, "P ... initialized to alpha I where alpha = 1000.0",
-    lambda = 1.0), taken as the rule because the thesis gives no other; never fitted
-    to a result.  Where each lag claim holds over alpha is reported separately
+    The dataclass's defaults are Sect. 2.7's (``alpha = 1000``, ``lam = 1``: its
+    single-input examples, "P ... initialized to alpha I where alpha = 1000.0"); the
+    plug-in's defaults for the closed loop come from a rule fixed in advance
+    (:mod:`archsim.algorithms.rls_rule`), since the thesis gives none for Chapters 4-5.
+    Where each claim holds over alpha x lambda is reported separately
     (:mod:`archsim.experiments.windows`).
     """
 
@@ -165,11 +166,18 @@ def thesis_theta(rows, consts, out):
 
 
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    ident = ThesisRLS(alpha=cfg.get("identifier.thesis.alpha"), lam=cfg.get("identifier.thesis.lambda"),
-                      lag_mode=cfg.resolved_lag_mode())
+    """The plug-in's set-up: alpha and lambda as given, else the rule's (:mod:`archsim.algorithms.rls_rule`)."""
+    alpha, lam = cfg.get("identifier.thesis.alpha"), cfg.get("identifier.thesis.lambda")
+    if alpha is None or lam is None:
+        from archsim.algorithms.rls_rule import thesis_settings  # noqa: PLC0415 - only when the rule is used
+
+        rule = thesis_settings(ctx, cfg.model_scale, cfg.get("identifier.thesis.rated_payload_kg"), cfg.omega_rad_s,
+                               cfg.substep_s)
+        alpha = float(rule.alpha) if alpha is None else alpha
+        lam = float(rule.lam) if lam is None else lam
+    ident = ThesisRLS(alpha=alpha, lam=lam, lag_mode=cfg.resolved_lag_mode())
     theta, p0 = ident.initial_state(theta0)
     npar, nout = theta.shape
     consts = np.array([float(ident.lam), 1.0 if ident.lag_mode == "compensated" else 0.0])
     return IdentifierSetup(rows0=theta, cov0=p0[None], consts=consts, work_size=npar + 2 * nout, q_trace=0.0,
-                           reference=ident)
-
+                           reference=ident, startup_samples=cfg.get("identifier.thesis.startup_samples"))

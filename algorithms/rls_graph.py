@@ -15,8 +15,9 @@ from __future__ import annotations
 
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
-#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".
-LAG_MODES = ("literal", "compensated")
+#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".  ``controller``: only the
+#: law is lagged, the identifier runs unlagged, so its steps are the literal ones.
+LAG_MODES = ("literal", "compensated", "controller")
 
 
 def n_params(n: int) -> int:
@@ -97,8 +98,9 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
              inputs=("P",), outputs=("P",), after=("7ii",),
              note="p(p+1)/2 divisions by lambda; Table 5.1 lists them under multiplications"),
     )
+    # lambda: the forgetting factor step 7iii divides by, which the array's CU broadcasts with TEMP
     sizes = {"y": n, "psi": p, "theta": n * p, "P": tri, "e": n, "phi": p, "temp": 1,
-             "L": p, "EL": n * p, "LPHI": tri}
+             "L": p, "EL": n * p, "LPHI": tri, "lambda": 1}
     notes = (
         "Steps 4 and 7iii are divisions (PHI/TEMP, P/lambda); Table 5.1 counts them as multiplications.",
         "Table 5.1 prints a multiplication total of 2882 for n = 6, but its own column sums to 2822 "
@@ -108,4 +110,5 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
         "operations are the graph's (tests/test_graph_counts.py).",
     )
     name = "rls.compensated" if comp else "rls"
-    return TaskGraph(name, "Waknis 1988, Sect. 5.1 steps 1-7, Table 5.1", n, steps, sizes, notes)
+    return TaskGraph(name, "Waknis 1988, Sect. 5.1 steps 1-7, Table 5.1", n, steps, sizes, notes,
+                     covariance="shared")

@@ -20,6 +20,8 @@ from __future__ import annotations
 from archsim.algorithms import ct_graph
 from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
 from archsim.algorithms.kalman_graph import kalman_graph
+from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
+from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
 from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.loop.params import Param
@@ -36,18 +38,64 @@ KALMAN_PARAMS = (
           "runs, not fitted to the thesis's claims (docs/parameters.md).", "--q-factor", low=0, allowed_text="a factor >= 0"),
     Param("identifier.kalman.r_factor", "float", 1.0, "", "R times this factor (the gain sweep's noise ratio); "
           "1 = the rule's R.", "--r-factor", low=0, low_open=True, allowed_text="a factor > 0"),
+    Param("identifier.kalman.gate_chi2", "float", 23.93, "", "Innovation gate (under noise only): an update with "
+          "e^2 / s above this bound is made with s = e^2 / bound. Rule: the chi-square (1 degree of freedom) bound "
+          "a Gaussian innovation passes with probability 1e-6, one false gate in 10^6 updates (a 1000-seed study "
+          "makes ~1e6 per joint); 0 = off (docs/algorithms.md, Safeguards).", "--gate-chi2", low=0,
+          allowed_text="a bound >= 0 (0: off)"),
+    Param("identifier.kalman.box_sigmas", "float", 0.0, "", "Parameter projection (under noise only): each "
+          "identified parameter is kept within this many sqrt(P(0)) of its start Theta(q_0); rule when on: 1, "
+          "sqrt(P(0)) being by the settings rule the parameter's largest deviation on the path plus a rated "
+          "payload's. 0 = off, the default: at 1 it halves the seeds that diverge at sigma = 1e-4 rad but 5 of 100 "
+          "seeds track at 1.25 m/s under sigma = 0.001 rad against 29 without (docs/algorithms.md, Safeguards).",
+          "--box-sigmas", low=0, allowed_text="a width >= 0 (0: off)"),
+    Param("identifier.kalman.cap_factor", "float", 0.0, "", "Covariance bound (under noise only): the random walk "
+          "stops adding to a parameter's variance at this times its P(0); 0 = off, the default: at 1 it stalls "
+          "the filter where the run's walk outgrows P(0) (4.25 m/s: 42 of 300 seeds diverge at lag 8 against 2 "
+          "without; docs/algorithms.md, Safeguards).", "--cap-factor", low=0,
+          allowed_text="a factor >= 0 (0: off)"),
     Param("identifier.kalman.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the PUMA 600's "
           "rated load (App. II).", "--rated-payload-kg", low=0, allowed_text="a mass >= 0 kg"),
 )
 
+KALMAN_SHARED_PARAMS = (
+    Param("identifier.kalman-shared.q_factor", "float", 100.0, "", "Q = factor x the rule's random-walk variance, "
+          "before the merge: the bank's factor and reason (the geometric middle of its flat plateau), kept so that "
+          "the two identifiers differ only in sharing P (docs/algorithms.md, The shared covariance).",
+          "--shared-q-factor", low=0, allowed_text="a factor >= 0"),
+    Param("identifier.kalman-shared.r_factor", "float", 1.0, "", "R times this factor before the normalisation "
+          "(the gain sweep's noise ratio); 1 = the rule's R.", "--shared-r-factor", low=0, low_open=True,
+          allowed_text="a factor > 0"),
+    Param("identifier.kalman-shared.rated_payload_kg", "float", 5.0, "kg", "The payload P(0) must cover: the "
+          "PUMA 600's rated load (App. II), as the bank.", "--shared-payload-kg", low=0,
+          allowed_text="a mass >= 0 kg"),
+    Param("identifier.kalman-shared.merge", "choice", "geometric", "", "How the joints' normalised P0_j / R_j and "
+          "Q_j / R_j become one diagonal: the geometric mean (a filter's behaviour follows P / R on a log scale; "
+          "the mean mistunes every joint by at most a factor and its reciprocal); max, min and arithmetic are "
+          "sensitivity cases, fixed before any run (docs/algorithms.md).", "--shared-merge",
+          choices=("geometric", "max", "min", "arithmetic")),
+)
+
 THESIS_PARAMS = (
-    Param("identifier.thesis.alpha", "float", 1000.0, "", "P(0) = alpha I. Rule: the thesis's only stated "
-          "setting, 1000 I with lambda = 1 (Sect. 2.7); it gives none for Chapters 4-5, and any other value would "
-          "be archsim's choice. Fixed before any run, never fitted; the reproduction reports the alpha windows "
-          "in which each lag claim holds (docs/reproduction.md).",
-          "--alpha", low=0, low_open=True, allowed_text="P(0) scale > 0"),
-    Param("identifier.thesis.lambda", "float", 1.0, "", "Forgetting factor; 1 = none, as Sect. 2.7.",
-          "--lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+    Param("identifier.thesis.alpha", "float", None, "", "P(0) = alpha I. The thesis gives none for Chapters 4 "
+          "and 5 (Sect. 2.7's 1000 I is that of its single input examples); the default is a rule fixed in "
+          "advance: the mean over "
+          "A', B', C' of (prior deviation of the nominal Theta from Theta(q_0) along the path + payload change)^2 over "
+          "the exact model's one-step residual (algorithms/rls_rule.py, docs/reproduction.md). Sect. 2.7's 1000 I is "
+          "its sensitivity case; the reproduction reports the windows over alpha x lambda.",
+          "--alpha", low=0, low_open=True, allowed_text="P(0) scale > 0", default_text="the rule's"),
+    Param("identifier.thesis.lambda", "float", None, "", "Forgetting factor; the default is the rule's: 1 - 1/N_eff, "
+          "N_eff the samples over which the nominal Theta changes by its own prior uncertainty along the path (1 = "
+          "none, as Sect. 2.7, for a path on which it does not change).",
+          "--lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]",
+          default_text="the rule's"),
+    Param("identifier.thesis.rated_payload_kg", "float", 5.0, "kg", "The payload the rule's P(0) covers: the PUMA "
+          "600's rated load (App. II), as the default identifier's rule.", "--thesis-payload-kg", low=0,
+          allowed_text="a mass >= 0 kg"),
+    Param("identifier.thesis.startup_samples", "int", 0, "samples", "Identify-only start-up (Sect. 2.7): for the "
+          "first this many samples the law keeps Theta(0) while the identifier updates. 0 = none; Sect. 2.7's "
+          "sensitivity case uses p = 2n + 1 + n(n+1)/2 (34 for n = 6) (docs/reproduction.md).", "--startup-samples",
+          low=0, allowed_text="an integer >= 0"),
 )
 
 KALMAN = Identifier(
@@ -58,8 +106,33 @@ KALMAN = Identifier(
     setup=_code("kalman", "_setup"),
     step=_code("kalman", "kalman_step"),
     theta=_code("kalman", "kalman_theta"),
-    lag_modes=("compensated", "literal"),  # compensated first: the default identifier takes a lag
+    lag_modes=("compensated", "literal", "controller"),  # compensated first: the default identifier takes a lag
     graph=kalman_graph,
+)
+
+KALMAN_SHARED = Identifier(
+    name="kalman-shared",
+    summary="one scaled random-walk Kalman filter for all joints: one covariance P (m x m), the RLS's structure",
+    params=KALMAN_SHARED_PARAMS,
+    failure="Kalman covariance lost positive definiteness",
+    setup=_code("kalman_shared", "_setup"),
+    step=_code("kalman_shared", "kalman_shared_step"),
+    theta=_code("kalman_shared", "kalman_theta"),
+    lag_modes=("compensated", "literal", "controller"),
+    graph=kalman_shared_graph,
+)
+
+KALMAN_SPLIT = Identifier(
+    name="kalman-split",
+    summary="the arm/wrist decomposition of Sect. 4.1.4: kalman's filter bank on two three-joint models, "
+            "arm-wrist coupling neglected",
+    params=(),  # the default identifier's rule and factors (algorithms/kalman_split.py)
+    failure="Kalman covariance lost positive definiteness",
+    setup=_code("kalman_split", "_setup"),
+    step=_code("kalman_split", "split_step"),
+    theta=_code("kalman_split", "split_theta_step"),
+    lag_modes=("compensated", "literal"),  # as kalman
+    graph=kalman_split_graph,
 )
 
 THESIS = Identifier(
@@ -70,7 +143,7 @@ THESIS = Identifier(
     setup=_code("rls", "_setup"),
     step=_code("rls", "thesis_step"),
     theta=_code("rls", "thesis_theta"),
-    lag_modes=("literal", "compensated"),  # literal first: the thesis's RLS as written
+    lag_modes=("literal", "compensated", "controller"),  # literal first: the thesis's RLS as written
     graph=rls_graph,
 )
 
@@ -103,7 +176,7 @@ FROZEN = Identifier(
     setup=_code("frozen", "_setup"),
     step=_code("frozen", "frozen_step"),
     theta=_code("frozen", "frozen_theta"),
-    lag_modes=("literal", "compensated"),  # no lag to handle: both are the same
+    lag_modes=("literal", "compensated", "controller"),  # no lag to handle: all are the same
     adapts=False,
 )
 
@@ -126,6 +199,18 @@ ACTC_PREDICT = Controller(
     setup=_code("predict", "_setup"),
     step=_code("predict", "predict_step"),
     graph=_code("predict", "predict_graph"),
+    model_steps=ACTC_MODEL_STEPS,
+)
+
+ACTC_SPLIT = Controller(
+    name="actc-split",
+    summary="the ACTC law on the arm/wrist decomposition (Sect. 4.1.4): one three-joint law per group, for "
+            "--identifier kalman-split",
+    params=(),
+    uses_identifier=True,
+    setup=_code("actc_split", "_setup"),
+    step=_code("actc_split", "actc_split_step"),
+    graph=actc_split_graph,
     model_steps=ACTC_MODEL_STEPS,
 )
 

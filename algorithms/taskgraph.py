@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 SPLITS = ("n", "p", "tri", "m", "none")
+#: An identifier's covariance: one P per output (a filter bank) or one P all outputs share (the RLS).
+COVARIANCES = ("per-output", "shared")
 
 
 class Ops(NamedTuple):
@@ -113,7 +115,13 @@ class Step:
 
 @dataclass(frozen=True)
 class TaskGraph:
-    """An ordered set of steps with the sizes (in words) of the data they pass."""
+    """An ordered set of steps with the sizes (in words) of the data they pass.
+
+    ``covariance`` says how an identifier's P is held, which decides how an
+    array maps it (:mod:`archsim.arch.array`): ``"shared"``, one P for all
+    outputs (the thesis's RLS), split by rows over the PEs; ``"per-output"``,
+    one P per output (a filter bank, or a graph that is no identifier).
+    """
 
     name: str
     source: str
@@ -121,8 +129,11 @@ class TaskGraph:
     steps: tuple[Step, ...]
     sizes: dict[str, int] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    covariance: str = "per-output"
 
     def __post_init__(self):
+        if self.covariance not in COVARIANCES:
+            raise ValueError(f"covariance {self.covariance!r} not in {COVARIANCES}")
         names = [s.name for s in self.steps]
         if len(set(names)) != len(names):
             raise ValueError(f"duplicate step names in {self.name}")

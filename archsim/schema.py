@@ -23,7 +23,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from archsim.algorithms.rls_graph import rls_graph
+from archsim.algorithms.rls_graph import LAG_MODES, rls_graph
 from archsim.errors import ConfigError, check_keys
 
 KINDS = ("robot", "trajectory", "architecture", "experiment", "space")
@@ -306,6 +306,9 @@ LINK = {
     "com_m": Key("vector", required=True, length=3, why="CoM in DH frame i"),
     "inertia_kg_m2": Key("vector", required=True, length=3, low=0, allowed="3 moments >= 0 kg m^2",
                          why="principal moments about the CoM (the triangle inequality is not enforced: Appendix I's PUMA 560 link 3 breaks it)"),
+    "inertia_products_kg_m2": Key("vector", length=3, default=[0.0, 0.0, 0.0],
+                                  why="products of inertia (xy, xz, yz) about the CoM in DH frame i; 0: inertia_kg_m2 "
+                                      "are principal moments along the DH axes (bench/printed_d.py's fit needs them)"),
 }
 
 ROBOT = {
@@ -340,7 +343,7 @@ ARCH_COMMON = {
     "trajectory": Key("string", why="the move the loop runs on it; a shipped name or .toml (default: the robot's)"),
     "controller": Key("string", why="the algorithm the architecture was built for (docs/architectures.md)"),
     "identifier": Key("string", why="its identifier, for an adaptive controller"),
-    "lag_mode": Key("choice", choices=("literal", "compensated"), why="how its identifier handles the lag"),
+    "lag_mode": Key("choice", choices=LAG_MODES, why="how its identifier handles the lag"),
     "joints": Key("integer", low=1, high=64, why="n without a robot file; 64 bounds the task graphs' sizes"),
     "period_s": Key("number", low=0, low_open=True, allowed="a period > 0 s"),
     "samples": Key("integer", default=100, low=1, high=MAX_DES_SAMPLES),

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from archsim.algorithms.estimator import estimate_ref
 from archsim.algorithms.regressor import n_params, regressor
 from archsim.dynamics.plant import Plant
 from archsim.loop import kernel, registry
 from archsim.loop.metrics import THRESHOLDS
-from archsim.loop.run import FAILURES, LoopOutput, Run, setup
+from archsim.loop.run import FAILURES, LoopOutput, Run, model_age, setup
+from archsim.loop.timing import refreshes_at
 
 
 def run_oracle(cfg, plant_backend: str = "numba", record_theta: bool = False):
@@ -84,7 +86,9 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     psi = np.zeros(n_params(n))
     theta_c = np.zeros((n_params(n), n))
 
+    measured: list = []  # (qm, qdm) of every sample
     noise_prev = run.noise[0] if run.noise is not None else np.zeros(n)
+    est = (np.zeros(n), np.zeros(n))
     stop = -1
     failure = ""
     n_states, n_tau = n_samples + 1, n_samples  # rows of q_log and tau that hold data
@@ -97,6 +101,12 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
         else:
             qm, qdm = q, qd
         y_meas[k] = qdm
+        measured.append((qm.copy(), qdm.copy()))
+        q_law, qd_law = qm, qdm
+        if run.est_gain is not None:  # the velocity estimator: the law reads its estimate, the identifier y
+            q_law, qd_law, est = estimate_ref(k, ctx.q_des[k], ctx.qd_des[k], qm, run.est_gain, period, est)
+        age = model_age(cfg)
+        refresh = refreshes_at(k, timing.model_every, age)
         e = ctx.q_des[k] - qm
         e_dot = ctx.qd_des[k] - qdm
 
@@ -104,7 +114,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
             state = hist[-1]
             if k >= unit and k % m_rate == 0:
                 regressor(y_meas[k - unit], u_id[k - unit], psi)
-                n_id = max(timing.lag_at(k), 1)
+                n_id = max(timing.lag_at(k), 1) if cfg.resolved_lag_mode() != "controller" else 1
                 lag_state = hist[max(k - n_id, 0)]
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm, n_id)
                 gain[k] = g
@@ -119,9 +129,16 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
                 hist.append(state)
             if theta_log is not None:
                 theta_log.append(_from_unit(ident.theta(state), n, unit).copy())
-            if k % timing.model_every == 0:
+            if refresh and (k == 0 or k >= run.ident.startup_samples):
                 theta_c = _from_unit(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, unit)
-        u, code = law.torque(k, k % timing.model_every == 0, qm, qdm, theta_c)
+        if refresh and age > 0 and k >= age:
+            # the model terms from the state the model processor had, A samples ago; that torque is not applied
+            _, code = law.torque(k, True, *measured[k - age], theta_c)
+            refresh = False
+            if code != kernel.OK:
+                stop, failure, n_states, n_tau = k, FAILURES[code], k + 1, k
+                break
+        u, code = law.torque(k, refresh, q_law, qd_law, theta_c)
         if code != kernel.OK:
             stop, failure, n_states, n_tau = k, FAILURES[code], k + 1, k
             break

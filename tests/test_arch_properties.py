@@ -1,6 +1,6 @@
 """Properties of every schedule the DES makes, over random architectures (hypothesis).
 
-For random configs of every architecture kind (array with 1-12 PEs, pipelines
+For random configs of every architecture kind (array with 1-12 PEs, each bank split and law placement, pipelines
 of 1-4 modules with any grouping of their steps on 1-3 processors each, uniprocessors, dual-rate with random or derived
 M, the hierarchy; random op and bus times, jitter, both overrun
 policies; each with an algorithm it can host, docs/architectures.md), checked from the trace against the plan,
@@ -123,8 +123,10 @@ def architecture(draw, kind: str, variant: str | None = None, algorithms: tuple 
         lines += [f'control_cpu = "{draw(st.sampled_from(["shared", "separate"]))}"',
                   f'controller_theta = "{draw(st.sampled_from(["fresh", "newest"]))}"']
     elif kind == "array":
-        lines += [f"pes = {draw(st.integers(1, 12))}",
-                  f'controller_theta = "{draw(st.sampled_from(["fresh", "newest"]))}"']
+        pes = draw(st.integers(1, 12))
+        lines += [f"pes = {pes}", f'controller_theta = "{draw(st.sampled_from(["fresh", "newest"]))}"',
+                  f'bank_split = "{draw(st.sampled_from(["output", "parameter"]))}"',
+                  f'law_on = "{draw(st.sampled_from(["cpu", "pes"] + (["pes-reserved"] if pes > 1 else [])))}"']
     elif kind == "dual-rate":
         variant = variant or draw(st.sampled_from(["identifier", "model"]))
         every = draw(st.one_of(st.just('"auto"'), st.integers(1, 5).map(str)))

@@ -149,3 +149,43 @@ def test_model_reference_is_a_registered_identifier():
     plugin = registry.identifier("model-reference")
     assert plugin.step.resolve() is model_reference.model_reference_step
     assert "identifier.model-reference.alpha" in registry.params()
+
+
+def test_a_failed_update_ends_the_identification_and_is_reported():
+    # P(0) = -I makes TEMP = lambda + psi' P psi negative at the first update: the RLS's ok flag is False
+    exp = openloop.run_excitation(duration_s=0.2)
+    theta0 = position_model.true_theta(fastdyn.pack(load_robot("puma560")), exp.q_rad[0], openloop.PERIOD_S)
+    theta, failed = openloop.identify_rls(exp.q_rad, exp.u_nm, theta0, "position", alpha=-1.0)
+    assert failed == 2 and theta.shape == (0,) + theta0.shape
+    theta, failed = openloop.identify_rls(exp.q_rad, exp.u_nm, theta0, "position")
+    assert failed is None and len(theta) == len(exp.q_rad) - 2
+
+
+def test_the_servo_share_is_what_is_left_of_the_torque():
+    exp = openloop.run_excitation(duration_s=1.0)
+    np.testing.assert_allclose(exp.ff_nm + exp.perturbation_nm + exp.servo_nm, exp.u_nm, rtol=0, atol=1e-9)
+    shares = openloop.torque_shares(exp)
+    assert set(shares) == {"feedforward", "perturbation", "servo", "total"} and all(len(v) == 3 for v in shares.values())
+    assert shares["servo"][0] == pytest.approx(float(np.sqrt(np.mean(exp.servo_nm[:, 0] ** 2))))
+
+
+def test_the_thesis_like_move_is_sect_3_10_joints_1_to_3_there_and_back():
+    move = openloop.thesis_move(3)
+    leg = move.forward.duration_s
+    # Sect. 3.10: q_i = (0, 45, 45) deg, q_f = (90, -45, 135) deg on joints 1-3
+    for t, target in ((0.0, (0.0, 45.0, 45.0)), (leg - 1e-9, (90.0, -45.0, 135.0)), (2 * leg - 1e-9, (0.0, 45.0, 45.0))):
+        q, qd, _ = move.at(t)
+        np.testing.assert_allclose(np.rad2deg(q), target, atol=1e-6)
+        np.testing.assert_allclose(qd, 0.0, atol=1e-9)
+    exp = openloop.run_excitation(duration_s=None, path="move")
+    assert exp.t_s[-1] == pytest.approx(move.duration_s, abs=openloop.PERIOD_S)
+
+
+def test_the_power_check_measures_the_neglected_terms_and_the_models_error():
+    exp = openloop.run_excitation(duration_s=2.0)
+    p = openloop.power(exp)
+    assert 0 < p["neglected_rad"] and 0 < p["model_error_rad"]
+    # at rest the velocity products, hence the neglected terms, vanish
+    still = openloop.Experiment(exp.t_s, np.repeat(exp.q_rad[:1], len(exp.q_rad), axis=0), exp.u_nm, exp.exc,
+                                exp.ff_nm, exp.perturbation_nm, exp.kp, exp.kd)
+    assert openloop.power(still)["neglected_rad"] == 0.0

@@ -32,35 +32,43 @@ def test_no_worse_than_without_the_lag_is_not_agreement():
     assert not agrees and "3.50 m/s" in why and "4.25 m/s" in why
 
 
-def test_windows_are_described_as_ranges_over_the_values_tried():
-    from archsim.experiments.windows import describe
+def test_windows_say_where_in_the_grid_a_claim_holds():
+    from archsim.experiments.windows import describe, grid
 
-    values = (1e-10, 1e-9, 1e-8, 4e-8, 1e-7)
-    assert describe(values, [False, False, True, True, False], "alpha") == \
-        "holds for alpha in [1e-08, 4e-08] (of 1e-10 ... 1e-07)"
-    assert describe(values, [True, False, False, True, False], "alpha") == \
-        "holds for alpha in {1e-10} and {4e-08} (of 1e-10 ... 1e-07)"
-    assert describe(values, [False] * 5, "alpha") == "holds for no alpha in 1e-10 ... 1e-07"
+    settings = grid("kalman")
+    assert describe("kalman", settings, [False, False, True, True, False]) == \
+        "holds at 2 of 5 settings of R factor: R factor=10000; R factor=1e+06"
+    assert describe("kalman", settings, [True] * 5).startswith("holds at every setting of R factor (5: {1, 100,")
+    assert describe("kalman", settings, [False] * 5) == \
+        "holds at no setting of R factor (of 5: {1, 100, 10000, 1e+06, 1e+08})"
 
 
 def test_the_windows_judge_each_setting_with_the_claims_own_judge():
-    from archsim.experiments import windows
+    from archsim.experiments import claims, closed_loop, windows
+    from archsim.loop.config import LoopConfig
 
-    def t4_runs(prefix, low_verdict):
-        runs = {f"{prefix}T4.v1.25": run(1.25, low_verdict, 0.04), f"{prefix}T4.v3.5": run(3.5, "degraded", 0.1),
-                f"{prefix}T4.v4.25": run(4.25, "degraded", 0.14), f"{prefix}T4.N0.v3.5": run(3.5, "tracks", 0.02),
-                f"{prefix}T4.N0.v4.25": run(4.25, "tracks", 0.02)}
-        lags = {f"{prefix}T3.N{n}": run(1.25, "fails", 0.5) for n in (0, 3, 4, 5, 6, 7)}
-        return {**runs, **lags}
+    ref = claims.thesis_numbers()
+    labels = [label for label, _, _ in windows.window_configs("kalman", LoopConfig(lag_mode="literal"), ref)]
 
-    _, _, values = windows.SETTINGS["kalman"]
+    def summary(label, good):
+        speed = 1.25 if "v1.25" in label or "T3" in label else 3.5
+        if ".T4.v" in label and "N0" not in label:  # N = 2: fine at low speed, degraded above
+            if "v1.25" in label:  # N = 2 at low speed: tracks where good, fails elsewhere
+                return {**(run(speed, "tracks", 0.04) if good else run(speed, "fails", 0.5)), **timing}
+            return {**run(speed, "degraded", 0.1), **timing}
+        return {**run(speed, "tracks", 0.02), **timing}
+
+    timing = {"lag_samples": 0, "control_delay_s": 0.0, "gain_max": 0.5}
+
     runs = {}
-    for i, v in enumerate(values):
-        for mode in windows.MODES:
-            runs.update(t4_runs(f"W.{mode}.{v:g}.", "tracks" if i < 2 else "fails"))
-    out = {(w["lag_mode"], w["claim"]): w for w in windows.windows("kalman", runs)}
+    for i, values in enumerate(windows.grid("kalman")):
+        prefix = f"W.{windows.setting_name('kalman', values)}."
+        runs.update({label: summary(label, i < 2) for label in labels if label.startswith(prefix)})
+    out = {(w["lag_mode"], w["claim"]): w for w in windows.windows("kalman", runs, ref)}
     assert out[("literal", "T4")]["holds"] == [True, True, False, False, False]
-    assert out[("compensated", "T3")]["window"].startswith("holds for no R factor")
+    assert out[("controller", "T4 (controller lag)")]["holds"] == [True, True, False, False, False]
+    assert out[("compensated", "T3 (compensated)")]["window"].startswith("holds at no setting of R factor")
+    assert set(closed_loop.MODES) == {w["lag_mode"] for w in out.values()}
 
 
 # --- Chapter 4 (Sect. 4.2-4.4): readings on the identified parameters' relative errors -----------------
@@ -101,15 +109,39 @@ def test_t11_is_the_koivo_guo_model_off_where_the_position_model_tracks():
     assert "too" in judge_t11(errs(0.2), errs(0.3), 0.1)[2]
 
 
-def test_t12_needs_the_model_reference_to_track_under_noise_and_reports_its_bias_against_rls():
+def test_t11_power_check_is_inconclusive_where_the_neglected_terms_are_below_the_models_error():
+    from archsim.experiments.claims import judge_t11
+
+    weak = {"neglected_rad": 1.6e-4, "model_error_rad": 1.7e-4}
+    strong = {"neglected_rad": 4.2e-4, "model_error_rad": 3.1e-4}
+    measured, agrees, why = judge_t11(errs(0.05), errs(0.3), 0.1, weak)  # the verdict would be "agrees" without it
+    assert agrees is None and why.startswith("inconclusive") and "below" in measured
+    measured, agrees, why = judge_t11(errs(0.05), errs(0.3), 0.1, strong)
+    assert agrees is True and "above" in measured
+    assert judge_t11(errs(0.4), errs(0.5), 0.1, strong)[1] is False
+
+
+def test_t12_judges_how_the_noise_moves_the_model_reference_bias():
     from archsim.experiments.claims import judge_t12
 
-    measured, agrees, why = judge_t12(errs(0.5, 0.7, 1.4), errs(0.16, 0.16, 1.35), errs(0.05, 0.06, 0.08),
-                                      errs(0.05, 0.05, 0.07), 0.1)
-    assert agrees and why == "" and "D +0.450" in measured and "D +0.110" in measured
-    _, agrees, why = judge_t12(errs(0.5, 0.7, 1.4), errs(0.16, 0.16, 1.35), errs(0.16, 0.2, 1.0),
-                               errs(0.16, 0.18, 0.7), 0.1)
-    assert not agrees and "D, Q, P err more than 0.1" in why and "for Q more than the RLS's" in why and "noise-free" in why
+    # model reference: noise-free -> noisy moves D, Q, P by at most 0.1: the cited property holds
+    measured, agrees, why = judge_t12(errs(0.16, 0.18, 0.70), errs(0.15, 0.20, 0.75), errs(0.16, 0.18, 0.65),
+                                      errs(0.16, 0.16, 1.35), 0.1)
+    assert agrees and why == "" and "moves D -0.010, Q +0.020, P +0.050" in measured and "P +0.700" in measured
+    # P's bias grows by 0.30 under the noise: not unbiased, though less than the RLS's 0.70
+    _, agrees, why = judge_t12(errs(0.16, 0.18, 0.70), errs(0.15, 0.20, 1.00), errs(0.16, 0.18, 0.65),
+                               errs(0.16, 0.16, 1.35), 0.1)
+    assert not agrees and "error of P by more than 0.1" in why and "less than it moves the RLS's" in why
+
+
+def test_a_chapter4_verdict_that_differs_on_the_thesis_like_move_is_marked():
+    from archsim.experiments.claims import on_both_paths
+
+    measured, agrees, why = on_both_paths(("a", True, ""), ("b", False, "noise-free, D already errs"))
+    assert agrees is True and "[depends on the excitation]" in measured
+    assert "agrees on the settled excitation, disagrees on the thesis-like move (noise-free, D already errs)" in why
+    measured, agrees, why = on_both_paths(("a", False, "x"), ("b", False, "y"))
+    assert "depends" not in measured and why == "x"
 
 
 def test_t5_needs_the_every_sample_identifier_to_work():
@@ -122,3 +154,48 @@ def test_t5_needs_the_every_sample_identifier_to_work():
     assert t5(run(1.5, "degraded", 0.1))[1:] == (True, "")
     _, agrees, why = t5(run(1.5, "fails", 0.3, diverged=1.3, failure="torque beyond 1e5 N m"))
     assert not agrees and why.startswith("updating every sample already fails")
+
+
+def split_run(verdict, error, arm=0.01):
+    s = run(1.25, verdict, error)
+    s["max_error_rad"] = "[%r, %r, %r, %r, %r, %r]" % (arm, arm, arm, error, error, error)  # as the store keeps it
+    return s
+
+
+def t13(pairs):
+    """T13 from (full, split) (verdict, error) pairs at split_claim.SPEEDS."""
+    from archsim.experiments.claims import _fmt
+    from archsim.experiments.split_claim import FULL, SPEEDS, SPLIT, judge_t13
+
+    results = {}
+    for v, (full, split) in zip(SPEEDS, pairs):
+        results[f"T13.{FULL}.v{v}"] = split_run(*full)
+        results[f"T13.{SPLIT}.v{v}"] = split_run(*split)
+    return judge_t13(results, {v: (0.25, (0, 4)) for v in SPEEDS}, _fmt)
+
+
+def test_t13_the_split_failing_where_the_full_model_tracks_agrees():
+    measured, agrees, why = t13([(("tracks", 0.01), ("degraded", 0.14)), (("tracks", 0.02), ("fails", 0.35)),
+                                 (("tracks", 0.02), ("fails", 0.38))])
+    assert agrees and why == ""
+    assert "joints 1-3 0.010, joints 4-6 0.140" in measured and "coupling 0.25 (joints 1, 5)" in measured
+
+
+def test_t13_one_speed_where_both_track_refutes_it():
+    measured, agrees, why = t13([(("tracks", 0.01), ("tracks", 0.04)), (("tracks", 0.02), ("fails", 0.35)),
+                                 (("tracks", 0.02), ("fails", 0.38))])
+    assert not agrees and "1.25 m/s" in why and "apart" in why
+
+
+def test_t13_the_split_tracking_where_the_full_model_does_not_refutes_it_too():
+    _, agrees, why = t13([(("tracks", 0.01), ("degraded", 0.1)), (("degraded", 0.06), ("fails", 0.4)),
+                          (("fails", 0.3), ("tracks", 0.03))])
+    assert not agrees and "4.25 m/s" in why
+
+
+def test_t13_needs_the_full_model_to_track_somewhere():
+    _, agrees, _ = t13([(("degraded", 0.06), ("fails", 0.3)), (("degraded", 0.06), ("fails", 0.3)),
+                        (("tracks", 0.05), ("fails", 0.3))])
+    assert agrees  # one speed of contrast is enough
+    _, agrees, why = t13([(("fails", 0.3), ("fails", 0.3))] * 3)
+    assert not agrees and "none of the speeds" in why

@@ -19,7 +19,7 @@ from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 from archsim.loop.run import LoopConfig
 from archsim.report.conditions import conditions_line
-from archsim.report.tables import cell, flat, row_cells
+from archsim.report.tables import STOPPED_ERROR_COLUMNS, cell, flat, row_cells
 
 CONFIGS = ["array_thesis", "pipeline_thesis"]
 
@@ -87,7 +87,7 @@ def test_compare_array_and_pipeline(tmp_path, capsys, figures, api):
         # the cells are the values; a run that stopped has its error marked with the stop time
         stopped = pd.notna(row.diverged_at_s)
         for c, v, text in zip(SHOWN, row, cells):
-            if c in ("max_abs_error_rad",) and stopped:
+            if c in STOPPED_ERROR_COLUMNS and stopped:
                 assert text == f"{cell(v, c)} to {row.diverged_at_s:.2f} s"
             else:
                 assert text == cell(v, c)

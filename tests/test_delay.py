@@ -47,7 +47,7 @@ ON_GRID = [
      0.09324851259917466, 3.139644040857585, 1e-6, 2e-6),
     (LoopConfig(identifier="thesis", speed_m_s=1.25, substep_s=0.002,
                 timing=Timing(control_delay_s=0.018, lag_samples=1),
-                options=(("identifier.thesis.alpha", 4e-8),)),  # the P(0) the numbers were recorded with
+                options=(("identifier.thesis.alpha", 4e-8), ("identifier.thesis.lambda", 1.0))),  # the P(0) the numbers were recorded with
      0.603264777930987, 3.4703304833208746, 1e-6, 2e-6),
 ]
 

@@ -96,7 +96,7 @@ def _newton_euler(spec: RobotSpec, q, qd, qdd, payload_kg=0.0, mass_scale=1.0) -
         acc = acc + np.cross(wd, r) + np.cross(w, np.cross(w, r))  # of o_{i+1}, a point of link i+1 (1-based)
         rot = frames[i + 1][:3, :3]
         bodies = [(mass_scale * spec.mass_kg[i], origin[i + 1] + rot @ dh.com_m[i],
-                   rot @ np.diag(mass_scale * dh.inertia_kg_m2[i]) @ rot.T)]
+                   rot @ (mass_scale * dh.inertia_tensor(i)) @ rot.T)]
         if i == n - 1 and payload_kg > 0:
             bodies.append((payload_kg, origin[n].copy(), np.zeros((3, 3))))
         f_i, n_i = np.zeros(3), np.zeros(3)

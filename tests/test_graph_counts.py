@@ -33,7 +33,7 @@ import numpy as np
 import pytest
 from numba.core.dispatcher import Dispatcher
 
-from archsim.algorithms import actc, baselines, kalman, regressor, rls
+from archsim.algorithms import actc, baselines, kalman, kalman_shared, regressor, rls
 from archsim.algorithms.control_graph import (ACTC_MODEL_STEPS, ACTC_SERVO_STEPS, MODEL_STEPS, actc_graph,
                                               control_graph)
 from archsim.algorithms.ct_graph import MODEL_STEPS as CT_MODEL_STEPS
@@ -41,6 +41,7 @@ from archsim.algorithms.ct_graph import SERVO_STEPS as CT_SERVO_STEPS
 from archsim.algorithms.ct_graph import ct_graph
 from archsim.algorithms.dynamics_graph import crba_ops, rnea_ops, trig_evaluations
 from archsim.algorithms.kalman_graph import kalman_graph, kalman_theta_ops, n_filter_params
+from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.pid_graph import pid_graph, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.rls_graph import n_params, regressor_ops, rls_graph
 from archsim.algorithms.taskgraph import Ops
@@ -278,15 +279,21 @@ def rls_inputs(n: int, seed: int = 0):
     return theta_prev, p_prev, theta_lag, p_lag, rng.normal(size=p), rng.normal(size=n)
 
 
-def kalman_inputs(n: int, compensated: bool, seed: int = 0):
+#: The innovation gate's bound in the counted inputs: small enough to act on every output (the graph's worst case).
+GATE_ACTS = 1e-12
+
+
+def kalman_inputs(n: int, compensated: bool, seed: int = 0, chi2: float = GATE_ACTS):
     rng = np.random.default_rng(seed)
     m = n_filter_params(n)
     rows_prev, rows_lag = rng.normal(size=(n, m)), rng.normal(size=(n, m))
     b = rng.normal(size=(n, m, m))
     cov_prev = np.einsum("jab,jcb->jac", b, b) + m * np.eye(m)
     cov_lag = cov_prev + np.eye(m)
+    # ... R, compensated, then the safeguards: the gate's bound, the walk's caps (none), the rows' box (none)
     consts = np.concatenate([rng.uniform(0.5, 2.0, m), rng.uniform(0.0, 1e-2, n * m), rng.uniform(0.1, 1.0, n),
-                             [1.0 if compensated else 0.0]])
+                             [1.0 if compensated else 0.0, chi2], np.full(n * m, np.inf), np.full(n * m, -np.inf),
+                             np.full(n * m, np.inf)])
     psi, y = rng.normal(size=n_params(n)), rng.normal(size=n)
     return rows_prev, cov_prev, rows_lag, cov_lag, psi, y, consts
 
@@ -419,8 +426,8 @@ def test_counting_values_equal_the_compiled_kernels():
 # --- identifiers -----------------------------------------------------------------------------
 
 
-def count_kalman(n: int, compensated: bool) -> Count:
-    args = kalman_inputs(n, compensated)
+def count_kalman(n: int, compensated: bool, chi2: float = GATE_ACTS) -> Count:
+    args = kalman_inputs(n, compensated, chi2=chi2)
     m = n_filter_params(n)
     c = count(kalman.kalman_step, *(C(x) for x in args[:6]), 3, C(args[6]), E(n, m), E(n, m, m),
               E(2 * m + 2 * n + n * m))
@@ -435,6 +442,10 @@ def test_kalman_graph_is_kalman_step(n, mode):
     c = count_kalman(n, mode == "compensated")
     assert c.ops == g.total
     assert c.trig == 0
+    # The gate off (noise-free runs): its 2 n multiplications and n divisions are not done; the graph counts
+    # them (a machine budgets for them: step 3's note).
+    assert count_kalman(n, mode == "compensated", chi2=0.0).ops + Ops(mult=2 * n, div=n) == g.total
+    assert "gate" in g.step("3").note
 
 
 @pytest.mark.parametrize("n", NS)
@@ -446,7 +457,8 @@ def test_kalman_steps_are_its_kernels(n):
         cov_base = args[3] if mode == "compensated" else args[1]
         q = args[6][m:m + n * m].reshape(n, m)
         kf = count(kalman.kf_step, C(args[0]), C(cov_base), C(args[2]), C(args[3]), C(args[4][n:]), C(args[5]),
-                   C(q), C(args[6][m + n * m:m + n * m + n]), E(n, m), E(n, m, m), E(m)).ops
+                   C(q), C(args[6][m + n * m:m + n * m + n]), E(n, m), E(n, m, m), E(m),
+                   (Counting(GATE_ACTS), C(np.full((n, m), np.inf)))).ops
         # kf_step is steps 1-7iii less the measurement difference dy = y - y(k-1) (in step 1, or 1c with
         # compensated_dy) and the scaling of step 0 (kalman_step's own loops)
         if mode == "literal":
@@ -455,6 +467,36 @@ def test_kalman_steps_are_its_kernels(n):
             comp = count(kalman.compensated_dy, C(args[0]), C(args[2]), C(args[4][n:]), C(args[5]), E(n)).ops
             assert comp == g.step("1c").ops  # the correction; the dy subtraction stays in step 1
             assert kf + comp + Ops(add=n) + g.step("0").ops == g.total
+
+
+def shared_inputs(n: int, compensated: bool, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    m = n_filter_params(n)
+    rows_prev, rows_lag = rng.normal(size=(n, m)), rng.normal(size=(n, m))
+    b = rng.normal(size=(m, m))
+    cov_prev = (b @ b.T + m * np.eye(m))[None]
+    cov_lag = cov_prev + np.eye(m)
+    consts = np.concatenate([rng.uniform(0.5, 2.0, m), rng.uniform(0.0, 1e-2, m), [1.0 if compensated else 0.0]])
+    return rows_prev, cov_prev, rows_lag, cov_lag, rng.normal(size=n_params(n)), rng.normal(size=n), consts
+
+
+@pytest.mark.parametrize("n", NS)
+@pytest.mark.parametrize("mode", ["literal", "compensated"])
+def test_kalman_shared_graph_is_its_step(n, mode):
+    """The shared filter's graph counts kalman_shared_step's arithmetic, and its compiled run agrees."""
+    m = n_filter_params(n)
+    args = shared_inputs(n, mode == "compensated")
+    out_c = (E(n, m), E(1, m, m), E(4 * m + 2 * n))
+    c = count(kalman_shared.kalman_shared_step, *(C(x) for x in args[:6]), 3, C(args[6]), *out_c)
+    assert c.result[1], "the update must take the normal path (s > 0)"
+    assert c.ops == kalman_shared_graph(n, mode).total
+    assert c.trig == 0
+    out = (np.empty((n, m)), np.empty((1, m, m)), np.empty(4 * m + 2 * n))
+    gain, ok = kalman_shared.kalman_shared_step(*args[:6], 3, args[6], *out)
+    assert ok
+    np.testing.assert_allclose(V(out_c[0]), out[0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(V(out_c[1]), out[1], rtol=1e-12, atol=1e-12)
+    assert c.result[0].v == pytest.approx(gain, rel=1e-12)
 
 
 @pytest.mark.parametrize("n", NS)
@@ -578,3 +620,15 @@ def test_predict_graph_is_predict_step(n):
                                    counting=False)
     assert code == 0
     np.testing.assert_allclose(u_float, V(u), rtol=1e-12)
+
+
+@pytest.mark.parametrize("n", NS)
+def test_estimator_step_is_its_kernel(n):
+    from archsim.algorithms import estimator
+    from archsim.algorithms.estimator_graph import estimator_step, with_estimator
+
+    rng = np.random.default_rng(n)
+    args = [C(rng.normal(size=n)) for _ in range(3)]
+    gain, state = C(rng.uniform(0.1, 1.0, (2, n))), C(rng.normal(size=(2, n)))
+    c = count(estimator.estimate_step, 1, *args, gain, Counting(0.016), state, E(n), E(n))
+    assert c.ops == estimator_step(n).ops == with_estimator(actc_graph(n), "kalman").step("estimate").ops

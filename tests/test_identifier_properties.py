@@ -70,7 +70,7 @@ def test_kf_step_keeps_each_outputs_p_exactly_symmetric(seed, m, n, p_decades, p
     r_var = 10.0**r_decades * rng.uniform(0.5, 2.0, size=n)
     th_out, p_out = np.empty_like(th_prev), np.empty_like(p_prev)
     gain, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, rng.normal(size=n), q_diag, r_var, th_out, p_out,
-                          np.empty(m))
+                          np.empty(m), (0.0, np.full((n, m), np.inf)))
     assert s_min > 0.0
     for j in range(n):
         assert exactly_symmetric(p_out[j]), j

@@ -65,9 +65,22 @@ def test_kalman_kernel_equals_reference(n, m, seed):
     r_var = rng.uniform(0.1, 1, size=n)
     th = np.empty_like(th_prev)
     p = np.empty_like(p_prev)
-    g, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th, p, np.empty(m))
+    g, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th, p, np.empty(m),
+                       (0.0, np.full((n, m), np.inf)))
     ref_th, ref_p, ref_g = kf_step_ref(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var)
     np.testing.assert_allclose(th, ref_th, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(p, ref_p, rtol=1e-10, atol=1e-10)
     assert np.isclose(g, ref_g) and s_min > 0
+    np.testing.assert_array_equal(p, np.swapaxes(p, 1, 2))
+    # The safeguards on (archsim.algorithms.safeguard): a gate that acts on some outputs (a bound below their
+    # normalised innovation), a cap that stops the walk on some parameters; the reference does the same.
+    e = dy - np.einsum("ja,a->j", th_lag, phi)
+    s = np.einsum("a,jab,b->j", phi, p_lag + np.stack([np.diag(q) for q in q_diag]), phi) + r_var
+    chi2 = float(np.median(e * e / s)) + 1e-3
+    cap = np.where(rng.uniform(size=(n, m)) < 0.5, np.inf, 0.0)
+    g, s_min = kf_step(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, th, p, np.empty(m), (chi2, cap))
+    ref_th, ref_p, ref_g = kf_step_ref(th_prev, p_prev, th_lag, p_lag, phi, dy, q_diag, r_var, chi2, cap)
+    np.testing.assert_allclose(th, ref_th, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(p, ref_p, rtol=1e-10, atol=1e-10)
+    assert np.isclose(g, ref_g)
     np.testing.assert_array_equal(p, np.swapaxes(p, 1, 2))

@@ -47,7 +47,7 @@ def test_a_large_lag_does_not_track():
 
 
 def test_divergence_is_a_result_with_time_and_reason():
-    s = simulate(LoopConfig(identifier="thesis").set("identifier.thesis.alpha", 1.0)).summary()
+    s = simulate(LoopConfig(identifier="thesis").set("identifier.thesis.alpha", 1.0).set("identifier.thesis.lambda", 1.0)).summary()
     assert s["verdict"] == "fails"
     assert s["diverged_at_s"] is not None and 0 < s["diverged_at_s"] < s["duration_s"] + 1e-9
     assert s["failure"] == "tracking error beyond 1 rad"

@@ -80,6 +80,11 @@ CASES = {
     "kalman-model-every4": LoopConfig(**P3, timing=Timing(model_every=4)),
     "thesis-model-every4-lag1": LoopConfig(**P3, identifier="thesis", timing=Timing(model_every=4, lag_samples=1)),
     "ct-model-every4": LoopConfig(**P3, controller="ct", timing=Timing(model_every=4)),
+    # a model older than its sample (dual rate: Timing.model_age), younger and older than model_every
+    "ct-model-every4-age3": LoopConfig(**P3, controller="ct", timing=Timing(model_every=4, model_age=3)),
+    "ct-model-every2-age5-noise": LoopConfig(**P3, controller="ct", noise_rad=0.001, seed=2,
+                                             timing=Timing(model_every=2, model_age=5)),
+    "frozen-model-every4-age6": LoopConfig(**P3, identifier="frozen", timing=Timing(model_every=4, model_age=6)),
     # unknown payload, friction, encoder noise
     "kalman-payload-friction-noise": LoopConfig(**P3, payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=3),
     "thesis-payload-friction-noise": LoopConfig(**P3, identifier="thesis", payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=4),
@@ -98,9 +103,10 @@ def registry_cases() -> dict[str, LoopConfig]:
     """Every registered controller, with every registered identifier in each of its lag modes if it uses one.
 
     Enumerated from the registry, so a new plug-in is an oracle case as it is registered.  A lag, a
-    control delay (what actc-predict predicts over) and a dual-rate model, so every part of a step runs.
+    control delay (what actc-predict predicts over) and a dual-rate model older than its sample, so every
+    part of a step runs.
     """
-    timing = Timing(lag_samples=1, control_delay_s=0.005, model_every=2)
+    timing = Timing(lag_samples=1, control_delay_s=0.005, model_every=2, model_age=1)
     cases = {}
     for ctrl in registry.controllers():
         if not ctrl.uses_identifier:
@@ -139,15 +145,16 @@ def test_compiled_loop_equals_the_reference(name):
 
 # One configuration per failure reason, with the reason it must stop for.
 FAILING = {
-    "tracking error beyond 1 rad": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1.0),)),
+    "tracking error beyond 1 rad": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1.0),
+                                                                             ("identifier.thesis.lambda", 1.0))),
     "torque beyond 1e5 N m": LoopConfig(controller="pid"),
     "Kalman covariance lost positive definiteness": LoopConfig(lag_mode="literal", timing=Timing(lag_samples=10)),
-    "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e-6),), timing=Timing(lag_samples=2)),
+    "RLS covariance lost positive definiteness (TEMP <= 0)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e-6), ("identifier.thesis.lambda", 1.0)), timing=Timing(lag_samples=2)),
     # lambda = 0.5 doubles P every sample along unexcited directions: trace P passes 1e12 x its start.
     "identifier covariance blew up (trace P beyond 1e12 x trace P(0) + trace Q)":
         LoopConfig(**P3, identifier="thesis", options=(("identifier.thesis.lambda", 0.5), ("identifier.thesis.alpha", 4e-8))),
     # P(0) = 1e305 I: psi^T P psi overflows in the first update, the gain is inf / inf.
-    "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e305),)),
+    "identifier diverged (non-finite Theta or P)": LoopConfig(identifier="thesis", options=(("identifier.thesis.alpha", 1e305), ("identifier.thesis.lambda", 1.0))),
 }
 
 
@@ -237,5 +244,6 @@ def test_the_pinocchio_plant_in_the_oracle_agrees_with_the_compiled_plant():
 def test_no_engine_in_the_config_or_its_key():
     d = LoopConfig().to_dict()
     assert "engine" not in d and "plant" not in d
-    assert d["options"] == {"identifier.kalman.q_factor": 100.0, "identifier.kalman.r_factor": 1.0,
-                            "identifier.kalman.rated_payload_kg": 5.0}
+    assert d["options"] == {"identifier.kalman.box_sigmas": 0.0, "identifier.kalman.cap_factor": 0.0,
+                            "identifier.kalman.gate_chi2": 23.93, "identifier.kalman.q_factor": 100.0,
+                            "identifier.kalman.r_factor": 1.0, "identifier.kalman.rated_payload_kg": 5.0}

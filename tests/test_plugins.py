@@ -114,7 +114,9 @@ def test_the_toy_is_known_to_the_cli_and_gone_when_removed(toy, capsys):
     out = capsys.readouterr().out
     assert '"identifier": "toy"' in out and '"identifier.toy.mu": 0.2' in out
     registry.unregister("toy")
-    with pytest.raises(ConfigError, match="one of kalman, thesis, frozen, model-reference$"):
+    shipped_names = ", ".join(p.name for p in registry.identifiers())  # the shipped ones, in their order
+    assert shipped_names.startswith("kalman, thesis, frozen, model-reference")
+    with pytest.raises(ConfigError, match=f"one of {shipped_names}$"):
         simulate(LoopConfig(**P3, identifier="toy"))
     registry.register_identifier(TOY)  # the fixture removes it again
 

@@ -33,7 +33,7 @@ def test_it_recovers_part_of_what_the_delay_costs():
     assert (late - predicted) / (late - none) > 0.5  # measured: 0.038 -> 0.022 with 0.012 for no delay
     # and the thesis's RLS at a P(0) at which it survives without delay (4e-8 I; its default, Sect. 2.7's
     # 1000 I, diverges either way) under the array's own 12.9 ms: from fails to degraded
-    small = (("identifier.thesis.alpha", 4e-8),)
+    small = (("identifier.thesis.alpha", 4e-8), ("identifier.thesis.lambda", 1.0))
     assert error("actc-predict", 0.0129, identifier="thesis", options=small) < 0.2 \
         < error("actc", 0.0129, identifier="thesis", options=small)
 

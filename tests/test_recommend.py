@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from archsim.cli import main
+from archsim.commands.recommend import NOTHING_MEETS
 from archsim.errors import ConfigError
 from archsim.experiments.recommend import choose, cost, pareto, robust_texts, settled
 from archsim.experiments.space import candidates, load_space, restrict, toml_text
@@ -207,17 +208,36 @@ def test_says_so_when_nothing_meets_the_requirement_and_shows_the_best_found(run
     requirement = 0.005   # below every error of the space (the brute force checks that too)
     code, out, err = _cli(["recommend", "--space", str(runs["space"]), "--speeds", "1.25,3.5", "--json", "--workers",
                            "0", "--quiet", "--store", runs["store"], "--max-error-rad", str(requirement)])
-    assert code == 0, err
+    assert code == NOTHING_MEETS, err
     for rec in json.loads(out):
         found, row = _brute_choice(runs["brute"], rec["speed_m_s"], requirement)
         assert not found
         assert rec["found"] is False
         _same_point(rec, row)          # the best found: the smallest error
         assert rec["margin_rad"] < 0
+        # why: the brute force's count of what cannot keep up, diverged, or is over the requirement
+        at = [r for r in runs["brute"] if r["speed_m_s"] == rec["speed_m_s"]]
+        simulated = [r for r in at if r["keeps_up"]]
+        diverged = sum(r["diverged_at_s"] is not None for r in simulated)
+        assert rec["excluded"] == {"cannot_keep_up": len(at) - len(simulated), "simulated": len(simulated),
+                                   "diverged": diverged, "over_requirement": len(simulated) - diverged,
+                                   "some_seeds": 0}
+        assert len(at) > len(simulated) and diverged > 0   # the space has each kind of miss
     code, out, err = _cli(["recommend", "--space", str(runs["space"]), "--speeds", "3.5", "--workers", "0", "--quiet",
                            "--store", runs["store"], "--max-error-rad", str(requirement)])
-    assert code == 0, err
+    assert code == NOTHING_MEETS, err
     assert "3.5 m/s: NOTHING in the space meets max |e| <= 0.005 rad; best found:" in out
+    (why,) = [line.strip() for line in out.splitlines() if line.strip().startswith("why: ")]
+    (rec,) = [r for r in json.loads(_cli(["recommend", "--space", str(runs["space"]), "--speeds", "3.5", "--json",
+                                          "--workers", "0", "--quiet", "--store", runs["store"], "--max-error-rad",
+                                          str(requirement)])[1])]
+    ex = rec["excluded"]
+    assert why == (f"why: the best found, {rec['config']}, has max |e| {rec['max_abs_error_rad']:.4f} rad; "
+                   f"{ex['cannot_keep_up']} candidates cannot keep up with their period (not simulated); of the "
+                   f"{ex['simulated']} simulated, {ex['diverged']} diverged and {ex['over_requirement']} are over "
+                   "0.005 rad")
+    assert err.splitlines()[-1] == ("archsim: recommend: nothing meets max |e| <= 0.005 rad at 3.5 m/s: "
+                                    + why[len("why: "):] + f" (exit {NOTHING_MEETS})")
 
 
 def test_a_space_whose_algorithm_never_tracks_says_so(tmp_path, runs):
@@ -226,7 +246,7 @@ def test_a_space_whose_algorithm_never_tracks_says_so(tmp_path, runs):
                      'algorithm = ["actc/thesis"]\n')
     code, out, err = _cli(["recommend", "--space", str(space), "--speeds", "3.5", "--workers", "0", "--quiet",
                            "--store", runs["store"]])
-    assert code == 0, err
+    assert code == NOTHING_MEETS, err
     assert "3.5 m/s: NOTHING in the space meets max |e| <= 0.05 rad; best found: dual-rate_idpes1_25us_actc-thesis-literal" in out
 
 
@@ -285,6 +305,11 @@ def test_robust_recommends_on_the_worst_case_over_the_set(tmp_path, runs):
     (["--samples", "0"], "--samples"),
     (["--algorithm", "pid", "--kinds", "array"], "--algorithm = 'pid'"),
     (["--payload-kg", "5", "--robust", "payload=0,5"], "--robust"),
+    (["--robust-seeds", "4"], "--robust-seeds = '4': expected no value (it is the noise seeds of --robust"),
+    (["--robust", "default", "--robust-seeds", "0"], "--robust-seeds = '0': expected an integer >= 1"),
+    (["--robust", "default", "--robust-seeds", "two"], "--robust-seeds = 'two'"),
+    (["--robust", "noise=0,0.001;seed=0:2", "--robust-seeds", "4"], "--robust-seeds = '4': expected no value (the "
+                                                                    "--robust set gives the seeds itself)"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, names, tmp_path):
     code, out, err = _cli(["recommend", "--workers", "0", "--quiet", "--store", str(tmp_path / "s"), *args])
@@ -417,7 +442,7 @@ def test_on_dask_the_same_recommendation_as_in_this_process(tmp_path):
     for workers in ("0", "1"):
         code, out, err = _cli(["recommend", "--space", str(space), "--speeds", "1.25", "--json", "--workers", workers,
                                "--quiet", "--store", str(tmp_path / f"store{workers}")])
-        assert code == 0, err
+        assert code in (0, NOTHING_MEETS), err     # neither meets 0.05 rad (0.053 rad): the same exit both ways
         assert "(2 computed" in err
-        outs.append(json.loads(out))
+        outs.append((code, json.loads(out)))
     assert outs[0] == outs[1]

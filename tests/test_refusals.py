@@ -100,6 +100,13 @@ def test_outputs_that_cannot_be_written_are_refused_before_anything_runs(where, 
         refused(argv, key, capsys, places, more="a path in a folder archsim can write")
 
 
+def test_reproduce_takes_a_six_joint_robot_only(places, capsys):
+    dirs = ["--out", places["out"], "--store", places["store"]]
+    refused(["reproduce", "thesis", "--workers", "0", *dirs, "--robot", "puma560"], "--robot", capsys, places,
+            more="a six-joint robot")
+    refused(["reproduce", "thesis", "--workers", "0", *dirs, "--robot", "nosuch"], "--robot", capsys, places)
+
+
 def test_an_out_folder_that_is_a_file(places, capsys):
     refused(["sweep", "--lag", "0,1", "--workers", "0", "--out", places["file"], "--store", places["store"]],
             "--out", capsys, places, more="a folder")

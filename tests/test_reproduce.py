@@ -18,12 +18,12 @@ import pytest
 from matplotlib.colors import to_rgba
 
 from archsim.cli import main
-from archsim.experiments import claims, gainsweep
+from archsim.experiments import claims, gainsweep, readings, split_claim
 from archsim.loop.metrics import lag_gain_bound
 from archsim.loop.run import LoopConfig, simulate
 from archsim.report.plots import VERDICT_COLOURS
 
-CLAIM_IDS = {f"T{i}" for i in range(1, 13)}
+CLAIM_IDS = {f"T{i}" for i in range(1, 14)}
 
 
 @dataclass
@@ -40,6 +40,17 @@ def rep(tmp_path_factory, figure_recorder):
     with figure_recorder() as figures, contextlib.redirect_stdout(buf):
         assert main(["reproduce", "thesis", "--out", str(out), "--workers", "0", "--quiet", "--json"]) == 0
     return Reproduction(json.loads(buf.getvalue()), out, figures)
+
+
+def test_t13_is_one_entry_for_the_decomposition(rep):
+    """Sect. 4.1.4's verdict, judged once: the split against the full model at each speed, with the coupling of D."""
+    t13 = [e for e in rep.doc["claims"] if e["claim"] == "T13"]
+    assert [(e["identifier"], e["robot"], e["lag_mode"]) for e in t13] == [("kalman-split", "puma600", "literal")]
+    text = t13[0]["archsim"]
+    for v in split_claim.SPEEDS:
+        assert f"{v:.2f} m/s: full " in text
+    assert text.count("joints 1-3") == text.count("joints 4-6") == 2 * len(split_claim.SPEEDS)
+    assert text.count("coupling") == len(split_claim.SPEEDS)
 
 
 @pytest.fixture(scope="module")
@@ -60,21 +71,42 @@ def test_one_entry_per_claim_and_identifier(rep):
     assert d["wall_s"] > 0 and 0 <= d["computed"] <= d["distinct_simulations"]
     entries = d["claims"]
     for ident in claims.IDENTIFIERS:
-        ids = [e["claim"] for e in entries if e["identifier"] == ident and e["robot"] == "puma600"]
-        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T6", "T7 (throughput)", "T7 (latency)",
-                       "T9 (thesis timing)",
-                       "T9 (DES timing)", "T3 (compensated)", "T4 (compensated)",
-                       "T9 (thesis timing, compensated)", "T9 (DES timing, compensated)"]
-    # Chapter 4 (Sect. 4.2-4.4): open loop on the three-joint PUMA 560, the RLS and the model reference
+        ids = [e["claim"] for e in entries if e["identifier"] == ident and e["robot"] == "puma600"
+               and e["setting"] == "rule"]
+        lagged = [c for mode in ("compensated", "controller lag")
+                  for c in (f"T3 ({mode})", f"T4 ({mode})", f"T9 (thesis timing, {mode})", f"T9 (DES timing, {mode})")]
+        assert ids == ["T1", "T2", "T3", "T4", "T5 (skip)", "T5 (period)", "T9 (thesis timing)", "T9 (DES timing)",
+                       *lagged, "T6 (explicit inverse)", "T6 (elimination)",
+                       "T7 (throughput, explicit inverse)", "T7 (latency, explicit inverse)",
+                       "T7 (throughput, elimination)", "T7 (latency, elimination)"]
+    # Sect. 2.7 in full, the labelled sensitivity case: every closed-loop claim once more
+    s27 = [e["claim"] for e in entries if e["setting"] == "Sect. 2.7"]
+    assert s27 == [e["claim"] for e in entries if e["identifier"] == "thesis" and e["setting"] == "rule"
+                   and not e["claim"].startswith(("T6", "T7"))]
+    # arm and wrist apart in every closed-loop entry that ran a loop (docs/reproduction.md)
+    t1 = next(e for e in entries if e["claim"] == "T1" and e["identifier"] == "kalman")
+    assert "arm " in t1["archsim"] and "wrist " in t1["archsim"]
+    assert "(arm " in (out / "report.md").read_text()
+    # Chapter 4 (Sect. 4.2-4.4): the three-joint PUMA 560 under a stabilising servo, the RLS and the model reference
     ch4 = [(e["claim"], e["identifier"]) for e in entries if e["robot"] == "puma560"]
     assert ch4 == [("T10", "thesis"), ("T8", "thesis"), ("T11", "thesis"), ("T12", "model-reference")]
-    # the lag claims are judged in both lag modes, and every entry says which
+    # the lag claims are judged in three lag readings, and every entry says which
     assert {e["lag_mode"] for e in entries if "compensated" in e["claim"]} == {"compensated"}
-    assert {e["lag_mode"] for e in entries if "compensated" not in e["claim"] and e["robot"] == "puma600"} == {"literal"}
-    assert {e["lag_mode"] for e in entries if e["robot"] == "puma560"} == {"none (open loop)"}
+    assert {e["lag_mode"] for e in entries if "controller lag" in e["claim"]} == {"controller"}
+    assert {e["lag_mode"] for e in entries if "compensated" not in e["claim"] and "controller lag" not in e["claim"]
+            and e["robot"] == "puma600"} == {"literal"}
+    assert {e["lag_mode"] for e in entries if e["robot"] == "puma560"} == {"none (servo-stabilised identification)"}
+    # T11's power check on the settled excitation: inconclusive, and said so in the entry
+    t11 = next(e for e in entries if e["claim"] == "T11")
+    assert t11.get("verdict") == "inconclusive" and not t11["agrees"] and t11["explanation"].startswith("inconclusive")
+    c4 = d["chapter4"]
+    assert set(c4["torque_rms_nm"]) == {"feedforward", "perturbation", "servo", "total"} and set(c4["move"]) >= {"runs", "power"}
+    assert [r["label"] for r in c4["move"]["runs"]] == [r["label"] for r in c4["runs"]]
+    ref = claims.thesis_numbers()
     for e in entries:
         c = claims.CLAIM_BY_ID[e["claim"].split()[0]]
-        assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, c.reading)
+        written = readings.reading(e["claim"], e["lag_mode"], ref) if e["robot"] == "puma600" else None
+        assert (e["section"], e["thesis"], e["reading"]) == (c.section, c.thesis, written or c.reading)
         assert e["archsim"] and isinstance(e["agrees"], bool)
         assert ("explanation" in e) == (not e["agrees"]), e["claim"]  # every disagreement is explained
         if not e["agrees"]:
@@ -89,13 +121,15 @@ def test_one_entry_per_claim_and_identifier(rep):
     report = (out / "report.md").read_text()
     esc = lambda t: str(t).replace("|", "\\|")  # noqa: E731 - a Markdown cell's pipes are escaped
     for e in entries:
-        assert (f"| {esc(e['claim'])} | {esc(e['identifier'])} | {e['robot']} | {esc(e['thesis'])} | {esc(e['archsim'])} | "
-                f"{'yes' if e['agrees'] else '**no**'} |") in report
+        assert (f"| {esc(e['claim'])} | {esc(e['identifier'])} | {e['setting']} | {e['robot']} | {esc(e['thesis'])} | "
+                f"{esc(e['archsim'])} | {e.get('verdict') or ('yes' if e['agrees'] else '**no**')} |") in report
         if not e["agrees"]:
-            assert f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" in report
-    # every row of the claims table has its 6 cells (an unescaped |e| used to split one)
-    rows = [line for line in report.splitlines() if line.startswith("| T")]
-    assert rows and all(len(line.replace("\\|", "").split("|")) == 8 for line in rows)
+            at = f" ({e['setting']})" if e["setting"] != "rule" else ""
+            tag = " (inconclusive)" if e.get("verdict") else ""
+            assert f"- **{e['claim']}, {e['identifier']}{at}**{tag}: {e['explanation']}" in report
+    # every row of the claims table has its 7 cells (an unescaped |e| used to split one)
+    rows = [line for line in report.splitlines() if line.startswith("| T") and " | puma" in line]
+    assert rows and all(len(line.replace("\\|", "").split("|")) == 9 for line in rows)
 
 
 def test_figures_are_the_runs_they_name(rep):
@@ -136,19 +170,21 @@ def test_gain_vs_lag_plot_draws_the_sweep(rep, sweep):
 
 
 def test_claims_archsim_reproduces_and_those_it_does_not(rep):
-    by = {(e["claim"], e["identifier"]): e for e in rep.doc["claims"]}
-    # T6: Table 5.1's rows come out of the task graph (checked exactly in tests/test_taskgraph.py).
-    assert by[("T6", "thesis")]["agrees"] and "every row equal" in by[("T6", "thesis")]["archsim"]
+    by = {(e["claim"], e["identifier"]): e for e in rep.doc["claims"] if e["setting"] != "Sect. 2.7"}
+    # T6: Table 5.1's rows come out of the task graph (checked exactly in tests/test_taskgraph.py); the
+    # explicit inverse's control count is within 20 % of 500 + 500, the elimination's is not.
+    assert by[("T6 (explicit inverse)", "thesis")]["agrees"] and "every row equal" in by[("T6 (explicit inverse)", "thesis")]["archsim"]
+    assert not by[("T6 (elimination)", "thesis")]["agrees"]
     # T7 (Sect. 5.3.1): 6 PEs + 1 control processor fit 16 ms at 25-30 us a unit; 5-8 PEs needed.  Both
     # readings need 5 PEs at 25 us and 6 at 30 us (inside 5-8), but their break-even units, 35.8 us
     # (throughput) and 31.1 us (latency), lie outside 25-30 us, and no tolerance widens that range.
     for reading, unit in (("throughput", "35.8"), ("latency", "31.1")):
-        e = by[(f"T7 ({reading})", "thesis")]
+        e = by[(f"T7 ({reading}, elimination)", "thesis")]
         assert not e["agrees"] and "5 at 25 us, 6 at 30 us" in e["archsim"] and f"up to a unit of {unit} us" in e["archsim"]
     # docs/reproduction.md, "Known disagreements": with the default identifier T1 and T2 agree ...
     for claim in ("T1", "T2"):
         assert by[(claim, "kalman")]["agrees"], claim
-    # ... the thesis's RLS at its Sect. 2.7 P(0) = 1000 I refits each sample and diverges (T1, T2), so no lag can
+    # ... the thesis's RLS at its rule's setting refits each sample and diverges (T1, T2), so no lag can
     # track (T3); the default identifier cannot take a lag (T3); its reduced-rate identifier does not fail for every
     # M in either reading (T5); under the array's delay the thesis's RLS fails on the array too (T9).
     for claim in ("T1", "T2"):
@@ -233,11 +269,11 @@ def test_gain_sweep_findings_of_the_docs(rep, sweep):
     for r in slow:
         assert r["error_no_lag_rad"] > by[("kalman", 1.0, r["speed_m_s"])]["error_no_lag_rad"], r
 
-    # The thesis's RLS at P(0) = 4e-8 I (a value of the sweep, not the default: that is the thesis's
-    # 1000 I, Sect. 2.7) and 1.25 m/s: no divergence for N <= 5, divergence at N = 6 and 7 (the thesis's
-    # pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
+    # The thesis's RLS at P(0) = 4e-8 I, lambda = 1 (a value of the sweep, not the default: that is the
+    # rule's, docs/reproduction.md) and 1.25 m/s: no divergence for N <= 5, divergence at N = 6 and 7 (the
+    # thesis's pattern, Sect. 5.3.2, Fig. 5.4, in terms of stability).
     alpha = 4e-8
-    assert LoopConfig().get("identifier.thesis.alpha") == 1000.0  # Sect. 2.7
+    assert LoopConfig().get("identifier.thesis.alpha") is None  # the rule's
     base = by[("thesis", alpha, 1.25)]
     assert base["measured_lag_limit"] == 5 and base["first_failure"].startswith("N=6: ")
     assert _runs(sweep, base).set_index("lag").loc[7, "diverged_at_s"] > 0

@@ -1,4 +1,4 @@
-"""The Kalman identifier's settings stored on disk (algorithms/kalman.py) are the ones the rule computes.
+"""The Kalman identifier's settings stored on disk (algorithms/kalman.py, algorithms/settings_store.py) are the ones the rule computes.
 
 A new process reads them instead of re-running the rule; they must be bit for
 bit what the rule gives, and a change of any input must be another entry.
@@ -6,7 +6,7 @@ bit what the rule gives, and a change of any input must be another entry.
 
 import numpy as np
 
-from archsim.algorithms import kalman
+from archsim.algorithms import kalman, settings_store
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import context
 
@@ -35,10 +35,10 @@ def test_other_inputs_are_other_entries(tmp_path, monkeypatch):
     monkeypatch.setenv("ARCHSIM_KERNEL_DIR", str(tmp_path))
     ctx = _ctx()
     key = (ctx.key, 1.0, 5.0, 10.0, 0.002, 100.0)
-    paths = {kalman._stored_path(ctx, key), kalman._stored_path(ctx, key[:5] + (10.0,)),
-             kalman._stored_path(_ctx(2.5), (_ctx(2.5).key,) + key[1:])}
+    paths = {settings_store._stored_path(ctx, key, "kalman_settings"), settings_store._stored_path(ctx, key[:5] + (10.0,), "kalman_settings"),
+             settings_store._stored_path(_ctx(2.5), (_ctx(2.5).key,) + key[1:], "kalman_settings")}
     assert len(paths) == 3
-    assert kalman._stored_path(ctx, key) == kalman._stored_path(ctx, key)
+    assert settings_store._stored_path(ctx, key, "kalman_settings") == settings_store._stored_path(ctx, key, "kalman_settings")
 
 
 def test_unreadable_entry_is_recomputed(tmp_path, monkeypatch):
@@ -46,7 +46,7 @@ def test_unreadable_entry_is_recomputed(tmp_path, monkeypatch):
     monkeypatch.setattr(kalman, "_SETTINGS", {})
     ctx = _ctx()
     args = (1.0, 5.0, 10.0, 0.002, 100.0)
-    path = kalman._stored_path(ctx, (ctx.key,) + args)
+    path = settings_store._stored_path(ctx, (ctx.key,) + args, "kalman_settings")
     path.parent.mkdir(parents=True)
     for junk in (b"not an npz", b"PK\x03\x04 truncated zip"):
         path.write_bytes(junk)

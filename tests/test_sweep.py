@@ -129,7 +129,8 @@ def test_sweep_writes_table_and_plots_and_reuses_the_store(tmp_path, capsys, fig
     # table.csv holds the same rows and values; stdout and table.md the shown columns of them.
     reread = pd.read_csv(out / "table.csv")
     pd.testing.assert_frame_equal(reread, pd.read_csv(io.StringIO(table.to_csv(index=False))))
-    shown = ["lag_samples", "speed_m_s", "max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict",
+    shown = ["lag_samples", "speed_m_s", "max_abs_error_rad", "max_abs_error_arm_rad", "max_abs_error_wrist_rad",
+             "rms_worst_rad", "gain_max", "gain_bound", "verdict",
              "diverged_at_s", "failure"]
     text = captured.out.splitlines()
     assert text[0].startswith("conditions: robot puma600*") and "noise 0 rad*" in " ".join(text[:3])

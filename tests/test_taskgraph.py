@@ -111,6 +111,21 @@ def test_optable_json_and_csv(capsys):
     assert "n = 3 joints, p = 13" in capsys.readouterr().out
 
 
+def test_optable_lists_any_algorithms_graphs(capsys):
+    from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
+
+    assert main(["optable", "--algorithm", "actc/kalman-shared", "--lag-mode", "literal", "--format", "json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert set(d["totals"]) == {"kalman-shared.literal", "actc"}
+    assert d["totals"]["kalman-shared.literal"] == dict(kalman_shared_graph(6, "literal").total._asdict())
+    assert main(["optable", "--algorithm", "pid", "--format", "json"]) == 0  # a fixed-model law: no identifier
+    assert set(json.loads(capsys.readouterr().out)["totals"]) == {"pid.loop"}
+    assert main(["optable", "--lag-mode", "literal"]) == 2
+    assert "--lag-mode" in capsys.readouterr().err
+    assert main(["optable", "--algorithm", "actc/nope"]) == 2
+    assert "--algorithm = 'actc/nope'" in capsys.readouterr().err
+
+
 def test_optable_bad_joints(capsys):
     assert main(["optable", "--joints", "0"]) == 2
     assert "--joints" in capsys.readouterr().err
@@ -153,7 +168,9 @@ def test_kalman_counts_by_hand_for_n1():
     # n = 1: m = 3 parameters per filter, a 6-element triangle; literal mode
     g = kalman_graph(1, "literal")
     assert n_filter_params(1) == 3
-    hand = {"0": (3, 0, 0), "1": (3, 4, 0), "2": (12, 9, 0), "3": (3, 3, 1), "4": (0, 0, 6), "5": (3, 0, 0),
+    # step 3: x^T PHI (3 mult, 2 add) + R (1 add), the innovation gate (e e and chi2 s: 2 mult; s = e^2 / chi2
+    # where it acts: 1 div) and the gain (1 div)
+    hand = {"0": (3, 0, 0), "1": (3, 4, 0), "2": (12, 9, 0), "3": (5, 3, 2), "4": (0, 0, 6), "5": (3, 0, 0),
             "6": (0, 3, 0), "7i": (6, 0, 0), "7ii": (0, 6, 0), "7iii": (0, 3, 0)}
     assert {r["step"]: (r["mult"], r["add"], r["div"]) for r in g.rows()} == hand
 

@@ -181,6 +181,7 @@ def test_exported_puma600_urdf_gives_the_same_run_as_the_toml_robot(tmp_path, ca
         values = dict(zip(("controller", "identifier"), algorithm.split("/")))
         if algorithm == "actc/thesis":
             values["identifier.thesis.alpha"] = 4e-8
+            values["identifier.thesis.lambda"] = 1.0
         cfg = LoopConfig(trajectory="thesis").with_values(values)
         runs = [simulate(replace(cfg, robot=r)) for r in ("puma600", str(out))]
         s0, s1 = runs[0].summary(), runs[1].summary()

@@ -276,7 +276,7 @@ def test_the_step_kernels_report_non_finite_input_as_a_nan_gain():
     p3 = np.stack([np.eye(m), np.eye(m)])
     p3[1, 0, 0] = np.inf
     gain, s_min = kf_step(np.zeros((n, m)), p3, np.zeros((n, m)), p3, np.ones(m), np.ones(n), np.zeros((n, m)),
-                          np.ones(n), np.empty((n, m)), np.empty((n, m, m)), np.empty(m))
+                          np.ones(n), np.empty((n, m)), np.empty((n, m, m)), np.empty(m), (0.0, np.full((n, m), np.inf)))
     assert np.isnan(gain)
 
 
@@ -295,7 +295,7 @@ def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):
     configs = [
         LoopConfig(**P3),                                                     # tracks
         LoopConfig(**P3, identifier="thesis").set("identifier.thesis.lambda", 0.5).set("identifier.thesis.alpha", 4e-8),  # covariance blows up
-        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.alpha", 1e305),  # error beyond 1 rad
+        LoopConfig(**P3, identifier="thesis").set("identifier.thesis.alpha", 1e305).set("identifier.thesis.lambda", 1.0),  # error beyond 1 rad
         LoopConfig(**P3, lag_mode="literal", timing=Timing(lag_samples=10)),  # Kalman covariance lost
         LoopConfig(**P3, controller="pid", omega_rad_s=200),                 # torque beyond bound
     ]

@@ -12,7 +12,9 @@ identifier updates at samples 0, M, 2M, ...
 ``servo.cpu`` every ``period_s``, the model terms of the control law (its
 ``model_steps``: D(q) and h(q, qd) for computed torque) on ``model.cpu``
 every M servo periods (``model_every``, ``"auto"`` as above), sent to the
-servo over ``bus``.  The model is not identified here (Craig's non-adaptive
+servo over ``bus``; the servo uses the newest it has, so the loop's Timing gets
+the model's age (``model_age``: from the state it was computed from to its first
+use) from the schedule.  The model is not identified here (Craig's non-adaptive
 computed torque): an algorithm with an identifier cannot be hosted.
 """
 
@@ -75,7 +77,7 @@ def _model_plan(cfg: ArchConfig, every: int) -> Plan:
                           steps=servo_steps)
     stages = (Stage("model", tuple(model), every=every), Stage("servo", tuple(servo), skippable=False))
     return Plan(f"dual-rate.model.every{every}", T, resources, stages, output_stage="servo",
-                output_tasks=(servo[-1].name,), id_lag=(("servo", MODEL_DATUM),), counted=cfg.count,
+                output_tasks=(servo[-1].name,), model_latch=("servo", MODEL_DATUM), counted=cfg.count,
                 meta={"model_every": every})
 
 

@@ -97,6 +97,9 @@ class Plan:
         The controller's latch of Theta: N_k = k - version latched.
     id_lag : tuple of (stage, datum)
         Latches of the identifier's own Theta / P (steps 1-2), reported.
+    model_latch : (stage, datum), optional
+        The servo's latch of model terms computed on another processor (dual rate): the
+        Timing's ``model_age`` is read from it.
     """
 
     name: str
@@ -108,6 +111,7 @@ class Plan:
     lag_stage: str | None = None
     lag_datum: str | None = None
     id_lag: tuple[tuple[str, str], ...] = ()
+    model_latch: tuple[str, str] | None = None
     counted: tuple[str, ...] = ()
     meta: dict = field(default_factory=dict)
 

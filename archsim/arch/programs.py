@@ -110,6 +110,12 @@ def control_program(cfg, cpu: str, *, mode: str = "fresh", theta: str = THETA_CT
     """The algorithm's control law on ``cpu``; a law whose model nothing identifies (a fixed model, or
     ACTC with a frozen Theta) reads no Theta (mode ``none``)."""
     alg = cfg.algorithm
-    identified = alg.reads_theta and alg.identifier_graph(cfg.n) is not None
     return control_tasks(alg.control_graph(cfg.n), alg.model_steps, cpu, cfg.ops, theta=theta,
-                         mode=mode if identified else "none", steps=steps)
+                         mode=law_mode(cfg, mode), steps=steps)
+
+
+def law_mode(cfg, mode: str) -> str:
+    """``mode`` for a law whose model is identified; ``"none"`` for one that reads no identified Theta."""
+    alg = cfg.algorithm
+    identified = alg.reads_theta and alg.identifier_graph(cfg.n) is not None
+    return mode if identified else "none"

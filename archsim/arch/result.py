@@ -44,6 +44,21 @@ def steady_pattern(values: list[int]) -> tuple[int, tuple[int, ...]]:
     return int(max(values)), ()
 
 
+def first_use_ages(lag: list[int]) -> list[int]:
+    """Per version of a latched datum, in order: samples from the version's own sample to the first that reads it.
+
+    ``lag`` is the per-sample lag of the latch (k minus the version read at k); the initial
+    version (before t = 0) has no sample of its own and no age.
+    """
+    ages, last = [], None
+    for k, n in enumerate(lag):
+        v = k - n
+        if v >= 0 and v != last:
+            ages.append(int(n))
+        last = v
+    return ages
+
+
 @dataclass
 class ScheduleResult:
     """Everything one schedule produced.
@@ -136,7 +151,7 @@ class ScheduleResult:
             return lag.tolist()
 
         lag = lag_of(plan.lag_stage, plan.lag_datum)
-        id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag}
+        id_lag = {f"{s}/{d}": lag_of(s, d) for s, d in plan.id_lag + ((plan.model_latch,) if plan.model_latch else ())}
         jobs, actions = _jobs_and_actions(plan, raw, code, T, overrun)
         horizon = max(samples * T, raw.end_ticks)
         busy = busy_ticks(tr, len(raw.labels))  # integer ticks: exact in any order
@@ -172,6 +187,14 @@ class ScheduleResult:
         ran = ~c["skipped"] if c is not None else None
         return float((c["finish_s"][ran] - c["release_s"][ran]).max()) if c is not None and ran.any() else math.nan
 
+    @property
+    def model_age(self) -> int:
+        """Samples from the state the servo's model terms were computed from to their first use, once
+        settled (the largest over the settled cycle); 0 without a model latch."""
+        if self.plan.model_latch is None:
+            return 0
+        return steady_pattern(first_use_ages(self.id_lag["/".join(self.plan.model_latch)]))[0]
+
     def timing(self) -> Timing:
         """The :class:`Timing` this schedule hands the closed loop."""
         lag_max, pattern = steady_pattern(self.lag)
@@ -185,6 +208,7 @@ class ScheduleResult:
             id_mode=str(meta.get("id_mode", "skip")),
             control_delay_s=float(max(delay, 0.0)),
             model_every=int(meta.get("model_every", 1)),
+            model_age=int(self.model_age),
             source=self.source,
         )
 

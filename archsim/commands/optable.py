@@ -12,7 +12,8 @@ from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.errors import ConfigError
 
 NAME = "optable"
-HELP = "Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints."
+HELP = ("Per-step multiplications, additions and divisions of RLS (Sect. 5.1) and control (Sect. 5.2) for n joints, "
+        "or of any algorithm's identifier and control law (--algorithm).")
 
 def thesis_notes() -> list[str]:
     """Where our derived counts (n = 6) differ from the numbers the thesis prints (workloads/experiments/thesis.toml)."""
@@ -40,7 +41,24 @@ def add_arguments(p):
     g = p.add_mutually_exclusive_group()
     g.add_argument("--robot", default=None, help="robot name or .toml (n from its links; default puma600)")
     g.add_argument("--joints", type=int, default=None, metavar="N", help="number of joints n")
+    p.add_argument("--algorithm", default=None, metavar="NAME",
+                   help="the graphs of this algorithm (controller[/identifier], e.g. actc/kalman-shared) instead of "
+                        "the thesis's RLS and control law")
+    p.add_argument("--lag-mode", default=None, metavar="MODE",
+                   help="with --algorithm: the identifier's lag mode (default its own)")
     add_output_arguments(p, ("table", "csv", "json"))
+
+
+def _graphs(args, n: int) -> tuple:
+    """The task graphs to list: the thesis's (Table 5.1 and Sect. 5.2), or those of ``--algorithm``."""
+    if args.algorithm is None:
+        if args.lag_mode is not None:
+            raise ConfigError("--lag-mode", args.lag_mode, "no value without --algorithm")
+        return rls_graph(n), control_graph(n)
+    from archsim.loop.algorithm import Algorithm
+
+    alg = Algorithm.parse(args.algorithm, args.lag_mode)
+    return tuple(g for g in (alg.identifier_graph(n), alg.control_graph(n)) if g is not None)
 
 
 def _n(args) -> int:
@@ -56,10 +74,10 @@ def _n(args) -> int:
 def run(args) -> int:
     fmt = output_format(args)
     n = _n(args)
-    graphs = (rls_graph(n), control_graph(n))
+    graphs = _graphs(args, n)
     rows = [r for g in graphs for r in g.rows()]
     totals = {g.name: dict(g.total._asdict()) for g in graphs}
-    notes = thesis_notes()
+    notes = thesis_notes() if args.algorithm is None else [note for g in graphs for note in g.notes]
     if fmt == "json":
         print(json.dumps({"n": n, "p": n_params(n), "rows": rows, "totals": totals, "notes": notes}, indent=2))
         return 0

@@ -20,11 +20,17 @@ HELP = ("Search a space of architectures (kinds, processors, unit times, pipelin
         "print, per speed, the cheapest that tracks, its margins and the Pareto front of cost against error.")
 #: Loop parameters the candidates fix (their schedules give the timing; --speeds gives the speed).
 SKIP = TIMING_KEYS + ("speed_m_s",)
+#: Exit status when at one of the speeds nothing in the space meets the requirement (2 is bad input).
+NOTHING_MEETS = 3
+EPILOG = (f"exit status: 0 when at every speed a candidate meets the requirement; {NOTHING_MEETS} when at one "
+          "speed or more nothing does (the output and stderr say why: the best found and what the others missed); "
+          "2 bad input; 130 interrupted (docs/recommend.md)")
 #: A row's ensemble figures (--ensemble K > 1), in its JSON object too.
 ENSEMBLE = ("ensemble", "straddles", "members_stopped", "max_abs_error_median", "max_abs_error_min", "max_abs_error_max")
 
 
 def add_arguments(p):
+    p.epilog = EPILOG
     p.add_argument("--speeds", default="1.25,1.5,2.5,3.5,4.25", metavar="LIST",
                    help="peak tool speeds, m/s: a comma list or a:b:step (default: 1.25,1.5,2.5,3.5,4.25)")
     g = p.add_argument_group("search space (docs/recommend.md)",
@@ -49,7 +55,10 @@ def add_arguments(p):
                    help="recommend what meets the requirement under every condition of a set (worst case): "
                         "'default' (noise 0 and 0.001 rad x payload 0 and 5 kg x model scale 0.8 and 1) or "
                         "KEY=VALUES[;KEY=VALUES] with parameter keys or flag names (payload-kg=0,5;seed=0:2); "
-                        "repeatable, the set is the product")
+                        "repeatable, the set is the product; every condition with noise under --robust-seeds seeds")
+    g.add_argument("--robust-seeds", default=None, metavar="N",
+                   help="with --robust: noise seeds each condition with encoder noise runs under (default 8, from "
+                        "--seed on); a candidate meets the requirement only under every one")
     g.add_argument("--samples", default="auto", metavar="K|auto",
                    help="samples the DES schedules per candidate (default auto: 100, or more: 8 periods of its "
                         "slowest rate, until its lag settles)")
@@ -65,7 +74,7 @@ def add_arguments(p):
 
 def run(args) -> int:
     from archsim.arch.kinds import ARCH_KINDS
-    from archsim.experiments.recommend import robust_texts, search
+    from archsim.experiments.recommend import ROBUST_SEEDS, robust_texts, search
     from archsim.experiments.space import candidates, load_space, restrict, space_text
     from archsim.experiments.store import ResultStore
     from archsim.experiments.sweep import ARCH_PARAMS, dimensions, parse_values
@@ -112,6 +121,7 @@ def run(args) -> int:
             raise ConfigError("--samples", args.samples, "auto or " + exc.allowed) from None
     members = ensemble_from_args(args, loop_values)
     robust = robust_texts(args.robust, loop_values) if args.robust else None
+    seeds = robust_seeds(args.robust_seeds, robust, ROBUST_SEEDS)
     space = load_space(args.space)
     if kinds is not None and not set(kinds) & set(space.kinds()):
         raise ConfigError("--kinds", args.kinds, "kinds the space has: " + ", ".join(space.kinds()))
@@ -123,7 +133,8 @@ def run(args) -> int:
         raise ConfigError(flag, algorithm.name if algorithm is not None else (ident or mode),
                           "an algorithm some family of the space (with --kinds) can host")
     executor = executor_from_args(args)
-    found = search(cands, speeds, base, ResultStore(args.store), executor, robust, samples, requirement, members)
+    found = search(cands, speeds, base, ResultStore(args.store), executor, robust, samples, requirement, members,
+                   seeds)
     if len(found.runs):
         report_store(found.runs)
     runs = found.runs
@@ -131,15 +142,62 @@ def run(args) -> int:
     sys.stderr.write(f"archsim: recommend: {len(cands)} candidates, {simulated} keep up; {len(runs)} runs "
                      f"({runs.attrs.get('computed', 0)} computed, {runs.attrs.get('reused', 0)} from {args.store})\n")
     header = conditions(found, base, loop_values, space, cands, speeds, requirement)
-    files = write_out(found, cands, header, args.out) if args.out else {}
-    records = [record(c, header, files) for c in found.choices]
+    notes = [choice_notes(c, found, cands) for c in found.choices]
+    files = write_out(found, cands, header, args.out, notes) if args.out else {}
+    records = [record(c, header, files, n) for c, n in zip(found.choices, notes)]
     if fmt == "json":
         sys.stdout.write(json.dumps(records, indent=2, default=_jsonable) + "\n")
     else:
-        sys.stdout.write(text(found, header, files, speeds))
+        sys.stdout.write(text(found, header, files, notes))
     if args.out:
         sys.stderr.write(f"archsim: wrote {', '.join(str(f) for f in files['written'])}\n")
-    return 0
+    missing = [(c, n) for c, n in zip(found.choices, notes) if not c["found"]]
+    for choice, notes in missing:
+        sys.stderr.write(f"archsim: recommend: nothing meets max |e| <= {choice['requirement_rad']:g} rad at "
+                         f"{choice['speed_m_s']:g} m/s: {_reason(choice, notes)} (exit {NOTHING_MEETS})\n")
+    return NOTHING_MEETS if missing else 0
+
+
+def robust_seeds(text: str | None, robust: dict | None, default: int) -> int:
+    """``--robust-seeds``: an integer >= 1, with --robust and a set that does not sweep the seed itself."""
+    if text is None:
+        return default
+    if robust is None:
+        raise ConfigError("--robust-seeds", text, "no value (it is the noise seeds of --robust, not given)")
+    if "seed" in robust:
+        raise ConfigError("--robust-seeds", text, "no value (the --robust set gives the seeds itself)")
+    n = number(text, "--robust-seeds", int, "an integer >= 1")
+    if n < 1:
+        raise ConfigError("--robust-seeds", text, "an integer >= 1")
+    return n
+
+
+def choice_notes(choice: dict, found, cands) -> dict:
+    """What the output adds to a choice: the edges of the space it sits on (:mod:`archsim.experiments.edges`)
+    and, when nothing meets the requirement, why: the candidates that cannot keep up and the others' misses."""
+    from archsim.experiments.edges import edges
+
+    best = choice["best"]
+    notes = {"edges": edges(best, cands, found.scheduled) if best is not None else []}
+    if not choice["found"]:
+        notes["excluded"] = {"cannot_keep_up": sum(1 for s in found.scheduled if not s.keeps_up),
+                             "simulated": choice["simulated"], **choice["excluded"]}
+    return notes
+
+
+def _reason(choice: dict, notes: dict) -> str:
+    """Why nothing meets the requirement at a speed: the best found and what the others missed."""
+    ex, best, req = notes["excluded"], choice["best"], choice["requirement_rad"]
+    if best is None:
+        return f"no candidate keeps up with its period ({ex['cannot_keep_up']} cannot)"
+    head = (f"the best found, {best['config']}, diverged" if best["diverged"] else
+            f"the best found, {best['config']}, has max |e| {best['max_abs_error_rad']:.4f} rad")
+    if best.get("seeds", 1) > 1:
+        head += f" (meets it under {best['seeds_meeting']} of {best['seeds']} noise seeds)"
+    some = f", {ex['some_seeds']} of them meeting it under some noise seeds only" if ex["some_seeds"] else ""
+    return (f"{head}; {ex['cannot_keep_up']} candidates cannot keep up with their period (not simulated); of the "
+            f"{ex['simulated']} simulated, {ex['diverged']} diverged and {ex['over_requirement']} are over "
+            f"{req:g} rad{some}")
 
 
 def _jsonable(v):
@@ -198,12 +256,14 @@ def conditions(found, base, given: dict, space, cands, speeds, requirement: floa
         "conditions": len(found.conditions),
         "cost": "processors x 25 us / unit_us",
         "omega_rad_s": base.get("servo.omega_rad_s"),
+        "noise_seeds": sorted({c["seed"] for c in found.conditions
+                               if "seed" in c and c.get("plant.noise_rad", base.noise_rad) > 0}),
         **({"ensemble": int(table["ensemble"].iloc[0])} if len(table) and "ensemble" in table.columns else {}),
     }
 
 
-def record(choice: dict, header: dict, files: dict) -> dict:
-    """One speed's JSON object."""
+def record(choice: dict, header: dict, files: dict, notes: dict) -> dict:
+    """One speed's JSON object (``notes``: :func:`choice_notes`)."""
     from archsim.experiments.recommend import margins
 
     best = choice["best"]
@@ -221,6 +281,9 @@ def record(choice: dict, header: dict, files: dict) -> dict:
             nxt["max_abs_error_rad"] - best["max_abs_error_rad"])}
     out["pareto"] = [_row(r) for r in choice["pareto"]]
     out["simulated"] = choice["simulated"]
+    out["edges"] = notes["edges"]
+    if "excluded" in notes:
+        out["excluded"] = notes["excluded"]
     out["conditions"] = header
     return out
 
@@ -232,10 +295,12 @@ def _row(r: dict) -> dict:
             "control_delay_s": float(r["control_delay_s"]), "max_abs_error_rad": float(r["max_abs_error_rad"]),
             "verdict": r["verdict"], "diverged_at_s": _num(r["diverged_at_s"]),
             "failure": r["failure"] if isinstance(r["failure"], str) else None,
-            **({k: _plain(r[k]) for k in ENSEMBLE if k in r} if r.get("ensemble", 1) > 1 else {})}
+            **({k: _plain(r[k]) for k in ENSEMBLE if k in r} if r.get("ensemble", 1) > 1 else {}),
+            **({"seeds": int(r["seeds"]), "seeds_meeting": int(r["seeds_meeting"]),
+                "seed_fraction": r["seeds_meeting"] / r["seeds"]} if r.get("seeds", 1) > 1 else {})}
 
 
-def write_out(found, cands, header: dict, out: str) -> dict:
+def write_out(found, cands, header: dict, out: str, notes: list[dict]) -> dict:
     """Each speed's configuration as DIR/<config>.toml (its candidate file as simulated), the table, the JSON."""
     from archsim.report.tables import write_tables
 
@@ -254,8 +319,8 @@ def write_out(found, cands, header: dict, out: str) -> dict:
     if len(found.table):
         files["written"] += write_tables(found.table, directory, "candidates", list(found.table.columns))
     path = directory / "recommend.json"
-    path.write_text(json.dumps([record(c, header, files | {"written": None}) for c in found.choices], indent=2,
-                               default=_jsonable) + "\n", encoding="utf-8")
+    path.write_text(json.dumps([record(c, header, files | {"written": None}, n) for c, n in
+                                zip(found.choices, notes)], indent=2, default=_jsonable) + "\n", encoding="utf-8")
     files["written"].append(path)
     return files
 
@@ -294,16 +359,19 @@ def header_lines(h: dict) -> list[str]:
         f"space: {space['name']} ({space['where']}): {space['candidates']} candidates of "
         f"{', '.join(space['kinds'])}; algorithms {', '.join(space['algorithms'])}",
         f"cost: {h['cost']} (thesis-speed processors, docs/recommend.md)",
-    ] + ([f"ensemble: {h['ensemble']} members a run, q(0) moved by a few ulps (docs/spread.md); a candidate is "
+    ] + ([f"noise seeds: {len(h['noise_seeds'])} ({', '.join(map(str, h['noise_seeds']))}) for every condition with "
+          "noise; a candidate meets the requirement only under every seed"] if len(h["noise_seeds"]) > 1 else []) + (
+        [f"ensemble: {h['ensemble']} members a run, q(0) moved by a few ulps (docs/spread.md); a candidate is "
           "judged by its worst member: a marginal one does not meet the requirement"] if h.get("ensemble") else [])
 
 
 def _describe(r: dict, requirement: float) -> str:
     from archsim.loop.metrics import THRESHOLDS
 
+    seeds = f"; {r['seeds_meeting']} of {r['seeds']} noise seeds meet it" if r.get("seeds", 1) > 1 else ""
     if r["diverged"]:
         when = f" at {r['diverged_at_s']:.2f} s" if _num(r["diverged_at_s"]) is not None else ""
-        return f"diverged{when} ({r['failure']}): fails"
+        return f"diverged{when} ({r['failure']}): fails{seeds}"
     e = r["max_abs_error_rad"]
     m = requirement - e
     where = f"{m:.4f} rad under the required {requirement:g}" if m >= 0 else f"{-m:.4f} rad over the required {requirement:g}"
@@ -314,7 +382,9 @@ def _describe(r: dict, requirement: float) -> str:
                   f"range {r['max_abs_error_min']:.4f}-{r['max_abs_error_max']:.4f})")
         if straddles:
             spread += f", marginal{straddles}: not all members meet it"
-    return (f"max|e| {e:.4f} rad{spread}, {r['verdict']}: {where} ({THRESHOLDS.fails_rad - e:.4f} rad from fails)")
+    margin = THRESHOLDS.fails_rad - e  # how far from failing; nothing to say of a run that already fails
+    to_fail = f" ({margin:.4f} rad from fails)" if margin > 0 else ""
+    return f"max|e| {e:.4f} rad{spread}, {r['verdict']}: {where}{to_fail}{seeds}"
 
 
 def _machine(r: dict) -> str:
@@ -323,13 +393,15 @@ def _machine(r: dict) -> str:
             + f", lag {r['lag_samples']}, torque {r['control_delay_s'] * 1000:.2f} ms after its sample")
 
 
-def text(found, header: dict, files: dict, speeds) -> str:
+def text(found, header: dict, files: dict, notes: list[dict]) -> str:
+    from archsim.experiments.edges import edge_line
+
     lines = header_lines(header)
     sched = found.scheduled
     behind = sum(1 for s in sched if not s.keeps_up)
     lines.append(f"schedules: {len(sched) - behind} candidates keep up with their period and were simulated; "
                  f"{behind} cannot keep up (their latency grows without bound): not simulated")
-    for choice in found.choices:
+    for choice, note in zip(found.choices, notes):
         lines.append("")
         best, req = choice["best"], choice["requirement_rad"]
         speed = f"{choice['speed_m_s']:g} m/s"
@@ -342,6 +414,11 @@ def text(found, header: dict, files: dict, speeds) -> str:
             lines.append(f"{speed}: NOTHING in the space meets max |e| <= {req:g} rad; best found: {best['config']}")
         lines.append(f"    {_machine(best)}")
         lines.append(f"    {_describe(best, req)}")
+        if not choice["found"]:
+            lines.append(f"    why: {_reason(choice, note)}")
+        edge = edge_line(choice["found"], note["edges"])
+        if edge:
+            lines.append(f"    {edge}")
         if not isinstance(best["lag_mode"], str) and header["conditions"] == 1:
             lines.append(f"    note: {best['algorithm']} identifies nothing: it is judged under the conditions above only; "
                          "--robust default adds an unknown payload and model error")
@@ -361,8 +438,9 @@ def text(found, header: dict, files: dict, speeds) -> str:
         lines.append(f"      {'cost':>7}  {'max|e| rad':>10}  {'verdict':<8}  config")
         for r in choice["pareto"]:
             mark = "  <- recommended" if r["config"] == best["config"] and choice["found"] else ""
+            seeds = f"  {r['seeds_meeting']}/{r['seeds']} seeds" if r.get("seeds", 1) > 1 else ""
             lines.append(f"      {r['cost']:>7.4g}  {r['max_abs_error_rad']:>10.4f}  {r['verdict']:<8}  "
-                         f"{r['config']:<{width}}{mark}".rstrip())
+                         f"{r['config']:<{width}}{mark}{seeds}".rstrip())
     return "\n".join(lines) + "\n"
 
 

@@ -20,6 +20,9 @@ def add_arguments(p):
     p.add_argument("--workers", type=str, default=None, metavar="N", help="Dask workers on this machine (default one per core; 0 = no Dask)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
     p.add_argument("--no-gain-sweep", action="store_true", help="skip the gain-vs-lag sweep")
+    p.add_argument("--robot", default="puma600", metavar="NAME",
+                   help="the six-joint plant of the closed-loop claims T1-T5, T9 (default puma600, Appendix II; "
+                        "puma600-printed-d: fitted to the D(q) of Sect. 3.11, docs/robots.md)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     add_output_arguments(p, ("table", "json"))  # json: the document claims.json holds
 
@@ -40,10 +43,16 @@ def run(args) -> int:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
     from archsim.experiments.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
 
+    from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - Pinocchio: not for --help
+
+    if load_robot(args.robot).n != 6:
+        raise ConfigError("--robot", args.robot, "a six-joint robot (the claims' architectures and Table 5.1 are for n = 6)")
     executor = Executor(workers=workers, scheduler=args.scheduler, progress=not args.quiet)
     from archsim.experiments.reproduce import run_thesis
+    from archsim.loop.run import LoopConfig  # noqa: PLC0415
 
-    doc = run_thesis(args.out, executor=executor, store=args.store, gain_sweep=not args.no_gain_sweep)
+    base = LoopConfig(lag_mode="literal", robot=args.robot)  # Sect. 5.3.2's lag as written, as run_thesis's default
+    doc = run_thesis(args.out, executor=executor, store=args.store, gain_sweep=not args.no_gain_sweep, base=base)
     if fmt == "json":
         json.dump(doc, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -59,7 +68,8 @@ def format_table(doc: dict) -> str:
     lines = []
     width = max(len(e["claim"]) for e in doc["claims"])
     for e in doc["claims"]:
-        lines.append(f"{e['claim']:<{width}}  {e['identifier']:<15}  {'yes' if e['agrees'] else 'NO':<3}  "
+        verdict = "INC" if e.get("verdict") == "inconclusive" else ("yes" if e["agrees"] else "NO")
+        lines.append(f"{e['claim']:<{width}}  {e['identifier']:<15}  {verdict:<3}  "
                      f"thesis: {e['thesis']}")
         lines.append(f"{'':<{width}}  {'':<15}  {'':<3}  archsim: {e['archsim']}")
     return "\n".join(lines)

@@ -17,7 +17,7 @@ HELP = "Run one closed loop (robot, trajectory, controller, timing) and print it
 #: Parameters an architecture's schedule fixes (``--arch``): given with it, they are an error.
 FORMATS = ("table", "json")
 TIMING_KEYS = ("timing.lag_samples", "timing.id_every", "timing.id_mode", "timing.control_delay_s",
-               "timing.model_every", "timing.period_s")
+               "timing.model_every", "timing.model_age", "timing.period_s")
 
 
 def add_arguments(p):
@@ -179,6 +179,9 @@ def format_summary(s: dict) -> str:
         + (f" (up to {s['diverged_at_s']:.3f} s, when it stopped)" if s["diverged_at_s"] is not None else ""),
         *ensemble_lines(s.get("ensemble")),
         f"max |e| per joint  {joints}",
+        "max |e| arm, wrist " + ", ".join("-" if v != v else f"{v:.4f}" for v in
+                                          (s.get("max_abs_error_arm_rad", math.nan), s.get("max_abs_error_wrist_rad", math.nan)))
+        + " rad (joints 1-3, 4-n: the thesis's figures' panels)",
         "rms e per joint    " + "  ".join(f"{e:.4f}" for e in s["rms_error_rad"]),
         "peak |tau|         " + "  ".join(f"{t:.4g}" for t in s["peak_torque_nm"]) + " N m",
         f"speed              {s['speed_m_s']:.3f} m/s (peak tool speed)",
@@ -192,6 +195,8 @@ def format_summary(s: dict) -> str:
         extras.append(f"identifier every {t['id_every']} samples ({t['id_mode']})")
     if t["model_every"] > 1:
         extras.append(f"model terms every {t['model_every']} samples")
+    if t["model_age"] > 0:
+        extras.append(f"model from the state {t['model_age']} samples before its first use")
     lines.append(f"timing             T = {t['period_s'] * 1e3:g} ms" + "".join(f"; {x}" for x in extras) + f" [{t['source']}]")
     lines.append(f"duration           {s['duration_s']:.3f} s")
     if s["diverged_at_s"] is not None:

@@ -22,7 +22,7 @@ def add_arguments(p):
                    help="one unit of computation (1 mult + 1 add) in us, for every processor")
     p.add_argument("--algorithm", default=None, metavar="NAME",
                    help="schedule this algorithm (controller[/identifier], e.g. actc/kalman) instead of the file's")
-    p.add_argument("--lag-mode", default=None, metavar="MODE", help="literal | compensated (default: the file's, "
+    p.add_argument("--lag-mode", default=None, metavar="MODE", help="literal | compensated | controller (default: the file's, "
                    "else the identifier's own)")
     add_robot_argument(p)
     p.add_argument("--gantt", metavar="PNG", default=None, help="draw the first samples as a Gantt chart")
@@ -43,8 +43,10 @@ def run(args) -> int:
         from archsim.arch import load_config
         from archsim.loop.algorithm import Algorithm
 
-        if args.lag_mode is not None and args.lag_mode not in ("literal", "compensated"):
-            raise ConfigError("--lag-mode", args.lag_mode, "one of literal, compensated")
+        from archsim.algorithms.rls_graph import LAG_MODES
+
+        if args.lag_mode is not None and args.lag_mode not in LAG_MODES:
+            raise ConfigError("--lag-mode", args.lag_mode, "one of " + ", ".join(LAG_MODES))
         cfg = load_config(args.config)
         text = args.algorithm or cfg.algorithm.name
         cfg = cfg.with_algorithm(Algorithm.parse(text, args.lag_mode))
@@ -123,7 +125,7 @@ def report(res, d: dict) -> list[str]:
         f"  latency (max)     {d['latency_s'] * 1e3:.3f} ms   (mean {d['latency_mean_s'] * 1e3:.3f} ms)",
         f"  lag N             {d['lag_samples']}" + (f"  per sample {list(tim.lag_per_sample)}" if tim.lag_per_sample else ""),
         f"  control delay     {d['control_delay_s'] * 1e3:.3f} ms",
-        f"  id_every          {tim.id_every}   model_every {tim.model_every}",
+        f"  id_every          {tim.id_every}   model_every {tim.model_every}   model_age {tim.model_age}",
     ]
     throughput = "met" if d["deadline_met"] else "missed"
     late = d["latency_s"] is not None and d["latency_s"] > d["period_s"]

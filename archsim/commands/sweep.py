@@ -19,7 +19,7 @@ HELP = "Run a grid of closed loops (e.g. --lag 0:8 --speed 0.5:4.5:0.5) on Dask 
 FORMATS = ("table", "csv", "md", "json", "none")
 
 #: Metric columns of the printed table (after the swept dimensions' columns).
-METRICS = ("max_abs_error_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict", "diverged_at_s", "failure")
+METRICS = ("max_abs_error_rad", "max_abs_error_arm_rad", "max_abs_error_wrist_rad", "rms_worst_rad", "gain_max", "gain_bound", "verdict", "diverged_at_s", "failure")
 ARCH_COLUMNS = ("algorithm", "lag_mode", "processors", "unit_us", "latency_s", "lag_samples", "deadline_met", "drift_s")
 
 

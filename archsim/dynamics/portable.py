@@ -176,6 +176,60 @@ def cos(x) -> np.ndarray:
     return out
 
 
+def _newton_root(c: float, k: int, r: float) -> float:
+    """The k-th root of ``c`` > 0 by Newton's iteration on ``r^k = c`` from ``r`` (IEEE arithmetic alone)."""
+    for _ in range(200):
+        p = 1.0
+        for _ in range(k - 1):
+            p *= r
+        step = (p * r - c) / (k * p)
+        if not abs(step) > 4e-16 * abs(r):
+            break
+        r -= step
+    return r
+
+
+def geometric_mean(values) -> float:
+    """The geometric mean of positive numbers, by IEEE arithmetic alone (:func:`geometric_mean_columns`)."""
+    return float(geometric_mean_columns(np.asarray([float(v) for v in values], dtype=float).reshape(-1, 1))[0])
+
+
+def geometric_mean_columns(x) -> np.ndarray:
+    """The geometric mean of each column of positive numbers (k, m) -> (m,), by IEEE arithmetic alone.
+
+    No ``log``, ``exp`` or ``pow``: NumPy's ``log`` and ``exp`` take SIMD code by CPU (AVX-512 or not),
+    libm's differ by FMA.  The mean comes instead from the product of the mantissas and the sum of
+    the exponents (exact ``frexp``, so nothing overflows), the exponent's remainder folded into the
+    product, and Newton's k-th root of that (from 2, above every root of a number below 2^k), each
+    column stopping where :func:`_newton_root` would.  Element-wise products and quotients are
+    correctly rounded whatever SIMD code NumPy picks, so the bits do not depend on the CPU.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim != 2 or x.shape[0] == 0 or not np.all(x > 0.0):
+        raise ValueError("geometric_mean needs one or more positive numbers (in each column)")
+    k, m = x.shape
+    if k == 1:
+        return x[0].copy()
+    prod, exp = np.ones(m), np.zeros(m, dtype=np.int64)
+    for j in range(k):
+        mant, e = np.frexp(x[j])
+        prod, e2 = np.frexp(prod * mant)  # the product stays in [1/2, 1): no underflow
+        exp += e + e2
+    q, rem = np.divmod(exp, k)            # 2^exp = 2^(k q) 2^rem, 0 <= rem < k
+    c = np.ldexp(prod, rem)               # in [1/2, 2^(k-1))
+    r, active = np.full(m, 2.0), np.ones(m, dtype=bool)
+    for _ in range(200):
+        p = np.ones(m)
+        for _ in range(k - 1):
+            p = p * r
+        step = (p * r - c) / (k * p)
+        active &= np.abs(step) > 4e-16 * np.abs(r)
+        if not active.any():
+            break
+        r = np.where(active, r - step, r)
+    return np.ldexp(r, q)
+
+
 def geomspace(start: float, stop: float, num: int) -> np.ndarray:
     """``num`` points from ``start`` to ``stop`` in geometric progression, by IEEE arithmetic alone.
 
@@ -188,15 +242,7 @@ def geomspace(start: float, stop: float, num: int) -> np.ndarray:
         return np.array([start])
     m = num - 1
     ratio = stop / start
-    r = 1.0 + (ratio - 1.0) / m  # above the root for ratio > 1 (Bernoulli), so Newton falls to it
-    for _ in range(200):
-        p = 1.0
-        for _ in range(m - 1):
-            p *= r
-        step = (p * r - ratio) / (m * p)
-        if not abs(step) > 4e-16 * abs(r):
-            break
-        r -= step
+    r = _newton_root(ratio, m, 1.0 + (ratio - 1.0) / m)  # above the root for ratio > 1 (Bernoulli)
     pts = [start]
     for _ in range(m - 1):
         pts.append(pts[-1] * r)

@@ -57,7 +57,13 @@ class DHTable:
     a_m: np.ndarray
     d_m: np.ndarray
     com_m: np.ndarray          # (n, 3), in DH frame i
-    inertia_kg_m2: np.ndarray  # (n, 3), diagonal about the CoM, in DH frame i
+    inertia_kg_m2: np.ndarray  # (n, 3), the diagonal (xx, yy, zz) about the CoM, in DH frame i
+    products_kg_m2: np.ndarray  # (n, 3), the products (xy, xz, yz) about the CoM, in DH frame i (0 for Appendix II)
+
+    def inertia_tensor(self, i: int) -> np.ndarray:
+        """Link i's 3x3 inertia about its CoM, in DH frame i."""
+        (xx, yy, zz), (xy, xz, yz) = self.inertia_kg_m2[i], self.products_kg_m2[i]
+        return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
 
 
 @dataclass(frozen=True)
@@ -111,11 +117,17 @@ def available_robots() -> list[str]:
 
 def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, mass_kg, com_m, inertia_kg_m2,
             gravity_m_s2, trajectory: str | None = None) -> RobotSpec:
-    """The spec of a standard-DH arm (module docstring): ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``, axes along z."""
+    """The spec of a standard-DH arm (module docstring): ``C_i = Tz(d_i) Tx(a_i) Rx(alpha_i)``, axes along z.
+
+    ``inertia_kg_m2``: each link's inertia about its CoM in DH frame i, either its diagonal (n, 3) (the
+    principal axes along the DH frame's, as in Appendix II) or the full tensors (n, 3, 3)."""
     alpha, a, d = (np.asarray(x, dtype=float) for x in (alpha_rad, a_m, d_m))
     com_dh = np.asarray(com_m, dtype=float).reshape(-1, 3)
-    moments = np.asarray(inertia_kg_m2, dtype=float).reshape(-1, 3)
     n = len(alpha)
+    given = np.asarray(inertia_kg_m2, dtype=float)
+    tensors = given if given.ndim == 3 else np.array([np.diag(m) for m in given.reshape(-1, 3)])
+    table = DHTable(alpha, a, d, com_dh, np.array([np.diag(t) for t in tensors]).reshape(n, 3),
+                    tensors[:, [0, 0, 1], [1, 2, 2]].reshape(n, 3))
     rot = np.empty((n, 3, 3))
     pos = np.zeros((n, 3))
     com = np.empty((n, 3))
@@ -126,7 +138,7 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
         if i + 1 < n:
             rot[i + 1], pos[i + 1] = turn, (a[i], 0.0, d[i])
         com[i] = np.array([a[i], 0.0, d[i]]) + portable.chain(turn, com_dh[i])
-        inertia[i] = portable.chain(turn, np.diag(moments[i]), turn.T)
+        inertia[i] = portable.chain(turn, table.inertia_tensor(i), turn.T)
     return RobotSpec(
         name=name, source=source, joint_names=tuple(f"joint{i + 1}" for i in range(n)),
         placement_rot=rot, placement_m=pos, axis=np.tile([0.0, 0.0, 1.0], (n, 1)),
@@ -134,7 +146,7 @@ def from_dh(name: str, source: str, alpha_rad, a_m, d_m, q_min_rad, q_max_rad, m
         q_min_rad=np.asarray(q_min_rad, dtype=float), q_max_rad=np.asarray(q_max_rad, dtype=float),
         gravity_m_s2=np.asarray(gravity_m_s2, dtype=float),
         tool_rot=rx(alpha[-1]), tool_m=np.array([a[-1], 0.0, d[-1]]),
-        trajectory=trajectory, dh=DHTable(alpha, a, d, com_dh, moments),
+        trajectory=trajectory, dh=table,
     )
 
 
@@ -238,10 +250,12 @@ def _read_robot(name_or_path: str) -> RobotSpec:
     trajectory = data.get("trajectory")
     if trajectory is not None and Path(trajectory).suffix:
         trajectory = str((path.parent / trajectory).resolve()) if not Path(trajectory).is_absolute() else trajectory
+    (xx, yy, zz), (xy, xz, yz) = arr["inertia_kg_m2"].T, arr["inertia_products_kg_m2"].T
+    tensors = np.stack([np.stack([xx, xy, xz], -1), np.stack([xy, yy, yz], -1), np.stack([xz, yz, zz], -1)], 1)
     return from_dh(
         str(data.get("name", path.stem)), str(data.get("source", "")), np.deg2rad(arr["alpha_deg"]), arr["a_m"],
         arr["d_m"], np.deg2rad(arr["q_min_deg"]), np.deg2rad(arr["q_max_deg"]), arr["mass_kg"], arr["com_m"],
-        arr["inertia_kg_m2"], data["gravity_m_s2"], trajectory,
+        tensors, data["gravity_m_s2"], trajectory,
     )
 
 

@@ -1,4 +1,4 @@
-"""The thesis's claims T1-T12 (docs/reproduction.md), the runs that test them, and how each is judged.
+"""The thesis's claims T1-T13 (docs/reproduction.md), the runs that test them, and how each is judged.
 
 Every judgement uses the one set of verdict thresholds of :mod:`archsim.loop.metrics`
 (tracks <= 0.05 rad, fails > 0.2 rad or diverged), fixed before any result was
@@ -15,12 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from archsim.algorithms.control_graph import control_graph
+from archsim.algorithms.control_graph import MODEL_STEPS, actc_graph, control_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
 from archsim.arch import build_plan, load_config, run_plan
 from archsim.arch.keepup import ALL_VERDICTS, VERDICT as KEEPUP_VERDICT
 from archsim.errors import ConfigError
+from archsim.loop.algorithm import Algorithm
 from archsim.loop.run import LoopConfig
 from archsim.loop.metrics import THRESHOLDS, lag_gain_bound
 from archsim.loop.timing import Timing
@@ -29,6 +30,10 @@ from archsim.workloads import ROOT
 IDENTIFIERS = ("thesis", "kalman")
 PIPELINE_LAGS = (3, 4, 5, 6, 7)
 REDUCED_RATES = (2, 3, 5)
+#: The speeds the closed-loop claims are run at (m/s): T1, T2 (Sect. 4.1.3), T3 and T4 (Sect. 5.3.2).
+T1_SPEED, T2_SPEED, T3_SPEED = 1.5, 4.25, 1.25
+T4_SPEEDS = (1.25, 3.5, 4.25)
+T4_LAG = 2
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,8 @@ CLAIMS = (
     Claim("T8", "4.3, Fig. 4.4", "with measurement noise sigma = 0.001 rad the RLS estimates of the position-output model "
           "(4.31), identified open loop on the three-joint PUMA 560, do not track the actual parameters",
           "with sigma = 0.001 rad the median relative error of D or P over the run's second half is above 0.1 "
-          "while the noise-free run's is at most 0.1 (the noise is what spoils it)"),
+          "while the noise-free run's is at most 0.1 (the noise is what spoils it); judged on the settled "
+          "excitation, also run on the thesis-like move, and marked as depending on the excitation where the two differ"),
     Claim("T9", "5.3.3", "the array processor tracks better than the pipeline at high speed",
           "at 3.5 and 4.25 m/s the array's max |e| is below the pipeline's (both under the Timing their DES produces)"),
     Claim("T10", "4.2, Fig. 4.3", "noise-free, the position-output model (4.22)-(4.35) identified open loop on the "
@@ -67,12 +73,19 @@ CLAIMS = (
           "noise-free, the median relative error of each of D, Q and P over the run's second half is at most 0.1"),
     Claim("T11", "4.4, Fig. 4.6", "the Koivo-Guo model (3.7), which neglects Coriolis and centrifugal terms, identified "
           "open loop on the PUMA 560, does not track the actual parameters",
+          "first a power check: where the neglected terms (rms |C' V|) are below the position model's own one-step "
+          "error (rms, the arm's own parameters), the test cannot see them and the verdict is inconclusive; else "
           "noise-free, the Koivo-Guo model's D errs more than 0.1 (median, second half) while the position model's "
           "errs at most 0.1 (neglecting the Coriolis terms is what biases it)"),
-    Claim("T12", "4.3.1", "the model-reference technique (Landau 1976) gives asymptotically unbiased estimates under "
-          "measurement noise",
-          "with sigma = 0.001 rad the model-reference identifier's median relative error of each of D, Q, P over the "
-          "second half is at most 0.1; its bias against the RLS's under the same noise is reported"),
+    Claim("T12", "4.3.1", "a cited property, not an experiment the thesis reports: the model-reference technique "
+          "(Landau 1976) gives asymptotically unbiased estimates under measurement noise",
+          "the property judged: from the noise-free to the noisy run (sigma = 0.001 rad) the model-reference "
+          "identifier's median relative error of each of D, Q, P (second half) moves by at most 0.1; the RLS's "
+          "move with the same known blocks is reported beside"),
+    Claim("T13", "4.1.4", "separating the arm (joints 1-3) and the wrist (4-6) into two independent models is not "
+          "possible for the PUMA, by observation of the D-matrix: a full-order model has to be used",
+          "noise-free, no lag, at 1.25, 2.5, 4.25 m/s: the decomposition (kalman-split) tracks at none, while the full "
+          "model (kalman) tracks at one at least; a speed where the split tracks refutes it"),
 )
 
 CLAIM_BY_ID = {c.id: c for c in CLAIMS}
@@ -83,14 +96,14 @@ def loop_runs(identifier: str, base: LoopConfig | None = None) -> dict[str, Loop
     base = base or LoopConfig(lag_mode="literal")  # Sect. 5.3.2 as written
     cfg = replace(base, controller="actc", identifier=identifier)
     runs = {
-        "T1": replace(cfg, speed_m_s=1.5),
-        "T2": replace(cfg, speed_m_s=4.25),
-        "T3.N0": replace(cfg, speed_m_s=1.25),
+        "T1": replace(cfg, speed_m_s=T1_SPEED),
+        "T2": replace(cfg, speed_m_s=T2_SPEED),
+        "T3.N0": replace(cfg, speed_m_s=T3_SPEED),
     }
     for n in PIPELINE_LAGS:
-        runs[f"T3.N{n}"] = replace(cfg, speed_m_s=1.25, timing=Timing(lag_samples=n))
-    for speed in (1.25, 3.5, 4.25):
-        runs[f"T4.v{speed}"] = replace(cfg, speed_m_s=speed, timing=Timing(lag_samples=2))
+        runs[f"T3.N{n}"] = replace(cfg, speed_m_s=T3_SPEED, timing=Timing(lag_samples=n))
+    for speed in T4_SPEEDS:
+        runs[f"T4.v{speed}"] = replace(cfg, speed_m_s=speed, timing=Timing(lag_samples=T4_LAG))
         runs[f"T4.N0.v{speed}"] = replace(cfg, speed_m_s=speed)  # the same speed, no lag
     runs["T5.base"] = cfg
     for mode in ("skip", "period"):
@@ -103,8 +116,18 @@ def _fmt(s: dict) -> str:
     if s["verdict"] == KEEPUP_VERDICT:  # nothing was simulated: no error to give
         return f"{KEEPUP_VERDICT} (falls behind {s['drift_s'] * 1e3:.1f} ms a sample)"
     if s.get("diverged_at_s") is not None:  # its max |e| is up to where it stopped, not a tracking error
-        return f"diverged at {s['diverged_at_s']:.2f} s, fails"
-    return f"{s['max_abs_error_rad']:.3f} rad {s['verdict']}"
+        return f"diverged at {s['diverged_at_s']:.2f} s, fails" + _panels(s, " up to then")
+    return f"{s['max_abs_error_rad']:.3f} rad {s['verdict']}" + _panels(s)
+
+
+def _panels(s: dict, when: str = "") -> str:
+    """`` (arm 0.010, wrist 0.013)``: max |e| over the arm and the wrist (the thesis's figures' panels (a), (b));
+    '-' for an empty group, nothing if the summary has neither."""
+    if s.get("max_abs_error_arm_rad") is None and s.get("max_abs_error_wrist_rad") is None:
+        return ""
+    def cell(v):
+        return "-" if v is None or v != v else f"{v:.3f}"
+    return f" (arm {cell(s.get('max_abs_error_arm_rad'))}, wrist {cell(s.get('max_abs_error_wrist_rad'))}{when})"
 
 
 def judge_t1_t2(claim: str, s: dict) -> tuple[str, bool, str]:
@@ -227,71 +250,100 @@ def thesis_numbers() -> dict:
     return load_experiment("thesis")
 
 
-def judge_t6(n: int = 6) -> tuple[str, bool, str]:
+#: T6 and T7 are judged with both control graphs: the thesis's law (the explicit inverse of A' that
+#: Sect. 5.2's "approximately 500" counts) and the elimination the loop's kernel computes and the DES
+#: schedules by default (algorithms/control_graph.py).
+CONTROL_GRAPHS = ("explicit inverse", "elimination")
+
+
+def _control(graph: str, n: int):
+    return control_graph(n) if graph == "explicit inverse" else actc_graph(n)
+
+
+@dataclass(frozen=True)
+class _ExplicitInverse(Algorithm):
+    """The same algorithm with the thesis's control law scheduled: A'^-1 formed (model rate), then applied."""
+
+    def control_graph(self, n: int):
+        return control_graph(n)
+
+    @property
+    def model_steps(self) -> tuple[str, ...]:
+        return MODEL_STEPS
+
+
+def judge_t6(n: int = 6, graph: str = "explicit inverse") -> tuple[str, bool, str]:
     """Table 5.1 and the control count against the task graphs (counts derived from n and p)."""
     ref = thesis_numbers()
     table = {k: v for k, v in ref["table_5_1"].items() if k not in ("source", "total")}
-    graph = rls_graph(n)
+    rls = rls_graph(n)
     mismatched = []
     for step, (mult, add) in table.items():
-        ops = graph.step(step).ops
+        ops = rls.step(step).ops
         if (ops.mult + ops.div, ops.add) != (mult, add):
             mismatched.append(f"step {step}: {ops.mult + ops.div}/{ops.add} vs {mult}/{add}")
-    tot = graph.total
-    ctl = control_graph(n).total
+    tot = rls.total
+    ctl = _control(graph, n).total
     c = ref["control"]
     ctl_ok = abs(ctl.mult + ctl.div - c["mult"]) <= c["tolerance"] * c["mult"] and abs(ctl.add - c["add"]) <= c["tolerance"] * c["add"]
     measured = (f"RLS {tot.mult + tot.div} mult (incl. {tot.div} div) + {tot.add} add, every row "
-                f"{'equal' if not mismatched else 'NOT equal'}; control {ctl.mult + ctl.div} mult (incl. {ctl.div} div) + {ctl.add} add")
+                f"{'equal' if not mismatched else 'NOT equal'}; control ({graph}) {ctl.mult + ctl.div} mult "
+                f"(incl. {ctl.div} div) + {ctl.add} add")
     notes = []
     t_mult, t_add = ref["table_5_1"]["total"]
     row_sum = sum(m for m, _ in table.values())
     if t_mult != row_sum:
         notes.append(f"Table 5.1's printed multiplication total {t_mult} is not the sum of its rows ({row_sum})")
     agrees = not mismatched and ctl_ok
-    why = "; ".join(mismatched + ([] if ctl_ok else [f"control count outside {c['tolerance']:.0%} of {c['mult']}+{c['add']}"]))
+    why = "; ".join(mismatched + ([] if ctl_ok else [f"control count ({graph}) outside {c['tolerance']:.0%} of "
+                                                     f"{c['mult']}+{c['add']}"]))
     if notes:
         measured += " (" + "; ".join(notes) + ")"
     return measured, agrees, why
 
 
-def _array_meets(path: str, pes: int, unit_us: float, samples: int = 4) -> tuple[bool, float]:
+def _array_meets(path: str, pes: int, unit_us: float, samples: int = 4,
+                 graph: str = "elimination") -> tuple[bool, float]:
     """Does the array with ``pes`` PEs meet its period at ``unit_us``?  (deadline_met, latency_s)"""
     cfg = load_config(path).with_unit(unit_us)
     cfg = replace(cfg, opts={**cfg.opts, "pes": pes})
+    if graph == "explicit inverse":
+        a = cfg.algorithm
+        cfg = cfg.with_algorithm(_ExplicitInverse(a.controller, a.identifier, a.lag_mode))
     res = run_plan(build_plan(cfg), cfg, samples)
     return bool(res.deadline_met), float(res.to_dict()["latency_s"])
 
 
-def _fits(path: str, pes: int, unit_us: float, reading: str) -> bool:
+def _fits(path: str, pes: int, unit_us: float, reading: str, graph: str = "elimination") -> bool:
     """T7's two readings of "all the computations must be done within 16 ms" (Sect. 5.2, 5.3.1):
     ``throughput``, every processor's work of a sample within a period (the schedule's deadline);
     ``latency``, the torque out within T of its sample as well."""
-    met, latency_s = _array_meets(path, pes, unit_us)
+    met, latency_s = _array_meets(path, pes, unit_us, graph=graph)
     return met if reading == "throughput" else met and latency_s <= load_config(path).period_s + 1e-12
 
 
-def judge_t7(reading: str = "throughput") -> tuple[str, bool, str]:
-    """The largest unit time for 6 PEs + 1 control processor, and the fewest PEs at 25-30 us, in one reading."""
+def judge_t7(reading: str = "throughput", graph: str = "elimination") -> tuple[str, bool, str]:
+    """The largest unit time for 6 PEs + 1 control processor, and the fewest PEs at 25-30 us, in one reading,
+    with one control graph (:data:`CONTROL_GRAPHS`) scheduled."""
     ref = thesis_numbers()["array"]
     path, pes = ref["config"], ref["pes"]
     lo, hi = 1.0, 200.0
-    if not _fits(path, pes, lo, reading):
+    if not _fits(path, pes, lo, reading, graph):
         return f"{pes} PEs miss 16 ms even at {lo} us", False, "the array cannot meet its period at any unit time tried"
     while hi - lo > 0.05:  # bisection on the unit time (both readings are monotone in it)
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if _fits(path, pes, mid, reading) else (lo, mid)
+        lo, hi = (mid, hi) if _fits(path, pes, mid, reading, graph) else (lo, mid)
     fewest = {}
     for unit in ref["unit_us"]:
-        fewest[unit] = next((k for k in range(1, 35) if _fits(path, k, unit, reading)), None)
+        fewest[unit] = next((k for k in range(1, 35) if _fits(path, k, unit, reading, graph)), None)
     u_lo, u_hi = ref["unit_us"]
     tol = ref["unit_tolerance"]
     p_lo, p_hi = ref["processors"]
     unit_ok = (1 - tol) * u_lo <= lo <= (1 + tol) * u_hi
     count_ok = all(v is not None and p_lo <= v <= p_hi for v in fewest.values())
     what = "every processor's work within 16 ms" if reading == "throughput" else "the torque within 16 ms of its sample"
-    measured = (f"{reading}: {pes} PEs + 1 control processor fit ({what}) up to a unit of {lo:.1f} us; fewest PEs "
-                "that fit: " + ", ".join(f"{v} at {u:g} us" for u, v in fewest.items()))
+    measured = (f"{reading}, control by {graph}: {pes} PEs + 1 control processor fit ({what}) up to a unit of {lo:.1f} us; fewest PEs "
+                "that fit: " + ", ".join(f"{v if v is not None else 'none of 1-34'} at {u:g} us" for u, v in fewest.items()))
     reasons = []
     if not unit_ok:
         ops = rls_graph(6).total
@@ -322,6 +374,20 @@ def judge_t8(clean: dict, noisy: dict, tracks: float) -> tuple[str, bool, str]:
     return measured, False, f"with the noise D and P still err at most {tracks:g}; " + _noise_effect(clean, noisy)
 
 
+def on_both_paths(settled: tuple[str, bool, str], move: tuple[str, bool, str]) -> tuple[str, bool, str]:
+    """A Chapter 4 judgement on the settled excitation, with the thesis-like move's beside it.
+
+    The verdict is the settled excitation's (fixed before the move was run); where the move's differs the
+    claim is marked as depending on the excitation, with the move's reason."""
+    measured = f"settled excitation: {settled[0]}; thesis-like move: {move[0]}"
+    if settled[1] == move[1]:
+        return measured, settled[1], settled[2]
+    verdict = lambda a: "inconclusive" if a is None else ("agrees" if a else "disagrees")  # noqa: E731
+    note = (f"depends on the excitation: {verdict(settled[1])} on the settled excitation, {verdict(move[1])} on the "
+            "thesis-like move" + (f" ({move[2]})" if move[2] else ""))
+    return measured + " [depends on the excitation]", settled[1], "; ".join(x for x in (settled[2], note) if x)
+
+
 def _noise_effect(clean: dict, noisy: dict) -> str:
     return "the noise changes the errors by " + ", ".join(f"{k} x{noisy[k] / clean[k]:.2f}" for k in clean if k in noisy)
 
@@ -341,9 +407,25 @@ def judge_t10(clean: dict, tracks: float, variation: dict) -> tuple[str, bool, s
                                    "not the parameters' motion, are off")
 
 
-def judge_t11(position: dict, koivo: dict, tracks: float) -> tuple[str, bool, str]:
-    """T11: the Koivo-Guo model's D does not track where the position model's does."""
+def power_check(power: dict) -> tuple[bool, str]:
+    """Whether T11 can see what it tests: the neglected terms above the position model's own error."""
+    seen = power["neglected_rad"] > power["model_error_rad"]
+    return seen, (f"neglected terms rms {power['neglected_rad']:.2e} rad {'above' if seen else 'below'} the position "
+                  f"model's own one-step error {power['model_error_rad']:.2e} rad")
+
+
+def judge_t11(position: dict, koivo: dict, tracks: float, power: dict | None = None) -> tuple[str, bool | None, str]:
+    """T11: the Koivo-Guo model's D does not track where the position model's does; ``None`` = inconclusive.
+
+    ``power`` (:func:`archsim.experiments.openloop.power`): where the terms the Koivo-Guo model neglects are
+    below the position model's own error, the experiment cannot tell the two models apart: inconclusive."""
     measured = f"D's median relative error, noise-free: Koivo-Guo {koivo['D']:.3f}, position model {position['D']:.3f}"
+    if power is not None:
+        seen, text = power_check(power)
+        measured += f" (power check: {text})"
+        if not seen:
+            return measured, None, ("inconclusive: the terms the Koivo-Guo model neglects are below the position model's "
+                                    "own discretisation error, so this run cannot show what neglecting them does")
     if position["D"] <= tracks < koivo["D"]:
         return measured, True, ""
     if koivo["D"] <= tracks:
@@ -352,29 +434,26 @@ def judge_t11(position: dict, koivo: dict, tracks: float) -> tuple[str, bool, st
                              "are not what keeps the Koivo-Guo model from tracking")
 
 
-def judge_t12(rls_noisy: dict, known_noisy: dict, mr_noisy: dict, mr_clean: dict, tracks: float) -> tuple[str, bool, str]:
-    """T12: under the noise the model-reference identifier tracks D, Q and P.
+def judge_t12(mr_clean: dict, mr_noisy: dict, rls_clean: dict, rls_noisy: dict, tracks: float) -> tuple[str, bool, str]:
+    """T12, the property the thesis cites (Landau 1976): the noise adds no bias to the model-reference estimates.
 
-    Its bias is reported against the RLS under the same noise twice: as the thesis ran it (all of Theta,
-    ``rls_noisy``) and with the model reference's own structure (2I and I known, ``known_noisy``).
-    """
-    def minus(a: dict) -> str:
-        return ", ".join(f"{k} {a[k] - mr_noisy[k]:+.3f}" for k in mr_noisy)
+    Judged per D, Q, P as the change of the median relative error from the noise-free to the noisy run
+    (at most ``tracks``); the RLS with the same known blocks (``rls_*``) is reported beside."""
+    def moves(clean: dict, noisy: dict) -> dict:
+        return {k: noisy[k] - clean[k] for k in noisy}
 
-    measured = (f"median relative error with sigma = 0.001 rad: model reference {_errs(mr_noisy)}; RLS {_errs(rls_noisy)} "
-                f"(minus model reference: {minus(rls_noisy)}); RLS with 2I, I known {_errs(known_noisy)} "
-                f"({minus(known_noisy)}); model reference noise-free: {_errs(mr_clean)}")
-    off = [k for k, v in mr_noisy.items() if v > tracks]
+    mr, rls = moves(mr_clean, mr_noisy), moves(rls_clean, rls_noisy)
+    signed = lambda d: ", ".join(f"{k} {v:+.3f}" for k, v in d.items())  # noqa: E731
+    measured = (f"noise-free -> sigma = 0.001 rad, median relative error: model reference {_errs(mr_clean)} -> "
+                f"{_errs(mr_noisy)} (moves {signed(mr)}); RLS with 2I, I known {_errs(rls_clean)} -> {_errs(rls_noisy)} "
+                f"(moves {signed(rls)})")
+    off = [k for k, v in mr.items() if abs(v) > tracks]
     if not off:
         return measured, True, ""
-    why = f"under the noise the model-reference estimates of {', '.join(off)} err more than {tracks:g}"
-    worse = [k for k in mr_noisy if mr_noisy[k] > known_noisy[k]]
-    if worse:
-        why += f"; for {', '.join(worse)} more than the RLS's with the same structure"
-    clean_off = [k for k in off if mr_clean[k] > tracks]
-    if clean_off:
-        why += (f"; noise-free they do too ({', '.join(f'{k} {mr_clean[k]:.3f}' for k in clean_off)}), so the noise is "
-                "not (only) what keeps them off")
+    why = f"the noise moves the model-reference error of {', '.join(off)} by more than {tracks:g}"
+    less = [k for k in off if abs(mr[k]) < abs(rls[k])]
+    if less:
+        why += f" (for {', '.join(less)} less than it moves the RLS's)"
     return measured, False, why
 
 

@@ -33,6 +33,7 @@ EDGE = frozenset({"archsim/cli.py", "archsim/suggest.py"} | {f"archsim/experimen
     "store",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
     # They choose or present configurations; every run they ask for is keyed by its own content.
     "recommend", "space", "spaces", "columns", "windows", "gainsweep", "ensemble",
+    "closed_loop", "readings", "reading_tables",  # the claims' runs, their words, their condition tables
     "rows", "compaction",  # the store's row conversion and part merging, like store itself
 )})
 #: Folders that do not: commands and reports; architectures are hashed per job, experiments are configs.

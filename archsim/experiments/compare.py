@@ -32,7 +32,8 @@ DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
 #: parallel width ``sweep --processors`` sets (array, dual-rate identifier; empty for the others).
 COLUMNS = ("config", "architecture", "plan", "robot", "trajectory", "algorithm", "controller", "identifier",
            "lag_mode", "scheduled", "period_s", "noise_rad", "payload_kg", "processors", "pes", "unit_us",
-           "latency_s", "lag_samples", "deadline_met", "keeps_up", "drift_s", "speed_m_s", "max_abs_error_rad", "rms_error_rad", "verdict",
+           "latency_s", "lag_samples", "deadline_met", "keeps_up", "drift_s", "speed_m_s", "max_abs_error_rad",
+           "max_abs_error_arm_rad", "max_abs_error_wrist_rad", "rms_error_rad", "verdict",
            "diverged_at_s", "failure")
 
 #: Shown in the Markdown table (a diverged run's max error is only that of the samples before it stopped).

@@ -483,6 +483,8 @@ def explicit_values(cfg: LoopConfig) -> dict:
     values = {"controller": cfg.controller, "robot": cfg.robot, "trajectory": cfg.trajectory}
     if cfg.resolved_lag_mode() is not None:
         values.update({"identifier": cfg.identifier, "identifier.lag_mode": cfg.resolved_lag_mode()})
+    if cfg.velocity_estimator != "difference":
+        values["sensor.velocity_estimator"] = cfg.velocity_estimator
     return values
 
 

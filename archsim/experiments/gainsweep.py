@@ -4,7 +4,7 @@ A lagged identifier applies each innovation to a state N samples old; a scalar
 parameter error then obeys ``d(k) = d(k-1) - g d(k-N)``, stable only while the
 per-sample gain g stays below ``2 sin(pi / (2 (2N - 1)))``
 (:func:`archsim.loop.metrics.lag_gain_bound`).  The sweep varies the identifier's
-gain (P(0) = alpha I for the thesis's RLS; the measurement-noise ratio, R times a
+gain (P(0) = alpha I for the thesis's RLS, lambda = 1; the measurement-noise ratio, R times a
 factor, for the default Kalman filter) against N and speed, measures g along
 each unlagged run, and compares the lag each setting tolerates in closed loop
 with the lag the bound predicts from the measured g.
@@ -43,6 +43,7 @@ def sweep_configs(
     if identifier == "thesis":
         values = THESIS_ALPHAS if values is None else values
         param, key = "alpha", "identifier.thesis.alpha"
+        base = base.set("identifier.thesis.lambda", 1.0)  # the sweep varies alpha alone, at Sect. 2.7's lambda
     elif identifier == "kalman":
         values = KALMAN_R_FACTORS if values is None else values
         param, key = "r_factor", "identifier.kalman.r_factor"

@@ -56,6 +56,9 @@ class ArchSpec:
     robot, trajectory : str, optional
         The arm and move the loop runs instead of the file's (its op counts must
         be for as many joints).
+    velocity_estimator : str, optional
+        ``sensor.velocity_estimator``: a filter's step is scheduled first in the law's graph; None: the
+        file's algorithm's (difference).
     """
 
     path: str
@@ -67,12 +70,13 @@ class ArchSpec:
     lag_mode: str | None = None
     robot: str | None = None
     trajectory: str | None = None
+    velocity_estimator: str | None = None   # sensor.velocity_estimator: its step is scheduled with the law
 
     def with_overrides(self, values: dict) -> "ArchSpec":
         """This spec with the loop parameters given explicitly (``run``/``compare``/``sweep``) that choose
         the algorithm or the arm: they override the file's."""
         keys = {"controller": "controller", "identifier": "identifier", "identifier.lag_mode": "lag_mode",
-                "robot": "robot", "trajectory": "trajectory"}
+                "robot": "robot", "trajectory": "trajectory", "sensor.velocity_estimator": "velocity_estimator"}
         return replace(self, **{field: values[k] for k, field in keys.items() if k in values})
 
 
@@ -116,7 +120,8 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
     identifier = spec.identifier or (file_algorithm.identifier if file_algorithm.identifier else None)
     same_identifier = identifier == file_algorithm.identifier
     lag_mode = spec.lag_mode or (file_algorithm.lag_mode if same_identifier else None)
-    return Algorithm(controller, identifier, lag_mode if uses else None)
+    return Algorithm(controller, identifier, lag_mode if uses else None,
+                     spec.velocity_estimator or file_algorithm.velocity_estimator)
 
 
 @lru_cache(maxsize=256)
@@ -187,6 +192,8 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     columns["scheduled"] = canonical_json(summary.get("scheduled", []))
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
+    if algorithm.velocity_estimator != "difference":  # (so a key without the estimator is what it was)
+        key_part["velocity_estimator"] = algorithm.velocity_estimator
     loop_values = dict(algorithm.loop_values())
     if spec.robot is not None and spec.robot != file_robot:
         file_trajectory = None  # the file's move is for the file's robot: the new one runs its own
@@ -291,7 +298,7 @@ PARAM_COLUMNS = {
     "plant.payload_kg": "payload_kg",
     "plant.noise_rad": "noise_rad", "timing.period_s": "period_s", "timing.lag_samples": "lag_samples",
     "timing.id_every": "id_every", "timing.id_mode": "id_mode", "timing.control_delay_s": "control_delay_s",
-    "timing.model_every": "model_every",
+    "timing.model_every": "model_every", "timing.model_age": "model_age",
 }
 
 
@@ -312,7 +319,8 @@ def unsimulated_row(job: Job) -> dict:
 
     cfg = job.loop
     ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, cfg.timing.period_s)
-    summary = {"verdict": VERDICT, "max_abs_error_rad": math.nan, "max_error_rad": [], "rms_error_rad": [],
+    summary = {"verdict": VERDICT, "max_abs_error_rad": math.nan, "max_abs_error_arm_rad": math.nan,
+               "max_abs_error_wrist_rad": math.nan, "max_error_rad": [], "rms_error_rad": [],
                "peak_torque_nm": [], "lag_samples": None, "speed_m_s": float(ctx.speed_m_s),
                "duration_s": float(ctx.t_s[-1]), "diverged_at_s": None, "failure": None, "stopped_by": None,
                "gain_median": None, "gain_max": None, "gain_bound": None, "controller": cfg.controller,
@@ -335,6 +343,8 @@ def flatten(summary: dict, job: Job) -> dict:
         "key": job.key,
         "verdict": summary["verdict"],
         "max_abs_error_rad": summary["max_abs_error_rad"],
+        "max_abs_error_arm_rad": summary["max_abs_error_arm_rad"],
+        "max_abs_error_wrist_rad": summary["max_abs_error_wrist_rad"],
         "max_error_rad": json.dumps(summary["max_error_rad"]),
         "rms_error_rad": json.dumps(summary["rms_error_rad"]),
         "peak_torque_nm": json.dumps(summary["peak_torque_nm"]),
@@ -361,6 +371,7 @@ def flatten(summary: dict, job: Job) -> dict:
         "id_mode": t.id_mode,
         "control_delay_s": t.control_delay_s,
         "model_every": t.model_every,
+        "model_age": t.model_age,
         "timing_source": t.source,
         "seed": summary["seed"],
         "archsim_version": summary["archsim_version"],

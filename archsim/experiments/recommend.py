@@ -11,7 +11,10 @@ result store, so a second run, or one interrupted, reuses what is stored.
 Per speed the worst case over the conditions (one, or the ``--robust`` set) is
 what counts: a candidate *meets* the requirement when none of its runs
 diverged and its largest max |e| is within ``requirement_rad`` (by default the
-tracks threshold, 0.05 rad, docs/verdicts.md).  The recommendation is the
+tracks threshold, 0.05 rad, docs/verdicts.md).  Under ``--robust`` every
+condition with encoder noise runs under :data:`ROBUST_SEEDS` noise seeds, and
+each candidate's fraction of seeds that meet the requirement is reported; it
+meets it only under every seed (:data:`SEED_FRACTION`).  The recommendation is the
 cheapest that meets it (ties: the smaller error, then the name); the Pareto
 front of cost against error leaves diverged runs out.  Cost is processors x
 (25 us / unit): the number of the thesis's 25 us processors (Sect. 5.3.1)
@@ -52,6 +55,12 @@ MAX_SAMPLES = 1024
 #: ``--robust default``: the thesis's encoder noise (Sect. 4.3), an unknown 5 kg payload (docs/plant.md)
 #: and a nominal model 20 % light, each against none.
 ROBUST_DEFAULT = (("plant.noise_rad", "0,0.001"), ("plant.payload_kg", "0,5"), ("model.scale", "0.8,1"))
+#: ``--robust``: each condition with encoder noise runs under this many noise seeds (``--robust-seeds``):
+#: seed 0 alone said 29 of 100 seeds were one (issue 18: the default identifier at 1.25 m/s, 0.001 rad) ...
+ROBUST_SEEDS = 8
+#: ... and a candidate meets the requirement only if it does under this fraction of them: all.  A machine
+#: that a rare noise sequence makes diverge is no machine to build (docs/recommend.md, Robust mode).
+SEED_FRACTION = 1.0
 #: Keys a condition may not set: the architecture, its schedule or the algorithm fix them, or the speeds do.
 NOT_CONDITIONS = ("controller", "identifier", "identifier.lag_mode", "speed_m_s")
 
@@ -103,6 +112,22 @@ def _param(key: str, item: str):
 def condition_grid(texts: dict[str, tuple[str, str]]) -> dict[str, list]:
     """The conditions' grid (parsed and checked as a sweep's)."""
     return parse_grid(texts) if texts else {}
+
+
+def seeded_conditions(grid: dict[str, list], base: LoopConfig, seeds: int) -> tuple[dict[str, list], list[tuple]]:
+    """``(grid, conditions)``: the grid with ``seeds`` noise seeds from ``base.seed`` on (unless it sweeps the
+    seed itself), and its points, in the grid's order, but for a noise-free point under any seed but the
+    first (the seed draws the encoder noise only: the same run)."""
+    if seeds > 1 and "seed" not in grid:
+        grid = {**grid, "seed": [int(base.seed) + i for i in range(seeds)]}
+    keys = list(grid)
+    first = grid["seed"][0] if "seed" in grid else None
+    conditions = []
+    for p in points(grid):
+        if "seed" in p and p["seed"] != first and not p.get("plant.noise_rad", base.noise_rad) > 0:
+            continue
+        conditions.append(tuple(p[k] for k in keys))
+    return grid, conditions
 
 
 # --- scheduling the candidates ---------------------------------------------------------------
@@ -163,11 +188,11 @@ def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: L
             return Scheduled(candidate.name, k, False, columns)
         keys = [key for key in grid if key != "speed_m_s"]
         index = {cond: i for i, cond in enumerate(conditions)}
-        labelled = tuple(replace(job, labels={"config": candidate.name,
-                                              "condition": index[tuple(point[key] for key in keys)],
+        labelled = tuple(replace(job, labels={"config": candidate.name, "condition": index[cond],
                                               **({"member": i} if members > 1 else {})})
                          for i in range(members)
-                         for job, point in zip(sweep_jobs(grid, member_config(base, i), path, k), points(grid)))
+                         for job, point in zip(sweep_jobs(grid, member_config(base, i), path, k), points(grid))
+                         if (cond := tuple(point[key] for key in keys)) in index)
         return Scheduled(candidate.name, k, True, columns, labelled)
     except ConfigError as exc:
         return Scheduled(candidate.name, 0, False, {}, (), (exc.key, exc.value, exc.allowed, exc.where))
@@ -231,20 +256,24 @@ class Search:
 
 def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store, executor: Executor = Executor(),
            robust: dict | None = None, samples: int | None = None,
-           requirement_rad: float = THRESHOLDS.tracks_rad, members: int = 1) -> Search:
+           requirement_rad: float = THRESHOLDS.tracks_rad, members: int = 1, seeds: int = ROBUST_SEEDS) -> Search:
     """Schedule every candidate, run those that keep up at every speed and condition, and choose.
 
     ``members`` > 1: each run is an ensemble of that many last-bit perturbed members (docs/spread.md)
     and a candidate is judged by its worst member, so a marginal one does not meet the requirement.
 
     ``robust``: ``{key: (where, values)}`` of the condition set (:func:`robust_texts`); None: one condition,
-    ``base`` itself.  ``samples``: DES samples for every candidate; None = "auto" (:func:`auto_samples`).
+    ``base`` itself.  With ``robust``, ``seeds`` noise seeds (:func:`seeded_conditions`).  ``samples``: DES
+    samples for every candidate; None = "auto" (:func:`auto_samples`).
     """
     if not cands:
         raise ConfigError("--space", "no candidates", "a space with at least one candidate")
     check_speeds(base, speeds)
     cond_grid = condition_grid(robust or {})
-    conditions = [tuple(p[k] for k in cond_grid) for p in points(cond_grid)] if cond_grid else [()]
+    if robust is not None:
+        cond_grid, conditions = seeded_conditions(cond_grid, base, seeds)
+    else:
+        conditions = [()]
     grid = {**cond_grid, "speed_m_s": list(speeds)}
     with tempfile.TemporaryDirectory(prefix="archsim-recommend-") as directory, \
             cluster_for(executor) as (client, run_executor):
@@ -252,7 +281,7 @@ def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store,
                                  members)
         jobs = [job for s in scheduled for job in s.jobs]
         runs = run_jobs(jobs, store, run_executor, label="recommend") if jobs else pd.DataFrame()
-    table = summarise(cands, scheduled, runs, speeds)
+    table = summarise(cands, scheduled, runs, speeds, requirement_rad)
     return Search(table, [choose(table, s, requirement_rad) for s in speeds],
                   [dict(zip(cond_grid, c)) for c in conditions], scheduled, runs)
 
@@ -274,8 +303,10 @@ def _effective(error: float, diverged: bool) -> float:
     return math.inf if diverged or not math.isfinite(error) else float(error)
 
 
-def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataFrame, speeds: list[float]) -> pd.DataFrame:
-    """One row per (simulated candidate, speed): its worst case over the conditions."""
+def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataFrame, speeds: list[float],
+              requirement_rad: float = THRESHOLDS.tracks_rad) -> pd.DataFrame:
+    """One row per (simulated candidate, speed): its worst case over the conditions, and how many of the
+    noise seeds meet the requirement (:func:`seed_counts`)."""
     info = {c.name: (c, s) for c, s in zip(cands, scheduled) if s.keeps_up}
     rows = []
     if len(runs):
@@ -296,12 +327,27 @@ def summarise(cands: list[Candidate], scheduled: list[Scheduled], runs: pd.DataF
                 "diverged_at_s": worst["diverged_at_s"], "failure": worst["failure"],
                 "conditions": int(group["condition"].nunique()), "worst_condition": int(worst["condition"]),
                 "robot": worst["robot"], "trajectory": worst["trajectory"], "samples": sched.samples,
+                **seed_counts(group, requirement_rad),
                 **(ensemble_columns(group) if "member" in group.columns else {}),
             })
     table = pd.DataFrame(rows)
     if len(table):
         table = table.sort_values(["speed_m_s", "cost", "max_abs_error_rad", "config"], kind="stable")
     return table.reset_index(drop=True)
+
+
+def seed_counts(group: pd.DataFrame, requirement_rad: float) -> dict:
+    """``seeds``: the noise seeds among a candidate's runs at one speed (1 without noise), ``seeds_meeting``:
+    under how many every run (every condition, and member) meets the requirement; a noise-free run counts
+    under every seed."""
+    noisy = group["noise_rad"] > 0
+    seeds = sorted(set(group.loc[noisy, "seed"])) or [None]
+
+    def ok(runs) -> bool:
+        return not runs["diverged"].any() and bool((runs["max_abs_error_rad"] <= requirement_rad).all())
+
+    meeting = sum(ok(group[~noisy | (group["seed"] == s)] if s is not None else group) for s in seeds)
+    return {"seeds": len(seeds), "seeds_meeting": int(meeting)}
 
 
 def ensemble_columns(group: pd.DataFrame) -> dict:
@@ -318,17 +364,35 @@ def ensemble_columns(group: pd.DataFrame) -> dict:
 
 
 def meets(row, requirement_rad: float) -> bool:
+    """No run diverged and every max |e| is within the requirement: under noise seeds, under
+    :data:`SEED_FRACTION` of them (all, so the same rule)."""
+    if row.get("seeds", 1) > 1:
+        return row["seeds_meeting"] >= math.ceil(SEED_FRACTION * row["seeds"] - 1e-9)
     return not row["diverged"] and row["max_abs_error_rad"] <= requirement_rad
+
+
+def exclusions(records: list[dict], requirement_rad: float) -> dict:
+    """Why the simulated candidates that do not meet the requirement do not: ``diverged`` (some run did),
+    ``over_requirement`` (max |e| over it); ``some_seeds``: of those, how many meet it under some noise
+    seeds but not all."""
+    out = {"diverged": 0, "over_requirement": 0, "some_seeds": 0}
+    for r in records:
+        if meets(r, requirement_rad):
+            continue
+        out["diverged" if r["diverged"] else "over_requirement"] += 1
+        out["some_seeds"] += int(r.get("seeds", 1) > 1 and r["seeds_meeting"] > 0)
+    return out
 
 
 def choose(table: pd.DataFrame, speed: float, requirement_rad: float) -> dict:
     """The recommendation at one speed (module docstring), its margins, the next cheaper and the Pareto front."""
     rows = table[table["speed_m_s"] == float(speed)] if len(table) else table
     out = {"speed_m_s": float(speed), "requirement_rad": float(requirement_rad), "found": False, "best": None,
-           "next_cheaper": None, "pareto": [], "simulated": int(len(rows))}
+           "next_cheaper": None, "pareto": [], "simulated": int(len(rows)), "excluded": exclusions([], 0.0)}
     if not len(rows):
         return out
     records = rows.to_dict("records")
+    out["excluded"] = exclusions(records, requirement_rad)
     ok = [r for r in records if meets(r, requirement_rad)]
     if ok:
         best = min(ok, key=lambda r: (r["cost"], r["max_abs_error_rad"], r["config"]))

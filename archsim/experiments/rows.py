@@ -22,6 +22,8 @@ COLUMNS: dict[str, str] = {
     "key": "object",
     "verdict": "object",
     "max_abs_error_rad": "float64",
+    "max_abs_error_arm_rad": "float64",    # over joints 1-3 (the arm; archsim.loop.metrics.arm_wrist)
+    "max_abs_error_wrist_rad": "float64",  # over joints 4-n (the wrist; nan for n <= 3)
     "max_error_rad": "object",        # JSON list, per joint
     "rms_error_rad": "object",        # JSON list, per joint
     "peak_torque_nm": "object",       # JSON list, per joint
@@ -49,6 +51,7 @@ COLUMNS: dict[str, str] = {
     "id_mode": "object",
     "control_delay_s": "float64",
     "model_every": "int64",
+    "model_age": "Int64",            # samples from the state the model terms came from to their first use (null: before it)
     "timing_source": "object",
     "architecture": "object",
     "arch_name": "object",

@@ -26,6 +26,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from archsim.algorithms.rls_graph import LAG_MODES
 from archsim.errors import ConfigError, check_keys
 from archsim.experiments.spaces import SPACES
 
@@ -172,12 +173,12 @@ def _algorithms(raw: dict, scope: str, where: str) -> tuple:
     names = _listed(names, f"{scope}.algorithm", where, "a list of CONTROLLER[/IDENTIFIER] names (required)")
     modes = raw.get("lag_mode", [None])
     modes = [modes] if isinstance(modes, str) else _listed(modes, f"{scope}.lag_mode", where,
-                                                           "a list of literal, compensated")
+                                                           "a list of " + ", ".join(LAG_MODES))
     out = []
     for i, name in enumerate(names):
         for mode in modes:
-            if mode is not None and mode not in ("literal", "compensated"):
-                raise ConfigError(f"{scope}.lag_mode", mode, "one of literal, compensated", where)
+            if mode is not None and mode not in LAG_MODES:
+                raise ConfigError(f"{scope}.lag_mode", mode, "one of " + ", ".join(LAG_MODES), where)
             try:
                 out.append(Algorithm.parse(name, mode, where=f"{scope}.algorithm[{i}]"))
             except ConfigError as exc:

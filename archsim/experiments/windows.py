@@ -1,69 +1,80 @@
-"""Where each lag claim holds: the window of the identifier's gain setting in which it agrees.
+"""Where each closed-loop claim holds: the settings of the identifier's gain at which it agrees.
 
-The thesis's RLS has no P(0) for Chapter 5 (Sect. 2.7's 1000 I is archsim's default), and what
-its lag claims come to depends on it (the gain sweep shows how).  So instead of
-one setting's verdict, the report gives, for T3 and T4 in both lag modes, the
-settings over decades at which the claim holds as written: "T3 holds for
-alpha in [a, b]" is the honest form of the result.  The same for the default
-identifier's noise ratio (R times a factor).
+The thesis gives no P(0) and no lambda for Chapters 4-5; the thesis RLS's default is a rule fixed in
+advance (:mod:`archsim.algorithms.rls_rule`) and Sect. 2.7's 1000 I with lambda = 1 is its
+sensitivity case.  So instead of one setting's verdict the report gives, for every closed-loop
+claim (T1-T5, T9) in every lag reading, the settings of a grid fixed in advance (docs/reproduction.md)
+at which it holds as written: for the thesis's RLS alpha x lambda, the grid containing both the
+rule's setting (``None``: the rule's value at each run's own speed) and Sect. 2.7's; for the default
+identifier its noise ratio (R times a factor).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+import itertools
 
-from archsim.experiments import claims
+from archsim.experiments import closed_loop
 from archsim.loop.config import LoopConfig
 
-#: identifier -> (its gain setting's key, its name in the report, the values tried: decades around the default)
+#: identifier -> its grid: (key, name in the report, the values tried); None = the rule's value.
 SETTINGS = {
-    # every decade from far below the gain at which the lag bound bites (~1e-8 on this plant) to the default 1000
-    "thesis": ("identifier.thesis.alpha", "alpha", tuple(10.0**e for e in range(-10, 4))),
-    "kalman": ("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),
+    "thesis": (("identifier.thesis.alpha", "alpha", (None, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e3)),
+               ("identifier.thesis.lambda", "lambda", (None, 0.99, 1.0))),
+    "kalman": (("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),),
 }
-MODES = ("literal", "compensated")
-JUDGES = {"T3": claims.judge_t3, "T4": claims.judge_t4}
 
 
-def window_configs(identifier: str, base: LoopConfig) -> list[tuple[str, LoopConfig]]:
-    """(label, config) of every run the windows need: T3's and T4's, per setting and lag mode."""
-    key, _, values = SETTINGS[identifier]
+def _text(value) -> str:
+    return "rule" if value is None else f"{value:g}"
+
+
+def grid(identifier: str) -> list[tuple]:
+    """Every setting of ``identifier``'s grid, as a tuple of values (one per key)."""
+    return list(itertools.product(*(values for _, _, values in SETTINGS[identifier])))
+
+
+def setting_name(identifier: str, values: tuple) -> str:
+    """``alpha=rule,lambda=0.99``: a setting as the run labels and the report write it."""
+    return ",".join(f"{name}={_text(v)}" for (_, name, _), v in zip(SETTINGS[identifier], values))
+
+
+def window_configs(identifier: str, base: LoopConfig, ref: dict) -> list[tuple[str, LoopConfig, object]]:
+    """(label, config, architecture or None) of every run the windows need: every closed-loop claim's,
+    per setting and lag reading."""
     out = []
-    for mode in MODES:
-        for value in values:
-            cfg = replace(base, lag_mode=mode).set(key, value)
-            for label, run in claims.loop_runs(identifier, cfg).items():
-                if label.startswith(tuple(JUDGES)):
-                    out.append((f"W.{mode}.{value:g}.{label}", run))
+    for values in grid(identifier):
+        cfg = base.with_values({key: v for (key, _, _), v in zip(SETTINGS[identifier], values)})
+        prefix = f"W.{setting_name(identifier, values)}."
+        for label, (run, arch) in closed_loop.all_runs(identifier, cfg, ref).items():
+            out.append((prefix + label, run, arch))
     return out
 
 
-def windows(identifier: str, runs: dict[str, dict]) -> list[dict]:
-    """Per lag mode and claim: the settings at which it holds, as ``[a, b]`` ranges over the values tried."""
-    _, name, values = SETTINGS[identifier]
+def windows(identifier: str, runs: dict[str, dict], ref: dict) -> list[dict]:
+    """Per claim (with its lag reading): where in the grid it holds, and in words."""
+    holds: dict[str, list[bool]] = {}
+    settings = grid(identifier)
+    for values in settings:
+        prefix = f"W.{setting_name(identifier, values)}."
+        picked = {k[len(prefix):]: v for k, v in runs.items() if k.startswith(prefix)}
+        for claim, (_, agrees, _) in closed_loop.judge_all(picked, ref).items():
+            holds.setdefault(claim, []).append(bool(agrees))
+    names = [name for _, name, _ in SETTINGS[identifier]]
     out = []
-    for mode in MODES:
-        for claim, judge in JUDGES.items():
-            holds = []
-            for value in values:
-                prefix = f"W.{mode}.{value:g}."
-                picked = {k[len(prefix):]: v for k, v in runs.items() if k.startswith(prefix)}
-                holds.append(bool(judge(picked)[1]))
-            out.append({"identifier": identifier, "setting": name, "lag_mode": mode, "claim": claim,
-                        "values": list(values), "holds": holds, "window": describe(values, holds, name)})
+    for claim, flags in holds.items():
+        out.append({"identifier": identifier, "setting": " x ".join(names), "lag_mode": closed_loop.mode_of(claim),
+                    "claim": claim, "values": [setting_name(identifier, v) for v in settings], "holds": flags,
+                    "window": describe(identifier, settings, flags)})
     return out
 
 
-def describe(values, holds, name: str) -> str:
-    """``alpha in [1e-08, 4e-08]`` (one range per contiguous run of holding values), or where it does not."""
-    ranges, start = [], None
-    for i, ok in enumerate(list(holds) + [False]):
-        if ok and start is None:
-            start = i
-        elif not ok and start is not None:
-            lo, hi = values[start], values[i - 1]
-            ranges.append(f"[{lo:g}, {hi:g}]" if lo != hi else f"{{{lo:g}}}")
-            start = None
-    if not ranges:
-        return f"holds for no {name} in {values[0]:g} ... {values[-1]:g}"
-    return f"holds for {name} in " + " and ".join(ranges) + f" (of {values[0]:g} ... {values[-1]:g})"
+def describe(identifier: str, settings: list[tuple], holds: list[bool]) -> str:
+    """Where it holds: ``holds at 2 of 27 settings of alpha x lambda: alpha=1e-08,lambda=0.99; ...``."""
+    names = " x ".join(name for _, name, _ in SETTINGS[identifier])
+    shown = " x ".join(f"{{{', '.join(_text(v) for v in values)}}}" for _, _, values in SETTINGS[identifier])
+    where = [setting_name(identifier, v) for v, ok in zip(settings, holds) if ok]
+    if not where:
+        return f"holds at no setting of {names} (of {len(settings)}: {shown})"
+    if len(where) == len(settings):
+        return f"holds at every setting of {names} ({len(settings)}: {shown})"
+    return f"holds at {len(where)} of {len(settings)} settings of {names}: " + "; ".join(where)

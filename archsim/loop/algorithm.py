@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from archsim.algorithms.estimator_graph import ESTIMATORS, with_estimator
 from archsim.errors import ConfigError
 from archsim.loop import registry
 
@@ -24,8 +25,11 @@ class Algorithm:
     controller: str
     identifier: str | None = None   # None for a controller that identifies nothing
     lag_mode: str | None = None     # resolved: the identifier's own default if not given
+    velocity_estimator: str = "difference"  # sensor.velocity_estimator: its step leads the law's graph
 
     def __post_init__(self):
+        if self.velocity_estimator not in ESTIMATORS:
+            raise ConfigError("--velocity-estimator", self.velocity_estimator, "one of " + ", ".join(ESTIMATORS))
         ctrl = registry.controller(self.controller)
         if not ctrl.uses_identifier:
             object.__setattr__(self, "identifier", None)
@@ -46,7 +50,8 @@ class Algorithm:
     @property
     def label(self) -> str:
         """The name with the lag mode: ``actc/kalman (compensated)``."""
-        return self.name if self.lag_mode is None else f"{self.name} ({self.lag_mode})"
+        label = self.name if self.lag_mode is None else f"{self.name} ({self.lag_mode})"
+        return label if self.velocity_estimator == "difference" else f"{label} [{self.velocity_estimator} velocity]"
 
     @classmethod
     def parse(cls, text: str, lag_mode: str | None = None, where: str = "--algorithm") -> "Algorithm":
@@ -66,13 +71,15 @@ class Algorithm:
     @classmethod
     def of(cls, cfg) -> "Algorithm":
         """The algorithm a :class:`~archsim.loop.config.LoopConfig` runs."""
-        return cls(cfg.controller, cfg.identifier, cfg.lag_mode)
+        return cls(cfg.controller, cfg.identifier, cfg.lag_mode, cfg.velocity_estimator)
 
     def loop_values(self) -> dict:
         """The loop parameters that make a LoopConfig run this algorithm."""
         out = {"controller": self.controller}
         if self.identifier is not None:
             out.update({"identifier": self.identifier, "identifier.lag_mode": self.lag_mode})
+        if self.velocity_estimator != "difference":
+            out["sensor.velocity_estimator"] = self.velocity_estimator
         return out
 
     def identifier_graph(self, n: int):
@@ -88,7 +95,7 @@ class Algorithm:
         ctrl = registry.controller(self.controller)
         if ctrl.graph is None:
             raise ConfigError("--algorithm", self.name, "an algorithm with a task graph (its controller has none)")
-        return ctrl.graph(n)
+        return with_estimator(ctrl.graph(n), self.velocity_estimator)
 
     @property
     def model_steps(self) -> tuple[str, ...]:

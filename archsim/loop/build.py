@@ -72,6 +72,7 @@ def source() -> str:
         "from archsim.loop.kernel import OK, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR, INTERRUPTED, identifier_code, _hold_step",
         "from archsim.dynamics.integrate import rk4_zoh",
         "from archsim.algorithms.regressor import regressor",
+        "from archsim.algorithms.estimator import estimate_step",
         "from archsim.loop import registry as _registry",
         "",
     ]

@@ -22,6 +22,9 @@ _DEFAULT = {p.key: p.default for p in CORE}
 IDENTIFIER_KEYS = ("identifier", "identifier.lag_mode", "identifier.input", "timing.lag_samples",
                    "timing.id_every", "timing.id_mode")
 
+#: The identifier's safeguards, which act only under encoder noise (docs/algorithms.md, "Safeguards").
+SAFEGUARD_KEYS = ("identifier.kalman.gate_chi2", "identifier.kalman.box_sigmas", "identifier.kalman.cap_factor")
+
 #: Most RK4 sub-steps per sample (docs/plant.md, "The step"): RK4's error falls as h^4, below the round-off
 #: a run accumulates from about 100 steps per 16 ms sample on; 1024 leaves a factor of 10 past that for
 #: checks against a finer reference, and bounds a run's cost at 256 times the default step's.
@@ -42,6 +45,7 @@ class LoopConfig:
     model_scale: float = _DEFAULT["model.scale"]
     friction_nms_rad: float = _DEFAULT["plant.friction_nms_rad"]
     noise_rad: float = _DEFAULT["plant.noise_rad"]
+    velocity_estimator: str = _DEFAULT["sensor.velocity_estimator"]
     seed: int = _DEFAULT["seed"]
     omega_rad_s: float = _DEFAULT["servo.omega_rad_s"]
     substep_s: float = _DEFAULT["plant.substep_s"]
@@ -116,8 +120,10 @@ class LoopConfig:
 
         Given by hand, such a key is an error (docs/validation.md, "A flag that does nothing"): a plug-in's
         option when another plug-in runs, the identifier's keys under a controller without one, the reading
-        of a reduced-rate identifier that updates every sample, ``model_every`` for a controller that keeps
-        no model terms, the identifier's input without a delay (applied = computed), the seed without noise.
+        of a reduced-rate identifier that updates every sample, ``model_every`` and ``model_age`` for a controller
+        that keeps no model terms, the identifier's input without a delay (applied = computed), the seed and the
+        identifier's safeguards without noise.  The velocity estimator is never idle: noise-free it still
+        estimates the velocity from the positions (docs/algorithms.md, "Velocity estimator").
         """
         ctrl = registry.controller(self.controller)
         ident = self.identifier if ctrl.uses_identifier else None
@@ -138,12 +144,14 @@ class LoopConfig:
                 why = f"--identifier {ident} does not adapt (Theta stays its value at q_0)"
             elif key == "timing.id_mode" and self.timing.id_every == 1:
                 why = "the identifier updates every sample (--id-every 1), where both readings are one"
-            elif key == "timing.model_every" and not ctrl.refreshes_model:
+            elif key in ("timing.model_every", "timing.model_age") and not ctrl.refreshes_model:
                 why = f"--controller {self.controller} keeps no model terms to refresh"
             elif key == "identifier.input" and self.timing.control_delay_s == 0:
                 why = "without a control delay the torque that acted over an interval is the one computed"
             elif key == "seed" and self.noise_rad == 0:
                 why = "it seeds the encoder noise, and --noise-rad is 0"
+            if why is None and key in SAFEGUARD_KEYS and self.noise_rad == 0:
+                why = "the identifier's safeguards act only under encoder noise, and --noise-rad is 0"
             if why:
                 out[key] = why
         return out

@@ -13,6 +13,12 @@ module file of its own (``cache=True`` needs a file, and numba's cache is
 keyed by that file), so a new plug-in needs no edit here.  The plain-Python
 loop in ``tests/oracle_loop.py`` is the specification it is held equal to.
 
+Model terms (``refresh``): at a refresh the step is called with ``refresh``
+True on the measured state of sample k - A (``Sim.model_age``, kept in the
+history of measured states); when that is not sample k's own, the step is called
+again at k with ``refresh`` False on the measured state, and that torque is the
+one applied (the contract of :class:`archsim.loop.plugins.Controller`).
+
 Identifier state: the kernel keeps the last ``L = max(max lag, 1) + 2`` states
 in ring buffers (slot ``k % L`` holds the state after sample k): the newest,
 the one N' samples old and the one being written.
@@ -26,6 +32,7 @@ import numpy as np
 from numba import njit
 
 from archsim.dynamics.integrate import rk4_zoh
+from archsim.algorithms.estimator import estimate_step
 from archsim.algorithms.regressor import regressor
 
 # Why a run stopped (archsim.loop.run maps them to the reasons' text).
@@ -45,7 +52,8 @@ class Sim(NamedTuple):
     lags: np.ndarray       # (L_pat,) int64: N_k = lags[k % L_pat]
     id_every: int          # M of the reduced-rate identifier
     unit: int              # the identifier's model unit (M in the "period" reading, else 1)
-    model_every: int       # dual-rate model period
+    model_every: int       # dual-rate model period M
+    model_age: int         # ... and age A: refreshed at k = 0 and k = A + jM, from the state of k - A (Timing)
     torque_limit_nm: float
     error_limit_rad: float
     noise: np.ndarray      # (K+1, n) encoder noise (row 0 before t = 0), or (1, n) unused
@@ -55,6 +63,11 @@ class Sim(NamedTuple):
     flags: np.ndarray      # (2,) int64: [0] set non-zero by another thread stops the run before the next
                            # sample (INTERRUPTED); [1] the kernel writes the sample it is at (progress)
     q0: np.ndarray         # (n,) the arm's q(0) (q_des(0) but for an ensemble member: archsim.loop.ensemble)
+    id_lagged: bool        # the identifier's steps 1-2 use the lagged state (lag modes literal, compensated);
+                           # False: lag mode controller, the identifier runs unlagged, the law still on Theta(k-N)
+    startup: int           # identify-only start-up: the law keeps Theta(0) for samples k < startup (Sect. 2.7)
+    estimator: int         # velocity estimator: 0 difference, 1 kalman (archsim.algorithms.estimator)
+    est_gain: np.ndarray   # (2, n) its gains k_q, k_v (unused for difference)
 
 
 class IdentState(NamedTuple):
@@ -168,6 +181,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
     out.q_log[0] = q
     out.qd_log[0] = qd
     y_meas = np.zeros((n_samples + 1, n))
+    q_meas = np.zeros((n_samples + 1, n))  # the measured positions, for a model computed from an older state
     qm = np.empty(n)
     qdm = np.empty(n)
     noise_prev = noise[0].copy()
@@ -175,6 +189,9 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
     psi = np.zeros(npar)
     theta_c = np.zeros((npar, n))
     theta_new = np.zeros((npar, n))
+    est = np.zeros((2, n))  # the velocity estimator's state (e, e') and its estimates
+    q_est = np.zeros(n)
+    qd_est = np.zeros(n)
 
     for k in range(n_samples):
         # numba's code never sees Python's signals: Ctrl-C reaches it as this flag (archsim.loop.watch).
@@ -190,14 +207,22 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
             qm[:] = q
             qdm[:] = qd
         y_meas[k] = qdm
-        refresh = k % sim.model_every == 0
+        q_meas[k] = qm
+        q_law = qm
+        qd_law = qdm
+        if sim.estimator == 1:  # the law reads the estimate from the measured positions; the identifier, y
+            estimate_step(k, path.q[k], path.qd[k], qm, sim.est_gain, period_s, est, q_est, qd_est)
+            q_law = q_est
+            qd_law = qd_est
+        age = sim.model_age
+        refresh = k == 0 or (k >= age and (k - age) % sim.model_every == 0)  # Timing.model_refresh
 
         if ident.active:
             slot = k % ring
             prev = (k - 1) % ring
             if k >= sim.unit and k % sim.id_every == 0:
                 regressor(y_meas[k - sim.unit], out.u_id[k - sim.unit], psi)
-                n_id = max(sim.lags[k % n_lags], 1)
+                n_id = max(sim.lags[k % n_lags], 1) if sim.id_lagged else 1
                 lag = max(k - n_id, 0) % ring
                 g, ok = identify(ident.kind, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
                                  psi, qdm, n_id, ident.consts, ident.rows[slot], ident.cov[slot], ident.work)
@@ -213,14 +238,21 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 for r in range(npar):
                     for j in range(n):
                         out.theta_log[k, r, j] = theta_new[r, j] / sim.unit if r >= n else theta_new[r, j]
-            if refresh:
+            if refresh and (k == 0 or k >= sim.startup):  # in the start-up the law keeps Theta(0) (k = 0's)
                 src = max(k - sim.lags[k % n_lags], 0) % ring
                 identified_theta(ident.kind, ident.rows[src], ident.consts, theta_c)
                 if sim.unit > 1:
                     for r in range(n, npar):
                         for j in range(n):
                             theta_c[r, j] /= sim.unit
-        code = control(ctrl.kind, k, refresh, nominal_arm, ctrl.consts, ctrl.state, qm, qdm, path, theta_c,
+        src = max(k - age, 0)
+        if refresh and src < k:  # the model terms of the older (measured) state; its torque is not applied
+            code = control(ctrl.kind, k, True, nominal_arm, ctrl.consts, ctrl.state, q_meas[src], y_meas[src], path,
+                           theta_c, period_s, u)
+            if code != OK:
+                return k + 1, k, code, k
+            refresh = False
+        code = control(ctrl.kind, k, refresh, nominal_arm, ctrl.consts, ctrl.state, q_law, qd_law, path, theta_c,
                        period_s, u)
         if code != OK:
             return k + 1, k, code, k

@@ -65,11 +65,28 @@ def verdict_text(verdict_name: str, straddles) -> str:
     return f"{verdict_name} {'/'.join(straddles)}" if straddles else verdict_name
 
 
+def arm_wrist(n: int) -> tuple[range, range]:
+    """The joints of the arm and of the wrist (0-based), as the thesis's figures plot them (Fig. 4.1, 4.2, 5.4:
+    (a) the first three joints, (b) the last three): arm = the first min(3, n), wrist = the rest (empty for
+    n <= 3; its error is then nan, "-" in tables).  docs/reproduction.md."""
+    split = min(3, n)
+    return range(split), range(split, n)
+
+
+def group_max(abs_e: np.ndarray, joints: range) -> float:
+    """max |e| over the samples and ``joints`` of ``abs_e`` (K, n); nan for no joints or no samples."""
+    return float(np.max(abs_e[:, joints.start:joints.stop])) if len(joints) and abs_e.shape[0] else float("nan")
+
+
 def error_metrics(error_rad: np.ndarray, tau_nm: np.ndarray) -> dict:
-    """Per-joint max |e| and RMS e (rad), overall max |e|, per-joint peak |tau| (N m)."""
+    """Per-joint max |e| and RMS e (rad), overall max |e| and over the arm and the wrist (:func:`arm_wrist`),
+    per-joint peak |tau| (N m)."""
     abs_e = np.abs(error_rad)
+    arm, wrist = arm_wrist(abs_e.shape[1] if abs_e.ndim == 2 else 0)
     return {
         "max_abs_error_rad": float(np.max(abs_e)) if abs_e.size else float("nan"),
+        "max_abs_error_arm_rad": group_max(abs_e, arm),
+        "max_abs_error_wrist_rad": group_max(abs_e, wrist),
         "max_error_rad": np.max(abs_e, axis=0).tolist(),
         "rms_error_rad": np.sqrt(np.mean(error_rad**2, axis=0)).tolist(),
         "peak_torque_nm": np.max(np.abs(tau_nm), axis=0).tolist() if tau_nm.size else [],

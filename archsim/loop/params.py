@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from archsim.algorithms.rls_graph import LAG_MODES
 from archsim.errors import ConfigError
 
 
@@ -191,14 +192,24 @@ CORE: tuple[Param, ...] = (
     _p("timing.model_every", "int", 1, "samples", "Model terms refreshed every sample (Craig 10.5: dual rate).",
        "--model-every", low=1, attr="timing.model_every",
        allowed_text="an integer >= 1"),
+    _p("timing.model_age", "int", 0, "samples", "Model terms from the current sample's state (a dual-rate "
+       "machine's model processor hands the servo terms this many samples old: its schedule gives it).",
+       "--model-age", low=0, attr="timing.model_age", allowed_text="an integer >= 0"),
     _p("identifier.lag_mode", "choice", None, "", "Each identifier's own default: compensated for kalman (it "
        "takes a lag), literal for thesis (Sect. 5.3.2 as written). literal = steps 1-2 on the state N samples "
-       "old, 6-7 on the newest; compensated = innovation corrected to the newest Theta, P from P(k-N) "
-       "(docs/algorithms.md, Lag modes).", "--lag-mode", choices=("literal", "compensated"), attr="lag_mode",
-       allowed_text="one of literal, compensated", default_text="the identifier's own"),
+       "old, 6-7 on the newest; compensated = innovation corrected to the newest Theta, P from P(k-N); "
+       "controller = only the law is lagged (Theta(k-N)), the identifier runs unlagged (docs/algorithms.md, Lag "
+       "modes).", "--lag-mode", choices=LAG_MODES, attr="lag_mode",
+       allowed_text="one of " + ", ".join(LAG_MODES), default_text="the identifier's own"),
     _p("ensemble.member", "int", 0, "", "The plain run. Member i > 0 of an ensemble (--ensemble K) starts the arm "
        "1-4 ulps of max(|q_j(0)|, 1 rad) away from q(0) on each joint, drawn from i alone (docs/spread.md).",
        "--member", low=0, high=MAX_MEMBER, allowed_text=f"an integer in 0..{MAX_MEMBER}"),
+    _p("sensor.velocity_estimator", "choice", "difference", "", "difference = the differenced position (with noise: "
+       "the true velocity plus the noise's difference over T), as the thesis's loop; kalman = the law reads a "
+       "per-joint steady-state Kalman filter of the tracking error from the positions alone, gains from a rule "
+       "fixed in advance, the identifier keeps the differenced velocity (docs/algorithms.md, Velocity "
+       "estimator). Also valid noise-free (the filter designed for the thesis's 0.001 rad).",
+       "--velocity-estimator", choices=("difference", "kalman"), attr="velocity_estimator"),
     _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
        "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
        attr="id_input"),

@@ -27,7 +27,8 @@ A controller's compiled step computes U(k)::
 
     code = step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
 
-``refresh`` says whether the model terms are due (dual rate, Craig 10.5),
+``refresh`` says whether the model terms are due (dual rate, Craig 10.5; a model
+older than the sample: :attr:`Controller.refreshes_model`),
 ``arm`` is the controller's nominal model (:class:`archsim.dynamics.fastdyn.Arm`),
 ``path`` the commanded :class:`Path`, ``theta`` the identified Theta(k-N) (ACTC).
 It returns 0 or a failure code of :mod:`archsim.loop.kernel`.
@@ -116,6 +117,7 @@ class IdentifierSetup:
     work_size: int              # length of its work array
     q_trace: float | None       # trace of the random-walk Q (0 for RLS); None = no covariance to test
     reference: object = None    # NumPy-level identifier (initial_state/update/theta), the oracle's; optional
+    startup_samples: int = 0    # identify-only start-up: the law keeps Theta(0) for the first this many samples
 
 
 @dataclass(frozen=True)
@@ -196,6 +198,10 @@ class Controller:
     refreshes_model : bool
         Whether its step keeps model terms between samples, refreshed when the loop says so
         (``refresh``, every ``timing.model_every`` samples); False: ``model_every`` changes nothing.
+        A model ``timing.model_age`` A > 0 samples old (a dual-rate machine's) is refreshed by a call
+        with ``refresh`` True on the measured state of sample k - A, whose torque is dropped, then the
+        call at k with ``refresh`` False on the newest state: ``refresh`` must only recompute the model
+        terms from the state it is given, and a second call at the same k must give the law's torque.
     """
 
     name: str

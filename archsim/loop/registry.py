@@ -21,6 +21,8 @@ _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
     shipped.THESIS,         # the thesis's RLS, Sect. 5.1 as written
     shipped.FROZEN,         # no adaptation
     shipped.MODEL_REFERENCE,  # output error, Sect. 4.3.1 (Landau 1976)
+    shipped.KALMAN_SHARED,  # one shared covariance for all joints: the RLS's cost
+    shipped.KALMAN_SPLIT,   # the arm/wrist decomposition of Sect. 4.1.4
 )}
 _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
     shipped.ACTC,           # adaptive computed torque (Sect. 5.2)
@@ -28,6 +30,7 @@ _CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
     shipped.CT,             # computed torque with the fixed nominal model
     shipped.PID,
     shipped.PID_GRAVITY,
+    shipped.ACTC_SPLIT,     # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
 )}
 #: The plug-ins archsim ships (they cannot be unregistered: the compiled loop numbers them).
 _SHIPPED = frozenset(_IDENTIFIERS) | frozenset(_CONTROLLERS)

@@ -3,11 +3,14 @@
 Per sample k (t = kT):
 
 1. measure q(k), y(k) = q'(k) (encoder noise, if any, on q; the velocity is
-   then the true one plus the difference of successive position errors over T);
+   then the true one plus the difference of successive position errors over T); with
+   ``--velocity-estimator kalman`` the law reads a filter's estimate of (q, q') instead
+   (:mod:`archsim.algorithms.estimator`), the identifier still y;
 2. the identifier updates (every M samples), steps 1-2 on the state N' samples
    old, steps 6-7 on the newest (Sect. 5.3.2; :mod:`archsim.loop.timing`);
 3. the controller computes U(k) from Theta(k-N) (model terms refreshed every
-   ``model_every`` samples, the servo term every sample);
+   ``model_every`` samples from the measured state ``model_age`` samples old,
+   the servo term every sample on the newest);
 4. U(k) is applied from kT + delay exactly (the RK4 sub-step it falls in is split there); until then
    the previous torque holds.  Before t = 0 the arm is held at rest by the
    nominal gravity torque.
@@ -214,6 +217,7 @@ class Run:
     ident: object            # IdentifierSetup (controllers that use an identifier), else None
     ctrl: object             # ControllerSetup
     p_limit: float           # largest trace of the identifier's covariance (docs/verdicts.md); inf without one
+    est_gain: np.ndarray | None = None  # (2, n) the velocity estimator's gains; None: difference
 
 
 @dataclass
@@ -259,8 +263,17 @@ def setup(cfg: LoopConfig) -> Run:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
     q0 = start_state(ctx.q_des[0], cfg.get(MEMBER_KEY))
+    est_gain = None if cfg.velocity_estimator == "difference" else estimator_gains(ctx, cfg.noise_rad)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
-               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl, p_limit=p_limit)
+               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl,
+               p_limit=p_limit, est_gain=est_gain)
+
+
+def estimator_gains(ctx: Context, noise_rad: float) -> np.ndarray:
+    """The velocity estimator's gains (2, n) on this context's path (:func:`archsim.algorithms.estimator.gains`)."""
+    from archsim.algorithms import estimator  # noqa: PLC0415 - numba, only for a run that uses it
+
+    return estimator.gains(ctx.qdd_des, noise_rad, ctx.period_s)
 
 
 def check_run(cfg: LoopConfig, ctx: Context) -> int:
@@ -388,10 +401,13 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
                             np.zeros(run.ctrl.state_size))
     sim = kernel.Sim(
         float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, float(run.delay_frac_s), lags,
-        timing.id_every, run.unit,
-        timing.model_every, float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
+        timing.id_every, run.unit, timing.model_every, model_age(cfg),
+        float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
-        cfg.id_input == "applied", watch.new_flags(), run.q0,
+        cfg.id_input == "applied", watch.new_flags(), run.q0, cfg.resolved_lag_mode() != "controller",
+        int(run.ident.startup_samples) if uses_identifier else 0,
+        int(run.est_gain is not None),
+        run.est_gain if run.est_gain is not None else np.zeros((2, n)),
     )
     log_theta = record_theta and uses_identifier
     npar = n_params(n)
@@ -424,6 +440,12 @@ FAILURES = {
 
 #: The kernel's codes of an identifier update that failed (not the loop diverging).
 IDENTIFIER_CODES = (kernel.FAIL_COVARIANCE, kernel.FAIL_ID_NONFINITE, kernel.FAIL_BLOWUP)
+
+
+def model_age(cfg: LoopConfig) -> int:
+    """The Timing's model age where the controller keeps model terms; 0 where it keeps none (its step,
+    PID's integral for one, must then run once a sample)."""
+    return cfg.timing.model_age if registry.controller(cfg.controller).refreshes_model else 0
 
 
 def stopped_by(code: int) -> str | None:

@@ -48,6 +48,14 @@ class Timing:
     model_every : int
         Dual-rate computed torque (Craig 10.5): the model terms (A', B' + C' y_c)
         are refreshed every M samples; the servo part every sample.
+    model_age : int
+        Samples from the state the model terms are computed from to the first
+        sample that uses them (dual rate: the model processor's latency, read
+        from the schedule).  The loop refreshes the model at k = 0 and at
+        k = A + jM (A = ``model_age``, M = ``model_every``), from the measured
+        state of sample k - A (the model at k = 0 is the one of q(0), known
+        before the start).  0: the model of the current sample, refreshed at
+        k = jM.
     source : str
         Who made this Timing (``"by hand"``, or the architecture config).
     """
@@ -59,6 +67,7 @@ class Timing:
     id_mode: str = "skip"
     control_delay_s: float = 0.0
     model_every: int = 1
+    model_age: int = 0
     source: str = "by hand"
 
     def __post_init__(self):
@@ -80,6 +89,8 @@ class Timing:
             raise ConfigError("--delay-s", self.control_delay_s, "a delay >= 0 s")
         if isinstance(self.model_every, bool) or not isinstance(self.model_every, int) or self.model_every < 1:
             raise ConfigError("model_every", self.model_every, "an integer >= 1")
+        if isinstance(self.model_age, bool) or not isinstance(self.model_age, int) or self.model_age < 0:
+            raise ConfigError("--model-age", self.model_age, "an integer >= 0")
 
     def lag_at(self, k: int) -> int:
         """Parameter lag N_k at sample k."""
@@ -87,10 +98,19 @@ class Timing:
             return self.lag_per_sample[k % len(self.lag_per_sample)]
         return self.lag_samples
 
+    def model_refresh(self, k: int) -> bool:
+        """Whether the model terms are refreshed at sample k (from the state of sample ``k - model_age``)."""
+        return refreshes_at(k, self.model_every, self.model_age)
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["lag_per_sample"] = list(self.lag_per_sample)
         return d
+
+
+def refreshes_at(k: int, every: int, age: int) -> bool:
+    """The model refresh rule of :class:`Timing` (``model_every``, ``model_age``); the kernel's is the same."""
+    return k == 0 or (k >= age and (k - age) % every == 0)
 
 
 def _finite_number(value) -> bool:

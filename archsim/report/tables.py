@@ -52,7 +52,7 @@ def cell(value, column: str = "") -> str:
 
 #: Error columns of a run that stopped early (diverged, or its identifier failed): the error of the
 #: samples before the stop only, so they are shown with the stop time (``0.0075 to 0.08 s``).
-STOPPED_ERROR_COLUMNS = ("max_abs_error_rad", "rms_worst_rad")
+STOPPED_ERROR_COLUMNS = ("max_abs_error_rad", "max_abs_error_arm_rad", "max_abs_error_wrist_rad", "rms_worst_rad")
 
 
 def row_cells(df: pd.DataFrame, cols: list[str]) -> list[list[str]]:

@@ -1,0 +1,79 @@
+"""Identifier settings cached in the process and on disk, under a hash of what they are computed from.
+
+The settings rules (:func:`archsim.algorithms.kalman.kalman_settings`, the thesis RLS's
+:mod:`archsim.algorithms.rls_rule`) run a nominal closed loop along the path (about 80 ms); a
+new process (a command, a Dask worker) reads their result from beside the compiled kernels
+(``$ARCHSIM_KERNEL_DIR``, else ``~/.cache/archsim/kernels``) instead.  The key hashes the
+robot, the commanded path, the arguments and the source of the code that computes them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+
+def cached(memo: dict, ctx, key: tuple, compute, folder: str, cls, fields: tuple[str, ...], extra: tuple[str, ...] = ()):
+    """``compute()``'s settings for ``key``: from ``memo`` (this process), else the disk
+    (:func:`_stored_path`), else computed and stored in both."""
+    if key in memo:
+        return memo[key]
+    path = _stored_path(ctx, key, folder, extra)
+    settings = _read_stored(path, cls, fields)
+    if settings is None:
+        settings = compute()
+        _store(path, settings, fields)
+    if len(memo) >= 64:
+        memo.pop(next(iter(memo)))
+    memo[key] = settings
+    return settings
+
+
+def _stored_path(ctx, key, folder: str, extra: tuple[str, ...] = ()) -> Path:
+    """Where the settings of ``key`` are stored: a hash of the inputs and of the source of the code that
+    computes them (kalman.py, actc.py, regressor.py, this module, ``extra`` modules of this folder, the
+    dynamics), in ``folder``."""
+    import archsim.dynamics  # noqa: PLC0415
+    from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
+
+    h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode())
+    try:
+        h.update(pickle.dumps(ctx.spec, protocol=4))
+    except Exception:  # noqa: BLE001 - an unpicklable spec: its repr
+        h.update(repr(ctx.spec).encode())
+    for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
+        h.update(np.ascontiguousarray(a, dtype=float).tobytes())
+    here = Path(__file__).resolve().parent
+    sources = [here / f for f in ("kalman.py", "actc.py", "regressor.py", "settings_store.py", *extra)]
+    sources += sorted(Path(archsim.dynamics.__file__).resolve().parent.glob("*.py"))
+    for f in sources:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return kernel_dir() / folder / f"{h.hexdigest()[:24]}.npz"
+
+
+
+def _read_stored(path: Path, cls, fields: tuple[str, ...]):
+    """The ``cls`` stored at ``path`` (its ``fields``), or None."""
+    try:
+        with np.load(path) as z:
+            return cls(*(z[f].copy() for f in fields))
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):  # none yet, or unreadable: computed again
+        return None
+
+
+def _store(path: Path, settings, fields: tuple[str, ...]) -> None:
+    """Written whole and renamed (no reader sees half a file); a folder that cannot be written: not stored."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, **{f: getattr(settings, f) for f in fields})
+        os.replace(tmp, path)
+    except OSError:
+        pass
