@@ -25,7 +25,8 @@ from archsim.loop.plugins import ControllerSetup
 def pid_gains(inertia_diag: np.ndarray, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Kp, Kd, Ki) with a triple pole at -omega per joint."""
     d = np.asarray(inertia_diag, dtype=float)
-    return 3.0 * d * omega_rad_s**2, 3.0 * d * omega_rad_s, d * omega_rad_s**3
+    w2 = omega_rad_s * omega_rad_s  # products, not **: a power's last bit may depend on the C library
+    return 3.0 * d * w2, 3.0 * d * omega_rad_s, d * (w2 * omega_rad_s)
 
 
 def pid_torque(e, e_dot, e_int, kp, kd, ki) -> np.ndarray:

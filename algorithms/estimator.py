@@ -94,7 +94,8 @@ def steady_gain(sigma_a: float, sigma: float, period_s: float, iterations: int =
     """(k_q, k_v) of the constant-velocity filter at its steady state: the Riccati recursion iterated in floats
     until it repeats itself (or ``iterations``); (1, 1/T), plain differencing, if there is neither noise."""
     t = period_s
-    q00, q01, q11 = sigma_a**2 * t**4 / 4.0, sigma_a**2 * t**3 / 2.0, sigma_a**2 * t**2
+    t2 = t * t  # products, not **: a power's last bit may depend on the C library
+    q00, q01, q11 = sigma_a**2 * (t2 * t2) / 4.0, sigma_a**2 * (t2 * t) / 2.0, sigma_a**2 * t2
     r = sigma * sigma
     p00, p01, p11 = q00, q01, q11
     gain = (1.0, 1.0 / t)

@@ -436,7 +436,7 @@ def adjusted_settings(settings: KalmanSettings, r_factor: float, noise_rad: floa
         r_var = r_var + 6.0 * noise_rad**2 / period_s**2
     p0, q_diag = settings.p0_diag, settings.q_diag
     if unit > 1:  # the identifier's model at unit * T: covariances scale
-        p0, q_diag, r_var = p0 * unit**2, q_diag * unit**3, r_var * unit
+        p0, q_diag, r_var = p0 * unit**2, q_diag * (unit * unit * unit), r_var * unit
     return KalmanSettings(settings.u_scale, settings.yc_scale, p0, q_diag, r_var)
 
 

@@ -86,11 +86,12 @@ def test_compare_rows_carry_the_age(tmp_path):
 
 
 def test_age_zero_is_the_loop_before_the_age():
-    """With the age set to 0, dual_rate_craig's run is the one of the code before the age (commit e5958a8),
-    bit for bit: its largest error (as a hex float) and the digest of q(k)."""
+    """With the age set to 0, dual_rate_craig's run is the one of the code before the age (commit e5958a8, with
+    the trajectory's ramp as products, h * h * h, as now), bit for bit: its largest error (as a hex float) and
+    the digest of q(k)."""
     tim, _ = timing_for("dual_rate_craig")
-    before = {1.25: ("0x1.9f5507b1a3c80p-7", "f8185683a54432601d2a2b0b81bae3b1192e0e3586a39f8ba3e7fd9c8a481ae5"),
-              4.25: ("0x1.363b4a18e6500p-5", "35f19f2f3728a676e8ecd0bea7aabfa9f534cf8c7d95808bcfa1d12086160edc")}
+    before = {1.25: ("0x1.9f5507b1a3c80p-7", "86e2e0a1e04aee6364b9ff00eae5b7e08f990238a24bf4d39ea7b8a932ce8fc3"),
+              4.25: ("0x1.363b4a18e6500p-5", "d3dc9eb2054f05c398b40c68713efb2739099995068bdf6090ba5598f647168f")}
     for speed, (err_hex, q_sha) in before.items():
         r = simulate(LoopConfig(controller="ct", speed_m_s=speed, timing=dataclasses.replace(tim, model_age=0)))
         assert float(np.max(np.abs(r.q_des_rad - r.q_rad))).hex() == err_hex

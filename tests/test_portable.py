@@ -189,3 +189,40 @@ def test_the_compiled_terms_equal_pinocchio(robot):
         pin.forwardKinematics(model, data, q, qd)
         v = pin.getFrameVelocity(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
         assert kinematics.tool_speed(arm, tool, q, qd) == pytest.approx(np.linalg.norm(v), rel=1e-12, abs=1e-14)
+
+
+# NumPy's transcendental and power loops are chosen by CPU: on AVX-512 parts they are SVML's, whose
+# last bits differ from the C library's (h**3 of the trajectory's ramp moved the default run by ~1 %
+# on an AVX-512 EPYC before it became h * h * h).  A host without AVX-512 cannot see that difference
+# run by run, so the source is checked: no such call on the path that feeds a result.
+_CPU_DEPENDENT_UFUNCS = {"sin", "cos", "tan", "arcsin", "arccos", "arctan", "arctan2", "sinh", "cosh", "tanh",
+                         "arcsinh", "arccosh", "arctanh", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p",
+                         "power", "float_power", "cbrt", "hypot", "logaddexp", "logaddexp2", "geomspace", "logspace"}
+
+
+def _cpu_dependent_calls(path: Path) -> list[str]:
+    import ast
+
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if (isinstance(node, ast.Attribute) and node.attr in _CPU_DEPENDENT_UFUNCS
+                and isinstance(node.value, ast.Name) and node.value.id == "np"):
+            found.append(f"{path}:{node.lineno}: np.{node.attr}")
+        if (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow) and not isinstance(node.left, ast.Constant)
+                and not (isinstance(node.right, ast.Constant) and node.right.value == 2)):
+            found.append(f"{path}:{node.lineno}: ** {ast.unparse(node.right)}")
+    return found
+
+
+def test_no_cpu_dependent_numpy_math_on_the_result_path():
+    root = Path(__file__).resolve().parents[1]
+    # Plots only place labels with such calls; portable.py calls np.sin / np.cos only beyond any joint
+    # angle (non-finite or |x| >= 2^20 pi/2), where its own kernels stop.
+    skip = {root / "archsim" / "dynamics" / "portable.py"}
+    files = [p for d in ("archsim", "algorithms") for p in sorted((root / d).rglob("*.py"))
+             if p not in skip and "report" not in p.relative_to(root).parts]
+    assert len(files) > 50
+    found = [hit for p in files for hit in _cpu_dependent_calls(p)]
+    assert found == []
+    # Not vacuous: the check sees such calls where they are.
+    assert _cpu_dependent_calls(root / "archsim" / "dynamics" / "portable.py")

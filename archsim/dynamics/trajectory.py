@@ -78,10 +78,14 @@ class Move:
 
 def _ramp(t: np.ndarray, ta: float):
     """Integral, value and slope of the smooth unit step ``s(t) = 3 h^2 - 2 h^3``, h = t / ta."""
+    # Powers as products: NumPy's power of an array runs a CPU-dependent loop (SVML on AVX-512) whose
+    # last bits differ from the C library's pow; h * h * h is the same on every CPU (docs/plant.md).
     h = np.clip(t / ta, 0.0, 1.0)
-    s = 3 * h**2 - 2 * h**3
-    ds = np.where((t > 0) & (t < ta), (6 * h - 6 * h**2) / ta, 0.0)
-    integral = np.where(t < ta, ta * (h**3 - 0.5 * h**4), ta * 0.5 + (t - ta))
+    h2 = h * h
+    h3 = h2 * h
+    s = 3 * h2 - 2 * h3
+    ds = np.where((t > 0) & (t < ta), (6 * h - 6 * h2) / ta, 0.0)
+    integral = np.where(t < ta, ta * (h3 - 0.5 * (h2 * h2)), ta * 0.5 + (t - ta))
     integral = np.where(t <= 0, 0.0, integral)
     return integral, s, ds
 

@@ -10,6 +10,7 @@ non-finite identified parameters, singular A') is the only natural gap.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,4 +103,4 @@ def lag_gain_bound(lag_samples: int) -> float:
     ``lag_samples`` is the identifier's lag N' = max(N, 1).
     """
     n_id = max(int(lag_samples), 1)
-    return 2.0 * np.sin(np.pi / (2.0 * (2 * n_id - 1)))
+    return 2.0 * math.sin(math.pi / (2.0 * (2 * n_id - 1)))  # not np.sin: its loop differs by CPU (AVX-512)
