@@ -151,13 +151,61 @@ def critically_damped_gains(n: int, omega_rad_s: float) -> tuple[np.ndarray, np.
     return np.full(n, 2.0 * omega_rad_s), np.full(n, omega_rad_s**2)
 
 
-# The plug-in (archsim.loop.plugins): consts = [K1 (n), K2 (n)]; state = A' (n n), B' + C' y_c (n),
-# y_c (n(n+1)/2), servo term (n), right-hand side (n), elimination work (n (n+1)).
+# The plug-in (archsim.loop.plugins): consts = [K1 (n), K2 (n), the guard's bound (1)]; state = A' (n n),
+# B' + C' y_c (n), y_c (n(n+1)/2), servo term (n), right-hand side (n), elimination work (n (n+1)), and for
+# the guard a candidate A' (n n) and B' + C' y_c (n) and its factorisation's work (n n).
+#: consts entries of the law (actc-predict's follow them).
+LAW_CONSTS_PER_JOINT, LAW_CONSTS_EXTRA = 2, 1
+
 
 @njit(cache=True)
 def state_size(n):
     """Length of the law's state array (its layout: :func:`actc_solve`)."""
-    return n * n + 3 * n + n * (n + 1) // 2 + n * (n + 1)
+    return n * n + 3 * n + n * (n + 1) // 2 + n * (n + 1) + 2 * n * n + n
+
+
+@njit(cache=True)
+def inertia_plausible(a, bound, work):
+    """The law's guard: whether ``A' + A'^T - bound I`` is positive definite, by an LDL^T factorisation
+    (``work``, n x n) whose pivots must all be > 0 (docs/algorithms.md, "The law's guard").
+
+    A' = T D^-1 with D the arm's inertia, symmetric positive definite; ``bound = 2 T / (F max tr D)`` asks
+    every eigenvalue of A''s symmetric part (a lower bound of its smallest singular value) to be at least
+    that of an arm F times as heavy as the nominal one: an A' that fails would solve for an inertia no
+    arm of this kind has, and the torque with it.  Stops at the first pivot <= 0.
+    """
+    n = a.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            work[i, j] = a[i, j] + a[j, i]
+        work[i, i] = work[i, i] - bound
+    for j in range(n):
+        for i in range(j, n):
+            acc = work[i, j]
+            for c in range(j):
+                acc -= work[i, c] * work[j, c] * work[c, c]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                work[j, j] = acc
+            else:
+                work[i, j] = acc / work[j, j]
+    return True
+
+
+@njit(cache=True)
+def refresh_terms(theta, qd, bound, a_mat, b_vec, a_new, b_new, yc_work, guard_work):
+    """The model terms from Theta into ``a_mat``, ``b_vec``; with a guard (``bound > 0``) only where the new
+    A' passes :func:`inertia_plausible`, else the last accepted terms stay.  Returns whether they were taken."""
+    if not bound > 0.0:
+        model_terms(theta, qd, a_mat, b_vec, yc_work)
+        return True
+    model_terms(theta, qd, a_new, b_new, yc_work)
+    if not inertia_plausible(a_new, bound, guard_work):
+        return False
+    a_mat[:, :] = a_new
+    b_vec[:] = b_new
+    return True
 
 
 @njit(cache=True)
@@ -174,9 +222,13 @@ def actc_solve(refresh, consts, state, q, qd, q_d, qd_d, qdd_d, theta, period_s,
     yc_work = state[o + n:o + n + m]
     servo = state[o + n + m:o + 2 * n + m]
     rhs = state[o + 2 * n + m:o + 3 * n + m]
-    gauss_work = state[o + 3 * n + m:o + 3 * n + m + n * (n + 1)].reshape((n, n + 1))
+    o2 = o + 3 * n + m + n * (n + 1)
+    gauss_work = state[o + 3 * n + m:o2].reshape((n, n + 1))
     if refresh:
-        model_terms(theta, qd, a_mat, b_vec, yc_work)
+        a_new = state[o2:o2 + n * n].reshape((n, n))
+        b_new = state[o2 + n * n:o2 + n * n + n]
+        guard_work = state[o2 + n * n + n:o2 + 2 * n * n + n].reshape((n, n))
+        refresh_terms(theta, qd, consts[2 * n], a_mat, b_vec, a_new, b_new, yc_work, guard_work)
     servo_term(q, qd, q_d, qd_d, qdd_d, k1, k2, period_s, servo)
     for i in range(n):
         rhs[i] = servo[i] + b_vec[i]
@@ -199,30 +251,85 @@ class ActcReference:
 
     bitwise = True
 
-    def __init__(self, n: int, k1: np.ndarray, k2: np.ndarray, period_s: float, path):
-        self.k1, self.k2, self.period_s, self.path = k1, k2, period_s, path
+    def __init__(self, n: int, k1: np.ndarray, k2: np.ndarray, period_s: float, path, bound: float = 0.0):
+        self.k1, self.k2, self.period_s, self.path, self.bound = k1, k2, period_s, path, float(bound)
         self.a_mat, self.b_vec = np.zeros((n, n)), np.zeros(n)
         self._yc, self._servo, self._work = np.zeros(n * (n + 1) // 2), np.zeros(n), np.zeros((n, n + 1))
+        self.refused = 0  # refreshes the guard refused (the run's count: RunResult.summary's law_refusals)
 
     def solve(self, refresh, q, qd, q_d, qd_d, qdd_d, theta):
         """(U, code) for a state and a reference, as :func:`actc_solve`."""
         if refresh:
-            model_terms(theta, qd, self.a_mat, self.b_vec, self._yc)
+            self.refresh(theta, qd)
         servo_term(q, qd, q_d, qd_d, qdd_d, self.k1, self.k2, self.period_s, self._servo)
         u = np.zeros(len(q))
         rel_pivot = gauss_solve(self.a_mat, self._servo + self.b_vec, u, self._work)
         return u, (OK if rel_pivot > 1e-14 else FAIL_SINGULAR)
+
+    def refresh(self, theta, qd):
+        """The model terms from Theta, or (the guard refusing its A') the last accepted ones."""
+        if not self.bound > 0.0:
+            model_terms(theta, qd, self.a_mat, self.b_vec, self._yc)
+            return
+        n = len(qd)
+        a_new, b_new = np.zeros((n, n)), np.zeros(n)
+        model_terms(theta, qd, a_new, b_new, self._yc)
+        if inertia_plausible_ref(a_new, self.bound):
+            self.a_mat[:], self.b_vec[:] = a_new, b_new
+        else:
+            self.refused += 1
 
     def torque(self, k, refresh, qm, qdm, theta):
         p = self.path
         return self.solve(refresh, qm, qdm, p.q[k], p.qd[k], p.qdd[k], theta)
 
 
+def inertia_plausible_ref(a: np.ndarray, bound: float) -> bool:
+    """Plain-Python :func:`inertia_plausible`, the same operations in the same order (a bitwise oracle)."""
+    n = a.shape[0]
+    w = [[0.0] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i + 1):
+            w[i][j] = float(a[i, j]) + float(a[j, i])
+        w[i][i] = w[i][i] - bound
+    for j in range(n):
+        for i in range(j, n):
+            acc = w[i][j]
+            for c in range(j):
+                acc -= w[i][c] * w[j][c] * w[c][c]
+            if i == j:
+                if not acc > 0.0:
+                    return False
+                w[j][j] = acc
+            else:
+                w[i][j] = acc / w[j][j]
+    return True
+
+
+def guard_bound(cfg, ctx) -> float:
+    """The guard's bound ``2 T / (F max_k tr D(q_d(k)))`` of a run (:func:`inertia_plausible`), D the
+    controller's nominal inertia along the commanded path, F = ``law.guard_factor``; 0 (no guard) without
+    encoder noise or with F = 0: a noise-free run is the law unguarded, bit for bit."""
+    factor = float(cfg.get("law.guard_factor"))
+    if cfg.noise_rad == 0 or factor == 0:
+        return 0.0
+    arm = fastdyn.pack(ctx.spec, 0.0, float(cfg.model_scale))
+    largest = 0.0
+    for q in ctx.q_des:
+        mass = fastdyn.mass_matrix(arm, np.ascontiguousarray(q, dtype=float))
+        trace = 0.0
+        for i in range(mass.shape[0]):
+            trace += float(mass[i, i])
+        largest = max(largest, trace)
+    return 2.0 * float(cfg.timing.period_s) / (factor * largest)
+
+
 def _setup(cfg, ctx, nominal) -> ControllerSetup:
     n = ctx.spec.n
     k1, k2 = critically_damped_gains(n, cfg.omega_rad_s)
-    ref = ActcReference(n, k1, k2, cfg.timing.period_s, commanded_path(ctx))
-    return ControllerSetup(consts=np.concatenate([k1, k2]), state_size=state_size(n), reference=ref)
+    bound = guard_bound(cfg, ctx)
+    ref = ActcReference(n, k1, k2, cfg.timing.period_s, commanded_path(ctx), bound)
+    return ControllerSetup(consts=np.concatenate([k1, k2, [bound]]), state_size=state_size(n), reference=ref)
 
 
 def commanded_path(ctx) -> Path:
@@ -237,6 +344,8 @@ __all__ = [
     "theta_from_blocks",
     "model_terms",
     "gauss_solve",
+    "inertia_plausible",
+    "guard_bound",
     "servo_term",
     "control_law_ref",
     "critically_damped_gains",

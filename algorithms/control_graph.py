@@ -16,6 +16,8 @@ sample (``gauss_solve``), so only y_c and b are refreshed with the model.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
 #: Steps that need the identified model (Theta); the others need only the measurements.
@@ -129,3 +131,35 @@ def actc_graph(n: int) -> TaskGraph:
 def n_params_ctl(n: int) -> int:
     """Rows of Theta the controller reads: A' (n), B' (1), C' (n(n+1)/2); the y block is not needed."""
     return n + 1 + n * (n + 1) // 2
+
+
+#: The law's guard (archsim.algorithms.actc.inertia_plausible): a model step, after the model terms.
+GUARD_STEP = "guard"
+
+
+def guard_ops(n: int) -> Ops:
+    """What :func:`archsim.algorithms.actc.inertia_plausible` computes when A' passes (the worst case):
+    A' + A'^T on and below the diagonal (n(n+1)/2 add), less the bound on the diagonal (n add), then
+    LDL^T: entry (i, j), i >= j, takes j terms of 2 mult and 1 add, and i > j 1 div."""
+    terms = sum((n - j) * j for j in range(n))
+    return Ops(mult=2 * terms, add=n * (n + 1) // 2 + n + terms, div=n * (n - 1) // 2)
+
+
+def with_guard(g: TaskGraph) -> TaskGraph:
+    """An ACTC law's graph with the guard: a model step after ``bias`` that tests the new A', before the solve."""
+    if GUARD_STEP in g.names:
+        return g
+    n = g.n
+    guard = Step(GUARD_STEP, "A' + A'^T - bound I positive definite (LDL^T), else keep the last model terms",
+                 "none", 1, per_item=guard_ops(n), inputs=("theta",), outputs=("Aok",), after=("bias",),
+                 note="under encoder noise only (law.guard_factor; docs/algorithms.md, The law's guard)")
+    steps = []
+    for s in g.steps:
+        if s.name == "eliminate":
+            s = replace(s, inputs=s.inputs + ("Aok",), after=s.after + (GUARD_STEP,))
+        steps.append(s)
+        if s.name == "bias":
+            steps.append(guard)
+    note = f"With the law's guard: step {GUARD_STEP} ({guard_ops(n).mult} mult, {guard_ops(n).add} add, " \
+           f"{guard_ops(n).div} div) where the model terms are refreshed."
+    return replace(g, steps=tuple(steps), sizes={**g.sizes, "Aok": 1}, notes=g.notes + (note,))

@@ -21,7 +21,8 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import state_size as actc_state_size
-from archsim.algorithms.actc import ActcReference, actc_solve, commanded_path, critically_damped_gains, model_terms
+from archsim.algorithms.actc import (ActcReference, actc_solve, commanded_path, critically_damped_gains, guard_bound,
+                                     model_terms)
 from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 from archsim.dynamics import fastdyn
@@ -39,9 +40,9 @@ def predict_state(k, consts, state, qm, qdm, theta, period_s):
     """q, qd at kT + d from the identified model (module docstring), into the state's q, qd slots."""
     n = qm.shape[0]
     m = n * (n + 1) // 2
-    delay = consts[2 * n]
-    hist_len = int(consts[2 * n + 1])
-    hold = consts[2 * n + 2:3 * n + 2]
+    delay = consts[2 * n + 1]
+    hist_len = int(consts[2 * n + 2])
+    hold = consts[2 * n + 3:3 * n + 3]
     o = actc_state_size(n)
     hist = state[o:o + hist_len * n].reshape((hist_len, n))
     o += hist_len * n
@@ -74,8 +75,8 @@ def predict_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s,
     """The compiled law: predict (q, qd) at kT + d, take the reference there, solve ACTC, remember U(k)."""
     n = qm.shape[0]
     m = n * (n + 1) // 2
-    delay = consts[2 * n]
-    hist_len = int(consts[2 * n + 1])
+    delay = consts[2 * n + 1]
+    hist_len = int(consts[2 * n + 2])
     q, qd = predict_state(k, consts, state, qm, qdm, theta, period_s)
     o = actc_state_size(n) + hist_len * n + 4 * n + m + n * n
     ref = state[o:o + 3 * n].reshape((3, n))
@@ -179,8 +180,10 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
     arm = fastdyn.pack(ctx.spec, 0.0, float(cfg.model_scale))
     hold = fastdyn.bias(arm, np.ascontiguousarray(ctx.q_des[0], dtype=float), np.zeros(n))
     m = n * (n + 1) // 2
-    consts = np.concatenate([k1, k2, [min(delay, hist_len * period), float(hist_len)], hold])
+    bound = guard_bound(cfg, ctx)  # the law's guard (actc's consts first: K1, K2, the bound)
+    consts = np.concatenate([k1, k2, [bound, min(delay, hist_len * period), float(hist_len)], hold])
     size = actc_state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n
-    ref = PredictReference(ActcReference(n, k1, k2, period, commanded_path(ctx)), float(consts[2 * n]), hold)
+    ref = PredictReference(ActcReference(n, k1, k2, period, commanded_path(ctx), bound), float(consts[2 * n + 1]),
+                           hold)
     return ControllerSetup(consts=consts, state_size=size, reference=ref)
 

@@ -189,6 +189,7 @@ ACTC = Controller(
     step=_code("actc", "actc_step"),
     graph=actc_graph,              # what actc_step computes (elimination, not the thesis's inverse)
     model_steps=ACTC_MODEL_STEPS,
+    guards_law=True,
 )
 
 ACTC_PREDICT = Controller(
@@ -200,6 +201,7 @@ ACTC_PREDICT = Controller(
     step=_code("predict", "predict_step"),
     graph=_code("predict", "predict_graph"),
     model_steps=ACTC_MODEL_STEPS,
+    guards_law=True,
 )
 
 ACTC_SPLIT = Controller(

@@ -34,8 +34,8 @@ import pytest
 from numba.core.dispatcher import Dispatcher
 
 from archsim.algorithms import actc, baselines, kalman, kalman_shared, regressor, rls
-from archsim.algorithms.control_graph import (ACTC_MODEL_STEPS, ACTC_SERVO_STEPS, MODEL_STEPS, actc_graph,
-                                              control_graph)
+from archsim.algorithms.control_graph import (ACTC_MODEL_STEPS, ACTC_SERVO_STEPS, GUARD_STEP, MODEL_STEPS,
+                                              actc_graph, control_graph, guard_ops, with_guard)
 from archsim.algorithms.ct_graph import MODEL_STEPS as CT_MODEL_STEPS
 from archsim.algorithms.ct_graph import SERVO_STEPS as CT_SERVO_STEPS
 from archsim.algorithms.ct_graph import ct_graph
@@ -410,7 +410,7 @@ def test_counting_values_equal_the_compiled_kernels():
     for got, want in zip(out_c, out):
         np.testing.assert_allclose(V(got), want, rtol=1e-12, atol=1e-12)
 
-    consts = np.full(2 * n, 3.0)
+    consts = np.concatenate([np.full(2 * n, 3.0), [0.0]])  # K1, K2, no guard (ct reads the gains only)
     for step, state_size, theta in ((actc.actc_step, actc.state_size(n), actc_theta(n)),
                                     (baselines.ct_step, n * n + 2 * n, None)):
         c, u_c = run_controller(step, n, consts, C(np.zeros(state_size)), True, theta)
@@ -535,7 +535,7 @@ def test_regressor_and_kalman_theta(n):
 @pytest.mark.parametrize("n", NS)
 def test_actc_graph_is_actc_step(n):
     g = actc_graph(n)
-    consts = np.full(2 * n, 3.0)
+    consts = np.concatenate([np.full(2 * n, 3.0), [0.0]])  # no guard
     state = C(np.zeros(actc.state_size(n)))
     full, _ = run_controller(actc.actc_step, n, consts, state, True, actc_theta(n))
     servo, _ = run_controller(actc.actc_step, n, consts, state, False, actc_theta(n))
@@ -543,6 +543,12 @@ def test_actc_graph_is_actc_step(n):
     assert full.ops == g.total
     assert servo.ops == steps_total(g, ACTC_SERVO_STEPS)
     assert set(ACTC_MODEL_STEPS) | set(ACTC_SERVO_STEPS) == set(g.names)
+    # With the guard (a bound A' = I + small passes: the whole factorisation ran, the worst case).
+    guarded = with_guard(g)
+    consts[2 * n] = 0.5
+    full, _ = run_controller(actc.actc_step, n, consts, C(np.zeros(actc.state_size(n))), True, actc_theta(n))
+    assert full.result == 0 and full.ops == guarded.total == g.total + guard_ops(n)
+    assert set(ACTC_MODEL_STEPS) | {GUARD_STEP} | set(ACTC_SERVO_STEPS) == set(guarded.names)
 
 
 @pytest.mark.parametrize("n", NS)
@@ -602,7 +608,7 @@ def test_predict_graph_is_predict_step(n):
     m = n * (n + 1) // 2
     delay, period = 0.02, 0.016  # longer than a period: the first piece acts under the hold torque, the second U(0)
     hist_len = 3
-    consts = np.concatenate([np.full(2 * n, 3.0), [delay, float(hist_len)], np.linspace(1.0, 2.0, n)])
+    consts = np.concatenate([np.full(2 * n, 3.0), [0.0, delay, float(hist_len)], np.linspace(1.0, 2.0, n)])
     size = actc.state_size(n) + hist_len * n + 4 * n + m + n * n + 3 * n
     state = C(np.zeros(size))
     arm, q, qd = arm_inputs(n, 0)

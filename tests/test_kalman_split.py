@@ -336,7 +336,7 @@ def split_law_torque(theta, step=None, n: int = 6):
         code = actc_split.actc_split_step(1, True, arm, consts, np.zeros(actc_split.state_size(n)), q, qd,
                                           Path(*path_inputs(n, 1)), theta, 0.016, u)
     else:
-        code = step(1, True, arm, consts[:2 * n], np.zeros(actc.state_size(n)), q, qd, Path(*path_inputs(n, 1)), theta,
+        code = step(1, True, arm, np.concatenate([consts[:2 * n], [0.0]]), np.zeros(actc.state_size(n)), q, qd, Path(*path_inputs(n, 1)), theta,
                     0.016, u)
     assert code == 0
     return u

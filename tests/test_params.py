@@ -31,8 +31,9 @@ def test_every_default_is_allowed_and_every_flag_and_key_is_unique():
     for p in table.values():
         assert p.check(p.default) == p.default
         assert p.reason, p.key
-        if p.attr is None and p.key != "ensemble.member":  # a plug-in's own key: named after it (the member
-            # index is kept in the options too, so that a plain run's record and key are what they were)
+        if p.attr is None and p.key not in ("ensemble.member", "law.guard_factor"):  # a plug-in's own key: named
+            # after it (the member index and the law's guard, shared by two laws, are kept in the options too,
+            # so that a plain run's record and key are what they were)
             assert re.fullmatch(r"(identifier|controller)\.[\w-]+\.\w+", p.key), p.key
     # The loop's config holds every key with the table's default.
     cfg = LoopConfig()

@@ -59,6 +59,9 @@ class ArchSpec:
     velocity_estimator : str, optional
         ``sensor.velocity_estimator``: a filter's step is scheduled first in the law's graph; None: the
         file's algorithm's (difference).
+    law_guard : bool
+        Whether the ACTC law's guard acts in the run (``law.guard_factor`` under noise, set by
+        :func:`make_job` from the loop): its step is scheduled with the model terms.
     """
 
     path: str
@@ -71,6 +74,7 @@ class ArchSpec:
     robot: str | None = None
     trajectory: str | None = None
     velocity_estimator: str | None = None   # sensor.velocity_estimator: its step is scheduled with the law
+    law_guard: bool = False                 # the law's guard acts (the run's noise): its step is scheduled
 
     def with_overrides(self, values: dict) -> "ArchSpec":
         """This spec with the loop parameters given explicitly (``run``/``compare``/``sweep``) that choose
@@ -121,7 +125,7 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
     same_identifier = identifier == file_algorithm.identifier
     lag_mode = spec.lag_mode or (file_algorithm.lag_mode if same_identifier else None)
     return Algorithm(controller, identifier, lag_mode if uses else None,
-                     spec.velocity_estimator or file_algorithm.velocity_estimator)
+                     spec.velocity_estimator or file_algorithm.velocity_estimator, spec.law_guard)
 
 
 @lru_cache(maxsize=256)
@@ -194,6 +198,8 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
     if algorithm.velocity_estimator != "difference":  # (so a key without the estimator is what it was)
         key_part["velocity_estimator"] = algorithm.velocity_estimator
+    if algorithm.law_guard:
+        key_part["law_guard"] = True
     loop_values = dict(algorithm.loop_values())
     if spec.robot is not None and spec.robot != file_robot:
         file_trajectory = None  # the file's move is for the file's robot: the new one runs its own
@@ -213,7 +219,9 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
     key_arch = None
     keeps = True
     if arch is not None:
-        resolved = resolve_arch(arch)
+        # the guard acts by the loop's noise and factor, for whichever law the file or the overrides run
+        guard = bool(loop.noise_rad > 0 and loop.get("law.guard_factor") > 0)
+        resolved = resolve_arch(replace(arch, law_guard=guard))
         loop = replace(loop.with_values(resolved.loop_values), timing=resolved.timing)
         check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
         arch_columns = dict(resolved.columns)

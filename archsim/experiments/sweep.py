@@ -217,7 +217,9 @@ def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, sam
     try:
         for i, name in enumerate(names):
             p = None if name in ARCH_PARAMS else registry.param(name)
-            if p is None or p.attr is None or p.attr in JobVariants.FIXED:
+            # With an architecture the noise is whole too: it decides whether the law's guard is scheduled.
+            guarding = arch is not None and p is not None and p.attr == "noise_rad"
+            if p is None or p.attr is None or p.attr in JobVariants.FIXED or guarding:
                 whole.append(i)
             elif p.attr.startswith("timing."):
                 timing.append(i)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from archsim.algorithms.control_graph import GUARD_STEP, with_guard
 from archsim.algorithms.estimator_graph import ESTIMATORS, with_estimator
 from archsim.errors import ConfigError
 from archsim.loop import registry
@@ -26,11 +27,14 @@ class Algorithm:
     identifier: str | None = None   # None for a controller that identifies nothing
     lag_mode: str | None = None     # resolved: the identifier's own default if not given
     velocity_estimator: str = "difference"  # sensor.velocity_estimator: its step leads the law's graph
+    law_guard: bool = False         # the ACTC law's guard acts (law.guard_factor > 0 under noise): a model step
 
     def __post_init__(self):
         if self.velocity_estimator not in ESTIMATORS:
             raise ConfigError("--velocity-estimator", self.velocity_estimator, "one of " + ", ".join(ESTIMATORS))
         ctrl = registry.controller(self.controller)
+        if not ctrl.guards_law:
+            object.__setattr__(self, "law_guard", False)
         if not ctrl.uses_identifier:
             object.__setattr__(self, "identifier", None)
             object.__setattr__(self, "lag_mode", None)
@@ -51,7 +55,9 @@ class Algorithm:
     def label(self) -> str:
         """The name with the lag mode: ``actc/kalman (compensated)``."""
         label = self.name if self.lag_mode is None else f"{self.name} ({self.lag_mode})"
-        return label if self.velocity_estimator == "difference" else f"{label} [{self.velocity_estimator} velocity]"
+        if self.velocity_estimator != "difference":
+            label = f"{label} [{self.velocity_estimator} velocity]"
+        return f"{label} [law guard]" if self.law_guard else label
 
     @classmethod
     def parse(cls, text: str, lag_mode: str | None = None, where: str = "--algorithm") -> "Algorithm":
@@ -71,7 +77,7 @@ class Algorithm:
     @classmethod
     def of(cls, cfg) -> "Algorithm":
         """The algorithm a :class:`~archsim.loop.config.LoopConfig` runs."""
-        return cls(cfg.controller, cfg.identifier, cfg.lag_mode, cfg.velocity_estimator)
+        return cls(cfg.controller, cfg.identifier, cfg.lag_mode, cfg.velocity_estimator, law_guard_acts(cfg))
 
     def loop_values(self) -> dict:
         """The loop parameters that make a LoopConfig run this algorithm."""
@@ -95,11 +101,13 @@ class Algorithm:
         ctrl = registry.controller(self.controller)
         if ctrl.graph is None:
             raise ConfigError("--algorithm", self.name, "an algorithm with a task graph (its controller has none)")
-        return with_estimator(ctrl.graph(n), self.velocity_estimator)
+        g = with_estimator(ctrl.graph(n), self.velocity_estimator)
+        return with_guard(g) if self.law_guard else g
 
     @property
     def model_steps(self) -> tuple[str, ...]:
-        return registry.controller(self.controller).model_steps
+        steps = registry.controller(self.controller).model_steps
+        return steps + (GUARD_STEP,) if self.law_guard else steps
 
     @property
     def reads_theta(self) -> bool:
@@ -110,6 +118,12 @@ class Algorithm:
         """What the DES schedules for it: ``["identifier", "control"]`` or ``["control"]``."""
         has_identifier = self.identifier is not None and registry.identifier(self.identifier).graph is not None
         return (["identifier"] if has_identifier else []) + ["control"]
+
+
+def law_guard_acts(cfg) -> bool:
+    """Whether a run's law guard acts: ``law.guard_factor`` > 0 under encoder noise (for a law that has it)."""
+    return bool(cfg.noise_rad > 0 and cfg.get("law.guard_factor") > 0
+                and registry.controller(cfg.controller).guards_law)
 
 
 def known_names() -> list[str]:

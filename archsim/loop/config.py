@@ -24,6 +24,8 @@ IDENTIFIER_KEYS = ("identifier", "identifier.lag_mode", "identifier.input", "tim
 
 #: The identifier's safeguards, which act only under encoder noise (docs/algorithms.md, "Safeguards").
 SAFEGUARD_KEYS = ("identifier.kalman.gate_chi2", "identifier.kalman.box_sigmas", "identifier.kalman.cap_factor")
+#: The ACTC law's guard (docs/algorithms.md, "The law's guard"): under noise only, for a law that has it.
+LAW_GUARD_KEY = "law.guard_factor"
 
 #: Most RK4 sub-steps per sample (docs/plant.md, "The step"): RK4's error falls as h^4, below the round-off
 #: a run accumulates from about 100 steps per 16 ms sample on; 1024 leaves a factor of 10 past that for
@@ -121,8 +123,8 @@ class LoopConfig:
         Given by hand, such a key is an error (docs/validation.md, "A flag that does nothing"): a plug-in's
         option when another plug-in runs, the identifier's keys under a controller without one, the reading
         of a reduced-rate identifier that updates every sample, ``model_every`` and ``model_age`` for a controller
-        that keeps no model terms, the identifier's input without a delay (applied = computed), the seed and the
-        identifier's safeguards without noise.  The velocity estimator is never idle: noise-free it still
+        that keeps no model terms, the identifier's input without a delay (applied = computed), the seed, the
+        identifier's safeguards and the law's guard without noise, the law's guard for a law without one.  The velocity estimator is never idle: noise-free it still
         estimates the velocity from the positions (docs/algorithms.md, "Velocity estimator").
         """
         ctrl = registry.controller(self.controller)
@@ -152,6 +154,11 @@ class LoopConfig:
                 why = "it seeds the encoder noise, and --noise-rad is 0"
             if why is None and key in SAFEGUARD_KEYS and self.noise_rad == 0:
                 why = "the identifier's safeguards act only under encoder noise, and --noise-rad is 0"
+            if why is None and key == LAW_GUARD_KEY:
+                if not ctrl.guards_law:
+                    why = f"--controller {self.controller} has no law guard (actc and actc-predict have)"
+                elif self.noise_rad == 0:
+                    why = "the law's guard acts only under encoder noise, and --noise-rad is 0"
             if why:
                 out[key] = why
         return out

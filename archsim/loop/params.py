@@ -210,6 +210,13 @@ CORE: tuple[Param, ...] = (
        "fixed in advance, the identifier keeps the differenced velocity (docs/algorithms.md, Velocity "
        "estimator). Also valid noise-free (the filter designed for the thesis's 0.001 rad).",
        "--velocity-estimator", choices=("difference", "kalman"), attr="velocity_estimator"),
+    _p("law.guard_factor", "float", 3.0, "", "The ACTC law's guard (under noise only; actc, actc-predict): the "
+       "model terms are refreshed from an identified A' only if its symmetric part has every eigenvalue >= "
+       "T / (F max tr D) along the path, D the nominal inertia (an arm at most F times as heavy); else the last "
+       "accepted terms stay. 3: the first rule's 10 left 20 of 24000 runs diverging at sigma = 1e-4 rad, "
+       "lags 1-8 (seeds 0-999); 3 left none, and none on seeds 1000-1999 either; 0 = off "
+       "(docs/algorithms.md, The law's guard).", "--law-guard-factor", low=0,
+       allowed_text="a factor >= 0 (0: off)"),
     _p("identifier.input", "choice", "applied", "", "The torque that acted over the interval (its time average "
        "under a delay); computed = the torque computed at k-1.", "--id-input", choices=("applied", "computed"),
        attr="id_input"),

@@ -202,6 +202,9 @@ class Controller:
         with ``refresh`` True on the measured state of sample k - A, whose torque is dropped, then the
         call at k with ``refresh`` False on the newest state: ``refresh`` must only recompute the model
         terms from the state it is given, and a second call at the same k must give the law's torque.
+    guards_law : bool
+        Whether its step has the ACTC law's guard (``law.guard_factor``, under noise: the graph's ``guard``
+        step, :func:`archsim.algorithms.control_graph.with_guard`).
     """
 
     name: str
@@ -213,3 +216,4 @@ class Controller:
     graph: Callable | None = None
     model_steps: tuple[str, ...] = ()
     refreshes_model: bool = True
+    guards_law: bool = False
