@@ -12,7 +12,7 @@ import gc
 import importlib
 import sys
 
-from archsim import __version__
+from archsim.version import __version__
 from archsim.errors import ConfigError
 
 # Module names under archsim.commands, in the order --help lists them.

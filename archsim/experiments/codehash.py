@@ -16,13 +16,12 @@ import hashlib
 from functools import lru_cache
 from pathlib import Path
 
-import archsim
 import archsim.algorithms
 import archsim.workloads
 
 #: The folders the fingerprint reads, by the name their files are listed under.
 ROOTS = {
-    "archsim": Path(archsim.__file__).resolve().parent,
+    "archsim": Path(__file__).resolve().parents[1],  # the package folder (this file is in experiments/)
     "algorithms": Path(archsim.algorithms.__file__).resolve().parent,
     "workloads": Path(archsim.workloads.__file__).resolve().parent,
 }

@@ -322,7 +322,7 @@ def row_of(job: Job) -> dict:
 def unsimulated_row(job: Job) -> dict:
     """The row of a machine that cannot keep up: its verdict, its configuration and its schedule's columns;
     no error, lag or control delay (there is no Timing to run the loop on)."""
-    from archsim import __version__
+    from archsim.version import __version__
     from archsim.arch.keepup import VERDICT
 
     cfg = job.loop

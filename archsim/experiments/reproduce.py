@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from archsim import __version__
+from archsim.version import __version__
 from archsim.experiments import claims, closed_loop, split_claim
 from archsim.experiments import gainsweep, openloop, reading_tables, readings
 from archsim.experiments import windows as lag_windows

@@ -37,7 +37,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from archsim import __version__
+from archsim.version import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
 from archsim.dynamics import fastdyn, integrate
