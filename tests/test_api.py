@@ -92,3 +92,23 @@ def test_every_example_runs(example, tmp_path):
                           text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     assert any((tmp_path / "out").iterdir())
+
+
+def test_the_loop_runs_as_plain_python_with_the_same_bits(tmp_path):
+    """numba's own switch, ``NUMBA_DISABLE_JIT=1``, runs every kernel as the Python it is written in (for a
+    debugger or print statements; docs/python.md): the run is the compiled one, bit for bit."""
+    import os
+
+    code = ("import archsim, hashlib, numpy as np; r = archsim.simulate(speed_m_s=1.25, noise_rad=1e-4, lag=3); "
+            "print(float(r.summary['max_abs_error_rad']).hex(), hashlib.sha256(np.ascontiguousarray(r.result.q_rad)"
+            ".tobytes()).hexdigest())")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1", "XDG_CACHE_HOME": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600,
+                          cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    r = archsim.simulate(speed_m_s=1.25, noise_rad=1e-4, lag=3)
+    import hashlib
+
+    want = f"{float(r.summary['max_abs_error_rad']).hex()} " \
+           f"{hashlib.sha256(np.ascontiguousarray(r.result.q_rad).tobytes()).hexdigest()}"
+    assert done.stdout.strip() == want
