@@ -80,7 +80,7 @@ class Run:
         ``archsim.report.tables.flat`` of it is what the command line's CSV and Parquet hold)."""
         import pandas as pd
 
-        from archsim.experiments.columns import presented
+        from archsim.report.columns import presented
         from archsim.experiments.jobs import flatten, unsimulated_row
         from archsim.experiments.rows import normalize
 
@@ -189,7 +189,7 @@ def sweep(grid: dict, *, arch: str | None = None, store: str | Path = DEFAULT_ST
           scheduler: str | None = None, samples: int = 100, values: dict | None = None, **keywords) -> Table:
     """A grid of closed loops (``archsim sweep``): ``grid`` maps parameters (named as keywords are) to lists."""
     from archsim.commands.sweep import series_of
-    from archsim.experiments.columns import presented
+    from archsim.report.columns import presented
     from archsim.experiments.distributed import run_jobs
     from archsim.experiments.sweep import sweep_jobs
 

@@ -27,11 +27,11 @@ ROOTS = {
 }
 #: Files that do not change a result row: the CLI and the experiments that only choose configs
 #: (which are in the key) or move rows (``jobs.py``, which makes a row, is covered).
-EDGE = frozenset({"archsim/cli.py", "archsim/suggest.py"} | {f"archsim/experiments/{m}.py" for m in (
+EDGE = frozenset({"archsim/cli.py", "archsim/suggest.py", "archsim/api.py"} | {f"archsim/experiments/{m}.py" for m in (
     "compare", "reproduce", "claims", "codehash", "distributed", "sweep",
     "store",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
     # They choose or present configurations; every run they ask for is keyed by its own content.
-    "recommend", "space", "spaces", "columns", "windows", "gainsweep", "ensemble",
+    "recommend", "space", "spaces", "windows", "gainsweep", "ensemble",
     "closed_loop", "readings", "reading_tables",  # the claims' runs, their words, their condition tables
     "rows", "compaction",  # the store's row conversion and part merging, like store itself
 )})

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.experiments.columns import presented
+from archsim.report.columns import presented
 from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.ensemble import collapse, member_jobs, with_ensemble
 from archsim.experiments.jobs import ArchSpec, Job, make_job
