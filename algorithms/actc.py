@@ -18,8 +18,8 @@ from numba import njit
 
 from archsim.algorithms.regressor import n_params, product_pairs, products
 from archsim.dynamics import fastdyn, portable
-from archsim.loop.kernel import FAIL_SINGULAR, OK
-from archsim.loop.plugins import ControllerSetup, Path
+from archsim.contract import FAIL_SINGULAR, OK
+from archsim.contract import ControllerSetup, Path
 
 
 def coriolis_columns(arm: fastdyn.Arm, q: np.ndarray) -> np.ndarray:
@@ -151,7 +151,7 @@ def critically_damped_gains(n: int, omega_rad_s: float) -> tuple[np.ndarray, np.
     return np.full(n, 2.0 * omega_rad_s), np.full(n, omega_rad_s**2)
 
 
-# The plug-in (archsim.loop.plugins): consts = [K1 (n), K2 (n), the guard's bound (1)]; state = A' (n n),
+# The plug-in (archsim.contract): consts = [K1 (n), K2 (n), the guard's bound (1)]; state = A' (n n),
 # B' + C' y_c (n), y_c (n(n+1)/2), servo term (n), right-hand side (n), elimination work (n (n+1)), and for
 # the guard a candidate A' (n n) and B' + C' y_c (n) and its factorisation's work (n n).
 #: consts entries of the law (actc-predict's follow them).
@@ -246,7 +246,7 @@ def actc_step(k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u)
 
 
 class ActcReference:
-    """The ACTC law step by step in Python (the oracle's, :class:`~archsim.loop.plugins.ControllerSetup`):
+    """The ACTC law step by step in Python (the oracle's, :class:`~archsim.contract.ControllerSetup`):
     the model terms kept from the last refresh, the servo term, Gaussian elimination of ``A' U = rhs``."""
 
     bitwise = True

@@ -19,8 +19,8 @@ from numba import njit
 
 from archsim.algorithms.actc import commanded_path, critically_damped_gains, gauss_solve, servo_term
 from archsim.algorithms.kalman_split_graph import groups
-from archsim.loop.kernel import FAIL_SINGULAR, OK
-from archsim.loop.plugins import ControllerSetup
+from archsim.contract import FAIL_SINGULAR, OK
+from archsim.contract import ControllerSetup
 
 
 def state_size(n: int) -> int:

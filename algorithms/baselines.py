@@ -18,8 +18,8 @@ from numba import njit
 from archsim.algorithms.actc import commanded_path, critically_damped_gains
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import bias, mass_matrix
-from archsim.loop.kernel import OK
-from archsim.loop.plugins import ControllerSetup
+from archsim.contract import OK
+from archsim.contract import ControllerSetup
 
 
 def pid_gains(inertia_diag: np.ndarray, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -34,7 +34,7 @@ def pid_torque(e, e_dot, e_int, kp, kd, ki) -> np.ndarray:
     return kp * e + kd * e_dot + ki * e_int
 
 
-# The plug-ins (archsim.loop.plugins).  ct: consts = [K1, K2], state = D(q) (n n), bias (n), acceleration (n),
+# The plug-ins (archsim.contract).  ct: consts = [K1, K2], state = D(q) (n n), bias (n), acceleration (n),
 # both refreshed every model_every samples (Craig 10.5 dual rate); pid: consts = [Kp, Kd, Ki], state = the
 # error integral (n).  The nominal model ``arm`` is fastdyn's (Pinocchio's, to ~1e-12: tests/test_dynamics.py).
 

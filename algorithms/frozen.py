@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 
 @dataclass(frozen=True)

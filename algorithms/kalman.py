@@ -40,7 +40,7 @@ from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.algorithms.safeguard import clamp_rows, gated_variance, gated_variance_ref, safeguards, walk
 from archsim.algorithms.settings_store import cached
 from archsim.dynamics import fastdyn, integrate, portable
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 
 @njit(cache=True)
@@ -288,7 +288,7 @@ def compensated_dy(th_prev, th_lag, phi, dy, out):
         out[j] = dy[j] - acc
 
 
-# The plug-in (archsim.loop.plugins): state rows = the scaled per-output rows (n, m), covariance
+# The plug-in (archsim.contract): state rows = the scaled per-output rows (n, m), covariance
 # stack = P (n, m, m); consts = [phi_scale (m), Q diagonal (n m), R (n), compensated (0 or 1), gate chi2 (1),
 # walk caps (n m)];
 # work = phi (m), dy (n), P phi (m), corrected dy (n), N Q (n m).

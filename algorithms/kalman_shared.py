@@ -46,7 +46,7 @@ from numba import njit
 from archsim.algorithms.kalman import (KalmanSettings, _scaled_params, add_rows_times, compensated_dy, kalman_theta,
                                        rule_settings)
 from archsim.dynamics import portable
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 #: How the per-joint normalised diagonals are merged into one (the rule's is the first).
 MERGES = ("geometric", "max", "min", "arithmetic")
@@ -191,7 +191,7 @@ class SharedKalmanIdentifier:
         return np.vstack([np.eye(rows.shape[0]), (rows * self.phi_scale()).T])
 
 
-# The plug-in (archsim.loop.plugins): rows = the scaled rows (n, m), covariance stack = P~ (1, m, m);
+# The plug-in (archsim.contract): rows = the scaled rows (n, m), covariance stack = P~ (1, m, m);
 # consts = [phi_scale (m), Q~ diagonal (m), compensated (0 or 1)]; work = phi (m), dy (n), PHI (m),
 # gain (m), corrected dy (n), N Q~ (m).  Theta for the controller: kalman.kalman_theta (same rows, same consts[:m]).
 

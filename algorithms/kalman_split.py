@@ -51,7 +51,7 @@ from archsim.algorithms.kalman import (KalmanIdentifier, KalmanSettings, adjuste
 from archsim.algorithms.kalman_split_graph import groups, n_filter_params_group
 from archsim.algorithms.regressor import n_params, products_ref, regressor_ref
 from archsim.dynamics import fastdyn, portable
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 
 def pair_index(i: int, j: int, n: int) -> int:
@@ -142,7 +142,7 @@ def m_max(n: int) -> int:
     return max(n_filter_params_group(g1 - g0) for g0, g1 in groups(n))
 
 
-# The plug-in (archsim.loop.plugins): rows (n, m_max), P (n, m_max, m_max), group g in rows g0:g1, columns :m_g;
+# The plug-in (archsim.contract): rows (n, m_max), P (n, m_max, m_max), group g in rows g0:g1, columns :m_g;
 # consts = [compensated (0 or 1), G, (g0, g1) per group, phi scale (n m_max, per output), Q diagonal (n m_max),
 # R (n)]; work = phi (m_max), dy (n), P phi (m_max), corrected dy (n), N Q (n m_max).
 

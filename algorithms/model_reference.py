@@ -30,7 +30,7 @@ error is an equation error whose regressor holds model quantities only:
 W (the unknown rows of Theta) and the adaptation gain F follow steps 1-7 of
 Sect. 5.1 with ``phi`` for ``psi`` and the compensated error (:func:`archsim.algorithms.rls.rls_step`;
 F(0) = alpha I by the same rule as the thesis's RLS, Sect. 2.7's 1000 I).  Plug-in state
-(:mod:`archsim.loop.plugins`): rows = Theta (p x n) then ``h`` rows of model outputs,
+(:mod:`archsim.contract`): rows = Theta (p x n) then ``h`` rows of model outputs,
 newest first; covariance = F as (1, w, w); consts = [kind, lambda, 1/T, h, known row blocks,
 model input given].  The regression always uses the system's input (psi's, known exactly); a
 model placed in its own loop (the Chapter 4 experiments) is driven by its own input, passed after psi.
@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.rls import rls_step
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 VELOCITY, POSITION, LINEAR = 0, 1, 2
 KNOWN_ROWS = {VELOCITY: 1, POSITION: 2, LINEAR: 0}  # known rows of Theta, in blocks of n
@@ -158,7 +158,7 @@ def work_size(w: int, n: int) -> int:
 
 class ModelReferenceIdentifier:
     """:func:`model_reference_step` written out in Python on (rows, F) (the oracle's reference,
-    :class:`~archsim.loop.plugins.IdentifierSetup`): the model's regressor and the compensated error
+    :class:`~archsim.contract.IdentifierSetup`): the model's regressor and the compensated error
     by the module docstring's formulas, the adaptation by :func:`~archsim.algorithms.rls.rls_step`
     (the thesis's RLS reference calls it too), the model's output and its history."""
 

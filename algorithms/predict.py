@@ -26,7 +26,7 @@ from archsim.algorithms.actc import (ActcReference, actc_solve, commanded_path, 
 from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 from archsim.dynamics import fastdyn
-from archsim.loop.plugins import ControllerSetup
+from archsim.contract import ControllerSetup
 
 #: Prediction steps over the delay, fixed in advance: 2 (a delay of up to about a period, as the
 #: thesis's array gives, is two torque pieces at most; more pieces add cost, not accuracy, at 16 ms).

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from archsim.loop.plugins import IdentifierSetup
+from archsim.contract import IdentifierSetup
 
 
 @njit(cache=True)
@@ -142,7 +142,7 @@ def compensated_target(theta_prev, theta_lag, psi, y, out):
         out[j] = y[j] - acc
 
 
-# The plug-in (archsim.loop.plugins): state rows = Theta (p, n), covariance stack = P as (1, p, p),
+# The plug-in (archsim.contract): state rows = Theta (p, n), covariance stack = P as (1, p, p),
 # consts = [lambda, compensated (0 or 1)], work = PHI (p), the innovation (n), the corrected target (n).
 
 @njit(cache=True)

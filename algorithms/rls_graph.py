@@ -14,10 +14,8 @@ and starts step 7ii from P(k-N); ``literal`` is the thesis's graph.
 from __future__ import annotations
 
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
+from archsim.contract import LAG_MODES
 
-#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".  ``controller``: only the
-#: law is lagged, the identifier runs unlagged, so its steps are the literal ones.
-LAG_MODES = ("literal", "compensated", "controller")
 
 
 def n_params(n: int) -> int:

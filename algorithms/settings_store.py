@@ -40,7 +40,7 @@ def _stored_path(ctx, key, folder: str, extra: tuple[str, ...] = ()) -> Path:
     computes them (kalman.py, actc.py, regressor.py, this module, ``extra`` modules of this folder, the
     dynamics), in ``folder``."""
     import archsim.dynamics  # noqa: PLC0415
-    from archsim.loop.build import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
+    from archsim.contract import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
 
     h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode())
     try:

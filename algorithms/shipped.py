@@ -1,9 +1,9 @@
 """The shipped identifiers and controllers, declared: name, summary, parameters, and where their code is.
 
-One declaration per plug-in (:mod:`archsim.loop.plugins`), listed by
+One declaration per plug-in (:mod:`archsim.contract`), listed by
 :mod:`archsim.loop.registry`.  Each plug-in's code (its set-up, compiled step,
 Theta) stays in its own module (:mod:`archsim.algorithms.kalman` and so on)
-and is named here by a :class:`~archsim.loop.plugins.Lazy`, imported when a
+and is named here by a :class:`~archsim.contract.Lazy`, imported when a
 loop is built or a set-up runs.  So this module, the parameter table and every
 command's parser import neither numba nor Pinocchio: ``archsim --help`` and a
 bad argument answer in a fraction of a second (docs/layout.md).  The task
@@ -24,8 +24,8 @@ from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
 from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.rls_graph import rls_graph
-from archsim.loop.params import Param
-from archsim.loop.plugins import Controller, Identifier, Lazy
+from archsim.contract import Param
+from archsim.contract import Controller, Identifier, Lazy
 
 
 def _code(module: str, name: str) -> Lazy:

@@ -246,14 +246,14 @@ def reproduce(out_dir: str | Path, *, store: str | Path | None = None, workers: 
 
 
 def register(plugin) -> None:
-    """Register an identifier or a controller (:class:`~archsim.loop.plugins.Identifier` / ``Controller``) in
+    """Register an identifier or a controller (:class:`~archsim.contract.Identifier` / ``Controller``) in
     this process: its name then works wherever a shipped one does (docs/algorithms.md, "Adding ...")."""
     from archsim.loop import registry
-    from archsim.loop.plugins import Controller, Identifier
+    from archsim.contract import Controller, Identifier
 
     if isinstance(plugin, Identifier):
         registry.register_identifier(plugin)
     elif isinstance(plugin, Controller):
         registry.register_controller(plugin)
     else:
-        raise ConfigError("plugin", type(plugin).__name__, "an archsim.loop.plugins.Identifier or Controller")
+        raise ConfigError("plugin", type(plugin).__name__, "an archsim.contract.Identifier or Controller")

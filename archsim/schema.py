@@ -23,7 +23,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from archsim.algorithms.rls_graph import LAG_MODES, rls_graph
+from archsim.algorithms.rls_graph import rls_graph
+from archsim.contract import LAG_MODES
 from archsim.errors import ConfigError, check_keys
 
 KINDS = ("robot", "trajectory", "architecture", "experiment", "space")

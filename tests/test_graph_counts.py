@@ -46,7 +46,7 @@ from archsim.algorithms.pid_graph import pid_graph, pid_gravity_graph, pid_loop_
 from archsim.algorithms.rls_graph import n_params, regressor_ops, rls_graph
 from archsim.algorithms.taskgraph import Ops
 from archsim.dynamics import fastdyn
-from archsim.loop.plugins import Path
+from archsim.contract import Path
 
 NS = (1, 2, 3, 6)
 TALLY: collections.Counter = collections.Counter()

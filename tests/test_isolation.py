@@ -14,7 +14,7 @@ from conftest import CACHE_VARS
 
 USER_CACHE = Path.home() / ".cache"
 ENV_READ = re.compile(r"""(?:environ\.get\(|environ\[|getenv\()\s*["']([A-Z_]+)["']""")
-WHERE = ("import json; from archsim.loop.build import kernel_dir; from archsim.arch.cache import cache_dir; "
+WHERE = ("import json; from archsim.contract import kernel_dir; from archsim.arch.cache import cache_dir; "
          "print(json.dumps([str(kernel_dir()), str(cache_dir())]))")
 
 

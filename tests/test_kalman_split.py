@@ -18,7 +18,7 @@ from archsim.algorithms import actc_split
 from archsim.algorithms.control_graph import ACTC_SERVO_STEPS, actc_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph, split_theta_ops
 from archsim.errors import ConfigError
-from archsim.loop.plugins import Path
+from archsim.contract import Path
 from test_graph_counts import C, E, Counting, arm_inputs, count, counting_arm, path_inputs, steps_total
 from test_loop_kernel import assert_same_run, run_both
 

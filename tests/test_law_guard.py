@@ -16,7 +16,7 @@ from archsim.cli import main
 from archsim.experiments.jobs import ArchSpec, make_job
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
-from archsim.loop.plugins import Path
+from archsim.contract import Path
 from archsim.loop.run import setup, simulate
 
 #: A seed of the divergence study (bench/noise.py diverge) whose run diverges without the guard: the

@@ -14,15 +14,13 @@ from test_structure import PRODUCT, _roots, _tree, import_graph
 
 #: Lowest first: a package may import the packages before it.  ``archsim`` is the package's
 #: ``__init__`` (the lazy public API); top-level modules are their own layers.
-LAYERS = ("version", "errors", "suggest", "schema", "workloads", "dynamics", "algorithms", "loop", "arch",
+LAYERS = ("version", "errors", "contract", "suggest", "schema", "workloads", "dynamics", "algorithms", "loop", "arch",
           "report", "experiments", "commands", "cli", "api", "archsim")
 
 #: Upward imports that remain (issue "One declaration per plug-in ...", part 2), with what ends each.
 KNOWN = {
-    ("schema", "algorithms"): "schema takes Table 5.1's step names from rls_graph: the names belong in the "
-                              "plug-in contract (a leaf module)",
-    ("algorithms", "loop"): "the plug-ins import the contract (plugins, params, the kernel's failure codes) "
-                            "from loop/, which imports the shipped plug-ins: the contract belongs in a leaf module",
+    ("schema", "algorithms"): "schema takes Table 5.1's step names from rls_graph: the architecture files' "
+                              "schema belongs with arch/, above the algorithms",
 }
 
 

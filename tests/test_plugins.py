@@ -19,8 +19,8 @@ from archsim.cli import main
 from archsim.errors import ConfigError
 from archsim.loop import build, registry
 from archsim.loop.config import LoopConfig
-from archsim.loop.params import Param
-from archsim.loop.plugins import Controller, Identifier, IdentifierSetup
+from archsim.contract import Param
+from archsim.contract import Controller, Identifier, IdentifierSetup
 from archsim.loop.run import simulate
 from archsim.loop.timing import Timing
 from oracle_loop import run_oracle

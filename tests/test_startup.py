@@ -83,7 +83,7 @@ def test_probe_sees_heavy_imports(tmp_path):
 
 
 def test_lazy_reference():
-    from archsim.loop.plugins import Lazy, resolve
+    from archsim.contract import Lazy, resolve
 
     ref = Lazy("archsim.algorithms.regressor:n_params")
     assert ref(6) == 34

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from archsim.errors import ConfigError
 from archsim.loop import registry
-from archsim.loop.params import Param
+from archsim.contract import Param
 
 
 def add_robot_argument(parser) -> None:

@@ -43,7 +43,7 @@ def run(args) -> int:
         from archsim.arch import load_config
         from archsim.loop.algorithm import Algorithm
 
-        from archsim.algorithms.rls_graph import LAG_MODES
+        from archsim.contract import LAG_MODES
 
         if args.lag_mode is not None and args.lag_mode not in LAG_MODES:
             raise ConfigError("--lag-mode", args.lag_mode, "one of " + ", ".join(LAG_MODES))

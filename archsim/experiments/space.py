@@ -26,7 +26,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from archsim.algorithms.rls_graph import LAG_MODES
+from archsim.contract import LAG_MODES
 from archsim.errors import ConfigError, check_keys
 from archsim.experiments.spaces import SPACES
 

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 from archsim.errors import ConfigError
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
-from archsim.loop.params import Param
+from archsim.contract import Param
 from archsim.schema import MAX_PROCESSORS
 
 if TYPE_CHECKING:  # the jobs module imports the loop's numerics (numba, Pinocchio): not for --help

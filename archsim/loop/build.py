@@ -27,19 +27,11 @@ import archsim.algorithms
 import archsim.dynamics
 from archsim.loop import kernel as template
 from archsim.loop import registry
-from archsim.loop.plugins import Lazy, resolve
+from archsim.contract import Lazy, kernel_dir, resolve
 
 _IDENT_ARGS = "rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work"
 _CTRL_ARGS = "k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u"
 
-
-def kernel_dir() -> Path:
-    """Where generated kernel modules (and their numba caches) are written."""
-    env = os.environ.get("ARCHSIM_KERNEL_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "archsim" / "kernels"
 
 
 def _dispatch(kind: str, args: str, names: list[str]) -> str:

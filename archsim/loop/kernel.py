@@ -7,7 +7,7 @@ does; sweeps run thousands of runs.
 :func:`run_loop` is written once, here, against three dispatch functions,
 ``identify``, ``identified_theta`` and ``control``, which call the compiled
 step of the identifier or controller whose small integer code they are given
-(:mod:`archsim.loop.plugins`).  :mod:`archsim.loop.build` generates those
+(:mod:`archsim.contract`).  :mod:`archsim.loop.build` generates those
 dispatchers from the registry and compiles this function with them, in a
 module file of its own (``cache=True`` needs a file, and numba's cache is
 keyed by that file), so a new plug-in needs no edit here.  The plain-Python
@@ -17,7 +17,7 @@ Model terms (``refresh``): at a refresh the step is called with ``refresh``
 True on the measured state of sample k - A (``Sim.model_age``, kept in the
 history of measured states); when that is not sample k's own, the step is called
 again at k with ``refresh`` False on the measured state, and that torque is the
-one applied (the contract of :class:`archsim.loop.plugins.Controller`).
+one applied (the contract of :class:`archsim.contract.Controller`).
 
 Identifier state: the kernel keeps the last ``L = max(max lag, 1) + 2`` states
 in ring buffers (slot ``k % L`` holds the state after sample k): the newest,
@@ -34,11 +34,10 @@ from numba import njit
 from archsim.dynamics.integrate import rk4_zoh
 from archsim.algorithms.estimator import estimate_step
 from archsim.algorithms.regressor import regressor
+# Why a run stopped: the contract's codes (archsim.loop.run maps them to the reasons' text).
+from archsim.contract import (FAIL_BLOWUP, FAIL_COVARIANCE, FAIL_ERROR, FAIL_ID_NONFINITE,  # noqa: F401
+                              FAIL_SINGULAR, FAIL_STATE, FAIL_TORQUE, INTERRUPTED, OK)
 
-# Why a run stopped (archsim.loop.run maps them to the reasons' text).
-OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
-FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
-INTERRUPTED = 8  # Sim.flags[0] was set: the caller stops the run (Ctrl-C), nothing of it is a result
 
 
 class Sim(NamedTuple):

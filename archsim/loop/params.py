@@ -1,6 +1,6 @@
 """The closed loop's parameters, declared once: dotted key, type, unit, range, default, reason.
 
-Every parameter a run depends on is a :class:`Param` here (the loop's own) or
+Every parameter a run depends on is a :class:`~archsim.contract.Param` here (the loop's own) or
 in the declaration of the identifier or controller that owns it
 (``identifier.kalman.q_factor`` lives in :mod:`archsim.algorithms.shipped`, with
 the kalman plug-in's declaration).
@@ -18,127 +18,7 @@ in the config's ``options``.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
-from archsim.algorithms.rls_graph import LAG_MODES
-from archsim.errors import ConfigError
-
-
-@dataclass(frozen=True)
-class Param:
-    """One parameter of the closed loop.
-
-    Attributes
-    ----------
-    key : str
-        Dotted name (``plant.payload_kg``), used by ``--set`` and ``sweep --set``.
-    kind : {"float", "int", "choice", "str"}
-        Value type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
-    default
-        Value when not given; None: decided by something else, said by ``default_text``.
-    unit : str
-        SI unit, or "" for a pure number.
-    reason : str
-        Why the default is what it is (with its source), for docs/parameters.md.
-    flag : str
-        The command-line option (``--payload-kg``); ``aliases`` are older spellings kept.
-    low, high : float, optional
-        Range; ``low_open``/``high_open`` exclude the end itself.
-    choices : tuple of str
-        The allowed values of a ``choice``.
-    attr : str, optional
-        The :class:`LoopConfig` field (or ``timing.<field>``) holding the value; None for a plug-in's option.
-    sweepable : bool
-        Whether ``archsim sweep`` may vary it.
-    """
-
-    key: str
-    kind: str
-    default: object
-    unit: str
-    reason: str
-    flag: str
-    aliases: tuple[str, ...] = ()
-    low: float | None = None
-    low_open: bool = False
-    high: float | None = None
-    high_open: bool = False
-    choices: tuple[str, ...] = ()
-    attr: str | None = None
-    sweepable: bool = True
-    allowed_text: str = ""
-    default_text: str = ""    # what a None default means (help, docs)
-
-    @property
-    def default_shown(self) -> str:
-        """The default as the help and the docs print it."""
-        if self.default is None:
-            return self.default_text or "none"
-        return f"{self.default:g}" if isinstance(self.default, float) else str(self.default)
-
-    @property
-    def allowed(self) -> str:
-        """What the parameter allows, in words (the tail of its ConfigError)."""
-        if self.allowed_text:
-            return self.allowed_text
-        if self.kind == "choice":
-            return "one of " + ", ".join(self.choices)
-        if self.kind == "str":
-            return "a shipped name or a .toml file"
-        what = "an integer" if self.kind == "int" else "a number"
-        parts = []
-        if self.low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
-        if self.high is not None:
-            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
-        unit = f" {self.unit}" if self.unit else ""
-        return f"{what} {' and '.join(parts)}{unit}".rstrip() if parts else f"{what}{unit}"
-
-    def check(self, value, where: str | None = None):
-        """``value`` if it is allowed, else a ConfigError naming ``flag`` (or ``where``)."""
-        name = where or self.flag
-        if self.kind == "choice":
-            if value is None and self.default is None:
-                return None
-            if not isinstance(value, str) or value not in self.choices:
-                raise ConfigError(name, value, self.allowed)
-            return value
-        if self.kind == "str":
-            if value is None and self.default is None:
-                return None
-            if not isinstance(value, str) or not value:
-                raise ConfigError(name, value, self.allowed)
-            return value
-        if value is None and self.default is None:
-            return None
-        # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.kind == "int" and not isinstance(value, int)):
-            raise ConfigError(name, value, self.allowed)
-        if not math.isfinite(value):
-            raise ConfigError(name, value, self.allowed)
-        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
-            raise ConfigError(name, value, self.allowed)
-        if self.high is not None and (value > self.high or (self.high_open and value == self.high)):
-            raise ConfigError(name, value, self.allowed)
-        return value
-
-    def parse(self, text: str, where: str | None = None):
-        """A command-line string as this parameter's value (checked)."""
-        name = where or self.flag
-        if self.kind in ("choice", "str"):
-            return self.check(text, name)
-        try:
-            value = int(text) if self.kind == "int" else float(text)
-        except (TypeError, ValueError):
-            raise ConfigError(name, text, self.allowed) from None
-        if self.kind == "float" and not math.isfinite(value):
-            raise ConfigError(name, text, self.allowed)
-        try:
-            return self.check(value, name)
-        except ConfigError:
-            raise ConfigError(name, text, self.allowed) from None
-
+from archsim.contract import LAG_MODES, Param
 
 #: The largest ensemble member index (``--member``; ``--ensemble K`` takes at most :data:`MAX_ENSEMBLE` members).
 MAX_MEMBER = 999_999

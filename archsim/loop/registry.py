@@ -1,4 +1,4 @@
-"""Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.loop.plugins`).
+"""Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.contract`).
 
 The shipped ones are listed here, one line each, from their declarations in
 :mod:`archsim.algorithms.shipped` (which name their compiled code lazily, so
@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from archsim.algorithms import shipped
 from archsim.errors import ConfigError
-from archsim.loop.params import CORE, Param
-from archsim.loop.plugins import Controller, Identifier
+from archsim.contract import Param
+from archsim.loop.params import CORE
+from archsim.contract import Controller, Identifier
 
 _IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
     shipped.KALMAN,         # the default: scaled random-walk Kalman filter per joint

@@ -48,7 +48,7 @@ from archsim.loop import build, kernel, registry, watch
 from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
 from archsim.loop.ensemble import MEMBER_KEY, start_state
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
-from archsim.loop.plugins import Path
+from archsim.contract import Path
 
 @dataclass
 class RunResult:

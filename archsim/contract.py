@@ -1,4 +1,11 @@
-"""What an identifier or a controller declares to plug into the compiled closed loop.
+"""The plug-in contract: what an identifier's or a controller's module imports, and all it imports.
+
+A leaf of the package (docs/layout.md, "Layers"): the loop (:mod:`archsim.loop`) and the plug-ins
+(:mod:`archsim.algorithms`, and a user's) both import it, and it imports neither.  It holds a loop
+parameter's declaration (:class:`Param`), the plug-in declarations and what their set-ups return
+(below), the codes a compiled step returns (:data:`OK`, ``FAIL_*``) and the lag modes an identifier
+may take (:data:`LAG_MODES`); where compiled kernels and plug-ins' cached settings are kept (:func:`kernel_dir`).
+
 
 An identifier is one module that builds an :class:`Identifier` and hands it to
 :func:`archsim.loop.registry.register_identifier`; a controller the same with
@@ -43,13 +50,149 @@ parser be built without importing numba or Pinocchio (``archsim --help``).
 from __future__ import annotations
 
 import importlib
+import math
+import os
+from pathlib import Path as _FilePath
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
-from archsim.loop.params import Param
+from archsim.errors import ConfigError
 
 if TYPE_CHECKING:  # annotations only: this module is imported by every command's parser
     import numpy as np
+
+#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".  ``controller``: only
+#: the law is lagged, the identifier runs unlagged, so its steps are the literal ones.
+LAG_MODES = ("literal", "compensated", "controller")
+
+# Why a run stopped, as a compiled step returns it (archsim.loop.run maps them to the reasons' text).
+OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
+FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
+INTERRUPTED = 8  # Sim.flags[0] was set: the caller stops the run (Ctrl-C), nothing of it is a result
+
+
+def kernel_dir() -> _FilePath:
+    """Where generated kernel modules (and their numba caches) and plug-ins' cached settings are written."""
+    env = os.environ.get("ARCHSIM_KERNEL_DIR")
+    if env:
+        return _FilePath(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return _FilePath(base) / "archsim" / "kernels"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of the closed loop.
+
+    Attributes
+    ----------
+    key : str
+        Dotted name (``plant.payload_kg``), used by ``--set`` and ``sweep --set``.
+    kind : {"float", "int", "choice", "str"}
+        Value type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
+    default
+        Value when not given; None: decided by something else, said by ``default_text``.
+    unit : str
+        SI unit, or "" for a pure number.
+    reason : str
+        Why the default is what it is (with its source), for docs/parameters.md.
+    flag : str
+        The command-line option (``--payload-kg``); ``aliases`` are older spellings kept.
+    low, high : float, optional
+        Range; ``low_open``/``high_open`` exclude the end itself.
+    choices : tuple of str
+        The allowed values of a ``choice``.
+    attr : str, optional
+        The :class:`LoopConfig` field (or ``timing.<field>``) holding the value; None for a plug-in's option.
+    sweepable : bool
+        Whether ``archsim sweep`` may vary it.
+    """
+
+    key: str
+    kind: str
+    default: object
+    unit: str
+    reason: str
+    flag: str
+    aliases: tuple[str, ...] = ()
+    low: float | None = None
+    low_open: bool = False
+    high: float | None = None
+    high_open: bool = False
+    choices: tuple[str, ...] = ()
+    attr: str | None = None
+    sweepable: bool = True
+    allowed_text: str = ""
+    default_text: str = ""    # what a None default means (help, docs)
+
+    @property
+    def default_shown(self) -> str:
+        """The default as the help and the docs print it."""
+        if self.default is None:
+            return self.default_text or "none"
+        return f"{self.default:g}" if isinstance(self.default, float) else str(self.default)
+
+    @property
+    def allowed(self) -> str:
+        """What the parameter allows, in words (the tail of its ConfigError)."""
+        if self.allowed_text:
+            return self.allowed_text
+        if self.kind == "choice":
+            return "one of " + ", ".join(self.choices)
+        if self.kind == "str":
+            return "a shipped name or a .toml file"
+        what = "an integer" if self.kind == "int" else "a number"
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        unit = f" {self.unit}" if self.unit else ""
+        return f"{what} {' and '.join(parts)}{unit}".rstrip() if parts else f"{what}{unit}"
+
+    def check(self, value, where: str | None = None):
+        """``value`` if it is allowed, else a ConfigError naming ``flag`` (or ``where``)."""
+        name = where or self.flag
+        if self.kind == "choice":
+            if value is None and self.default is None:
+                return None
+            if not isinstance(value, str) or value not in self.choices:
+                raise ConfigError(name, value, self.allowed)
+            return value
+        if self.kind == "str":
+            if value is None and self.default is None:
+                return None
+            if not isinstance(value, str) or not value:
+                raise ConfigError(name, value, self.allowed)
+            return value
+        if value is None and self.default is None:
+            return None
+        # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.kind == "int" and not isinstance(value, int)):
+            raise ConfigError(name, value, self.allowed)
+        if not math.isfinite(value):
+            raise ConfigError(name, value, self.allowed)
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            raise ConfigError(name, value, self.allowed)
+        if self.high is not None and (value > self.high or (self.high_open and value == self.high)):
+            raise ConfigError(name, value, self.allowed)
+        return value
+
+    def parse(self, text: str, where: str | None = None):
+        """A command-line string as this parameter's value (checked)."""
+        name = where or self.flag
+        if self.kind in ("choice", "str"):
+            return self.check(text, name)
+        try:
+            value = int(text) if self.kind == "int" else float(text)
+        except (TypeError, ValueError):
+            raise ConfigError(name, text, self.allowed) from None
+        if self.kind == "float" and not math.isfinite(value):
+            raise ConfigError(name, text, self.allowed)
+        try:
+            return self.check(value, name)
+        except ConfigError:
+            raise ConfigError(name, text, self.allowed) from None
 
 
 class Lazy:
