@@ -23,7 +23,6 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from archsim.algorithms.rls_graph import rls_graph
 from archsim.contract import LAG_MODES
 from archsim.errors import ConfigError, check_keys
 
@@ -332,7 +331,6 @@ TRAJECTORY = {
     "hold_s": Key("number", default=0.25, low=0, allowed="a time >= 0 s", why="simulated time after the move"),
 }
 
-_STEPS = tuple(rls_graph(1).names)  # the RLS steps of Sect. 5.1 = the rows of Table 5.1
 _PROCESSORS = dict(low=1, high=MAX_PROCESSORS)
 
 #: The keys every architecture file has.  ``arch`` (its choices are the registered kinds)
@@ -362,35 +360,40 @@ ARCH_COMMON = {
 
 _PAIR = dict(type="vector", item="integer", length=2, low=0, required=True)
 
-EXPERIMENT = {
-    "table_5_1": Key("table", required=True, table={
-        "source": _TEXT,
-        **{s: Key(**_PAIR, allowed="[multiplications, additions], integers >= 0") for s in _STEPS},
-        "total": Key(**_PAIR, allowed="[multiplications, additions], integers >= 0"),
-    }),
-    "control": Key("table", required=True, table={
-        "source": _TEXT,
-        "mult": Key("integer", required=True, low=1),
-        "add": Key("integer", required=True, low=1),
-        "tolerance": Key("number", required=True, low=0, high=1, high_open=True),
-    }),
-    "array": Key("table", required=True, table={
-        "source": _TEXT,
-        "config": Key("string", required=True, allowed="an architecture (file or shipped name)"),
-        "pes": Key("integer", required=True, **_PROCESSORS),
-        "unit_us": Key("vector", required=True, length=2, low=0, low_open=True,
-                       allowed="[low, high] unit times > 0 us"),
-        "unit_tolerance": Key("number", required=True, low=0, high=1, high_open=True),
-        "processors": Key("vector", required=True, item="integer", length=2, **_PROCESSORS,
-                          allowed=f"[fewest, most] processors, integers in 1..{MAX_PROCESSORS}"),
-    }),
-    "pipeline": Key("table", required=True, table={
-        "source": _TEXT,
-        "config": Key("string", required=True, allowed="an architecture (file or shipped name)"),
-        "lag": Key("integer", required=True, low=0),
-        "high_speeds_m_s": Key("vector", required=True, low=0, low_open=True, allowed="a list of speeds > 0 m/s"),
-    }),
-}
+def experiment_table(steps: tuple[str, ...]) -> Table:
+    """The experiment file's schema (the thesis's numbers), its ``table_5_1`` keyed by the RLS's ``steps``
+    (the rows of Table 5.1: :data:`archsim.experiments.claims.EXPERIMENT` passes the graph's; the schema sits
+    below the algorithms, docs/layout.md)."""
+    return {
+        "table_5_1": Key("table", required=True, table={
+            "source": _TEXT,
+            **{s: Key(**_PAIR, allowed="[multiplications, additions], integers >= 0") for s in steps},
+            "total": Key(**_PAIR, allowed="[multiplications, additions], integers >= 0"),
+        }),
+        "control": Key("table", required=True, table={
+            "source": _TEXT,
+            "mult": Key("integer", required=True, low=1),
+            "add": Key("integer", required=True, low=1),
+            "tolerance": Key("number", required=True, low=0, high=1, high_open=True),
+        }),
+        "array": Key("table", required=True, table={
+            "source": _TEXT,
+            "config": Key("string", required=True, allowed="an architecture (file or shipped name)"),
+            "pes": Key("integer", required=True, **_PROCESSORS),
+            "unit_us": Key("vector", required=True, length=2, low=0, low_open=True,
+                           allowed="[low, high] unit times > 0 us"),
+            "unit_tolerance": Key("number", required=True, low=0, high=1, high_open=True),
+            "processors": Key("vector", required=True, item="integer", length=2, **_PROCESSORS,
+                              allowed=f"[fewest, most] processors, integers in 1..{MAX_PROCESSORS}"),
+        }),
+        "pipeline": Key("table", required=True, table={
+            "source": _TEXT,
+            "config": Key("string", required=True, allowed="an architecture (file or shipped name)"),
+            "lag": Key("integer", required=True, low=0),
+            "high_speeds_m_s": Key("vector", required=True, low=0, low_open=True, allowed="a list of speeds > 0 m/s"),
+        }),
+    }
 
-SCHEMAS = {"robot": ROBOT, "trajectory": TRAJECTORY, "experiment": EXPERIMENT}
+
+SCHEMAS = {"robot": ROBOT, "trajectory": TRAJECTORY}  # an experiment's: archsim.experiments.claims.EXPERIMENT
 

@@ -31,6 +31,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from archsim import schema
+from archsim.experiments import claims
 from archsim.arch.kinds import architecture_table
 from archsim.cli import main
 from archsim.loop import registry
@@ -164,6 +165,8 @@ def toml_text(d: dict) -> str:
 
 
 def table_of(kind: str, data: dict) -> dict:
+    if kind == "experiment":
+        return claims.EXPERIMENT
     return architecture_table(data["arch"]) if kind == "architecture" else schema.SCHEMAS[kind]
 
 

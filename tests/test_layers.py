@@ -1,8 +1,8 @@
 """The packages' layers (docs/layout.md, "Layers"): each imports only the layers below it.
 
-The order is the data flow's.  What breaks it today is listed in :data:`KNOWN`, each with what would end
-it; the test fails on any other upward import and on a listed one that is gone (so the list only
-shrinks).  The checker is tried first on a small tree built to break it.
+The order is the data flow's.  An exception would be listed in :data:`KNOWN` with what would end it (the
+list is empty); the test fails on any other upward import and on a listed one that is gone (so the list
+only shrinks).  The checker is tried first on a small tree built to break it.
 """
 
 from __future__ import annotations
@@ -17,11 +17,8 @@ from test_structure import PRODUCT, _roots, _tree, import_graph
 LAYERS = ("version", "errors", "contract", "suggest", "schema", "workloads", "dynamics", "algorithms", "loop", "arch",
           "report", "experiments", "commands", "cli", "api", "archsim")
 
-#: Upward imports that remain (issue "One declaration per plug-in ...", part 2), with what ends each.
-KNOWN = {
-    ("schema", "algorithms"): "schema takes Table 5.1's step names from rls_graph: the architecture files' "
-                              "schema belongs with arch/, above the algorithms",
-}
+#: Upward imports allowed for now, each with what would end it: none is left.
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 def layer_of(module: str, root: str = "archsim") -> str:

@@ -15,6 +15,7 @@ import pytest
 from archsim.algorithms.kalman import kf_step
 from archsim.algorithms.rls import rls_step
 from archsim import schema
+from archsim.experiments import claims
 from archsim.arch import pipeline
 from archsim.arch.kinds import ARCH_KINDS, architecture_table
 from archsim.loop import kernel as loop_kernel
@@ -179,7 +180,7 @@ def test_trajectory_rules(tmp_path):
 def test_docs_name_every_key_of_every_schema():
     text = (Path(__file__).resolve().parent.parent / "docs" / "validation.md").read_text()
     tables = [schema.ROBOT, schema.LINK, schema.TRAJECTORY, *map(architecture_table, ARCH_KINDS), pipeline.MODULE,
-              pipeline.GROUP, schema.EXPERIMENT]
+              pipeline.GROUP, claims.EXPERIMENT]
     missing = sorted({k for t in tables for k in t if f"`{k}`" not in text})
     assert not missing, missing
 

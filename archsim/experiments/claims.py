@@ -27,6 +27,8 @@ from archsim.loop.metrics import THRESHOLDS, lag_gain_bound
 from archsim.loop.timing import Timing
 from archsim.workloads import ROOT
 
+#: The experiment file's schema: :func:`archsim.schema.experiment_table` with Table 5.1's rows, the RLS graph's steps.
+EXPERIMENT = schema.experiment_table(tuple(rls_graph(1).names))
 IDENTIFIERS = ("thesis", "kalman")
 PIPELINE_LAGS = (3, 4, 5, 6, 7)
 REDUCED_RATES = (2, 3, 5)
@@ -223,7 +225,7 @@ def _why_not_tracking(s: dict) -> str:
 
 
 def load_experiment(name_or_path: str = "thesis") -> dict:
-    """An experiment file (shipped name or path), checked against :data:`archsim.schema.EXPERIMENT`.
+    """An experiment file (shipped name or path), checked against :data:`EXPERIMENT`.
 
     Also checked: both architectures exist and load, and each ``[low, high]``
     pair is ordered.
@@ -232,7 +234,7 @@ def load_experiment(name_or_path: str = "thesis") -> dict:
     if not path.suffix:
         path = ROOT / "experiments" / f"{name_or_path}.toml"
     where = str(path)
-    data = schema.validate(schema.read_toml(path), schema.EXPERIMENT, where)
+    data = schema.validate(schema.read_toml(path), EXPERIMENT, where)
     for table in ("array", "pipeline"):
         try:
             load_config(data[table]["config"])
