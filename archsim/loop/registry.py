@@ -148,3 +148,41 @@ def param(key: str) -> Param:
     close = difflib.get_close_matches(key, table, n=3, cutoff=0.5)
     hint = f"; did you mean {' or '.join(close)}?" if close else ""
     raise ConfigError("--set", key, f"a parameter key (archsim params lists them){hint}")
+
+
+#: The entry-point group through which installed packages add plug-ins (docs/algorithms.md, "Adding ...").
+ENTRY_POINTS = "archsim.plugins"
+
+
+def load_entry_points() -> list[str]:
+    """Register the plug-ins installed packages declare in the :data:`ENTRY_POINTS` group; returns their names.
+
+    Each entry point names an :class:`~archsim.contract.Identifier` or :class:`~archsim.contract.Controller`,
+    a list of them, or a function that returns one or a list.  Run when this module is first imported, so a
+    package's plug-in is known to every command, to the Python API and to every Dask worker (each imports
+    archsim) with nothing else to do.  One that fails to load is reported in one line on stderr and left out.
+    """
+    import sys  # noqa: PLC0415
+    from importlib.metadata import entry_points  # noqa: PLC0415
+
+    names = []
+    for ep in entry_points(group=ENTRY_POINTS):
+        try:
+            found = ep.load()
+            if callable(found) and not isinstance(found, (Identifier, Controller)):
+                found = found()
+            for plugin in found if isinstance(found, (list, tuple)) else (found,):
+                if isinstance(plugin, Identifier):
+                    register_identifier(plugin)
+                elif isinstance(plugin, Controller):
+                    register_controller(plugin)
+                else:
+                    raise TypeError(f"{type(plugin).__name__} is not an archsim Identifier or Controller")
+                names.append(plugin.name)
+        except Exception as exc:  # noqa: BLE001 - a broken third-party plug-in must not stop archsim
+            sys.stderr.write(f"archsim: plug-in entry point {ep.name} = {ep.value} left out: "
+                             f"{type(exc).__name__}: {exc}\n")
+    return names
+
+
+load_entry_points()
