@@ -204,8 +204,9 @@ def sweep(grid: dict, *, arch: str | None = None, store: str | Path = DEFAULT_ST
 
 @dataclass
 class Recommendation:
-    """What ``archsim recommend`` found: ``choices`` (one per speed; ``met`` False where nothing meets) and
-    every candidate's row at every speed."""
+    """What ``archsim recommend`` found: ``choices``, one per speed (``found``: whether a machine meets the
+    requirement; ``best``: the cheapest that does, else the best found; ``next_cheaper``, ``pareto``), and
+    every candidate's row at every speed (``to_pandas()``)."""
 
     search: object
 

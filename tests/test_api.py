@@ -112,3 +112,14 @@ def test_the_loop_runs_as_plain_python_with_the_same_bits(tmp_path):
     want = f"{float(r.summary['max_abs_error_rad']).hex()} " \
            f"{hashlib.sha256(np.ascontiguousarray(r.result.q_rad).tobytes()).hexdigest()}"
     assert done.stdout.strip() == want
+
+
+def test_recommend_gives_its_choice_and_table(tmp_path):
+    space = tmp_path / "one.toml"
+    space.write_text('name = "one"\n[[family]]\narch = "array"\npes = 6\ncontroller_theta = "fresh"\n'
+                     'unit_us = 6.25\nalgorithm = ["actc/kalman"]\n')
+    found = archsim.recommend([1.25], space=str(space), store=tmp_path / "store")
+    (choice,) = found.choices
+    assert choice["found"] and choice["best"]["config"] == "array_pes6_fresh_6.25us_actc-kalman-compensated"
+    table = found.to_pandas()
+    assert table["config"].tolist() == [choice["best"]["config"]] and table["verdict"].iloc[0] == "tracks"
