@@ -309,6 +309,17 @@ def kalman_theta(rows, consts, out):
 
 
 @njit(cache=True)
+def scaled_inputs(psi, y, scale, phi, dy):
+    """The filters' inputs: the scaled regressor ``phi_a = psi_(n+a) scale_a`` (the known identity block left
+    out) and ``dy = y - psi[:n]``, the change of the velocity to be explained (m mult, n add)."""
+    n, m = dy.shape[0], phi.shape[0]
+    for a in range(m):
+        phi[a] = psi[n + a] * scale[a]
+    for i in range(n):
+        dy[i] = y[i] - psi[i]
+
+
+@njit(cache=True)
 def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     """The compiled update of the plug-in: scaled regressors, then :func:`kf_step` in its lag mode."""
     n, m = rows_prev.shape
@@ -316,10 +327,7 @@ def kalman_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, r
     r_var = consts[m + n * m:m + n * m + n]
     phi = work[:m]
     dy = work[m:m + n]
-    for a in range(m):
-        phi[a] = psi[n + a] * consts[a]
-    for i in range(n):
-        dy[i] = y[i] - psi[i]
+    scaled_inputs(psi, y, consts, phi, dy)
     p_base = cov_prev
     if consts[m + n * m + n] > 0.5:  # compensated: corrected innovation, P(k-N) + N Q
         target = work[2 * m + n:2 * m + 2 * n]

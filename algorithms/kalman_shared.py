@@ -44,7 +44,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.kalman import (KalmanSettings, _scaled_params, add_rows_times, compensated_dy, kalman_theta,
-                                       rule_settings)
+                                       rule_settings, scaled_inputs)
 from archsim.dynamics import portable
 from archsim.contract import IdentifierSetup
 
@@ -202,10 +202,7 @@ def kalman_shared_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, co
     q_diag = consts[m:2 * m]
     phi = work[:m]
     dy = work[m:m + n]
-    for a in range(m):
-        phi[a] = psi[n + a] * consts[a]
-    for i in range(n):
-        dy[i] = y[i] - psi[i]
+    scaled_inputs(psi, y, consts, phi, dy)
     p_base = cov_prev[0]
     if consts[2 * m] > 0.5:  # compensated: corrected innovation, P(k-N) + N Q
         target = work[3 * m + n:3 * m + 2 * n]

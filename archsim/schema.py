@@ -386,6 +386,12 @@ def experiment_table(steps: tuple[str, ...]) -> Table:
             "processors": Key("vector", required=True, item="integer", length=2, **_PROCESSORS,
                               allowed=f"[fewest, most] processors, integers in 1..{MAX_PROCESSORS}"),
         }),
+        "printed_d": Key("table", required=True, table={
+            "source": _TEXT,
+            "q_deg": Key("vector", required=True, length=6, allowed="the 6 joint angles (deg) of Sect. 3.11"),
+            **{f"row{i}": Key("vector", required=True, item="string", length=6,
+                              allowed=f"row {i} of the printed 6 x 6 D, as printed (strings)") for i in range(1, 7)},
+        }),
         "pipeline": Key("table", required=True, table={
             "source": _TEXT,
             "config": Key("string", required=True, allowed="an architecture (file or shipped name)"),

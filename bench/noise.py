@@ -44,6 +44,15 @@ def _lags(text: str) -> list[int]:
     return [int(x) for x in text.split(",")]
 
 
+def _guards(safeguard: bool, law_guard: bool, law_guard_factor: float | None) -> dict:
+    """The loop values a study's safeguard switches set: every one off, the law's alone off, or its factor."""
+    if not safeguard:
+        return dict(SAFEGUARD_OFF)
+    if not law_guard:
+        return dict(LAW_GUARD_OFF)
+    return {} if law_guard_factor is None else {"law.guard_factor": float(law_guard_factor)}
+
+
 def diverge(seeds: int, lags, speeds, noise_rad: float, safeguard: bool, law_guard: bool = True,
             first_seed: int = 0, law_guard_factor: float | None = None) -> list[dict]:
     rows = []
@@ -51,12 +60,7 @@ def diverge(seeds: int, lags, speeds, noise_rad: float, safeguard: bool, law_gua
         for lag in lags:
             base = LoopConfig(speed_m_s=float(speed), noise_rad=noise_rad, lag_mode="compensated")
             values = {"timing.lag_samples": int(lag)}
-            if not safeguard:
-                values.update(SAFEGUARD_OFF)
-            elif not law_guard:
-                values.update(LAW_GUARD_OFF)
-            elif law_guard_factor is not None:
-                values["law.guard_factor"] = float(law_guard_factor)
+            values.update(_guards(safeguard, law_guard, law_guard_factor))
             base = base.with_values(values)
             fails, why, errs = 0, collections.Counter(), []
             t0 = time.perf_counter()
@@ -88,12 +92,7 @@ def track(seeds: int, speeds, estimators, lag: int, delay_s: float, noise_rad: f
                 values["timing.lag_samples"] = int(lag)
             if delay_s:
                 values["timing.control_delay_s"] = float(delay_s)
-            if not safeguard:
-                values.update(SAFEGUARD_OFF)
-            elif not law_guard:
-                values.update(LAW_GUARD_OFF)
-            elif law_guard_factor is not None:
-                values["law.guard_factor"] = float(law_guard_factor)
+            values.update(_guards(safeguard, law_guard, law_guard_factor))
             base = base.with_values(values)
             errs = []
             for seed in range(seeds):

@@ -29,18 +29,11 @@ import pinocchio as pin
 
 from archsim.dynamics.frames import rx
 from archsim.dynamics.robot import ROBOT_DIR, build_model, load_robot
+from archsim.experiments.claims import printed_d
 
 #: Thesis Sect. 3.11: the configuration (deg) and "a typical D-matrix of PUMA-600" printed there, as printed
-#: (the strings give the printed digits, hence each entry's rounding tolerance).
-PRINTED_Q_DEG = (0.14, 44.9, 45.2, 44.9, -45.0, -176.8)
-PRINTED_D = (
-    ("374.79", "-32.24", "1.11", "1.49", "0.232", "0.015"),
-    ("-32.24", "27.62", "3.676", "0.488", "0.231", "-0.018"),
-    ("1.11", "3.676", "4.05", "0.52", "0.23", "-0.02"),
-    ("1.49", "0.488", "0.52", "0.494", "0", "0.0264"),
-    ("0.232", "0.231", "0.23", "0", "0.3275", "0"),
-    ("0.015", "-0.018", "-0.02", "0.0264", "0", "0.0375"),
-)
+#: (strings: the printed digits set each entry's rounding tolerance), from workloads/experiments/thesis.toml.
+PRINTED_Q_DEG, PRINTED_D = printed_d()
 OUT = ROBOT_DIR / "puma600-printed-d.toml"
 
 

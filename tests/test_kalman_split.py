@@ -19,18 +19,12 @@ from archsim.algorithms.control_graph import ACTC_SERVO_STEPS, actc_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph, split_theta_ops
 from archsim.errors import ConfigError
 from archsim.contract import Path
+from archsim.experiments.claims import printed_d
 from test_graph_counts import C, E, Counting, arm_inputs, count, counting_arm, path_inputs, steps_total
 from test_loop_kernel import assert_same_run, run_both
 
-# The thesis's printed D-matrix of the PUMA 600 (Sect. 3.11, q = (0.14, 44.9, 45.2, 44.9, -45.0, -176.8) deg).
-THESIS_D = np.array([
-    [374.79, -32.24, 1.11, 1.49, 0.232, 0.015],
-    [-32.24, 27.62, 3.676, 0.488, 0.231, -0.018],
-    [1.11, 3.676, 4.05, 0.52, 0.23, -0.02],
-    [1.49, 0.488, 0.52, 0.494, 0.0, 0.0264],
-    [0.232, 0.231, 0.23, 0.0, 0.3275, 0.0],
-    [0.015, -0.018, -0.02, 0.0264, 0.0, 0.0375],
-])
+# The thesis's printed D-matrix of the PUMA 600 (Sect. 3.11), from the thesis's data file.
+THESIS_D = np.array([[float(x) for x in row] for row in printed_d()[1]])
 
 
 def split_inputs(n: int, compensated: bool, seed: int = 0):

@@ -10,17 +10,11 @@ import pinocchio as pin
 import pytest
 
 from archsim.dynamics.robot import build_model, load_robot
+from archsim.experiments.claims import printed_d
 
-#: Thesis Sect. 3.11: the configuration (deg) and the D printed there, with each entry's printed digits.
-Q_DEG = (0.14, 44.9, 45.2, 44.9, -45.0, -176.8)
-PRINTED = (
-    ("374.79", "-32.24", "1.11", "1.49", "0.232", "0.015"),
-    ("-32.24", "27.62", "3.676", "0.488", "0.231", "-0.018"),
-    ("1.11", "3.676", "4.05", "0.52", "0.23", "-0.02"),
-    ("1.49", "0.488", "0.52", "0.494", "0", "0.0264"),
-    ("0.232", "0.231", "0.23", "0", "0.3275", "0"),
-    ("0.015", "-0.018", "-0.02", "0.0264", "0", "0.0375"),
-)
+#: Thesis Sect. 3.11: the configuration (deg) and the D printed there, with each entry's printed digits
+#: (workloads/experiments/thesis.toml).
+Q_DEG, PRINTED = printed_d()
 
 
 def _mass_matrix(spec, q):

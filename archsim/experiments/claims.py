@@ -224,6 +224,12 @@ def _why_not_tracking(s: dict) -> str:
     return f"max |e| {s['max_abs_error_rad']:.3f} rad is above the {THRESHOLDS.tracks_rad:g} rad 'tracks' threshold"
 
 
+def printed_d() -> tuple[tuple[float, ...], tuple[tuple[str, ...], ...]]:
+    """Sect. 3.11's configuration (deg) and the D printed with it, as printed (6 x 6 strings), from thesis.toml."""
+    p = load_experiment("thesis")["printed_d"]
+    return tuple(float(x) for x in p["q_deg"]), tuple(tuple(p[f"row{i}"]) for i in range(1, 7))
+
+
 def load_experiment(name_or_path: str = "thesis") -> dict:
     """An experiment file (shipped name or path), checked against :data:`EXPERIMENT`.
 
