@@ -459,6 +459,12 @@ def rule_settings(cfg, ctx, unit: int, prefix: str = "identifier.kalman") -> Kal
     return adjusted_settings(settings, cfg.get(f"{prefix}.r_factor"), cfg.noise_rad, ctx.period_s, unit)
 
 
+def rule(cfg, ctx, prefix: str = "identifier.kalman") -> dict:
+    """The settings the rule picks for one run at the sample rate (the plug-in declaration's ``rule``), by field."""
+    settings = rule_settings(cfg, ctx, 1, prefix)
+    return {name: getattr(settings, name) for name in _FIELDS}
+
+
 def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
     settings = rule_settings(cfg, ctx, unit)
     chi2, cap, box = safeguards(cfg, settings.p0_diag)

@@ -38,7 +38,7 @@ arithmetic.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numba import njit
@@ -218,9 +218,20 @@ def kalman_shared_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, co
     return g, s > 0.0 and np.isfinite(g)
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+def settings_for(cfg, ctx, unit: int) -> SharedSettings:
+    """The bank's rule for one run (its own factors), merged into one diagonal by ``merge``."""
     bank = rule_settings(cfg, ctx, unit, "identifier.kalman-shared")
-    settings = shared_settings(bank, cfg.get("identifier.kalman-shared.merge"))
+    return shared_settings(bank, cfg.get("identifier.kalman-shared.merge"))
+
+
+def rule(cfg, ctx) -> dict:
+    """The settings the rule picks for one run at the sample rate (the plug-in declaration's ``rule``), by field."""
+    settings = settings_for(cfg, ctx, 1)
+    return {f.name: getattr(settings, f.name) for f in fields(settings)}
+
+
+def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+    settings = settings_for(cfg, ctx, unit)
     ident = SharedKalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode())
     rows, p0 = ident.initial_state(theta0)
     n, m = rows.shape

@@ -75,3 +75,10 @@ def thesis_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
         return thesis_rule(theta_path, theta_payload0, residual_ms)
 
     return kalman.cached(_SETTINGS, ctx, key, compute, "thesis_settings", ThesisSettings, _FIELDS, ("rls_rule.py",))
+
+
+def rule(cfg, ctx) -> dict:
+    """The settings the rule picks for one run (the plug-in declaration's ``rule``): alpha, lambda, N_eff."""
+    s = thesis_settings(ctx, cfg.model_scale, cfg.get("identifier.thesis.rated_payload_kg"), cfg.omega_rad_s,
+                        cfg.substep_s)
+    return {"alpha": float(s.alpha), "lambda": float(s.lam), "n_eff": float(s.n_eff)}

@@ -25,7 +25,7 @@ from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split
 from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.contract import Param
-from archsim.contract import Controller, Identifier, Lazy
+from archsim.contract import Controller, Identifier, Lazy, Setting
 
 
 def _code(module: str, name: str) -> Lazy:
@@ -108,6 +108,11 @@ KALMAN = Identifier(
     theta=_code("kalman", "kalman_theta"),
     lag_modes=("compensated", "literal", "controller"),  # compensated first: the default identifier takes a lag
     graph=kalman_graph,
+    reference=_code("kalman", "KalmanIdentifier"),
+    rule=_code("kalman", "rule"),
+    # Its gain is the measurement-noise ratio: R times a factor, from the rule's R up (docs/reproduction.md).
+    gain=Setting("identifier.kalman.r_factor", "r_factor", (1.0, 1e2, 1e4, 1e6, 1e8)),
+    windows=(Setting("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),),
 )
 
 KALMAN_SHARED = Identifier(
@@ -120,6 +125,8 @@ KALMAN_SHARED = Identifier(
     theta=_code("kalman_shared", "kalman_theta"),
     lag_modes=("compensated", "literal", "controller"),
     graph=kalman_shared_graph,
+    reference=_code("kalman_shared", "SharedKalmanIdentifier"),
+    rule=_code("kalman_shared", "rule"),
 )
 
 KALMAN_SPLIT = Identifier(
@@ -133,6 +140,7 @@ KALMAN_SPLIT = Identifier(
     theta=_code("kalman_split", "split_theta_step"),
     lag_modes=("compensated", "literal"),  # as kalman
     graph=kalman_split_graph,
+    reference=_code("kalman_split", "SplitIdentifier"),
 )
 
 THESIS = Identifier(
@@ -145,6 +153,14 @@ THESIS = Identifier(
     theta=_code("rls", "thesis_theta"),
     lag_modes=("literal", "compensated", "controller"),  # literal first: the thesis's RLS as written
     graph=rls_graph,
+    reference=_code("rls", "ThesisRLS"),
+    rule=_code("rls_rule", "rule"),
+    # The gain sweep varies alpha alone, at Sect. 2.7's lambda; the windows take the rule's setting (None) and
+    # Sect. 2.7's beside a grid fixed in advance (docs/reproduction.md).
+    gain=Setting("identifier.thesis.alpha", "alpha", (1e-8, 2e-8, 4e-8, 8e-8, 1.6e-7, 3.2e-7),
+                 fixed=(("identifier.thesis.lambda", 1.0),)),
+    windows=(Setting("identifier.thesis.alpha", "alpha", (None, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e3)),
+             Setting("identifier.thesis.lambda", "lambda", (None, 0.99, 1.0))),
 )
 
 MODEL_REFERENCE_PARAMS = (
@@ -166,6 +182,7 @@ MODEL_REFERENCE = Identifier(
     step=_code("model_reference", "model_reference_step"),
     theta=_code("model_reference", "model_reference_theta"),
     lag_modes=("literal",),
+    reference=_code("model_reference", "ModelReferenceIdentifier"),
 )
 
 FROZEN = Identifier(
@@ -178,6 +195,7 @@ FROZEN = Identifier(
     theta=_code("frozen", "frozen_theta"),
     lag_modes=("literal", "compensated", "controller"),  # no lag to handle: all are the same
     adapts=False,
+    reference=_code("frozen", "FrozenIdentifier"),
 )
 
 ACTC = Controller(
@@ -190,6 +208,7 @@ ACTC = Controller(
     graph=actc_graph,              # what actc_step computes (elimination, not the thesis's inverse)
     model_steps=ACTC_MODEL_STEPS,
     guards_law=True,
+    reference=_code("actc", "ActcReference"),
 )
 
 ACTC_PREDICT = Controller(
@@ -202,6 +221,7 @@ ACTC_PREDICT = Controller(
     graph=_code("predict", "predict_graph"),
     model_steps=ACTC_MODEL_STEPS,
     guards_law=True,
+    reference=_code("predict", "PredictReference"),
 )
 
 ACTC_SPLIT = Controller(
@@ -214,15 +234,36 @@ ACTC_SPLIT = Controller(
     step=_code("actc_split", "actc_split_step"),
     graph=actc_split_graph,
     model_steps=ACTC_MODEL_STEPS,
+    reference=_code("actc_split", "ActcSplitReference"),
 )
 
 CT = Controller(name="ct", summary="computed torque with the fixed nominal model (the exact model: the yardstick)",
                 params=(), uses_identifier=False, setup=_code("baselines", "_ct_setup"),
-                step=_code("baselines", "ct_step"), graph=ct_graph.ct_graph, model_steps=ct_graph.MODEL_STEPS)
+                step=_code("baselines", "ct_step"), graph=ct_graph.ct_graph, model_steps=ct_graph.MODEL_STEPS,
+                reference=_code("baselines", "CtReference"))
 PID = Controller(name="pid", summary="independent-joint PID, Craig (10.27)", params=(), uses_identifier=False,
                  setup=_code("baselines", "_pid_setup"), step=_code("baselines", "pid_step"), graph=pid_loop_graph,
-                 model_steps=LOOP_MODEL_STEPS, refreshes_model=False)
+                 model_steps=LOOP_MODEL_STEPS, refreshes_model=False, reference=_code("baselines", "PidReference"))
 PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity compensation, Craig (10.28)",
                          params=(), uses_identifier=False, setup=_code("baselines", "_pid_gravity_setup"),
                          step=_code("baselines", "pid_gravity_step"), graph=pid_gravity_graph,
-                         model_steps=LOOP_MODEL_STEPS, refreshes_model=False)
+                         model_steps=LOOP_MODEL_STEPS, refreshes_model=False,
+                         reference=_code("baselines", "PidReference"))
+
+#: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
+#: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
+#: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
+PLUGINS = (
+    KALMAN,           # the default: scaled random-walk Kalman filter per joint
+    THESIS,           # the thesis's RLS, Sect. 5.1 as written
+    FROZEN,           # no adaptation
+    MODEL_REFERENCE,  # output error, Sect. 4.3.1 (Landau 1976)
+    KALMAN_SHARED,    # one shared covariance for all joints: the RLS's cost
+    KALMAN_SPLIT,     # the arm/wrist decomposition of Sect. 4.1.4
+    ACTC,             # adaptive computed torque (Sect. 5.2), the default controller
+    ACTC_PREDICT,     # ACTC on the state predicted at the instant its torque acts
+    CT,               # computed torque with the fixed nominal model
+    PID,
+    PID_GRAVITY,
+    ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
+)

@@ -61,8 +61,10 @@ from archsim.errors import ConfigError
 if TYPE_CHECKING:  # annotations only: this module is imported by every command's parser
     import numpy as np
 
-#: Lag handlings of the identifiers (``--lag-mode``); see docs/algorithms.md, "Lag modes".  ``controller``: only
-#: the law is lagged, the identifier runs unlagged, so its steps are the literal ones.
+#: The lag handlings the loop implements, the vocabulary an identifier's ``lag_modes`` draws from (docs/algorithms.md,
+#: "Lag modes").  ``controller``: only the law is lagged, the identifier runs unlagged, so its steps are the literal
+#: ones.  The choices offered (``--lag-mode``, a space's ``lag_mode``) are those the registered identifiers declare:
+#: :func:`archsim.loop.registry.lag_modes`.
 LAG_MODES = ("literal", "compensated", "controller")
 
 # Why a run stopped, as a compiled step returns it (archsim.loop.run maps them to the reasons' text).
@@ -251,6 +253,21 @@ class Path(NamedTuple):
 
 
 @dataclass(frozen=True)
+class Setting:
+    """A grid of one of an identifier's parameters that a study varies (its gain sweep, the claims' windows).
+
+    ``key`` is the parameter (``identifier.thesis.alpha``), ``name`` how the report writes it (``alpha``),
+    ``values`` those tried (None: the rule's value for each run) and ``fixed`` other parameters the study
+    holds while it varies this one (``(("identifier.thesis.lambda", 1.0),)``).
+    """
+
+    key: str
+    name: str
+    values: tuple
+    fixed: tuple[tuple[str, object], ...] = ()
+
+
+@dataclass(frozen=True)
 class IdentifierSetup:
     """What an identifier packs for one run (module docstring)."""
 
@@ -292,6 +309,17 @@ class Identifier:
     adapts : bool
         False for an identifier whose Theta never moves (frozen): then a lag, its mode, a reduced
         rate and the identifier's input change nothing, and given by hand they are an error.
+    reference : class, optional
+        Its NumPy-level reference (``initial_state``/``update``/``theta``), of which its set-up's
+        :attr:`IdentifierSetup.reference` is an instance: the oracle loop's (tests/oracle_loop.py).
+    rule : callable, optional
+        ``rule(cfg, ctx) -> dict``: the settings its rule fixed in advance picks for a run, by name (what
+        the reports state a table was made at); None: its settings are its parameters alone.
+    gain : Setting, optional
+        The gain its lag-tolerance sweep varies (:mod:`archsim.experiments.gainsweep`); None: not swept.
+    windows : tuple of Setting
+        The grid over which the reproduction reports where each closed-loop claim holds
+        (:mod:`archsim.experiments.windows`); empty: no windows.
     """
 
     name: str
@@ -304,6 +332,10 @@ class Identifier:
     lag_modes: tuple[str, ...] = ("literal",)
     graph: Callable | None = None
     adapts: bool = True
+    reference: object = None
+    rule: Callable | None = None
+    gain: Setting | None = None
+    windows: tuple[Setting, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -348,6 +380,9 @@ class Controller:
     guards_law : bool
         Whether its step has the ACTC law's guard (``law.guard_factor``, under noise: the graph's ``guard``
         step, :func:`archsim.algorithms.control_graph.with_guard`).
+    reference : class, optional
+        Its NumPy-level law (``torque``, ``bitwise``), of which its set-up's :attr:`ControllerSetup.reference`
+        is an instance: the oracle loop's.
     """
 
     name: str
@@ -360,3 +395,4 @@ class Controller:
     model_steps: tuple[str, ...] = ()
     refreshes_model: bool = True
     guards_law: bool = False
+    reference: object = None

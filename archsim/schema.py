@@ -23,7 +23,6 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from archsim.contract import LAG_MODES
 from archsim.errors import ConfigError, check_keys
 
 KINDS = ("robot", "trajectory", "architecture", "experiment", "space")
@@ -342,7 +341,7 @@ ARCH_COMMON = {
     "trajectory": Key("string", why="the move the loop runs on it; a shipped name or .toml (default: the robot's)"),
     "controller": Key("string", why="the algorithm the architecture was built for (docs/architectures.md)"),
     "identifier": Key("string", why="its identifier, for an adaptive controller"),
-    "lag_mode": Key("choice", choices=LAG_MODES, why="how its identifier handles the lag"),
+    "lag_mode": Key("string", why="how its identifier handles the lag: one of the lag modes it declares"),
     "joints": Key("integer", low=1, high=64, why="n without a robot file; 64 bounds the task graphs' sizes"),
     "period_s": Key("number", low=0, low_open=True, allowed="a period > 0 s"),
     "samples": Key("integer", default=100, low=1, high=MAX_DES_SAMPLES),

@@ -21,6 +21,7 @@ import numpy as np
 from archsim.algorithms.estimator import estimate_ref
 from archsim.algorithms.regressor import n_params, regressor
 from archsim.dynamics.plant import Plant
+from archsim.contract import resolve
 from archsim.loop import kernel, registry
 from archsim.loop.metrics import THRESHOLDS
 from archsim.loop.run import FAILURES, LoopOutput, Run, model_age, setup
@@ -46,6 +47,9 @@ def reference_law(run: Run):
     """The controller's NumPy-level law for this run (``ControllerSetup.reference``); an error if it gives none."""
     law = run.ctrl.reference
     assert law is not None, f"controller {run.cfg.controller}: its set-up gives no reference (ControllerSetup)"
+    declared = registry.controller(run.cfg.controller).reference
+    assert declared is None or isinstance(law, resolve(declared)), \
+        f"controller {run.cfg.controller}: its set-up's reference is no {declared} (its declaration's)"
     return law
 
 
@@ -81,6 +85,9 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
     uses_identifier = registry.controller(cfg.controller).uses_identifier
     ident = run.ident.reference if uses_identifier else None
     assert not uses_identifier or ident is not None, f"identifier {cfg.identifier}: its set-up gives no reference"
+    declared = registry.identifier(cfg.identifier).reference if uses_identifier else None
+    assert declared is None or isinstance(ident, resolve(declared)), \
+        f"identifier {cfg.identifier}: its set-up's reference is no {declared} (its declaration's)"
     law = reference_law(run)
     hist: list = [ident.initial_state(run.theta0)] if ident is not None else []
     psi = np.zeros(n_params(n))

@@ -122,3 +122,12 @@ def test_to_dict_is_the_deep_copy_of_every_field():
                 assert d[name] == value and type(d[name]) is type(value), name
                 assert not isinstance(value, (list, dict, tuple)), name
         assert set(d) == set(deep)
+
+
+def test_docs_plugin_table_is_the_registry():
+    from archsim.commands.params import plugins_markdown
+
+    text = (DOCS.parent / "algorithms.md").read_text()
+    begin, end = "<!-- plugins:begin (archsim params --plugins --format md) -->\n", "<!-- plugins:end -->"
+    assert begin in text and end in text
+    assert text.split(begin, 1)[1].split(end, 1)[0] == plugins_markdown()

@@ -77,7 +77,7 @@ def toy_setup(cfg, ctx, theta0, unit):
 TOY = Identifier(
     name="toy", summary="normalised gradient (test plug-in)",
     params=(Param("identifier.toy.mu", "float", 1e-3, "", "step size", "--toy-mu", low=0, low_open=True, high=2),),
-    failure="", setup=toy_setup, step=toy_step, theta=toy_theta,
+    failure="", setup=toy_setup, step=toy_step, theta=toy_theta, reference=ToyReference,
 )
 
 
@@ -146,3 +146,57 @@ def test_no_shipped_plugin_can_be_unregistered():
         assert registered.get(plugin.name) is plugin, f"{plugin.name} is declared in shipped.py but not registered"
         with pytest.raises(ValueError, match="shipped"):
             registry.unregister(plugin.name)
+
+
+def test_shipped_plug_ins_come_through_the_entry_point_group_in_their_declared_order():
+    """archsim's own entry point names shipped.PLUGINS; the registry numbers them in that order, the first of
+    each kind the default, and loads them as it loads a package's (registry.load_entry_points)."""
+    from importlib.metadata import entry_points
+
+    own = [ep for ep in entry_points(group=registry.ENTRY_POINTS) if ep.name == registry.SHIPPED_ENTRY]
+    assert own and own[0].load() is shipped.PLUGINS
+    idents = [p for p in shipped.PLUGINS if isinstance(p, Identifier)]
+    ctrls = [p for p in shipped.PLUGINS if isinstance(p, Controller)]
+    assert registry.identifiers()[:len(idents)] == idents and registry.controllers()[:len(ctrls)] == ctrls
+    assert (registry.DEFAULT_IDENTIFIER, registry.DEFAULT_CONTROLLER) == (idents[0].name, ctrls[0].name)
+    declared = {v.name for v in vars(shipped).values() if isinstance(v, (Identifier, Controller))}
+    assert declared == {p.name for p in shipped.PLUGINS}, "a declaration of shipped.py is missing from PLUGINS"
+
+
+def test_every_shipped_plug_in_declares_its_reference_and_its_set_up_gives_one():
+    from archsim.contract import resolve
+    from archsim.loop.run import setup
+
+    for plugin in shipped.PLUGINS:
+        assert plugin.reference is not None, f"{plugin.name} declares no NumPy reference"
+        cls = resolve(plugin.reference)
+        assert isinstance(cls, type), f"{plugin.name}: reference {plugin.reference} is not a class"
+    for ident in (p for p in shipped.PLUGINS if isinstance(p, Identifier)):
+        run = setup(LoopConfig(**P3, identifier=ident.name))
+        assert isinstance(run.ident.reference, resolve(ident.reference)), ident.name
+    for ctrl in (p for p in shipped.PLUGINS if isinstance(p, Controller)):
+        pair = {"identifier": "kalman-split"} if ctrl.name == "actc-split" else {}  # its own identifier's groups
+        run = setup(LoopConfig(**P3, controller=ctrl.name, **pair))
+        assert isinstance(run.ctrl.reference, resolve(ctrl.reference)), ctrl.name
+
+
+def test_choices_are_derived_from_the_registry(toy):
+    """A lag mode only a plug-in declares becomes a choice of --lag-mode; the gain sweep and the windows read
+    an identifier's declaration."""
+    from dataclasses import replace
+
+    from archsim.experiments import gainsweep, windows
+
+    assert registry.lag_modes() == ("literal", "compensated", "controller")
+    registry.register_identifier(replace(TOY, lag_modes=("literal", "toy-mode")))
+    assert registry.lag_modes()[-1] == "toy-mode"
+    assert "toy-mode" in registry.params()["identifier.lag_mode"].choices
+    with pytest.raises(ValueError, match="no gain sweep"):
+        gainsweep.sweep_configs("toy")
+    with pytest.raises(ValueError, match="no windows"):
+        windows.grid("toy")
+    gain = registry.identifier("thesis").gain
+    pairs = gainsweep.sweep_configs("thesis", lags=(1,), speeds=(1.25,))
+    assert [m["value"] for m, _ in pairs] == list(gain.values)
+    assert all(cfg.get("identifier.thesis.lambda") == 1.0 for _, cfg in pairs)  # what the declaration fixes
+    assert len(windows.grid("thesis")) == 9 * 3

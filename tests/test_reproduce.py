@@ -20,6 +20,7 @@ from matplotlib.colors import to_rgba
 from archsim.cli import main
 from archsim.experiments import claims, gainsweep, readings, split_claim
 from archsim.loop.metrics import lag_gain_bound
+from archsim.loop import registry
 from archsim.loop.run import LoopConfig, simulate
 from archsim.report.plots import VERDICT_COLOURS
 
@@ -197,7 +198,7 @@ def test_claims_archsim_reproduces_and_those_it_does_not(rep):
 def test_lag_limits_follow_from_the_gain_sweep(rep, sweep):
     """Each setting's predicted and measured limit, recomputed from gain_sweep.csv (not by gainsweep.lag_limits)."""
     limits = rep.doc["lag_limits"]
-    assert len(limits) == 2 * (len(gainsweep.THESIS_ALPHAS) + len(gainsweep.KALMAN_R_FACTORS))
+    assert len(limits) == 2 * (len(registry.identifier('thesis').gain.values) + len(registry.identifier('kalman').gain.values))
     assert len(sweep) == len(limits) * len(gainsweep.LAGS)
     on_disk = pd.read_csv(rep.out / "lag_limits.csv", keep_default_na=False)
     pd.testing.assert_frame_equal(on_disk, pd.DataFrame(limits), rtol=1e-9)  # the JSON keeps 10 digits
@@ -282,7 +283,7 @@ def test_gain_sweep_findings_of_the_docs(rep, sweep):
     assert by[("thesis", alpha / 2, 1.25)]["measured_lag_limit"] == max(gainsweep.LAGS)
     # At 3.5 m/s the same alpha diverges at N = 2 (T4's mechanism: g grows with the torques, hence with speed).
     assert by[("thesis", alpha, 3.5)]["measured_lag_limit"] == 1
-    for value in gainsweep.THESIS_ALPHAS:
+    for value in registry.identifier('thesis').gain.values:
         assert by[("thesis", value, 3.5)]["gain_max"] > by[("thesis", value, 1.25)]["gain_max"], value
 
 

@@ -93,7 +93,10 @@ def file_algorithm(data: dict, where: str):
 
     controller = data.get("controller", "actc")
     identifier = data.get("identifier", "thesis" if "controller" not in data else None)
+    from archsim.loop.registry import check_lag_mode  # noqa: PLC0415
+
     try:
+        check_lag_mode(data.get("lag_mode"))
         alg = Algorithm(controller, identifier, data.get("lag_mode"))
     except ConfigError as exc:
         key = {"--controller": "controller", "--identifier": "identifier", "--lag-mode": "lag_mode"}.get(exc.key, "controller")

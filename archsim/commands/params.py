@@ -8,12 +8,41 @@ import sys
 from archsim.commands.output_args import add_output_arguments, output_format
 
 NAME = "params"
-HELP = "List every parameter of the closed loop: dotted key (for --set), flag, type, default, unit, range, reason."
+HELP = ("List every parameter of the closed loop: dotted key (for --set), flag, type, default, unit, range, reason; "
+        "with --plugins, every identifier and controller the registry holds.")
 FORMATS = ("table", "md", "json")
 
 
 def add_arguments(p):
+    p.add_argument("--plugins", action="store_true",
+                   help="list the registered identifiers and controllers instead (name, what it is, lag modes, "
+                        "whether an architecture can schedule it, its reference and rule)")
     add_output_arguments(p, FORMATS)
+
+
+def plugin_rows() -> list[dict]:
+    """One row per registered plug-in, from its declaration (:mod:`archsim.contract`)."""
+    from archsim.contract import Identifier
+    from archsim.loop import registry
+
+    out = []
+    for p in registry.identifiers() + registry.controllers():
+        ident = isinstance(p, Identifier)
+        out.append({"name": p.name, "kind": "identifier" if ident else "controller", "summary": p.summary,
+                    "lag_modes": list(p.lag_modes) if ident and p.adapts else [],
+                    "scheduled": p.graph is not None, "reference": p.reference is not None,
+                    "rule": ident and p.rule is not None, "params": [q.key for q in p.params]})
+    return out
+
+
+def plugins_markdown() -> str:
+    """The plug-ins as Markdown: docs/algorithms.md's table of them is exactly this."""
+    lines = ["| name | kind | lag modes | scheduled | reference | rule | what it is |", "|---|---|---|---|---|---|---|"]
+    for r in plugin_rows():
+        cells = [f"`{r['name']}`", r["kind"], ", ".join(r["lag_modes"]) or "-", "yes" if r["scheduled"] else "no",
+                 "yes" if r["reference"] else "no", "yes" if r["rule"] else "-", r["summary"]]
+        lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def rows() -> list[dict]:
@@ -40,6 +69,19 @@ def markdown() -> str:
 
 def run(args) -> int:
     fmt = output_format(args)
+    if args.plugins:
+        table = plugin_rows()
+        if fmt == "json":
+            json.dump(table, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        elif fmt == "md":
+            sys.stdout.write(plugins_markdown())
+        else:
+            width = max(len(r["name"]) for r in table)
+            for r in table:
+                modes = ", ".join(r["lag_modes"]) or "-"
+                sys.stdout.write(f"{r['name']:<{width}}  {r['kind']:<10}  {modes:<32}  {r['summary']}\n")
+        return 0
     if fmt == "json":
         json.dump(rows(), sys.stdout, indent=2)
         sys.stdout.write("\n")

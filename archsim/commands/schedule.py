@@ -43,10 +43,9 @@ def run(args) -> int:
         from archsim.arch import load_config
         from archsim.loop.algorithm import Algorithm
 
-        from archsim.contract import LAG_MODES
+        from archsim.loop.registry import check_lag_mode
 
-        if args.lag_mode is not None and args.lag_mode not in LAG_MODES:
-            raise ConfigError("--lag-mode", args.lag_mode, "one of " + ", ".join(LAG_MODES))
+        check_lag_mode(args.lag_mode)
         cfg = load_config(args.config)
         text = args.algorithm or cfg.algorithm.name
         cfg = cfg.with_algorithm(Algorithm.parse(text, args.lag_mode))

@@ -16,10 +16,10 @@ from dataclasses import replace
 from archsim.algorithms.rls_graph import n_params
 from archsim.experiments import claims
 from archsim.experiments.jobs import ArchSpec
+from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.timing import Timing
 
-MODES = ("literal", "compensated", "controller")
 #: A run label's prefix per lag reading (literal's labels are the claims' own).
 PREFIX = {"literal": "", "compensated": "C.", "controller": "K."}
 #: How a claim's id names its lag reading: ``T3 (compensated)``, ``T3 (controller lag)``.
@@ -46,10 +46,17 @@ def runs(identifier: str, base: LoopConfig, mode: str, ref: dict) -> dict[str, t
     return out
 
 
+def readings(identifier: str) -> tuple[str, ...]:
+    """The lag readings the claims are judged in for ``identifier``: those of :data:`TAG` its declaration's
+    ``lag_modes`` has (literal, Sect. 5.3.2 as written, first)."""
+    declared = registry.identifier(identifier).lag_modes
+    return tuple(mode for mode in TAG if mode in declared)
+
+
 def all_runs(identifier: str, base: LoopConfig, ref: dict) -> dict[str, tuple[LoopConfig, ArchSpec | None]]:
-    """:func:`runs` in every lag reading."""
+    """:func:`runs` in every lag reading of ``identifier``."""
     out = {}
-    for mode in MODES:
+    for mode in readings(identifier):
         out.update(runs(identifier, base, mode, ref))
     return out
 
@@ -86,10 +93,11 @@ def judge(r: dict[str, dict], mode: str, ref: dict) -> dict[str, tuple[str, bool
 
 
 def judge_all(r: dict[str, dict], ref: dict) -> dict[str, tuple[str, bool, str]]:
-    """:func:`judge` in every lag reading, literal's first."""
+    """:func:`judge` in every lag reading that ``r`` has runs of, literal's first."""
     out = {}
-    for mode in MODES:
-        out.update(judge(r, mode, ref))
+    for mode in TAG:
+        if mode == "literal" or any(k.startswith(PREFIX[mode]) for k in r):
+            out.update(judge(r, mode, ref))
     return out
 
 

@@ -21,12 +21,11 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
+from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.metrics import lag_gain_bound
 from archsim.loop.timing import Timing
 
-THESIS_ALPHAS = (1e-8, 2e-8, 4e-8, 8e-8, 1.6e-7, 3.2e-7)
-KALMAN_R_FACTORS = (1.0, 1e2, 1e4, 1e6, 1e8)
 LAGS = tuple(range(1, 9))
 SPEEDS_M_S = (1.25, 3.5)
 
@@ -38,17 +37,15 @@ def sweep_configs(
     speeds=SPEEDS_M_S,
     base: LoopConfig | None = None,
 ) -> list[tuple[dict, LoopConfig]]:
-    """(meta, config) pairs of the gain sweep of one identifier."""
+    """(meta, config) pairs of the gain sweep of one identifier: its declaration's ``gain`` (the parameter, its
+    values unless ``values`` are given, and what the sweep holds fixed)."""
+    gain = registry.identifier(identifier).gain
+    if gain is None:
+        raise ValueError(f"no gain sweep for identifier {identifier!r} (its declaration has no gain)")
     base = replace(base or LoopConfig(lag_mode="literal"), controller="actc", identifier=identifier)
-    if identifier == "thesis":
-        values = THESIS_ALPHAS if values is None else values
-        param, key = "alpha", "identifier.thesis.alpha"
-        base = base.set("identifier.thesis.lambda", 1.0)  # the sweep varies alpha alone, at Sect. 2.7's lambda
-    elif identifier == "kalman":
-        values = KALMAN_R_FACTORS if values is None else values
-        param, key = "r_factor", "identifier.kalman.r_factor"
-    else:
-        raise ValueError(f"no gain sweep for identifier {identifier!r}")
+    base = base.with_values(dict(gain.fixed))
+    values = gain.values if values is None else values
+    param, key = gain.name, gain.key
     out = []
     for value in values:
         for speed in speeds:

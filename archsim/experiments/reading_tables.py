@@ -14,21 +14,20 @@ from __future__ import annotations
 from dataclasses import replace
 
 from archsim.arch import build_plan, load_config, run_plan
+from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import context
 
 
 def rule_settings(base: LoopConfig, speeds) -> list[dict]:
-    """The rule's alpha, lambda and N_eff at each speed (the thesis's RLS on ``base``'s robot and path)."""
-    from archsim.algorithms.rls_rule import thesis_settings  # noqa: PLC0415
-
+    """The rule's alpha, lambda and N_eff at each speed (the thesis's RLS on ``base``'s robot and path: its
+    declaration's ``rule``)."""
+    rule = registry.identifier("thesis").rule
     out = []
     for speed in speeds:
-        ctx = context(base.robot, base.trajectory, float(speed), base.timing.period_s)
-        s = thesis_settings(ctx, base.model_scale, base.get("identifier.thesis.rated_payload_kg"), base.omega_rad_s,
-                            base.substep_s)
-        out.append({"speed_m_s": float(speed), "alpha": float(s.alpha), "lambda": float(s.lam),
-                    "n_eff": float(s.n_eff)})
+        cfg = replace(base, speed_m_s=float(speed))
+        ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, cfg.timing.period_s)
+        out.append({"speed_m_s": float(speed), **rule(cfg, ctx)})
     return out
 
 

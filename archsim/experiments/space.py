@@ -26,7 +26,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from archsim.contract import LAG_MODES
+from archsim.loop import registry
 from archsim.errors import ConfigError, check_keys
 from archsim.experiments.spaces import SPACES
 
@@ -173,12 +173,12 @@ def _algorithms(raw: dict, scope: str, where: str) -> tuple:
     names = _listed(names, f"{scope}.algorithm", where, "a list of CONTROLLER[/IDENTIFIER] names (required)")
     modes = raw.get("lag_mode", [None])
     modes = [modes] if isinstance(modes, str) else _listed(modes, f"{scope}.lag_mode", where,
-                                                           "a list of " + ", ".join(LAG_MODES))
+                                                           "a list of " + ", ".join(registry.lag_modes()))
     out = []
     for i, name in enumerate(names):
         for mode in modes:
-            if mode is not None and mode not in LAG_MODES:
-                raise ConfigError(f"{scope}.lag_mode", mode, "one of " + ", ".join(LAG_MODES), where)
+            if mode is not None and mode not in registry.lag_modes():
+                raise ConfigError(f"{scope}.lag_mode", mode, "one of " + ", ".join(registry.lag_modes()), where)
             try:
                 out.append(Algorithm.parse(name, mode, where=f"{scope}.algorithm[{i}]"))
             except ConfigError as exc:

@@ -14,14 +14,17 @@ from __future__ import annotations
 import itertools
 
 from archsim.experiments import closed_loop
+from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 
-#: identifier -> its grid: (key, name in the report, the values tried); None = the rule's value.
-SETTINGS = {
-    "thesis": (("identifier.thesis.alpha", "alpha", (None, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 1.0, 1e2, 1e3)),
-               ("identifier.thesis.lambda", "lambda", (None, 0.99, 1.0))),
-    "kalman": (("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),),
-}
+
+def settings_of(identifier: str) -> tuple:
+    """The identifier's grid, from its declaration's ``windows``: (key, name in the report, the values
+    tried) per parameter; None = the rule's value."""
+    grid = registry.identifier(identifier).windows
+    if not grid:
+        raise ValueError(f"no windows for identifier {identifier!r} (its declaration has none)")
+    return tuple((s.key, s.name, s.values) for s in grid)
 
 
 def _text(value) -> str:
@@ -30,12 +33,12 @@ def _text(value) -> str:
 
 def grid(identifier: str) -> list[tuple]:
     """Every setting of ``identifier``'s grid, as a tuple of values (one per key)."""
-    return list(itertools.product(*(values for _, _, values in SETTINGS[identifier])))
+    return list(itertools.product(*(values for _, _, values in settings_of(identifier))))
 
 
 def setting_name(identifier: str, values: tuple) -> str:
     """``alpha=rule,lambda=0.99``: a setting as the run labels and the report write it."""
-    return ",".join(f"{name}={_text(v)}" for (_, name, _), v in zip(SETTINGS[identifier], values))
+    return ",".join(f"{name}={_text(v)}" for (_, name, _), v in zip(settings_of(identifier), values))
 
 
 def window_configs(identifier: str, base: LoopConfig, ref: dict) -> list[tuple[str, LoopConfig, object]]:
@@ -43,7 +46,7 @@ def window_configs(identifier: str, base: LoopConfig, ref: dict) -> list[tuple[s
     per setting and lag reading."""
     out = []
     for values in grid(identifier):
-        cfg = base.with_values({key: v for (key, _, _), v in zip(SETTINGS[identifier], values)})
+        cfg = base.with_values({key: v for (key, _, _), v in zip(settings_of(identifier), values)})
         prefix = f"W.{setting_name(identifier, values)}."
         for label, (run, arch) in closed_loop.all_runs(identifier, cfg, ref).items():
             out.append((prefix + label, run, arch))
@@ -59,7 +62,7 @@ def windows(identifier: str, runs: dict[str, dict], ref: dict) -> list[dict]:
         picked = {k[len(prefix):]: v for k, v in runs.items() if k.startswith(prefix)}
         for claim, (_, agrees, _) in closed_loop.judge_all(picked, ref).items():
             holds.setdefault(claim, []).append(bool(agrees))
-    names = [name for _, name, _ in SETTINGS[identifier]]
+    names = [name for _, name, _ in settings_of(identifier)]
     out = []
     for claim, flags in holds.items():
         out.append({"identifier": identifier, "setting": " x ".join(names), "lag_mode": closed_loop.mode_of(claim),
@@ -70,8 +73,8 @@ def windows(identifier: str, runs: dict[str, dict], ref: dict) -> list[dict]:
 
 def describe(identifier: str, settings: list[tuple], holds: list[bool]) -> str:
     """Where it holds: ``holds at 2 of 27 settings of alpha x lambda: alpha=1e-08,lambda=0.99; ...``."""
-    names = " x ".join(name for _, name, _ in SETTINGS[identifier])
-    shown = " x ".join(f"{{{', '.join(_text(v) for v in values)}}}" for _, _, values in SETTINGS[identifier])
+    names = " x ".join(name for _, name, _ in settings_of(identifier))
+    shown = " x ".join(f"{{{', '.join(_text(v) for v in values)}}}" for _, _, values in settings_of(identifier))
     where = [setting_name(identifier, v) for v, ok in zip(settings, holds) if ok]
     if not where:
         return f"holds at no setting of {names} (of {len(settings)}: {shown})"

@@ -1,40 +1,28 @@
 """Which identifiers and controllers the closed loop knows: name -> plug-in (:mod:`archsim.contract`).
 
-The shipped ones are listed here, one line each, from their declarations in
-:mod:`archsim.algorithms.shipped` (which name their compiled code lazily, so
-the registry and the parameter table import no numba); anything else (a test's
-toy identifier, a user's controller) is added with :func:`register_identifier`
-or :func:`register_controller` and runs in the compiled loop like them
-(:mod:`archsim.loop.build` regenerates the dispatch).  A plug-in's code in the
-compiled loop is its position in its list.
+Every plug-in comes through the ``archsim.plugins`` entry-point group (:func:`load_entry_points`, run
+when this module is first imported): the shipped ones from archsim's own entry point, ``archsim``
+(:data:`archsim.algorithms.shipped.PLUGINS`, whose declarations name their compiled code lazily, so
+the registry and the parameter table import no numba), then those of installed packages.  One made in
+a process (a test's toy identifier, a notebook's controller) is added with :func:`register_identifier`
+or :func:`register_controller`.  All run in the compiled loop alike (:mod:`archsim.loop.build`
+regenerates the dispatch); a plug-in's code in the compiled loop is its position in its list.
 """
 
 from __future__ import annotations
 
-from archsim.algorithms import shipped
+from dataclasses import replace
+
 from archsim.errors import ConfigError
-from archsim.contract import Param
+from archsim.contract import LAG_MODES, Param
 from archsim.loop.params import CORE
 from archsim.contract import Controller, Identifier
 
-_IDENTIFIERS: dict[str, Identifier] = {p.name: p for p in (
-    shipped.KALMAN,         # the default: scaled random-walk Kalman filter per joint
-    shipped.THESIS,         # the thesis's RLS, Sect. 5.1 as written
-    shipped.FROZEN,         # no adaptation
-    shipped.MODEL_REFERENCE,  # output error, Sect. 4.3.1 (Landau 1976)
-    shipped.KALMAN_SHARED,  # one shared covariance for all joints: the RLS's cost
-    shipped.KALMAN_SPLIT,   # the arm/wrist decomposition of Sect. 4.1.4
-)}
-_CONTROLLERS: dict[str, Controller] = {p.name: p for p in (
-    shipped.ACTC,           # adaptive computed torque (Sect. 5.2)
-    shipped.ACTC_PREDICT,   # ACTC on the state predicted at the instant its torque acts
-    shipped.CT,             # computed torque with the fixed nominal model
-    shipped.PID,
-    shipped.PID_GRAVITY,
-    shipped.ACTC_SPLIT,     # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
-)}
-#: The plug-ins archsim ships (they cannot be unregistered: the compiled loop numbers them).
-_SHIPPED = frozenset(_IDENTIFIERS) | frozenset(_CONTROLLERS)
+_IDENTIFIERS: dict[str, Identifier] = {}
+_CONTROLLERS: dict[str, Controller] = {}
+#: The plug-ins archsim ships (they cannot be unregistered: the compiled loop numbers them); filled by
+#: :func:`load_entry_points` from the ``archsim`` entry point.
+_SHIPPED: set[str] = set()
 DEFAULT_IDENTIFIER = "kalman"
 DEFAULT_CONTROLLER = "actc"
 
@@ -107,6 +95,21 @@ def controller(name: str) -> Controller:
         raise ConfigError("--controller", name, "one of " + ", ".join(_CONTROLLERS)) from None
 
 
+def lag_modes() -> tuple[str, ...]:
+    """The lag modes the registered identifiers implement: the loop's own (:data:`~archsim.contract.LAG_MODES`,
+    in that order), then any other a plug-in's step implements.  The choices of ``--lag-mode``, of a space's
+    and of an architecture file's ``lag_mode``."""
+    declared = [m for i in _IDENTIFIERS.values() if i.adapts for m in i.lag_modes]
+    return tuple(m for m in LAG_MODES if m in declared) + tuple(dict.fromkeys(m for m in declared if m not in LAG_MODES))
+
+
+def check_lag_mode(mode, where: str = "--lag-mode"):
+    """``mode`` if some registered identifier implements it (or None), else a ConfigError naming ``where``."""
+    if mode is not None and mode not in lag_modes():
+        raise ConfigError(where, mode, "one of " + ", ".join(lag_modes()))
+    return mode
+
+
 def identifier_code(name: str) -> int:
     return list(_IDENTIFIERS).index(identifier(name).name)
 
@@ -130,6 +133,8 @@ def _build_table() -> dict[str, Param]:
     table["identifier"] = Param("identifier", "choice", DEFAULT_IDENTIFIER, "",
                                 "archsim's scaled random-walk Kalman filter (docs/algorithms.md); thesis = "
                                 "Sect. 5.1 as written.", "--identifier", choices=tuple(_IDENTIFIERS), attr="identifier")
+    lag = table["identifier.lag_mode"]
+    table[lag.key] = replace(lag, choices=lag_modes(), allowed_text="one of " + ", ".join(lag_modes()))
     for plugin in identifiers() + controllers():
         for p in plugin.params:
             table[p.key] = p
@@ -150,35 +155,54 @@ def param(key: str) -> Param:
     raise ConfigError("--set", key, f"a parameter key (archsim params lists them){hint}")
 
 
-#: The entry-point group through which installed packages add plug-ins (docs/algorithms.md, "Adding ...").
+#: The entry-point group through which plug-ins are found (docs/algorithms.md, "Adding ..."); archsim's own
+#: entry point in it, :data:`SHIPPED_ENTRY`, names the shipped plug-ins (pyproject.toml).
 ENTRY_POINTS = "archsim.plugins"
+SHIPPED_ENTRY = "archsim"
+_SHIPPED_VALUE = "archsim.algorithms.shipped:PLUGINS"
+
+
+def _register(found) -> list[str]:
+    """Register what an entry point names: a plug-in, a list of them, or a function that returns one or a list."""
+    if callable(found) and not isinstance(found, (Identifier, Controller)):
+        found = found()
+    names = []
+    for plugin in found if isinstance(found, (list, tuple)) else (found,):
+        if isinstance(plugin, Identifier):
+            register_identifier(plugin)
+        elif isinstance(plugin, Controller):
+            register_controller(plugin)
+        else:
+            raise TypeError(f"{type(plugin).__name__} is not an archsim Identifier or Controller")
+        names.append(plugin.name)
+    return names
 
 
 def load_entry_points() -> list[str]:
-    """Register the plug-ins installed packages declare in the :data:`ENTRY_POINTS` group; returns their names.
+    """Register the plug-ins of the :data:`ENTRY_POINTS` group; returns their names.
 
-    Each entry point names an :class:`~archsim.contract.Identifier` or :class:`~archsim.contract.Controller`,
-    a list of them, or a function that returns one or a list.  Run when this module is first imported, so a
+    archsim's own entry point comes first (the shipped plug-ins, numbered in their declared order; an
+    install whose metadata predates it loads the same list by name), then the others sorted by package
+    and name, so the compiled loop numbers them the same on every machine that has the same packages.
+    Each names an :class:`~archsim.contract.Identifier` or :class:`~archsim.contract.Controller`, a list
+    of them, or a function that returns one or a list.  Run when this module is first imported, so a
     package's plug-in is known to every command, to the Python API and to every Dask worker (each imports
-    archsim) with nothing else to do.  One that fails to load is reported in one line on stderr and left out.
+    archsim) with nothing else to do.  A third-party one that fails to load is reported in one line on
+    stderr and left out; the shipped ones failing is an error.
     """
     import sys  # noqa: PLC0415
-    from importlib.metadata import entry_points  # noqa: PLC0415
+    from importlib.metadata import EntryPoint, entry_points  # noqa: PLC0415
 
-    names = []
-    for ep in entry_points(group=ENTRY_POINTS):
+    found = list(entry_points(group=ENTRY_POINTS))
+    own = [ep for ep in found if ep.name == SHIPPED_ENTRY and ep.value == _SHIPPED_VALUE]
+    others = sorted((ep for ep in found if ep not in own),
+                    key=lambda ep: ((ep.dist.name if ep.dist else ""), ep.name, ep.value))
+    shipped = _register((own or [EntryPoint(SHIPPED_ENTRY, _SHIPPED_VALUE, ENTRY_POINTS)])[0].load())
+    _SHIPPED.update(shipped)
+    names = list(shipped)
+    for ep in others:
         try:
-            found = ep.load()
-            if callable(found) and not isinstance(found, (Identifier, Controller)):
-                found = found()
-            for plugin in found if isinstance(found, (list, tuple)) else (found,):
-                if isinstance(plugin, Identifier):
-                    register_identifier(plugin)
-                elif isinstance(plugin, Controller):
-                    register_controller(plugin)
-                else:
-                    raise TypeError(f"{type(plugin).__name__} is not an archsim Identifier or Controller")
-                names.append(plugin.name)
+            names += _register(ep.load())
         except Exception as exc:  # noqa: BLE001 - a broken third-party plug-in must not stop archsim
             sys.stderr.write(f"archsim: plug-in entry point {ep.name} = {ep.value} left out: "
                              f"{type(exc).__name__}: {exc}\n")
