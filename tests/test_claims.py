@@ -68,7 +68,7 @@ def test_the_windows_judge_each_setting_with_the_claims_own_judge():
     assert out[("literal", "T4")]["holds"] == [True, True, False, False, False]
     assert out[("controller", "T4 (controller lag)")]["holds"] == [True, True, False, False, False]
     assert out[("compensated", "T3 (compensated)")]["window"].startswith("holds at no setting of R factor")
-    assert set(closed_loop.MODES) == {w["lag_mode"] for w in out.values()}
+    assert set(closed_loop.readings("kalman")) == {w["lag_mode"] for w in out.values()}
 
 
 # --- Chapter 4 (Sect. 4.2-4.4): readings on the identified parameters' relative errors -----------------
