@@ -2,7 +2,9 @@
 
 The product is ``archsim/``, ``algorithms/`` and ``workloads/`` (installed as
 ``archsim.algorithms`` and ``archsim.workloads``).  The checks read the source
-with :mod:`ast` and import nothing.  Each checker is tested first on a small
+with :mod:`ast` and import nothing of it; the import graph is
+:func:`archsim.cache.import_graph`, the one the caches' code keys follow
+(:func:`archsim.cache.closure`).  Each checker is tested first on a small
 module tree written into ``tmp_path`` that breaks its rule, so a checker that
 cannot see a violation fails here too.
 """
@@ -10,10 +12,11 @@ cannot see a violation fails here too.
 from __future__ import annotations
 
 import ast
-import os
 from pathlib import Path
 
 import pytest
+
+from archsim.cache import import_graph, product_modules, product_roots
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -24,97 +27,7 @@ MAX_PARAMETERS = 12
 MAX_MODULE_LINES = 500
 
 
-# --- the checkers ---------------------------------------------------------------------------------
-
-
-def product_modules(roots: dict[str, Path]) -> dict[str, Path]:
-    """Dotted module name -> source file, for every ``.py`` under the roots (a package is its ``__init__.py``)."""
-    modules = {}
-    for prefix, root in roots.items():
-        for folder, dirs, files in os.walk(root):  # symbolic links are not followed
-            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-            rel = Path(folder).relative_to(root).parts
-            for name in sorted(files):
-                if not name.endswith(".py"):
-                    continue
-                parts = rel if name == "__init__.py" else (*rel, name[:-3])
-                modules[".".join((prefix, *parts))] = Path(folder) / name
-    return modules
-
-
-def _is_package(path: Path) -> bool:
-    return path.name == "__init__.py"
-
-
-def _resolve(name: str, modules: dict[str, Path]) -> str | None:
-    """The product module ``import name`` loads last: the longest prefix of ``name`` that is one."""
-    parts = name.split(".")
-    for i in range(len(parts), 0, -1):
-        candidate = ".".join(parts[:i])
-        if candidate in modules:
-            return candidate
-    return None
-
-
-def _from_base(module: str, path: Path, node: ast.ImportFrom) -> str:
-    """The absolute module a ``from X import ...`` reads from, relative imports resolved."""
-    if not node.level:
-        return node.module or ""
-    package = module.split(".") if _is_package(path) else module.split(".")[:-1]
-    package = package[: len(package) - (node.level - 1)]
-    return ".".join(package + ([node.module] if node.module else []))
-
-
-def _dynamic_import(node: ast.Call) -> str | None:
-    """``importlib.import_module("a.b")`` or ``import_module(f"a.b.{x}")``: the literal name or prefix."""
-    func = node.func
-    name = func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else None
-    if name not in ("import_module", "__import__") or not node.args:
-        return None
-    arg = node.args[0]
-    if isinstance(arg, ast.Constant) and isinstance(arg.value, str):
-        return arg.value
-    if isinstance(arg, ast.JoinedStr) and arg.values and isinstance(arg.values[0], ast.Constant):
-        return str(arg.values[0].value) + "*"
-    return None
-
-
-def imports_of(module: str, path: Path, modules: dict[str, Path]) -> dict[str, int]:
-    """Product modules ``module`` imports anywhere in its source (in functions too) -> first line.
-
-    ``import a.b.c`` imports ``a.b.c``; ``from a.b import c`` imports ``a.b.c`` if that
-    is a module, else ``a.b`` (``c`` is a name in it); ``import_module(f"a.b.{x}")``
-    imports every module under ``a.b``.
-    """
-    found: dict[str, int] = {}
-
-    def add(target: str | None, line: int) -> None:
-        if target is not None and target != module:
-            found.setdefault(target, line)
-
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                add(_resolve(alias.name, modules), node.lineno)
-        elif isinstance(node, ast.ImportFrom):
-            base = _from_base(module, path, node)
-            for alias in node.names:
-                sub = f"{base}.{alias.name}"
-                add(sub if sub in modules else _resolve(base, modules), node.lineno)
-        elif isinstance(node, ast.Call):
-            name = _dynamic_import(node)
-            if name is not None and name.endswith("*"):
-                for target in modules:
-                    if target.startswith(name[:-1]):
-                        add(target, node.lineno)
-            elif name is not None:
-                add(_resolve(name, modules), node.lineno)
-    return found
-
-
-def import_graph(roots: dict[str, Path]) -> dict[str, dict[str, int]]:
-    modules = product_modules(roots)
-    return {name: imports_of(name, path, modules) for name, path in modules.items()}
+# --- the checkers (the import graph is archsim.cache's, the one the caches' code keys follow) --------
 
 
 def import_cycles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
@@ -298,6 +211,10 @@ def test_parameter_and_length_checks_flag_what_breaks_the_rule(tmp_path):
 
 
 # --- the product ------------------------------------------------------------------------------------
+
+
+def test_the_installed_folders_are_the_repository_s():
+    assert product_roots() == {name: path.resolve() for name, path in PRODUCT.items()}
 
 
 def test_the_product_modules_are_found():
