@@ -68,7 +68,7 @@ def demo_scheduling_s(periodic: bool) -> float:
 def demo_wall_s() -> float:
     """Wall time of the demo's ``archsim compare`` with a fresh store, output folder and schedule cache."""
     with tempfile.TemporaryDirectory(prefix="archsim-bench-demo-") as tmp:
-        env = dict(os.environ, ARCHSIM_SCHEDULE_CACHE=str(Path(tmp) / "schedules"))
+        env = dict(os.environ, ARCHSIM_CACHE=str(Path(tmp) / "cache"))  # a fresh schedule cache (and kernels)
         files = [str(p) for p in sorted((ROOT / "workloads" / "architectures").glob("*.toml"))]
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "archsim.cli", "compare", *files, "--speeds", SPEEDS,

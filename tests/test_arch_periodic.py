@@ -144,13 +144,13 @@ def test_no_shortcut_with_jitter(tmp_path):
 # -- the cache ------------------------------------------------------------------------------------
 
 def test_cache_returns_equal_schedules_and_is_keyed_by_content(tmp_path, monkeypatch):
-    monkeypatch.setenv("ARCHSIM_SCHEDULE_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("ARCHSIM_CACHE", str(tmp_path))
     schedule_cache.clear_memo()
     cfg = load_config("array_thesis")
     plan = build_plan(cfg)
     fresh = Simulation(plan, 50, cfg.overrun, cfg.jitter_frac, cfg.seed).run()
     first = schedule_cache.simulate_cached(plan, 50, cfg.overrun, cfg.jitter_frac, cfg.seed)
-    files = list((tmp_path / "cache").glob("*.pkl"))
+    files = list((tmp_path / "schedules").glob("*.pkl"))
     assert len(files) == 1
     assert schedule_cache.simulate_cached(plan, 50, cfg.overrun, cfg.jitter_frac, cfg.seed) is first  # memo
     schedule_cache.clear_memo()
@@ -173,7 +173,7 @@ def test_cache_returns_equal_schedules_and_is_keyed_by_content(tmp_path, monkeyp
     assert schedule_cache.schedule_key(plan, 51, cfg.overrun, cfg.jitter_frac, cfg.seed) != key
     assert schedule_cache.schedule_key(plan, 50, "skip", cfg.jitter_frac, cfg.seed) != key
     five = schedule_cache.simulate_cached(plan5, 50, cfg5.overrun, cfg5.jitter_frac, cfg5.seed)
-    assert len(list((tmp_path / "cache").glob("*.pkl"))) == 2
+    assert len(list((tmp_path / "schedules").glob("*.pkl"))) == 2
     assert not np.array_equal(five.trace_cols["resource"], first.trace_cols["resource"])
     schedule_cache.clear_memo()
 
@@ -181,14 +181,15 @@ def test_cache_returns_equal_schedules_and_is_keyed_by_content(tmp_path, monkeyp
 def test_cache_off_and_a_broken_file(tmp_path, monkeypatch):
     cfg = load_config("pipeline_thesis")
     plan = build_plan(cfg)
-    monkeypatch.setenv("ARCHSIM_SCHEDULE_CACHE", "off")
+    monkeypatch.setenv("ARCHSIM_CACHE", "off")
     schedule_cache.clear_memo()
     assert schedule_cache.cache_dir() is None
     schedule_cache.simulate_cached(plan, 20)
-    monkeypatch.setenv("ARCHSIM_SCHEDULE_CACHE", str(tmp_path))
+    monkeypatch.setenv("ARCHSIM_CACHE", str(tmp_path))
     schedule_cache.clear_memo()
     key = schedule_cache.schedule_key(plan, 20, "late", 0.0, 0)
-    (tmp_path / f"{key}.pkl").write_bytes(b"not a pickle")
+    (tmp_path / "schedules").mkdir()
+    (tmp_path / "schedules" / f"{key}.pkl").write_bytes(b"not a pickle")
     raw = schedule_cache.simulate_cached(plan, 20)  # scheduled again, and the file rewritten
     assert raw.trace_cols["sample"].max() == 19
     schedule_cache.clear_memo()
@@ -200,7 +201,7 @@ def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
     """The jobs of a sweep over speeds resolve their architecture through the cache: one DES run of each schedule."""
     from archsim.experiments import jobs
 
-    monkeypatch.setenv("ARCHSIM_SCHEDULE_CACHE", str(tmp_path))
+    monkeypatch.setenv("ARCHSIM_CACHE", str(tmp_path))
     schedule_cache.clear_memo()
     jobs._resolve_arch.cache_clear()
     calls = []

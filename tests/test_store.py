@@ -111,23 +111,15 @@ def test_make_job_rejects_bad_configs_before_running():
         make_job(LoopConfig(), ArchSpec("pipeline_thesis", processors=3))
 
 
-def test_code_fingerprint_follows_the_numerics_not_the_edge(tmp_path, monkeypatch):
+def test_code_fingerprint_follows_the_numerics_not_the_edge():
+    # The fingerprint's files are the import closure of the row-making code (tests/test_cache.py has more).
     from archsim.experiments import codehash
 
-    for rel in ("archsim/loop/run.py", "archsim/cli.py", "archsim/commands/sweep.py", "archsim/report/plots.py",
-                "archsim/experiments/jobs.py", "archsim/experiments/store.py", "algorithms/rls.py",
-                "workloads/robots/puma600.toml", "workloads/architectures/array.toml"):
-        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
-        (tmp_path / rel).write_text("x = 1\n")
-    monkeypatch.setattr(codehash, "ROOTS", {name: tmp_path / name for name in ("archsim", "algorithms", "workloads")})
-    names = [rel for rel, _ in codehash.code_files()]
-    assert names == ["algorithms/rls.py", "archsim/experiments/jobs.py", "archsim/loop/run.py",
-                     "workloads/robots/puma600.toml"]
-    before = codehash.code_sha256.__wrapped__()
-    (tmp_path / "archsim/cli.py").write_text("x = 2\n")
-    assert codehash.code_sha256.__wrapped__() == before
-    (tmp_path / "archsim/loop/run.py").write_text("x = 2\n")
-    assert codehash.code_sha256.__wrapped__() != before
+    names = {rel for rel, _ in codehash.code_files()}
+    assert {"archsim/loop/run.py", "archsim/loop/kernel.py", "algorithms/kalman.py", "algorithms/rls.py",
+            "archsim/experiments/jobs.py", "workloads/robots/puma600.toml"} <= names
+    assert not {n for n in names if n.startswith(("archsim/commands/", "archsim/report/", "workloads/architectures/"))}
+    assert "archsim/cli.py" not in names
     assert key_of({"x": 1}, code="a") != key_of({"x": 1}, code="b")
 
 

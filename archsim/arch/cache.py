@@ -7,10 +7,12 @@ algorithm's task graphs make of each other), the simulation's settings
 SHA-256 of the three (:func:`schedule_key`); the cached value is the
 :class:`~archsim.arch.des.RawSchedule`, which
 :meth:`~archsim.arch.result.ScheduleResult.from_raw` turns into a result with
-the caller's own config record.  Two levels: a memo in the process, and files
-``<key>.pkl`` in :func:`cache_dir` (``$ARCHSIM_SCHEDULE_CACHE``, default
-``$XDG_CACHE_HOME/archsim/schedules``; ``off`` disables it), written
-atomically.  A changed DES (``des.py``, ``periodic.py``, ``records.py``) changes every key.
+the caller's own config record.  Two levels: a memo in the process (emptied by
+:func:`archsim.cache.clear_memos` too), and files ``<key>.pkl`` in :func:`cache_dir`
+(``schedules/`` of the cache root, :mod:`archsim.cache`; none with ``ARCHSIM_CACHE=off``),
+written atomically.  The DES code in the key is the import closure of the modules a
+schedule is computed by (:data:`DES_MODULES`, :func:`archsim.cache.code_key`), so a change
+of anything they import changes every key, and nothing else does.
 """
 
 from __future__ import annotations
@@ -21,23 +23,20 @@ import pickle
 import tempfile
 from collections import OrderedDict
 from dataclasses import fields
-from functools import lru_cache
 from pathlib import Path
 
+from archsim import cache
 from archsim.arch.des import Plan, RawSchedule, Simulation
 
 _MEMO: OrderedDict[str, RawSchedule] = OrderedDict()
 _MEMO_SIZE = 256
-#: The modules whose code decides a RawSchedule.
-DES_MODULES = ("des.py", "periodic.py", "records.py", "plan.py")
+#: The modules whose code decides a RawSchedule (with what they import: :func:`archsim.cache.closure`).
+DES_MODULES = ("archsim.arch.des", "archsim.arch.periodic", "archsim.arch.records", "archsim.arch.plan")
 
 
-@lru_cache(maxsize=1)
+@cache.memo(maxsize=1)
 def des_code_sha256() -> str:
-    h = hashlib.sha256()
-    here = Path(__file__).resolve().parent
-    for name in DES_MODULES:
-        h.update(name.encode() + b"\0" + (here / name).read_bytes() + b"\0")
+    h = hashlib.sha256(cache.code_key(*DES_MODULES).encode())
     import simpy  # noqa: PLC0415 - its event order decides ties: a schedule cached on disk outlives an upgrade
 
     h.update(b"simpy " + simpy.__version__.encode())
@@ -51,12 +50,8 @@ def schedule_key(plan: Plan, samples: int, overrun: str, jitter_frac: float, see
 
 
 def cache_dir() -> Path | None:
-    """Where schedules are kept on disk; None when ``ARCHSIM_SCHEDULE_CACHE=off``."""
-    env = os.environ.get("ARCHSIM_SCHEDULE_CACHE")
-    if env is not None:
-        return None if env.strip().lower() in ("", "off", "0", "no") else Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "archsim" / "schedules"
+    """Where schedules are kept on disk; None when ``ARCHSIM_CACHE=off``."""
+    return cache.folder("schedules")
 
 
 def simulate_cached(plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0,
@@ -101,6 +96,7 @@ def _write(path: Path, raw: RawSchedule) -> None:
             pass
 
 
+@cache.on_clear
 def clear_memo() -> None:
     """Forget the in-process schedules (tests)."""
     _MEMO.clear()

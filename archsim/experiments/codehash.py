@@ -4,58 +4,66 @@ The result store keys each row by its inputs *and* this fingerprint
 (:func:`archsim.experiments.store.key_of`), so changing the numerics (the loop,
 an identifier, the plant, the DES) or a robot/trajectory file makes the store
 recompute instead of serving rows of the old code; the package version alone
-is not bumped on every such change.  The edge (CLI, commands, reports, the
-experiments layer that only chooses configs and stores rows) is left out, so
-editing it keeps the store.  Architecture files are not in it: a job's key
-covers its own file's content.
+is not bumped on every such change.  The code covered is the import closure
+(:func:`archsim.cache.closure`) of the modules that make a row
+(:data:`ROW_MODULES`: the job, the loop run, the architectures, the dynamics)
+and of the modules the shipped plug-ins name lazily (:func:`plugin_modules`:
+no import statement shows them).  The edge (the CLI, the commands, the reports,
+the studies that only choose configs and present rows) is outside that closure,
+so editing it keeps the store; tests/test_cache.py checks that it is.
+Architecture files are not in it: a job's key covers its own file's content.
 """
 
 from __future__ import annotations
 
 import hashlib
-from functools import lru_cache
 from pathlib import Path
 
-import archsim.algorithms
-import archsim.workloads
+from archsim import cache
 
-#: The folders the fingerprint reads, by the name their files are listed under.
-ROOTS = {
-    "archsim": Path(__file__).resolve().parents[1],  # the package folder (this file is in experiments/)
-    "algorithms": Path(archsim.algorithms.__file__).resolve().parent,
-    "workloads": Path(archsim.workloads.__file__).resolve().parent,
-}
-#: Files that do not change a result row: the CLI and the experiments that only choose configs
-#: (which are in the key) or move rows (``jobs.py``, which makes a row, is covered).
-EDGE = frozenset({"archsim/cli.py", "archsim/suggest.py", "archsim/api.py"} | {f"archsim/experiments/{m}.py" for m in (
-    "compare", "reproduce", "claims", "codehash", "distributed", "sweep",
-    "store",  # keys and dtypes: a changed key_of changes every key anyway; read() normalises
-    # They choose or present configurations; every run they ask for is keyed by its own content.
-    "recommend", "space", "spaces", "windows", "gainsweep", "ensemble",
-    "closed_loop", "readings", "reading_tables",  # the claims' runs, their words, their condition tables
-    "rows", "compaction",  # the store's row conversion and part merging, like store itself
-)})
-#: Folders that do not: commands and reports; architectures are hashed per job, experiments are configs.
-EDGE_DIRS = ("archsim/commands/", "archsim/report/", "workloads/architectures/", "workloads/experiments/",
-             "workloads/spaces/")
+#: The modules whose code decides a result row: the job (``jobs.make_row``), the loop, the DES kinds, the arm.
+ROW_MODULES = ("archsim.experiments.jobs", "archsim.loop.run", "archsim.arch", "archsim.arch.kinds",
+               "archsim.dynamics")
+#: The workload folders whose files a run reads (architectures are keyed per job, experiments are configs).
+DATA_DIRS = ("robots", "trajectories")
+
+
+def plugin_modules() -> tuple[str, ...]:
+    """The modules the shipped plug-ins' :class:`~archsim.contract.Lazy` code names (sorted)."""
+    from archsim.algorithms import shipped  # noqa: PLC0415 - declarations only: no numba
+    from archsim.contract import Controller, Identifier, Lazy  # noqa: PLC0415
+
+    found = set()
+    for plugin in vars(shipped).values():
+        if isinstance(plugin, (Identifier, Controller)):
+            for field in ("setup", "step", "theta", "graph"):
+                fn = getattr(plugin, field, None)
+                if isinstance(fn, Lazy):
+                    found.add(fn.module)
+    return tuple(sorted(found))
+
+
+def _listed(path: Path, roots: dict[str, Path]) -> str:
+    """``archsim/loop/run.py``, ``algorithms/kalman.py``, ``workloads/robots/puma560.toml``."""
+    for top in roots.values():
+        if path.is_relative_to(top) and (top.name != "archsim" or not any(
+                path.is_relative_to(r) for r in roots.values() if r != top and r.is_relative_to(top))):
+            return f"{top.name}/{path.relative_to(top).as_posix()}"
+    raise ValueError(f"{path} is not in archsim's source")
 
 
 def code_files() -> list[tuple[str, Path]]:
     """The files the fingerprint covers as (listed name, path), in a fixed order."""
-    files = {}
-    for label, root in ROOTS.items():
-        for pattern in ("**/*.py", "**/*.toml"):
-            for p in root.glob(pattern):
-                rel = f"{label}/{p.relative_to(root).as_posix()}"
-                if "__pycache__" in rel or rel in EDGE or rel.startswith(EDGE_DIRS):
-                    continue
-                if label == "archsim" and p.suffix == ".toml":
-                    continue
-                files[rel] = p
+    roots = cache.product_roots()
+    modules = cache.modules()
+    files = {_listed(modules[m], roots): modules[m] for m in cache.closure(*ROW_MODULES, *plugin_modules())}
+    for sub in DATA_DIRS:
+        for p in (roots["archsim.workloads"] / sub).glob("**/*.toml"):
+            files[_listed(p, roots)] = p
     return sorted(files.items())
 
 
-@lru_cache(maxsize=1)
+@cache.memo(maxsize=1)
 def code_sha256() -> str:
     """SHA-256 over the covered files' listed names and bytes (once per process)."""
     h = hashlib.sha256()

@@ -19,9 +19,9 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from pathlib import Path
 
+from archsim import cache
 from archsim.experiments.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.loop import registry
@@ -128,7 +128,7 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
                      spec.velocity_estimator or file_algorithm.velocity_estimator, spec.law_guard)
 
 
-@lru_cache(maxsize=256)
+@cache.memo(maxsize=256)
 def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     from archsim.arch import build_plan, keep_up, load_config, run_plan
     from archsim.arch.keepup import VERDICT

@@ -33,10 +33,10 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
+from archsim import cache
 from archsim.version import __version__
 from archsim.algorithms.actc import nominal_theta
 from archsim.algorithms.regressor import n_params
@@ -138,7 +138,7 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
     return _context(robot, trajectory, speed_m_s, period_s, inputs_digest(robot, trajectory))
 
 
-@lru_cache(maxsize=64)
+@cache.memo(maxsize=64)
 def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: float, digest: tuple) -> Context:
     spec = load_robot(robot)
     move = load_move(trajectory, spec)
@@ -327,7 +327,7 @@ def split_delay(delay_s: float, h_s: float, cap_sub: int) -> tuple[int, float]:
     return whole, max(0.0, delay_s - whole * h_s)
 
 
-@lru_cache(maxsize=64)
+@cache.memo(maxsize=64)
 def _plant_arm(robot: str, digest: str | None, payload_kg: float, friction_nms_rad: float) -> fastdyn.Arm:
     """The true arm for the kernels (payload and friction), cached by the robot file's content.
 
@@ -336,7 +336,7 @@ def _plant_arm(robot: str, digest: str | None, payload_kg: float, friction_nms_r
     return fastdyn.pack(load_robot(robot), payload_kg, 1.0, friction_nms_rad)
 
 
-@lru_cache(maxsize=256)
+@cache.memo(maxsize=256)
 def _friction_rate(robot: str, digest: str | None, payload_kg: float, friction_nms_rad: float, ctx_key: tuple) -> float:
     """:func:`archsim.dynamics.integrate.friction_rate_per_s` of the true arm on the context's commanded path."""
     if friction_nms_rad == 0.0:
@@ -344,7 +344,7 @@ def _friction_rate(robot: str, digest: str | None, payload_kg: float, friction_n
     return integrate.friction_rate_per_s(_plant_arm(robot, digest, payload_kg, friction_nms_rad), _context(*ctx_key).q_des)
 
 
-@lru_cache(maxsize=64)
+@cache.memo(maxsize=64)
 def _nominal_start(robot: str, digest: str | None, model_scale: float, q0: tuple, period_s: float):
     """The controller's nominal ``pin.Model``, its gravity torque at q_0 and its per-T Theta(q_0).
 
@@ -368,7 +368,7 @@ def _nominal_arm(robot: str, model_scale: float) -> fastdyn.Arm:
     return _nominal_arm_of(robot, model_scale, file_digest(robot, ROBOT_DIR))
 
 
-@lru_cache(maxsize=64)
+@cache.memo(maxsize=64)
 def _nominal_arm_of(robot: str, model_scale: float, digest: str | None) -> fastdyn.Arm:
     """The controller's nominal model for the kernels (as ``build_model(spec, mass_scale=...)``)."""
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
