@@ -385,15 +385,14 @@ def kalman_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
                     q_factor: float) -> KalmanSettings:
     """The rule's settings for one (robot, path, speed, T); cached, since sweeps reuse them.
 
-    Cached in the process and on disk beside the compiled kernels (``$ARCHSIM_KERNEL_DIR``, else
-    ``~/.cache/archsim/kernels``), under a hash of everything they are computed from: the robot,
-    the commanded path, the arguments and the source of the code that computes
-    them.  A new process (a command, a Dask worker) then reads them instead of re-running the rule
+    Cached in the process and on disk (``settings/`` of the cache root, :mod:`archsim.cache`), under a
+    hash of everything they are computed from: the robot, the commanded path, the arguments and the
+    code that computes them (this module's import closure).  A new process (a command, a Dask worker) then reads them instead of re-running the rule
     (about 80 ms, a tenth of ``archsim run``).
     """
     key = (ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s, q_factor)
     return cached(_SETTINGS, ctx, key, lambda: _compute_settings(ctx, *key[1:]), "kalman_settings", KalmanSettings,
-                  _FIELDS)
+                  _FIELDS, __name__)
 
 
 def _compute_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float, substep_s: float,

@@ -74,4 +74,4 @@ def thesis_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_
         theta_path, theta_payload0, _, _, residual_ms = kalman.prior_inputs(ctx, *key[2:])
         return thesis_rule(theta_path, theta_payload0, residual_ms)
 
-    return kalman.cached(_SETTINGS, ctx, key, compute, "thesis_settings", ThesisSettings, _FIELDS, ("rls_rule.py",))
+    return kalman.cached(_SETTINGS, ctx, key, compute, "thesis_settings", ThesisSettings, _FIELDS, __name__)

@@ -2,9 +2,10 @@
 
 The settings rules (:func:`archsim.algorithms.kalman.kalman_settings`, the thesis RLS's
 :mod:`archsim.algorithms.rls_rule`) run a nominal closed loop along the path (about 80 ms); a
-new process (a command, a Dask worker) reads their result from beside the compiled kernels
-(``$ARCHSIM_KERNEL_DIR``, else ``~/.cache/archsim/kernels``) instead.  The key hashes the
-robot, the commanded path, the arguments and the source of the code that computes them.
+new process (a command, a Dask worker) reads their result from the ``settings/`` folder of the
+cache root (:mod:`archsim.cache`; none with ``ARCHSIM_CACHE=off``) instead.  The key hashes the
+robot, the commanded path, the arguments and the code that computes them: the import closure
+of the rule's module (:func:`archsim.cache.code_key`).
 """
 
 from __future__ import annotations
@@ -18,30 +19,32 @@ from pathlib import Path
 
 import numpy as np
 
+from archsim import cache
 
-def cached(memo: dict, ctx, key: tuple, compute, folder: str, cls, fields: tuple[str, ...], extra: tuple[str, ...] = ()):
+
+def cached(memo: dict, ctx, key: tuple, compute, folder: str, cls, fields: tuple[str, ...], rule: str):
     """``compute()``'s settings for ``key``: from ``memo`` (this process), else the disk
-    (:func:`_stored_path`), else computed and stored in both."""
+    (:func:`_stored_path`), else computed and stored in both.  ``rule``: the module that computes them."""
     if key in memo:
         return memo[key]
-    path = _stored_path(ctx, key, folder, extra)
-    settings = _read_stored(path, cls, fields)
+    path = _stored_path(ctx, key, folder, rule)
+    settings = _read_stored(path, cls, fields) if path is not None else None
     if settings is None:
         settings = compute()
-        _store(path, settings, fields)
+        if path is not None:
+            _store(path, settings, fields)
     if len(memo) >= 64:
         memo.pop(next(iter(memo)))
     memo[key] = settings
     return settings
 
 
-def _stored_path(ctx, key, folder: str, extra: tuple[str, ...] = ()) -> Path:
-    """Where the settings of ``key`` are stored: a hash of the inputs and of the source of the code that
-    computes them (kalman.py, actc.py, regressor.py, this module, ``extra`` modules of this folder, the
-    dynamics), in ``folder``."""
-    import archsim.dynamics  # noqa: PLC0415
-    from archsim.contract import kernel_dir  # noqa: PLC0415 - the cache folder of the compiled code
-
+def _stored_path(ctx, key, folder: str, rule: str) -> Path | None:
+    """Where the settings of ``key`` are stored: a hash of the inputs and of the code that computes them
+    (the closure of the module ``rule``), in ``folder`` of the settings cache; None when the caches are off."""
+    base = cache.folder("settings")
+    if base is None:
+        return None
     h = hashlib.sha256(repr(key[1:]).encode() + repr(ctx.key).encode())
     try:
         h.update(pickle.dumps(ctx.spec, protocol=4))
@@ -49,13 +52,8 @@ def _stored_path(ctx, key, folder: str, extra: tuple[str, ...] = ()) -> Path:
         h.update(repr(ctx.spec).encode())
     for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    here = Path(__file__).resolve().parent
-    sources = [here / f for f in ("kalman.py", "actc.py", "regressor.py", "settings_store.py", *extra)]
-    sources += sorted(Path(archsim.dynamics.__file__).resolve().parent.glob("*.py"))
-    for f in sources:
-        h.update(f.name.encode() + b"\0" + f.read_bytes())
-    return kernel_dir() / folder / f"{h.hexdigest()[:24]}.npz"
-
+    h.update(cache.code_key(rule).encode())
+    return base / folder / f"{h.hexdigest()[:24]}.npz"
 
 
 def _read_stored(path: Path, cls, fields: tuple[str, ...]):
