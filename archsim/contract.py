@@ -4,7 +4,8 @@ A leaf of the package (docs/layout.md, "Layers"): the loop (:mod:`archsim.loop`)
 (:mod:`archsim.algorithms`, and a user's) both import it, and it imports neither.  It holds a loop
 parameter's declaration (:class:`Param`), the plug-in declarations and what their set-ups return
 (below), the codes a compiled step returns (:data:`OK`, ``FAIL_*``) and the lag modes an identifier
-may take (:data:`LAG_MODES`); where compiled kernels and plug-ins' cached settings are kept (:func:`kernel_dir`).
+may take (:data:`LAG_MODES`).  Where compiled kernels and plug-ins' cached settings are kept is
+:mod:`archsim.cache`'s.
 
 
 An identifier is one module that builds an :class:`Identifier` and hands it to
@@ -51,8 +52,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import os
-from pathlib import Path as _FilePath
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, NamedTuple
 
@@ -69,15 +68,6 @@ LAG_MODES = ("literal", "compensated", "controller")
 OK, FAIL_COVARIANCE, FAIL_SINGULAR, FAIL_TORQUE, FAIL_STATE, FAIL_ERROR = 0, 1, 2, 3, 4, 5
 FAIL_ID_NONFINITE, FAIL_BLOWUP = 6, 7
 INTERRUPTED = 8  # Sim.flags[0] was set: the caller stops the run (Ctrl-C), nothing of it is a result
-
-
-def kernel_dir() -> _FilePath:
-    """Where generated kernel modules (and their numba caches) and plug-ins' cached settings are written."""
-    env = os.environ.get("ARCHSIM_KERNEL_DIR")
-    if env:
-        return _FilePath(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return _FilePath(base) / "archsim" / "kernels"
 
 
 @dataclass(frozen=True)

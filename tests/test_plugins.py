@@ -146,3 +146,37 @@ def test_no_shipped_plugin_can_be_unregistered():
         assert registered.get(plugin.name) is plugin, f"{plugin.name} is declared in shipped.py but not registered"
         with pytest.raises(ValueError, match="shipped"):
             registry.unregister(plugin.name)
+
+
+def _toy_step_v2():
+    """A second ``toy_step``: the same name and file, one constant changed (the ``1.0`` of the norm)."""
+    import inspect
+
+    text = inspect.getsource(toy_step).replace("norm = 1.0", "norm = 2.0")
+    assert "norm = 2.0" in text
+    namespace = {"__name__": __name__, "njit": njit}
+    exec(compile(text, __file__, "exec"), namespace)
+    return namespace["toy_step"]
+
+
+def test_the_kernel_key_follows_a_plug_in_s_code_wherever_it_is_defined():
+    """numba caches by file: a plug-in's changed code must be a new kernel file, whatever module defined it."""
+    from dataclasses import replace
+
+    def key_with(plugin):
+        registry.register_identifier(plugin)
+        try:
+            return build.fingerprint(build.source())
+        finally:
+            registry.unregister(plugin.name)
+
+    first = key_with(TOY)
+    assert key_with(TOY) == first  # the same code: the same kernel
+    changed = replace(TOY, step=_toy_step_v2())
+    assert changed.step.__name__ == TOY.step.__name__
+    assert key_with(changed) != first
+    assert key_with(replace(TOY, step=_toy_step_v2())) == key_with(changed)  # defined again, the same code
+    # a plug-in defined outside any file (a notebook, ``python -c``): its code alone keys it
+    namespace: dict = {}
+    exec(compile("def toy_setup(cfg, ctx, theta0, unit):\n    return None\n", "<notebook>", "exec"), namespace)
+    assert key_with(replace(TOY, setup=namespace["toy_setup"])) != first

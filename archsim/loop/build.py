@@ -4,13 +4,16 @@
 compiled with dispatchers over the plug-ins registered now
 (:mod:`archsim.loop.registry`).  numba caches compiled code per source file
 and ignores changes in the functions a cached function calls, so the module
-is written to a file named by a hash of what it is made from: the kernel's
-source, the plug-ins (name, code, module, and their module's source) and the
-numerics it calls (the loop, dynamics and algorithm packages).  A changed
-plug-in or kernel is therefore a new file and a fresh compilation, never a
-stale cache; the same registry reuses the cache across processes (and Dask
-workers).  Files go to ``$ARCHSIM_KERNEL_DIR``, else
-``$XDG_CACHE_HOME/archsim/kernels`` (``~/.cache/archsim/kernels``).
+is written to a file named by a hash of what it is made from (:func:`fingerprint`):
+the generated source, the import closure of the kernel's modules
+(:data:`KERNEL_MODULES`, :func:`archsim.cache.code_key`) and every registered
+plug-in's code wherever it was defined (:func:`plugin_key`: a :class:`Lazy`'s
+module closure; a function's code object and its module's code, so a plug-in
+defined in a script or a notebook is covered too).  A changed plug-in or kernel
+is therefore a new file and a fresh compilation, never a stale cache; the same
+registry reuses the cache across processes (and Dask workers).  Files go to
+``kernels/`` of the cache root (:func:`archsim.cache.kernel_folder`; with
+``ARCHSIM_CACHE=off``, a temporary folder of the process).
 """
 
 from __future__ import annotations
@@ -21,13 +24,17 @@ import inspect
 import os
 import sys
 import tempfile
-from pathlib import Path
 
-import archsim.algorithms
-import archsim.dynamics
+from archsim import cache
 from archsim.loop import kernel as template
 from archsim.loop import registry
-from archsim.contract import Lazy, kernel_dir, resolve
+from archsim.contract import Lazy
+
+#: The modules the generated source is made of and imports (each with its import closure).
+KERNEL_MODULES = ("archsim.loop.kernel", "archsim.loop.build", "archsim.dynamics.integrate",
+                  "archsim.algorithms.regressor", "archsim.algorithms.estimator")
+#: A plug-in's fields that hold its code.
+CODE_FIELDS = ("setup", "step", "theta", "graph")
 
 _IDENT_ARGS = "rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work"
 _CTRL_ARGS = "k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u"
@@ -82,21 +89,29 @@ def source() -> str:
     return "\n".join(parts)
 
 
-def _fingerprint(text: str) -> str:
+def _code_key(fn) -> str:
+    """The key of one of a plug-in's fields: a :class:`Lazy`'s module closure and name, a function's code."""
+    if fn is None:
+        return "-"
+    if isinstance(fn, Lazy):
+        return f"{cache.module_key(fn.module)}:{fn.name}"
+    return cache.function_key(fn)
+
+
+def plugin_key(plugin) -> str:
+    """SHA-256 of a plug-in's name and the code of its :data:`CODE_FIELDS`, wherever it was defined."""
+    h = hashlib.sha256(plugin.name.encode())
+    for name in CODE_FIELDS:
+        h.update(b"\0" + name.encode() + b"=" + _code_key(getattr(plugin, name, None)).encode())
+    return h.hexdigest()
+
+
+def fingerprint(text: str) -> str:
     """Hash of the generated source and of everything its compiled code depends on."""
     h = hashlib.sha256(text.encode())
-    roots = [Path(template.__file__).parent, Path(archsim.dynamics.__file__).parent,
-             Path(archsim.algorithms.__file__).parent]
-    files = {p for root in roots for p in root.glob("*.py")}
+    h.update(cache.code_key(*KERNEL_MODULES).encode())
     for plugin in registry.identifiers() + registry.controllers():
-        for fn in (plugin.step, getattr(plugin, "theta", None)):
-            fn = resolve(fn)
-            module = sys.modules.get(getattr(getattr(fn, "py_func", fn), "__module__", ""), None)
-            path = getattr(module, "__file__", None)
-            if path:
-                files.add(Path(path))
-    for p in sorted(files):
-        h.update(str(p.name).encode() + b"\0" + p.read_bytes())
+        h.update(plugin_key(plugin).encode())
     return h.hexdigest()[:20]
 
 
@@ -118,15 +133,11 @@ def kernel():
 
 def _load():
     text = source()
-    tag = _fingerprint(text)
+    tag = fingerprint(text)
     if tag in _LOADED:
         return _LOADED[tag]
     name = f"archsim_loop_{tag}"
-    folder = kernel_dir()
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError:  # a read-only home: compile in a private folder (no cache across processes)
-        folder = Path(tempfile.mkdtemp(prefix="archsim-kernels-"))
+    folder = cache.kernel_folder()
     path = folder / f"{name}.py"
     if not path.exists():
         # The name is the hash of the content, so an existing file is this one: never rewritten (its
