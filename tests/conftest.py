@@ -1,15 +1,17 @@
 """Shared test helpers: every cache in a temporary folder; which matplotlib figure a PNG on disk came from.
 
 No test reads or writes the user's caches (``~/.cache/archsim``: the compiled
-kernels, the Kalman settings beside them, the schedules).  Before collection,
-:func:`pytest_configure` points ``ARCHSIM_KERNEL_DIR``, ``ARCHSIM_SCHEDULE_CACHE``
-and ``XDG_CACHE_HOME`` (the default of both, and of any cache that follows it)
+kernels, the identifiers' settings, the schedules; :mod:`archsim.cache`).  Before
+collection, :func:`pytest_configure` points ``ARCHSIM_CACHE`` (the root of them
+all) and ``XDG_CACHE_HOME`` (its default, and that of any other tool's cache)
 at one temporary folder for the session, in ``os.environ``, so the
 subprocesses of the tests (commands, Dask workers, the fault server) inherit
 it; the autouse fixture :func:`session_caches` sets them again for every test,
 so a test that changed them cannot hand its change on.  The session shares one
 folder because the compiled kernel costs about 35 s of CPU to build; a test of
-cache behaviour takes :func:`fresh_caches`, empty folders of its own.
+cache behaviour takes :func:`fresh_caches`, an empty root of its own (with the
+in-process memos emptied, :func:`archsim.cache.clear_memos`, so nothing is served
+from them either).
 
 A plot test that only checks that a file exists passes for an empty or a wrong
 picture.  :func:`recording_figures` records every figure saved while it is
@@ -41,8 +43,7 @@ _hypothesis_settings.load_profile("archsim")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 #: The environment variables that decide where archsim caches, and their folder under the session's.
-CACHE_VARS = {"XDG_CACHE_HOME": "xdg", "ARCHSIM_KERNEL_DIR": "xdg/archsim/kernels",
-              "ARCHSIM_SCHEDULE_CACHE": "xdg/archsim/schedules"}
+CACHE_VARS = {"XDG_CACHE_HOME": "xdg", "ARCHSIM_CACHE": "xdg/archsim"}
 _SESSION_CACHE: list[Path] = []
 
 
@@ -73,11 +74,16 @@ def session_caches(monkeypatch) -> Path:
 
 @pytest.fixture
 def fresh_caches(monkeypatch, tmp_path) -> Path:
-    """Empty cache folders of this test's own (for tests of cache behaviour)."""
+    """An empty cache root of this test's own (for tests of cache behaviour), the in-process memos emptied
+    before and after; the root is ``fresh_caches / "xdg" / "archsim"``."""
+    from archsim import cache
+
     base = tmp_path / "caches"
     for var, value in cache_env(base).items():
         monkeypatch.setenv(var, value)
-    return base
+    cache.clear_memos()
+    yield base
+    cache.clear_memos()
 
 
 class SavedFigures:

@@ -76,7 +76,7 @@ def installed(tmp_path_factory):
         (site / rel).write_text(textwrap.dedent(text).lstrip())
     env = {**os.environ, "PYTHONPATH": str(site) + os.pathsep + os.environ.get("PYTHONPATH", ""),
            "XDG_CACHE_HOME": str(tmp_path_factory.mktemp("cache"))}
-    env.pop("ARCHSIM_KERNEL_DIR", None)
+    env.pop("ARCHSIM_CACHE", None)
     return site, env
 
 

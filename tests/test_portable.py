@@ -52,8 +52,8 @@ def _numpy_dispatched_features() -> list[str]:
 
 def _probe(cache: Path, **env: str) -> dict:
     full = {k: v for k, v in os.environ.items() if not k.startswith(("OPENBLAS_", "NPY_", "GLIBC_TUNABLES"))}
-    full.update(env, XDG_CACHE_HOME=str(cache), ARCHSIM_SCHEDULE_CACHE="off")
-    full.pop("ARCHSIM_KERNEL_DIR", None)
+    full.update(env, XDG_CACHE_HOME=str(cache))
+    full.pop("ARCHSIM_CACHE", None)  # the caches under XDG_CACHE_HOME: cache/archsim/{kernels,settings,...}
     done = subprocess.run([sys.executable, "-c", PROBE], env=full, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-2000:]
     return json.loads(done.stdout.splitlines()[-1])
@@ -62,7 +62,7 @@ def _probe(cache: Path, **env: str) -> dict:
 def _fresh_like(first: Path, second: Path) -> None:
     """Give ``second`` the compiled loop of ``first`` (code, not results) but none of its settings."""
     kernels = first / "archsim" / "kernels"
-    shutil.copytree(kernels, second / "archsim" / "kernels", ignore=shutil.ignore_patterns("kalman_settings"))
+    shutil.copytree(kernels, second / "archsim" / "kernels")  # the settings are archsim/settings/: not copied
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,7 @@ def old_cpu(tmp_path_factory):
 def test_old_and_new_cpu_kernels_give_the_same_bits(old_cpu, tmp_path):
     cache, old = old_cpu
     _fresh_like(cache, tmp_path)
-    assert not (tmp_path / "archsim" / "kernels" / "kalman_settings").exists()
+    assert (cache / "archsim" / "settings").exists() and not (tmp_path / "archsim" / "settings").exists()
     new = _probe(tmp_path, OPENBLAS_CORETYPE="Haswell")
     assert old == new
     # Not vacuous: the three runs differ from one another.
