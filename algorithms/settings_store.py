@@ -11,9 +11,8 @@ of the rule's module (:func:`archsim.cache.code_key`).
 from __future__ import annotations
 
 import hashlib
-import os
+import io
 import pickle
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -66,12 +65,7 @@ def _read_stored(path: Path, cls, fields: tuple[str, ...]):
 
 
 def _store(path: Path, settings, fields: tuple[str, ...]) -> None:
-    """Written whole and renamed (no reader sees half a file); a folder that cannot be written: not stored."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **{f: getattr(settings, f) for f in fields})
-        os.replace(tmp, path)
-    except OSError:
-        pass
+    """Written whole and renamed (:func:`archsim.cache.write_atomic`); a folder that cannot be written: not stored."""
+    buffer = io.BytesIO()
+    np.savez(buffer, **{f: getattr(settings, f) for f in fields})
+    cache.write_atomic(path, buffer.getvalue())

@@ -5,7 +5,8 @@ Disk.  One setting, ``ARCHSIM_CACHE``: the root folder (default
 (:func:`folder`): ``kernels/`` (the generated loop modules and numba's
 compilations of them, :mod:`archsim.loop.build`), ``schedules/``
 (:mod:`archsim.arch.cache`), ``settings/`` (the identifiers' settings rules,
-:mod:`archsim.algorithms.settings_store`).  ``ARCHSIM_CACHE=off`` turns the disk
+:mod:`archsim.algorithms.settings_store`), ``imports/`` (each module's import statements, by
+the hash of its source: parsing is most of a code key's cost).  ``ARCHSIM_CACHE=off`` turns the disk
 caches off; the kernels, which numba can only compile from a file, then go to a
 temporary folder of the process (:func:`kernel_folder`).
 
@@ -32,6 +33,7 @@ import ast
 import functools
 import hashlib
 import importlib.util
+import json
 import os
 import sys
 import tempfile
@@ -110,6 +112,26 @@ def kernel_folder() -> Path:
     return _private_kernels()
 
 
+def write_atomic(path: Path, data: bytes) -> bool:
+    """Write ``data`` to ``path`` whole (a temporary file, renamed: no reader sees half a file); a
+    cache that cannot be written is no error (False)."""
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+        return True
+    except OSError:
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        return False
+
+
 # --- the import graph ----------------------------------------------------------------------------------
 
 
@@ -170,8 +192,36 @@ def _dynamic_import(node: ast.Call) -> str | None:
     return None
 
 
-def imports_of(module: str, path: Path, modules: dict[str, Path], body_only: bool = False) -> dict[str, int]:
-    """Product modules ``module`` imports anywhere in its source (in functions too) -> first line.
+def import_statements(module: str, path: Path, source: bytes | None = None) -> list[tuple[str, str, int, bool]]:
+    """The imports written in a module's source, unresolved: ``(kind, name, line, in a function)``, kind
+    ``import`` (``name``: the dotted name), ``from`` (``base:name``, relative bases made absolute) or
+    ``dynamic`` (``import_module``'s literal name, or its f-string's prefix and ``*``)."""
+    source = path.read_bytes() if source is None else source
+    tree = ast.parse(source, str(path))
+    # Import statements are statements: only the statement tree is walked (a tenth of the nodes); the
+    # expressions only in a file that names a dynamic import at all.
+    dynamic = b"import_module" in source or b"__import__" in source
+    found = []
+    todo: list[tuple[ast.AST, bool]] = [(tree, False)]
+    while todo:
+        node, inside = todo.pop()
+        if isinstance(node, ast.Import):
+            found += [("import", alias.name, node.lineno, inside) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = _from_base(module, path, node)
+            found += [("from", f"{base}:{alias.name}", node.lineno, inside) for alias in node.names]
+        elif isinstance(node, ast.Call):
+            name = _dynamic_import(node)
+            if name is not None:
+                found.append(("dynamic", name, node.lineno, inside))
+        inside = inside or isinstance(node, _FUNCTIONS)
+        children = ast.iter_child_nodes(node) if dynamic else (c for b in _BLOCKS for c in getattr(node, b, ()))
+        todo += [(c, inside) for c in children]
+    return sorted(found, key=lambda f: (f[2], f))
+
+
+def resolve_imports(module: str, statements, modules: dict[str, Path], body_only: bool = False) -> dict[str, int]:
+    """Product modules the statements import -> first line.
 
     ``import a.b.c`` imports ``a.b.c``; ``from a.b import c`` imports ``a.b.c`` if that
     is a module, else ``a.b`` (``c`` is a name in it); ``import_module(f"a.b.{x}")``
@@ -181,44 +231,39 @@ def imports_of(module: str, path: Path, modules: dict[str, Path], body_only: boo
     found: dict[str, int] = {}
 
     def add(target: str | None, line: int) -> None:
-        if target is not None and target != module:
-            found.setdefault(target, line)
+        if target is not None and target != module and target not in found:
+            found[target] = line
 
-    tree = ast.parse(path.read_bytes(), str(path))
-    for node in (_body_nodes(tree) if body_only else ast.walk(tree)):
-        if isinstance(node, ast.Import):
-            for alias in node.names:
-                add(_resolve(alias.name, modules), node.lineno)
-        elif isinstance(node, ast.ImportFrom):
-            base = _from_base(module, path, node)
-            for alias in node.names:
-                sub = f"{base}.{alias.name}"
-                add(sub if sub in modules else _resolve(base, modules), node.lineno)
-        elif isinstance(node, ast.Call):
-            name = _dynamic_import(node)
-            if name is not None and name.endswith("*"):
-                for target in modules:
-                    if target.startswith(name[:-1]):
-                        add(target, node.lineno)
-            elif name is not None:
-                add(_resolve(name, modules), node.lineno)
+    for kind, name, line, inside in statements:  # in line order
+        if body_only and inside:
+            continue
+        if kind == "from":
+            base, attr = name.rsplit(":", 1)
+            sub = f"{base}.{attr}"
+            add(sub if sub in modules else _resolve(base, modules), line)
+        elif kind == "dynamic" and name.endswith("*"):
+            for target in modules:
+                if target.startswith(name[:-1]):
+                    add(target, line)
+        else:
+            add(_resolve(name, modules), line)
     return found
+
+
+def imports_of(module: str, path: Path, modules: dict[str, Path], body_only: bool = False) -> dict[str, int]:
+    """Product modules ``module`` imports anywhere in its source (in functions too) -> first line
+    (:func:`import_statements`, :func:`resolve_imports`)."""
+    return resolve_imports(module, import_statements(module, path), modules, body_only)
+
+
+_FUNCTIONS = (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)
+_BLOCKS = ("body", "orelse", "finalbody", "handlers", "cases")
 
 
 def import_graph(roots: dict[str, Path]) -> dict[str, dict[str, int]]:
     """Every product module -> the product modules it imports (-> first line)."""
     modules = product_modules(roots)
     return {name: imports_of(name, path, modules) for name, path in modules.items()}
-
-
-def _body_nodes(tree: ast.AST):
-    """The nodes of a module that its import runs: all but the bodies of its functions."""
-    todo = [tree]
-    while todo:
-        node = todo.pop()
-        yield node
-        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
-            todo += ast.iter_child_nodes(node)
 
 
 def _parents(module: str, modules: dict[str, Path]) -> list[str]:
@@ -254,9 +299,29 @@ def modules() -> dict[str, Path]:
 
 
 @functools.lru_cache(maxsize=None)
+def _statements(module: str) -> list[tuple[str, str, int, bool]]:
+    """:func:`import_statements` of an archsim module, kept in ``imports/`` of the root by the hash of the
+    module's name and source (parsing is most of a code key's cost; reading a file is a tenth of it)."""
+    path = _modules()[module]
+    source = path.read_bytes()
+    base = folder("imports")
+    stored = None
+    if base is not None:
+        name = hashlib.sha256(module.encode() + b"\0" + source).hexdigest()[:32]
+        stored = base / f"{name}.json"
+        try:
+            return [tuple(s) for s in json.loads(stored.read_text())]
+        except (OSError, ValueError, TypeError):
+            pass  # none yet, or unreadable: parsed again
+    statements = import_statements(module, path, source)
+    if stored is not None:
+        write_atomic(stored, json.dumps(statements).encode())
+    return statements
+
+
+@functools.lru_cache(maxsize=None)
 def _imports(module: str, body_only: bool = False) -> dict[str, int]:
-    modules = _modules()
-    return imports_of(module, modules[module], modules, body_only)
+    return resolve_imports(module, _statements(module), _modules(), body_only)
 
 
 def closure(*modules: str) -> list[str]:

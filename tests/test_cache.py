@@ -156,3 +156,17 @@ def test_module_keys(tmp_path):
     assert cache.module_key("math") == hashlib.sha256(b"math").hexdigest()  # built in: no file
     with pytest.raises(KeyError):
         cache.closure("archsim.no_such_module")
+
+
+def test_the_parsed_imports_are_kept_on_disk_and_a_bad_file_is_parsed_again(fresh_caches):
+    name = "archsim.loop.build"
+    path = cache.modules()[name]
+    parsed = cache.import_statements(name, path)
+    cache._statements.cache_clear()
+    assert cache._statements(name) == parsed
+    stored = list((cache.root() / "imports").glob("*.json"))
+    assert len(stored) == 1
+    stored[0].write_text("{not json")
+    cache._statements.cache_clear()
+    assert cache._statements(name) == parsed
+    cache._statements.cache_clear()

@@ -18,9 +18,7 @@ of anything they import changes every key, and nothing else does.
 from __future__ import annotations
 
 import hashlib
-import os
 import pickle
-import tempfile
 from collections import OrderedDict
 from dataclasses import fields
 from pathlib import Path
@@ -81,19 +79,9 @@ def simulate_cached(plan: Plan, samples: int, overrun: str = "late", jitter_frac
 
 
 def _write(path: Path, raw: RawSchedule) -> None:
-    """Write atomically (temporary file + rename); a cache that cannot be written is no error."""
+    """Write atomically (:func:`archsim.cache.write_atomic`); a cache that cannot be written is no error."""
     bare = RawSchedule(**{f.name: getattr(raw, f.name) for f in fields(raw)})  # without the row views
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(bare, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            os.unlink(tmp)
-        except (OSError, UnboundLocalError):
-            pass
+    cache.write_atomic(path, pickle.dumps(bare, protocol=pickle.HIGHEST_PROTOCOL))
 
 
 @cache.on_clear
