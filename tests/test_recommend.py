@@ -20,7 +20,8 @@ import pytest
 from archsim.cli import main
 from archsim.commands.recommend import NOTHING_MEETS
 from archsim.errors import ConfigError
-from archsim.experiments.recommend import choose, cost, pareto, robust_texts, settled
+from archsim.arch.result import MAX_CYCLE, cycle_of, steady_pattern
+from archsim.experiments.recommend import choose, cost, pareto, robust_texts
 from archsim.experiments.space import candidates, load_space, restrict, toml_text
 from archsim.experiments.spaces import DEFAULT_SPACE, SPACES
 from archsim.loop.metrics import THRESHOLDS
@@ -418,10 +419,14 @@ def test_choose_and_pareto_by_hand():
     assert not none["found"] and none["best"]["config"] == "h"            # the smallest error, not the diverged one
 
 
-def test_settled_reads_the_second_half():
-    assert settled([0] * 10)
-    assert settled([9, 9, 9, 9, 4, 5, 6, 3, 4, 5, 6, 3, 4, 5, 6, 3])
-    assert not settled(list(range(20)))
+def test_one_cycle_rule_reads_the_second_half():
+    assert cycle_of([0] * 10) == 1
+    assert cycle_of([9, 9, 9, 9, 4, 5, 6, 3, 4, 5, 6, 3, 4, 5, 6, 3]) == 4
+    assert cycle_of(list(range(20))) is None
+    # one limit, the Timing's: a cycle longer than MAX_CYCLE is no pattern, for recommend as for the Timing
+    long = [k % (MAX_CYCLE + 1) for k in range(8 * (MAX_CYCLE + 1))]
+    assert cycle_of(long) is None and steady_pattern(long) == (MAX_CYCLE, ())
+    assert steady_pattern([9, 9, 9, 9, 4, 5, 6, 3, 4, 5, 6, 3, 4, 5, 6, 3]) == (6, (4, 5, 6, 3))
 
 
 def test_robust_texts():

@@ -20,28 +20,41 @@ from archsim.arch.periodic import busy_ticks, rows_where
 from archsim.loop.timing import Timing
 
 
+#: The longest cycle a per-sample sequence is searched for, in samples (:func:`cycle_of`): a Timing's
+#: ``lag_per_sample`` holds at most this many values.
+MAX_CYCLE = 64
+
+
+def cycle_of(values: list[int]) -> int | None:
+    """The one rule for "this per-sample sequence repeats": the shortest period c of the second half of
+    ``values``, with c <= :data:`MAX_CYCLE` and c <= half of that half (c = 1 for a half of one value),
+    else None (a lag that keeps growing, or a cycle too long to be a Timing's pattern)."""
+    tail = values[len(values) // 2:]
+    for c in range(1, min(MAX_CYCLE, max(len(tail) // 2, 1)) + 1):
+        if all(tail[i] == tail[i + c] for i in range(len(tail) - c)):
+            return c
+    return None
+
+
 def steady_pattern(values: list[int]) -> tuple[int, tuple[int, ...]]:
     """(max, cycle) of a per-sample sequence once it has settled.
 
-    The cycle c is the shortest period of the second half of ``values``; the
-    pattern is returned indexed by ``k % c`` (as :meth:`Timing.lag_at` reads
-    it), or empty when c = 1 (a constant).  A sequence with no period (a lag
+    The cycle c is :func:`cycle_of` ``values``; the pattern is returned indexed by ``k % c`` (as
+    :meth:`Timing.lag_at` reads it), or empty when c = 1 (a constant).  A sequence with no period (a lag
     that keeps growing) gives its maximum and an empty pattern.
     """
     if not values:
         return 0, ()
     n = len(values)
-    tail_start = n // 2
-    tail = values[tail_start:]
-    for c in range(1, min(64, max(len(tail) // 2, 1)) + 1):
-        if all(tail[i] == tail[i + c] for i in range(len(tail) - c)):
-            if c == 1:
-                return int(tail[-1]), ()
-            pattern = [0] * c
-            for k in range(n - c, n):
-                pattern[k % c] = int(values[k])
-            return int(max(pattern)), tuple(pattern)
-    return int(max(values)), ()
+    c = cycle_of(values)
+    if c is None:
+        return int(max(values)), ()
+    if c == 1:
+        return int(values[-1]), ()
+    pattern = [0] * c
+    for k in range(n - c, n):
+        pattern[k % c] = int(values[k])
+    return int(max(pattern)), tuple(pattern)
 
 
 def first_use_ages(lag: list[int]) -> list[int]:
@@ -194,6 +207,12 @@ class ScheduleResult:
         if self.plan.model_latch is None:
             return 0
         return steady_pattern(first_use_ages(self.id_lag["/".join(self.plan.model_latch)]))[0]
+
+    @property
+    def settled(self) -> bool:
+        """Whether the controller's per-sample lag has settled into a cycle (:func:`cycle_of`): the Timing's
+        pattern is then that cycle's."""
+        return cycle_of(self.lag) is not None
 
     def timing(self) -> Timing:
         """The :class:`Timing` this schedule hands the closed loop."""

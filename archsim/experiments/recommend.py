@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import pandas as pd
 
+from archsim.arch.result import cycle_of
 from archsim.errors import ConfigError
 from archsim.experiments.distributed import Executor, Progress, run_jobs
 from archsim.experiments.jobs import ArchSpec, resolve_arch
@@ -144,12 +145,6 @@ class Scheduled:
     error: tuple | None = None   # a ConfigError as (key, value, allowed, where), re-raised where it was submitted
 
 
-def settled(lags: list[int]) -> bool:
-    """Whether the second half of a per-sample lag sequence repeats (what the Timing's cycle is read from)."""
-    tail = lags[len(lags) // 2:]
-    return any(all(tail[i] == tail[i + c] for i in range(len(tail) - c)) for c in range(1, len(tail) // 2 + 1))
-
-
 def auto_samples(path: str) -> int:
     """The samples the candidate's schedule needs (:data:`MIN_SAMPLES`, :data:`RATE_CYCLES`); one that cannot
     keep up needs no more than :data:`MIN_SAMPLES` (it is not simulated)."""
@@ -160,7 +155,7 @@ def auto_samples(path: str) -> int:
             return k
         t = res.timing
         need = RATE_CYCLES * max(t.id_every, t.model_every, len(t.lag_per_sample) or 1)
-        if k >= need and settled(json.loads(res.columns["schedule_json"])["lag_per_sample"]):
+        if k >= need and cycle_of(json.loads(res.columns["schedule_json"])["lag_per_sample"]) is not None:
             return k
         k = min(MAX_SAMPLES, max(need, 2 * k))
 

@@ -41,10 +41,7 @@ class Algorithm:
             return
         ident = registry.identifier(self.identifier or registry.DEFAULT_IDENTIFIER)
         object.__setattr__(self, "identifier", ident.name)
-        mode = self.lag_mode or ident.lag_modes[0]
-        if mode not in ident.lag_modes:
-            raise ConfigError("--lag-mode", mode, f"one of {', '.join(ident.lag_modes)} for --identifier {ident.name}")
-        object.__setattr__(self, "lag_mode", mode)
+        object.__setattr__(self, "lag_mode", lag_mode_of(self.controller, ident.name, self.lag_mode or None))
 
     @property
     def name(self) -> str:
@@ -118,6 +115,20 @@ class Algorithm:
         """What the DES schedules for it: ``["identifier", "control"]`` or ``["control"]``."""
         has_identifier = self.identifier is not None and registry.identifier(self.identifier).graph is not None
         return (["identifier"] if has_identifier else []) + ["control"]
+
+
+def lag_mode_of(controller: str, identifier: str | None, lag_mode: str | None) -> str | None:
+    """The lag mode a run uses, the one rule: ``lag_mode`` if given (one of the identifier's ``lag_modes``,
+    else a ConfigError), else the identifier's own default, its ``lag_modes[0]``; None for a controller that
+    identifies nothing.  ``identifier`` None: the default identifier."""
+    if not registry.controller(controller).uses_identifier:
+        return None
+    ident = registry.identifier(identifier or registry.DEFAULT_IDENTIFIER)
+    if lag_mode is None:
+        return ident.lag_modes[0]
+    if lag_mode not in ident.lag_modes:
+        raise ConfigError("--lag-mode", lag_mode, f"one of {', '.join(ident.lag_modes)} for --identifier {ident.name}")
+    return lag_mode
 
 
 def law_guard_acts(cfg) -> bool:

@@ -164,15 +164,11 @@ class LoopConfig:
         return out
 
     def resolved_lag_mode(self) -> str | None:
-        """The lag mode the run uses: the one given, else its identifier's default (None without an identifier)."""
-        if not registry.controller(self.controller).uses_identifier:
-            return None
-        modes = registry.identifier(self.identifier).lag_modes
-        if self.lag_mode is None:
-            return modes[0]
-        if self.lag_mode not in modes:
-            raise ConfigError("--lag-mode", self.lag_mode, f"one of {', '.join(modes)} for --identifier {self.identifier}")
-        return self.lag_mode
+        """The lag mode the run uses: :func:`archsim.loop.algorithm.lag_mode_of` (the one given, else its
+        identifier's default; None without an identifier)."""
+        from archsim.loop.algorithm import lag_mode_of  # noqa: PLC0415 - the algorithm's graphs: not for --help
+
+        return lag_mode_of(self.controller, self.identifier, self.lag_mode)
 
     def resolved_trajectory(self) -> str:
         """The trajectory the run uses: the one given, else the robot's own (its file's, else ``default``: docs/trajectory.md)."""
