@@ -275,6 +275,39 @@ class ScheduleResult:
             "config": self.config,
         }
 
+    def summary(self) -> ScheduleSummary:
+        """This schedule as a :class:`ScheduleSummary` (a record without the host's or the path's entries)."""
+        record = self.to_dict()
+        for volatile in ("wall_s", "source"):
+            record.pop(volatile, None)
+        if "config" in record:  # a copy: the schedule's own config keeps its file
+            record["config"] = {k: v for k, v in record["config"].items() if k != "file"}
+        return ScheduleSummary(record["architecture"], int(record["processors"]), record["latency_s"],
+                               bool(record["deadline_met"]), self.settled, record.get("config", {}).get("n"), record)
+
+
+@dataclass(frozen=True)
+class ScheduleSummary:
+    """What the runs of one schedule need of it, as values (:meth:`ScheduleResult.summary`): one process
+    passes this object on; the store keeps :attr:`record` as JSON for persistence only.
+
+    ``record`` is :meth:`ScheduleResult.to_dict` without what depends on the host or the path (``wall_s``,
+    ``source``, the config's ``file``); ``joints`` the n the config's op counts are for.
+    """
+
+    plan: str
+    processors: int
+    latency_s: float | None
+    deadline_met: bool
+    settled: bool
+    joints: int | None
+    record: dict = field(compare=False, hash=False, repr=False)
+
+    @property
+    def config(self) -> dict:
+        """The architecture's resolved settings (the record's ``config``)."""
+        return self.record.get("config", {})
+
 
 JOB_COLUMNS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "missed", "reason")
 

@@ -106,6 +106,8 @@ class ResolvedArch:
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
     loop_values: dict         # what the loop takes from it: the algorithm, and the file's robot and trajectory
+    schedule: object = None   # archsim.arch.result.ScheduleSummary: the schedule, as values
+    keeps_up: bool = True     # archsim.arch.keepup's verdict
 
 
 def resolve_arch(spec: ArchSpec) -> ResolvedArch:
@@ -171,29 +173,27 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     if not keeping.keeps_up:  # its latency and lag grow with the samples scheduled: no Timing to run
         timing = replace(timing, lag_samples=0, lag_per_sample=(), control_delay_s=0.0,
                          source=f"{timing.source}: {VERDICT}, not simulated")
-    summary = sched.to_dict()
-    for volatile in ("wall_s", "source"):
-        summary.pop(volatile, None)
-    summary.get("config", {}).pop("file", None)
+    summary = sched.summary()
+    record = summary.record
     width_key = cfg.kind.width_key
     columns = {
-        "architecture": summary["architecture"],
+        "architecture": summary.plan,
         "arch_name": cfg.name,
         "arch_sha256": content_sha,
-        "processors": int(summary["processors"]),
+        "processors": summary.processors,
         "unit_us": float(cfg.ops.t_mul_us + cfg.ops.t_add_us),
-        "latency_s": summary["latency_s"] if keeping.keeps_up else None,
-        "deadline_met": bool(summary["deadline_met"]),
+        "latency_s": summary.latency_s if keeping.keeps_up else None,
+        "deadline_met": summary.deadline_met,
         "keeps_up": keeping.keeps_up,
         "drift_s": keeping.drift_s,
-        "utilization": canonical_json(summary["utilization"]),
-        "schedule_json": canonical_json(summary),
-        "arch_json": canonical_json(summary.get("config", {})),
+        "utilization": canonical_json(record["utilization"]),
+        "schedule_json": canonical_json(record),   # for the store only: this process passes ``summary`` on
+        "arch_json": canonical_json(summary.config),
     }
     if width_key:
         columns["arch_width"] = int(cfg.opts[width_key])
     columns["algorithm"] = algorithm.name
-    columns["scheduled"] = canonical_json(summary.get("scheduled", []))
+    columns["scheduled"] = canonical_json(record.get("scheduled", []))
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
     if algorithm.velocity_estimator != "difference":  # (so a key without the estimator is what it was)
@@ -206,7 +206,7 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     for key, override, from_file in (("robot", spec.robot, file_robot), ("trajectory", spec.trajectory, file_trajectory)):
         if override is not None or from_file is not None:
             loop_values[key] = override if override is not None else from_file
-    return ResolvedArch(timing, key_part, columns, loop_values)
+    return ResolvedArch(timing, key_part, columns, loop_values, summary, keeping.keeps_up)
 
 
 def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None = None) -> Job:
@@ -223,10 +223,10 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
         guard = bool(loop.noise_rad > 0 and loop.get("law.guard_factor") > 0)
         resolved = resolve_arch(replace(arch, law_guard=guard))
         loop = replace(loop.with_values(resolved.loop_values), timing=resolved.timing)
-        check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
+        check_arch_joints(loop.robot, resolved.schedule.joints, arch.path)
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
-        keeps = bool(resolved.columns["keeps_up"])
+        keeps = resolved.keeps_up
     loop.validate()
     key = key_of({**loop.to_dict(), **input_files(loop)}, key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}), keeps_up=keeps)

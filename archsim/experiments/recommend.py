@@ -24,14 +24,12 @@ with the same total speed (docs/recommend.md).
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import tempfile
 from dataclasses import dataclass, field, replace
 
 import pandas as pd
 
-from archsim.arch.result import cycle_of
 from archsim.errors import ConfigError
 from archsim.experiments.distributed import Executor, Progress, run_jobs
 from archsim.experiments.jobs import ArchSpec, resolve_arch
@@ -151,11 +149,11 @@ def auto_samples(path: str) -> int:
     k = MIN_SAMPLES
     while True:
         res = resolve_arch(ArchSpec(path, samples=k))
-        if not res.columns["keeps_up"] or k >= MAX_SAMPLES:
+        if not res.keeps_up or k >= MAX_SAMPLES:
             return k
         t = res.timing
         need = RATE_CYCLES * max(t.id_every, t.model_every, len(t.lag_per_sample) or 1)
-        if k >= need and cycle_of(json.loads(res.columns["schedule_json"])["lag_per_sample"]) is not None:
+        if k >= need and res.schedule.settled:
             return k
         k = min(MAX_SAMPLES, max(need, 2 * k))
 
