@@ -39,8 +39,14 @@ def resolve_path(name_or_path: str) -> Path:
 def load_config(name_or_path: str) -> ArchConfig:
     """Read and validate an architecture config (schema: :func:`archsim.arch.kinds.architecture_table`)."""
     path = resolve_path(name_or_path)
-    where = str(path)
-    raw = schema.read_toml(path)
+    return config_of(schema.read_toml(path), str(path))
+
+
+def config_of(raw: dict, where: str) -> ArchConfig:
+    """Validate an architecture config given as its table, what :func:`load_config` reads from a file
+    (``archsim recommend``'s candidates are built so, never written and read back).  ``where`` names it
+    in errors and in the Timing's source; a file the table names by a relative path is ``where``'s folder's."""
+    path = Path(where)
     # The kind decides which keys are allowed, so it is checked first.
     kind = arch_kind(raw.get("arch"), where, required="arch" not in raw)
     data = schema.validate(raw, architecture_table(kind.name), where)

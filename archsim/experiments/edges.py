@@ -13,7 +13,6 @@ widest only where its width key makes it wider (Craig's dual rate has the kind's
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import replace
 
 
@@ -27,18 +26,16 @@ def width_key(kind: str) -> str | None:
 def widens(candidate, key: str) -> bool:
     """Whether one more of ``key`` changes the candidate's machine (its compiled plan's resources); the
     pipeline's ``split`` always can."""
-    from archsim.arch import build_plan, load_config
-    from archsim.experiments.space import materialise
+    from archsim.arch import build_plan
     from archsim.schema import MAX_PROCESSORS
 
     if key == "split":
         return True
-    with tempfile.TemporaryDirectory(prefix="archsim-edges-") as directory:
-        cfg = load_config(str(materialise(candidate, directory)))
-        now = cfg.opts.get(key)
-        if not isinstance(now, int) or now >= MAX_PROCESSORS:
-            return False
-        return build_plan(replace(cfg, opts={**cfg.opts, key: now + 1})).resources != build_plan(cfg).resources
+    cfg = candidate.config()
+    now = cfg.opts.get(key)
+    if not isinstance(now, int) or now >= MAX_PROCESSORS:
+        return False
+    return build_plan(replace(cfg, opts={**cfg.opts, key: now + 1})).resources != build_plan(cfg).resources
 
 
 def edges(best: dict, cands: list, scheduled: list, wider=widens) -> list[dict]:

@@ -15,6 +15,7 @@ job is not simulated and its row says ``cannot keep up`` (:func:`unsimulated_row
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -40,7 +41,8 @@ class ArchSpec:
     Attributes
     ----------
     path : str
-        A TOML file, or the stem of one in ``workloads/architectures/``.
+        A TOML file, or the stem of one in ``workloads/architectures/``; with ``table``, the name of the
+        file the table would be (``<name>.toml``).
     processors : int, optional
         The architecture's parallel width: the array's PEs (``pes``) or the
         dual-rate identifier's processors (``id_pes``).  None keeps the file's.
@@ -62,6 +64,10 @@ class ArchSpec:
     law_guard : bool
         Whether the ACTC law's guard acts in the run (``law.guard_factor`` under noise, set by
         :func:`make_job` from the loop): its step is scheduled with the model terms.
+    table, sha256 : optional
+        An architecture given as its table (``archsim recommend``'s candidate: never written to a file)
+        and the content hash of the file it would be (its text), which the key covers as a file's
+        content; the spec compares by ``sha256``, not by the table.
     """
 
     path: str
@@ -75,6 +81,8 @@ class ArchSpec:
     trajectory: str | None = None
     velocity_estimator: str | None = None   # sensor.velocity_estimator: its step is scheduled with the law
     law_guard: bool = False                 # the law's guard acts (the run's noise): its step is scheduled
+    table: dict | None = field(default=None, compare=False, hash=False, repr=False)
+    sha256: str | None = None               # with table: its file's content hash
 
     def with_overrides(self, values: dict) -> "ArchSpec":
         """This spec with the loop parameters given explicitly (``run``/``compare``/``sweep``) that choose
@@ -134,13 +142,17 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
 def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     from archsim.arch import build_plan, keep_up, load_config, run_plan
     from archsim.arch.keepup import VERDICT
-    from archsim.arch.config import resolve_path
+    from archsim.arch.config import config_of, resolve_path
     from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
     path, processors, unit_us, samples = spec.path, spec.processors, spec.unit_us, spec.samples
-    file = resolve_path(path)
-    content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
-    cfg = load_config(str(file))
+    if spec.table is not None:  # a config given as its table: the file it would be is named, never read
+        file, content_sha = Path(path), spec.sha256
+        cfg = config_of(copy.deepcopy(spec.table), file.name)
+    else:
+        file = resolve_path(path)
+        content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
+        cfg = load_config(str(file))
     file_robot, file_trajectory = cfg.robot, cfg.trajectory
     cfg = arch_for_robot(cfg, spec.robot)
     algorithm = algorithm_of(cfg.algorithm, spec, file.name)

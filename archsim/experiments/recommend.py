@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import tempfile
 from dataclasses import dataclass, field, replace
 
 import pandas as pd
@@ -33,7 +32,7 @@ import pandas as pd
 from archsim.errors import ConfigError
 from archsim.experiments.distributed import Executor, Progress, run_jobs
 from archsim.experiments.jobs import ArchSpec, resolve_arch
-from archsim.experiments.space import Candidate, materialise
+from archsim.experiments.space import Candidate
 from archsim.experiments.sweep import parse_grid, points, sweep_jobs
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
@@ -143,12 +142,17 @@ class Scheduled:
     error: tuple | None = None   # a ConfigError as (key, value, allowed, where), re-raised where it was submitted
 
 
-def auto_samples(path: str) -> int:
+def arch_spec(candidate: Candidate, samples: int = 100) -> ArchSpec:
+    """The candidate as the simulator takes it: its config as a table (no file), keyed by its file's content."""
+    return ArchSpec(candidate.file_name, samples=samples, table=candidate.table, sha256=candidate.sha)
+
+
+def auto_samples(spec: ArchSpec) -> int:
     """The samples the candidate's schedule needs (:data:`MIN_SAMPLES`, :data:`RATE_CYCLES`); one that cannot
     keep up needs no more than :data:`MIN_SAMPLES` (it is not simulated)."""
     k = MIN_SAMPLES
     while True:
-        res = resolve_arch(ArchSpec(path, samples=k))
+        res = resolve_arch(replace(spec, samples=k))
         if not res.keeps_up or k >= MAX_SAMPLES:
             return k
         t = res.timing
@@ -158,18 +162,19 @@ def auto_samples(path: str) -> int:
         k = min(MAX_SAMPLES, max(need, 2 * k))
 
 
-def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: LoopConfig,
+def schedule_candidate(candidate: Candidate, grid: dict, base: LoopConfig,
                        samples: int | None, conditions: list[tuple], members: int = 1) -> Scheduled:
     """Schedule one candidate and, if it keeps up, make its jobs (one per condition and speed, and ensemble
     member: ``members`` > 1, labelled ``member``; docs/spread.md).
 
-    Runs in this process or on a Dask worker (it writes the candidate's file under ``directory``
-    itself); a ConfigError comes back as :attr:`Scheduled.error`.
+    Runs in this process or on a Dask worker (the candidate goes to the DES as its config, no file);
+    a ConfigError comes back as :attr:`Scheduled.error`.
     """
     try:
-        path = str(materialise(candidate, directory))
-        k = samples or auto_samples(path)
-        res = resolve_arch(ArchSpec(path, samples=k))
+        spec = arch_spec(candidate)
+        k = samples or auto_samples(spec)
+        spec = replace(spec, samples=k)
+        res = resolve_arch(spec)
         t = res.timing
         c = res.columns
         columns = {"architecture": c["architecture"], "processors": int(c["processors"]),
@@ -184,26 +189,26 @@ def schedule_candidate(candidate: Candidate, directory: str, grid: dict, base: L
         labelled = tuple(replace(job, labels={"config": candidate.name, "condition": index[cond],
                                               **({"member": i} if members > 1 else {})})
                          for i in range(members)
-                         for job, point in zip(sweep_jobs(grid, member_config(base, i), path, k), points(grid))
+                         for job, point in zip(sweep_jobs(grid, member_config(base, i), spec, k), points(grid))
                          if (cond := tuple(point[key] for key in keys)) in index)
         return Scheduled(candidate.name, k, True, columns, labelled)
     except ConfigError as exc:
         return Scheduled(candidate.name, 0, False, {}, (), (exc.key, exc.value, exc.allowed, exc.where))
 
 
-def schedule_all(cands: list[Candidate], directory: str, grid: dict, base: LoopConfig, samples: int | None,
+def schedule_all(cands: list[Candidate], grid: dict, base: LoopConfig, samples: int | None,
                  conditions: list[tuple], client=None, progress: bool = True, members: int = 1) -> list[Scheduled]:
     """:func:`schedule_candidate` for every candidate, here or on ``client``'s workers, in candidate order."""
     bar = Progress(len(cands), "recommend: schedules", enabled=progress)
     if client is None:
         out = []
         for cand in cands:
-            out.append(schedule_candidate(cand, directory, grid, base, samples, conditions, members))
+            out.append(schedule_candidate(cand, grid, base, samples, conditions, members))
             bar.update(1)
     else:
         from dask.distributed import as_completed
 
-        futures = client.map(schedule_candidate, cands, directory=directory, grid=grid, base=base, samples=samples,
+        futures = client.map(schedule_candidate, cands, grid=grid, base=base, samples=samples,
                              conditions=conditions, members=members, pure=False)
         try:
             for _ in as_completed(futures):
@@ -268,10 +273,8 @@ def search(cands: list[Candidate], speeds: list[float], base: LoopConfig, store,
     else:
         conditions = [()]
     grid = {**cond_grid, "speed_m_s": list(speeds)}
-    with tempfile.TemporaryDirectory(prefix="archsim-recommend-") as directory, \
-            cluster_for(executor) as (client, run_executor):
-        scheduled = schedule_all(cands, directory, grid, base, samples, conditions, client, executor.progress,
-                                 members)
+    with cluster_for(executor) as (client, run_executor):
+        scheduled = schedule_all(cands, grid, base, samples, conditions, client, executor.progress, members)
         jobs = [job for s in scheduled for job in s.jobs]
         runs = run_jobs(jobs, store, run_executor, label="recommend") if jobs else pd.DataFrame()
     table = summarise(cands, scheduled, runs, speeds, requirement_rad)

@@ -19,6 +19,7 @@ and ``archsim compare`` accept as it is.  The default space is
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import itertools
 import json
@@ -81,10 +82,23 @@ class Candidate:
     options: dict
     text: str
     where: str = ""   # the space it came from, for errors
+    table: dict = field(default_factory=dict, repr=False)   # the file as a table: what ``text`` reads as
 
     @property
     def sha(self) -> str:
+        """Its file's content hash (of ``text``): what a job's key covers, as for a file given by path."""
         return hashlib.sha256(self.text.encode()).hexdigest()
+
+    @property
+    def file_name(self) -> str:
+        """``<name>.toml``: the name its file has when written (``archsim recommend --write``)."""
+        return f"{self.name}.toml"
+
+    def config(self):
+        """The candidate as an :class:`~archsim.arch.kind.ArchConfig`, built from its table (no file)."""
+        from archsim.arch.config import config_of
+
+        return config_of(copy.deepcopy(self.table), self.file_name)
 
 
 def space_text(name_or_path: str) -> tuple[str, str]:
@@ -238,12 +252,11 @@ def restrict(space: Space, kinds: list[str] | None = None, unit_us: list[float] 
     return Space(space.name, space.source, space.where, tuple(families), space.text)
 
 
-def candidates(space: Space, robot: str, trajectory: str | None = None, check_hosting: bool = False,
-               scratch: str | Path | None = None) -> list[Candidate]:
+def candidates(space: Space, robot: str, trajectory: str | None = None, check_hosting: bool = False) -> list[Candidate]:
     """Every candidate of the space, for the loop's arm, in family order then the product's order.
 
     ``check_hosting`` (after :func:`restrict` replaced algorithms): the candidates whose kind cannot
-    host their algorithm are left out (checked by compiling each, in ``scratch``).  Candidates that
+    host their algorithm are left out (checked by compiling each).  Candidates that
     come out identical (two families giving the same file) are kept once; two different files that
     would get one name are told apart by their family (``_f2``).
     """
@@ -255,7 +268,7 @@ def candidates(space: Space, robot: str, trajectory: str | None = None, check_ho
             for alg in fam.algorithms:
                 out.append(_candidate(space, fam, options, alg, robot, trajectory))
     if check_hosting:
-        out = [c for c in out if hostable(c, scratch)]
+        out = [c for c in out if hostable(c)]
     unique = list({c.text: c for c in out}.values())
     names = [c.name for c in unique]
     clash = {n for n in names if names.count(n) > 1}
@@ -265,36 +278,16 @@ def candidates(space: Space, robot: str, trajectory: str | None = None, check_ho
     return unique
 
 
-def materialise(candidate: Candidate, directory: str | Path) -> Path:
-    """The candidate's file, written once to ``directory/<content hash>/<name>.toml``.
-
-    The path names the content, so a process that caches schedules by path (the
-    experiments' ``resolve_arch``) never mistakes one candidate for another.
-    """
-    path = Path(directory) / candidate.sha[:16] / f"{candidate.name}.toml"
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(candidate.text, encoding="utf-8")
-        tmp.replace(path)
-    return path
-
-
-def hostable(candidate: Candidate, scratch: str | Path | None) -> bool:
+def hostable(candidate: Candidate) -> bool:
     """Whether its kind can host its algorithm (docs/architectures.md, "What each kind can host")."""
-    import contextlib
-    import tempfile
+    from archsim.arch import build_plan
 
-    from archsim.arch import build_plan, load_config
-
-    with tempfile.TemporaryDirectory() if scratch is None else contextlib.nullcontext(scratch) as directory:
-        path = materialise(candidate, directory)
-        try:
-            build_plan(load_config(str(path)))
-        except ConfigError as exc:
-            if "can host" in exc.allowed:
-                return False
-            raise
+    try:
+        build_plan(candidate.config())
+    except ConfigError as exc:
+        if "can host" in exc.allowed:
+            return False
+        raise
     return True
 
 
@@ -324,8 +317,9 @@ def _candidate(space: Space, fam: Family, options: dict, alg, robot: str, trajec
         head.update(identifier=alg.identifier, lag_mode=alg.lag_mode)
     comment = (f"# {name}: a candidate of archsim recommend (space {space.name}, family {fam.index}, "
                f"{fam.kind}); docs/recommend.md\n")
-    return Candidate(name, fam.kind, fam.index, alg.name, alg.lag_mode, dict(options),
-                     comment + toml_text({**head, **options}), space.where)
+    table = file_order({**head, **options})
+    return Candidate(name, fam.kind, fam.index, alg.name, alg.lag_mode, dict(options), comment + toml_text(table),
+                     space.where, table)
 
 
 def candidate_name(fam: Family, options: dict, alg) -> str:
@@ -364,7 +358,13 @@ def _name_part(key: str, value) -> str:
     return key + hashlib.sha256(json.dumps(value, sort_keys=True).encode()).hexdigest()[:6]
 
 
-# --- TOML out ---------------------------------------------------------------------------------
+# --- TOML out: the candidate's file, for ``archsim recommend --write`` and its key -------------------
+
+def file_order(data: dict) -> dict:
+    """``data`` in the order its TOML text holds it (and reads back): values first, then arrays of tables."""
+    flat = {k: v for k, v in data.items() if not _is_tables(v)}
+    return {**flat, **{k: [file_order(row) for row in v] for k, v in data.items() if _is_tables(v)}}
+
 
 def toml_text(data: dict) -> str:
     """A flat table with arrays of tables (``[[module]]``, ``[[module.group]]``) as TOML text."""

@@ -151,9 +151,10 @@ def points(grid: dict[str, list]) -> list[dict]:
     return [dict(zip(names, combo)) for combo in itertools.product(*(grid[n] for n in names))]
 
 
-def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch: str | None = None,
+def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch=None,
                samples: int = 100, overrides: dict | None = None) -> list[Job]:
-    """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given.
+    """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given (a file's
+    path or name, or an :class:`~archsim.experiments.jobs.ArchSpec`, e.g. of a config given as its table).
 
     Raises :class:`ConfigError` for a key that does not fit (``processors``
     without ``arch``, a ``timing.*`` key with it) or a value
@@ -186,19 +187,19 @@ def _check_size(grid: dict[str, list]) -> None:
         raise ConfigError("sweep", f"{total} points", f"at most {MAX_POINTS} points")
 
 
-def _point_config(point: dict, base: LoopConfig, arch: str | None, samples: int, overrides: dict | None) -> tuple:
+def _point_config(point: dict, base: LoopConfig, arch, samples: int, overrides: dict | None) -> tuple:
     """The loop config and architecture spec of one point, as :func:`archsim.experiments.jobs.make_job` takes them."""
     from archsim.experiments.jobs import ArchSpec  # noqa: PLC0415 - the loop's numerics: not for --help
 
     cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
     spec = None
     if arch is not None:
-        spec = ArchSpec(arch, point.get("processors"), point.get("unit_us"), samples).with_overrides(
-            {**(overrides or {}), **point})
+        spec = replace(arch if isinstance(arch, ArchSpec) else ArchSpec(arch), processors=point.get("processors"),
+                       unit_us=point.get("unit_us"), samples=samples).with_overrides({**(overrides or {}), **point})
     return cfg, spec
 
 
-def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch: str | None, samples: int,
+def _variant_jobs(grid: dict[str, list], base: LoopConfig, arch, samples: int,
                   overrides: dict | None) -> list[Job] | None:
     """:func:`sweep_jobs`' jobs, one ``make_job`` per distinct algorithm, its options and architecture,
     every other point a :class:`JobVariants` variant of it; None if a value is rejected.
