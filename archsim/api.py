@@ -80,12 +80,11 @@ class Run:
         ``archsim.report.tables.flat`` of it is what the command line's CSV and Parquet hold)."""
         import pandas as pd
 
-        from archsim.report.columns import presented
         from archsim.experiments.jobs import flatten, unsimulated_row
         from archsim.experiments.rows import normalize
 
         row = flatten(self.summary, self.job) if self.result is not None else unsimulated_row(self.job)
-        return presented(normalize(pd.DataFrame([row])))
+        return normalize(pd.DataFrame([row]))
 
     def plot(self, path: str | Path) -> Path:
         """The per-joint tracking error over time (``archsim run --plot``, like thesis Fig. 4.1)."""
@@ -189,7 +188,6 @@ def sweep(grid: dict, *, arch: str | None = None, store: str | Path = DEFAULT_ST
           scheduler: str | None = None, samples: int = 100, values: dict | None = None, **keywords) -> Table:
     """A grid of closed loops (``archsim sweep``): ``grid`` maps parameters (named as keywords are) to lists."""
     from archsim.commands.sweep import series_of
-    from archsim.report.columns import presented
     from archsim.experiments.distributed import run_jobs
     from archsim.experiments.sweep import sweep_jobs
 
@@ -198,7 +196,7 @@ def sweep(grid: dict, *, arch: str | None = None, store: str | Path = DEFAULT_ST
     base = config(given)
     full = {(k if k in ("processors", "unit_us") else _key(k)): list(v) for k, v in grid.items()}
     jobs = sweep_jobs(full, base, None if arch is None else str(arch), samples, given)
-    df = presented(run_jobs(jobs, str(store), _executor(workers, scheduler), label="sweep"))
+    df = run_jobs(jobs, str(store), _executor(workers, scheduler), label="sweep")
     return Table(df, series_of(full, df, arch is not None))
 
 

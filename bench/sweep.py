@@ -89,9 +89,7 @@ def one_size(n: int, cores: int, store_dir: str) -> dict:
 def plot_time(table) -> float:
     """Wall seconds of a sweep's plots (``archsim.report.sweep_plots.plot_all``) of ``table``, warm."""
     from archsim.report.sweep_plots import plot_all
-    from archsim.report.tables import presented
-
-    df = presented(table)
+    df = table
     with tempfile.TemporaryDirectory() as out:
         plot_all(df, out)  # matplotlib and its fonts loaded: what a second sweep in a session pays
         t0 = time.perf_counter()

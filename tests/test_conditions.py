@@ -10,7 +10,7 @@ import pytest
 
 from archsim.cli import main
 from archsim.report.conditions import conditions_line, per_row_columns, wrapped
-from archsim.report.tables import flat, presented, render
+from archsim.report.tables import flat, render
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,10 +49,8 @@ def test_wrapping_never_splits_a_condition():
 
 
 def test_per_joint_values_are_columns_in_csv_and_lists_in_json():
-    df = presented(pd.DataFrame({"max_error_rad": ["[0.1, 0.2]"], "max_error_j1": [0.1], "max_error_j2": [0.2],
-                                 "arch_width": [6], "architecture": ["array.k6"], "arch_name": ["mine"]}))
-    assert list(df.columns) == ["max_error_rad", "max_error_rad_j1", "max_error_rad_j2", "pes", "plan",
-                                "architecture"]
+    df = pd.DataFrame({"max_error_rad": ["[0.1, 0.2]"], "max_error_rad_j1": [0.1], "max_error_rad_j2": [0.2],
+                       "pes": [6], "plan": ["array.k6"], "architecture": ["mine"]})
     assert render(df, ["max_error_rad", "pes"], "csv").splitlines()[0] == "max_error_rad_j1,max_error_rad_j2,pes"
     assert '"max_error_rad": [\n      0.1,' in render(df, ["max_error_rad"], "json")
     assert "max_error_rad" not in flat(df).columns and "tracks_limit_rad" in flat(df).columns

@@ -19,7 +19,7 @@ def _row(key, err=0.01, wall=0.1, **extra):
            "controller": "actc", "identifier": "kalman", "robot": "puma600", "trajectory": "thesis", "payload_kg": 0.0,
            "noise_rad": 0.0, "period_s": 0.016, "id_every": 1, "id_mode": "skip", "control_delay_s": 0.0,
            "model_every": 1, "timing_source": "by hand", "seed": 0, "archsim_version": "0.1.0", "config_json": "{}",
-           "wall_s": wall, "max_error_j1": err}
+           "wall_s": wall, "max_error_rad_j1": err}
     row.update(extra)
     return row
 
@@ -197,3 +197,28 @@ def test_a_merged_part_hides_the_sources_it_names_until_they_are_deleted(tmp_pat
     pd.testing.assert_frame_equal(store.read(), before)
     assert store.last_report.duplicates == 0 and len(store.last_report.replaced) == 4
     assert len(tidy(store)) == 4 and store.part_files() == merged
+
+
+def test_a_store_written_before_the_record_reads_in_its_names(tmp_path):
+    """A part of the old layout (``architecture`` the plan, ``arch_name`` the config's name, ``arch_width``,
+    per-joint ``max_error_j1``), written as the store wrote it then, reads in the run record's names."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    old = {**_row("old"), "architecture": "array.k6", "arch_name": "six_pe_array", "arch_width": 6,
+           "max_error_j1": 0.01, "rms_error_j1": 0.005, "peak_torque_j1": 10.0}
+    del old["max_error_rad_j1"]
+    (tmp_path / "s").mkdir()
+    pq.write_table(pa.Table.from_pylist([old]), tmp_path / "s" / "part-00000000000000000001-1-00000000.parquet")
+    store = ResultStore(tmp_path / "s")
+    store.write_part([_row("new", plan="array.k4", architecture="four_pe_array", pes=4)])
+    df = store.read().set_index("key")
+    assert store.last_report.skipped == [] and len(df) == 2
+    assert df.loc["old", "plan"] == "array.k6" and df.loc["old", "architecture"] == "six_pe_array"
+    assert df.loc["old", "pes"] == 6 and df.loc["old", "max_error_rad_j1"] == 0.01
+    assert df.loc["old", "rms_error_rad_j1"] == 0.005 and df.loc["old", "peak_torque_nm_j1"] == 10.0
+    assert df.loc["new", "plan"] == "array.k4" and df.loc["new", "pes"] == 4
+    for gone in ("arch_name", "arch_width", "max_error_j1"):
+        assert gone not in df.columns
+    compact(store)  # a compaction merges both into one part of the record's names
+    assert ResultStore(tmp_path / "s").read().set_index("key").loc["old", "architecture"] == "six_pe_array"

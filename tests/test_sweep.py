@@ -69,7 +69,7 @@ def test_sweep_jobs_set_each_dimension():
     assert (c.timing.lag_samples, c.timing.id_every, c.timing.id_mode) == (2, 3, "period")
     assert (c.payload_kg, c.noise_rad, c.seed, c.speed_m_s, c.identifier) == (5.0, 0.001, 7, 2.5, "thesis")
     arch = sweep_jobs(grid(processors="4,6", unit_us="10"), arch="array_thesis")
-    assert [j.arch_columns["arch_width"] for j in arch] == [4, 6]
+    assert [j.arch_columns["pes"] for j in arch] == [4, 6]
     assert arch[0].arch_columns["processors"] < arch[1].arch_columns["processors"]
     assert len({j.key for j in arch}) == 2
 

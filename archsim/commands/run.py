@@ -152,7 +152,7 @@ def cannot_keep_up(job, args, fmt: str) -> int:
     c = job.arch_columns
     period_s = job.loop.timing.period_s
     cfg = job.loop
-    doc = {"verdict": VERDICT, "architecture": c["arch_name"], "plan": c["architecture"], "robot": cfg.robot,
+    doc = {"verdict": VERDICT, "architecture": c["architecture"], "plan": c["plan"], "robot": cfg.robot,
            "algorithm": c["algorithm"], "controller": cfg.controller, "identifier": c["algorithm"].partition("/")[2]
            or None, "period_s": period_s, "drift_s": c["drift_s"], "simulated": False,
            "config": {**cfg.to_dict(), "timing": None}}  # no Timing: the schedule's grows with its samples

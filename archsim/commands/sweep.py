@@ -11,7 +11,8 @@ from archsim.commands.loop_args import add_loop_arguments, check_idle, robot_not
 from archsim.commands.output_args import add_output_arguments, output_format, write_out
 from archsim.commands.writable import writable_dir
 from archsim.commands.run import arch_path
-from archsim.experiments.sweep import ARCH_PARAMS, column_of, dimensions, parse_grid, sweep_jobs, varied
+from archsim.experiments.sweep import ARCH_PARAMS, dimensions, parse_grid, sweep_jobs, varied
+from archsim.loop.record import column_of
 from archsim.loop import registry
 
 NAME = "sweep"
@@ -95,12 +96,10 @@ def run(args) -> int:
     sweep_id = hashlib.sha256("\n".join(j.key for j in jobs).encode()).hexdigest()[:12]
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_id
     from archsim.report.conditions import conditions_line, per_row_columns, wrapped
-    from archsim.report.tables import SHOWN_AS, presented
-
-    df = presented(run_jobs(jobs, ResultStore(args.store), executor, label="sweep"))  # the tables' column names
+    df = run_jobs(jobs, ResultStore(args.store), executor, label="sweep")  # the run record: the tables' names
     report_store(df)
 
-    shown = [SHOWN_AS.get(column_of(n), column_of(n)) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]
+    shown = [column_of(n) for n in dimensions() if n in grid] + ["speed_m_s", "lag_samples"]
     if args.arch:
         shown += list(ARCH_COLUMNS)
     shown = list(dict.fromkeys(shown + list(METRICS)))
@@ -130,12 +129,10 @@ def run(args) -> int:
 def series_of(grid: dict, df, arch: bool) -> str:
     """What the plots draw one series (and a heatmap row) of: the lag, else with an architecture its unit
     time or PEs, else the first other dimension swept (``--set plant.friction_nms_rad=0:2:0.5``)."""
-    from archsim.report.tables import SHOWN_AS
-
     if "timing.lag_samples" in varied(grid):
         return "lag_samples"
     if arch and ("unit_us" in varied(grid) or "processors" in varied(grid)):
         return "unit_us" if "unit_us" in varied(grid) else "pes"
-    swept = [SHOWN_AS.get(column_of(k), column_of(k)) for k in varied(grid) if k != "speed_m_s"]
+    swept = [column_of(k) for k in varied(grid) if k != "speed_m_s"]
     # with an architecture and nothing else swept, its algorithm: one row (the lag may be its schedule's or none)
     return next((c for c in swept if c in df.columns), "algorithm" if arch else "lag_samples")

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.report.columns import presented
 from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.ensemble import collapse, member_jobs, with_ensemble
 from archsim.experiments.jobs import ArchSpec, Job, make_job
@@ -77,7 +76,7 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
     spread and their verdict (:mod:`archsim.experiments.ensemble`).
     """
     jobs = member_jobs(lambda cfg: compare_jobs(configs, speeds, cfg, samples, overrides), base, ensemble)
-    df = presented(run_jobs(jobs, store, executor, label="compare"))
+    df = run_jobs(jobs, store, executor, label="compare")
     if ensemble > 1:
         df = collapse(df, ensemble)
     front = [c for c in with_ensemble(COLUMNS, ensemble) if c in df.columns]

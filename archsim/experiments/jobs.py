@@ -28,6 +28,7 @@ from archsim.errors import ConfigError
 from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
+from archsim.loop.record import JOINT_LISTS, PARAM_COLUMNS
 from archsim.dynamics.robot import ROBOT_DIR, file_digest
 from archsim.loop.run import check_run, context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
@@ -189,8 +190,8 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     record = summary.record
     width_key = cfg.kind.width_key
     columns = {
-        "architecture": summary.plan,
-        "arch_name": cfg.name,
+        "plan": summary.plan,
+        "architecture": cfg.name,
         "arch_sha256": content_sha,
         "processors": summary.processors,
         "unit_us": float(cfg.ops.t_mul_us + cfg.ops.t_add_us),
@@ -203,7 +204,7 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
         "arch_json": canonical_json(summary.config),
     }
     if width_key:
-        columns["arch_width"] = int(cfg.opts[width_key])
+        columns["pes"] = int(cfg.opts[width_key])
     columns["algorithm"] = algorithm.name
     columns["scheduled"] = canonical_json(record.get("scheduled", []))
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
@@ -311,17 +312,6 @@ def check_lags(jobs: list[Job]) -> None:
         check_run(c, contexts[where])
 
 
-#: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.
-PARAM_COLUMNS = {
-    "robot": "robot", "trajectory": "trajectory", "speed_m_s": "speed_m_s", "seed": "seed",
-    "controller": "controller", "identifier": "identifier", "identifier.lag_mode": "lag_mode",
-    "plant.payload_kg": "payload_kg",
-    "plant.noise_rad": "noise_rad", "timing.period_s": "period_s", "timing.lag_samples": "lag_samples",
-    "timing.id_every": "id_every", "timing.id_mode": "id_mode", "timing.control_delay_s": "control_delay_s",
-    "timing.model_every": "model_every", "timing.model_age": "model_age",
-}
-
-
 def row_of(job: Job) -> dict:
     """Run one job's simulation and flatten its summary into one store row (a machine that cannot keep
     up: :func:`unsimulated_row`)."""
@@ -356,7 +346,8 @@ def run_batch(jobs: list[Job]) -> list[dict]:
 
 
 def flatten(summary: dict, job: Job) -> dict:
-    """One flat row: scalar columns, per-joint columns, and the resolved config as JSON."""
+    """One flat row of the run record (:data:`archsim.loop.record.RECORD`): scalar columns, per-joint
+    columns, and the resolved config as JSON."""
     cfg = job.loop
     t = cfg.timing
     row = {
@@ -405,8 +396,7 @@ def flatten(summary: dict, job: Job) -> dict:
             if registry.param(key).attr is not None or key in summary["config"]["options"]:
                 row[key] = value
     row.update(job.arch_columns)
-    for name, values in (("max_error", summary["max_error_rad"]), ("rms_error", summary["rms_error_rad"]),
-                         ("peak_torque", summary["peak_torque_nm"])):
-        for j, v in enumerate(values, start=1):
+    for name in JOINT_LISTS:
+        for j, v in enumerate(summary[name], start=1):
             row[f"{name}_j{j}"] = v
     return row

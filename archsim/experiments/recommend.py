@@ -177,7 +177,7 @@ def schedule_candidate(candidate: Candidate, grid: dict, base: LoopConfig,
         res = resolve_arch(spec)
         t = res.timing
         c = res.columns
-        columns = {"architecture": c["architecture"], "processors": int(c["processors"]),
+        columns = {"architecture": c["plan"], "processors": int(c["processors"]),
                    "unit_us": float(c["unit_us"]), "latency_s": c["latency_s"], "deadline_met": bool(c["deadline_met"]),
                    "keeps_up": bool(c["keeps_up"]), "drift_s": float(c["drift_s"]),
                    "timing_lag_samples": int(t.lag_samples), "timing_control_delay_s": float(t.control_delay_s),

@@ -8,71 +8,13 @@ rows of several parts as one DataFrame, converted once.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-_JOINT_COLUMN = re.compile(r"^(max_error|rms_error|peak_torque)_j\d+$")
-
-#: Column -> pandas dtype of every known column, so parts written by different
-#: batches (some with all-None columns) read back with the same dtypes.
-COLUMNS: dict[str, str] = {
-    "key": "object",
-    "verdict": "object",
-    "max_abs_error_rad": "float64",
-    "max_abs_error_arm_rad": "float64",    # over joints 1-3 (the arm; archsim.loop.metrics.arm_wrist)
-    "max_abs_error_wrist_rad": "float64",  # over joints 4-n (the wrist; nan for n <= 3)
-    "max_error_rad": "object",        # JSON list, per joint
-    "rms_error_rad": "object",        # JSON list, per joint
-    "peak_torque_nm": "object",       # JSON list, per joint
-    "rms_worst_rad": "float64",       # max over joints of rms_error_rad
-    "lag_samples": "Int64",           # null: a machine that cannot keep up (not simulated)
-    "speed_m_s": "float64",
-    "duration_s": "float64",
-    "diverged_at_s": "float64",
-    "failure": "object",
-    "gain_median": "float64",
-    "gain_max": "float64",
-    "gain_bound": "float64",
-    "controller": "object",
-    "identifier": "object",
-    "robot": "object",
-    "trajectory": "object",
-    "payload_kg": "float64",
-    "noise_rad": "float64",
-    "period_s": "float64",
-    "algorithm": "object",           # controller[/identifier] (archsim.loop.algorithm)
-    "lag_mode": "object",
-    "scheduled": "object",           # JSON list: the task graphs the DES scheduled
-    "stopped_by": "object",          # "identifier" (its update failed), "loop" (diverged), or null
-    "id_every": "int64",
-    "id_mode": "object",
-    "control_delay_s": "float64",
-    "model_every": "int64",
-    "model_age": "Int64",            # samples from the state the model terms came from to their first use (null: before it)
-    "timing_source": "object",
-    "architecture": "object",
-    "arch_name": "object",
-    "arch_sha256": "object",
-    "processors": "Int64",            # processors the DES counts (CPUs and PEs)
-    "arch_width": "Int64",            # the overridable width: array PEs, dual-rate id_pes
-    "unit_us": "float64",
-    "latency_s": "float64",
-    "deadline_met": "boolean",
-    "keeps_up": "boolean",            # the machine keeps up with its period (archsim.arch.keepup); null: no arch
-    "drift_s": "float64",             # s a sample its slowest stage falls behind (0 when it keeps up)
-    "utilization": "object",          # JSON dict
-    "schedule_json": "object",        # ScheduleResult.to_dict() as JSON
-    "arch_json": "object",            # the architecture's resolved settings as JSON
-    "seed": "int64",
-    "archsim_version": "object",
-    "code_sha256": "object",          # fingerprint of the simulation code that computed the row
-    "config_json": "object",          # LoopConfig.to_dict() as canonical JSON
-    "wall_s": "float64",
-}
-
+# COLUMNS: column -> pandas dtype of every column of the run record (archsim.loop.record), so parts written
+# by different batches (some with all-None columns) read back with the same dtypes.
+from archsim.loop.record import COLUMNS, JOINT_COLUMN as _JOINT_COLUMN, current_names  # noqa: F401 - re-exported
 
 _F8, _I8 = np.dtype("float64"), np.dtype("int64")
 
@@ -147,9 +89,10 @@ _ARROW_TYPES = {"float64": pa.float64(), "int64": pa.int64(), "Int64": pa.int64(
 
 
 def _conform(table: pa.Table) -> pa.Table:
-    """A part's table with the known columns cast to the store's Arrow types; :class:`_Unfit` if they do not cast."""
+    """A part's table with the record's column names (a part written before them: :func:`~archsim.loop.record.current_names`)
+    and the known columns cast to the store's Arrow types; :class:`_Unfit` if they do not cast."""
     cols, names = [], []
-    for name, col in zip(table.column_names, table.columns):
+    for name, col in zip(current_names(table.column_names), table.columns):  # an old store's, in the record's
         dtype = COLUMNS.get(name) or ("float64" if _JOINT_COLUMN.match(name) else None)
         if dtype is not None:
             target = _ARROW_TYPES[dtype]

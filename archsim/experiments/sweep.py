@@ -56,13 +56,6 @@ def dimensions() -> dict[str, Param]:
     return {k: table[k] for k in order + ["speed_m_s"]}
 
 
-def column_of(key: str) -> str:
-    """The result column that shows a swept key (:func:`archsim.experiments.jobs.flatten`)."""
-    from archsim.experiments.jobs import PARAM_COLUMNS  # noqa: PLC0415 - the row's layout is the job's
-
-    return {"processors": "arch_width", "unit_us": "unit_us"}.get(key, PARAM_COLUMNS.get(key, key))
-
-
 def parse_values(text: str, dim: Param, where: str | None = None) -> list:
     """Values of one dimension from ``a:b``, ``a:b:step`` and comma lists (module docstring)."""
     if where is not None:

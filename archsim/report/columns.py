@@ -1,34 +1,18 @@
-"""The names result tables show the stored columns under (``compare``, ``sweep``, their files).
+"""The per-joint columns of the result tables.
 
-The store keeps its own layout (:data:`archsim.experiments.store.COLUMNS`); a table renames a few
-columns so that each name says which quantity it is : the config's own ``name`` is its
-``architecture``, what the DES built of it (``array.k6``) its ``plan``, the parallel width
-``sweep --processors``/``--pes`` sets its ``pes`` (while ``processors`` counts every processor the
-DES does), and per-joint columns carry their unit (``max_error_rad_j1``).
+The tables show the run record's columns under their own names (:mod:`archsim.loop.record`: the store
+keeps the same); a per-joint list (``max_error_rad``, JSON text) is also spread over per-joint columns
+(``max_error_rad_j1`` ...), which CSV and Parquet hold instead of the text.
 """
 
 from __future__ import annotations
 
 import pandas as pd
 
-#: A stored column -> the name the tables show it under: the config's own ``name`` is its
-#: ``architecture``, what the DES built of it (``array.k6``) its ``plan``; the width ``--processors``
-#: sets is the architecture's PEs (``pes``), while ``processors`` counts every processor the DES does.
-SHOWN_AS = {"arch_width": "pes", "architecture": "plan", "arch_name": "architecture"}
+from archsim.loop.record import JOINT_LISTS
 
-#: Per-joint JSON list column -> the stem of its per-joint columns (``max_error_rad_j1`` ...).
-JOINT_COLUMNS = {"max_error_rad": "max_error", "rms_error_rad": "rms_error", "peak_torque_nm": "peak_torque"}
-
-
-def presented(df: pd.DataFrame) -> pd.DataFrame:
-    """The result rows under the names the tables use (:data:`SHOWN_AS`); per-joint columns named with
-    their unit (``max_error_j1`` -> ``max_error_rad_j1``)."""
-    names = dict(SHOWN_AS)
-    for listed, stem in JOINT_COLUMNS.items():
-        names.update({c: listed + c[len(stem):] for c in joint_columns(df, stem)})
-    out = df.rename(columns={k: v for k, v in names.items() if k in df.columns})
-    out.attrs = dict(df.attrs)
-    return out
+#: The per-joint list columns, each spread over ``<name>_j1``, ``<name>_j2`` ...
+JOINT_COLUMNS = JOINT_LISTS
 
 
 def joint_columns(df: pd.DataFrame, column: str) -> list[str]:

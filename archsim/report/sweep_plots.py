@@ -1,7 +1,6 @@
 """Plots of a sweep or compare table (at the edge: no simulation layer imports this).
 
-Every plot takes the result DataFrame (archsim.experiments.store.COLUMNS, under the tables' names:
-:func:`archsim.report.tables.presented`).  A run that stopped early (diverged, or its identifier
+Every plot takes the result DataFrame (the run record's columns: :mod:`archsim.loop.record`).  A run that stopped early (diverged, or its identifier
 failed) has no meaningful max error, so it is drawn apart: a cross (diamond) in a band above the
 divergence threshold (1 rad), never joined to the lines and never on a Pareto front.  Dimensions
 that vary but are not plotted become panels (one per value, up to :data:`archsim.report.sweep_rows.MAX_PANELS`); only seeds,

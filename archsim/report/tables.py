@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.report.columns import JOINT_COLUMNS, SHOWN_AS, joint_columns, presented  # noqa: F401 - re-exported
+from archsim.report.columns import JOINT_COLUMNS, joint_columns  # noqa: F401 - re-exported
 
 _COLOUR = {"tracks": "\033[32m", "degraded": "\033[33m", "fails": "\033[1;31m", "marginal": "\033[35m"}
 _RESET = "\033[0m"
