@@ -15,6 +15,7 @@ job is not simulated and its row says ``cannot keep up`` (:func:`unsimulated_row
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -27,6 +28,7 @@ from archsim.errors import ConfigError
 from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
+from archsim.loop.record import JOINT_LISTS, PARAM_COLUMNS
 from archsim.dynamics.robot import ROBOT_DIR, file_digest
 from archsim.loop.run import check_run, context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
@@ -40,7 +42,8 @@ class ArchSpec:
     Attributes
     ----------
     path : str
-        A TOML file, or the stem of one in ``workloads/architectures/``.
+        A TOML file, or the stem of one in ``workloads/architectures/``; with ``table``, the name of the
+        file the table would be (``<name>.toml``).
     processors : int, optional
         The architecture's parallel width: the array's PEs (``pes``) or the
         dual-rate identifier's processors (``id_pes``).  None keeps the file's.
@@ -62,6 +65,10 @@ class ArchSpec:
     law_guard : bool
         Whether the ACTC law's guard acts in the run (``law.guard_factor`` under noise, set by
         :func:`make_job` from the loop): its step is scheduled with the model terms.
+    table, sha256 : optional
+        An architecture given as its table (``archsim recommend``'s candidate: never written to a file)
+        and the content hash of the file it would be (its text), which the key covers as a file's
+        content; the spec compares by ``sha256``, not by the table.
     """
 
     path: str
@@ -75,6 +82,8 @@ class ArchSpec:
     trajectory: str | None = None
     velocity_estimator: str | None = None   # sensor.velocity_estimator: its step is scheduled with the law
     law_guard: bool = False                 # the law's guard acts (the run's noise): its step is scheduled
+    table: dict | None = field(default=None, compare=False, hash=False, repr=False)
+    sha256: str | None = None               # with table: its file's content hash
 
     def with_overrides(self, values: dict) -> "ArchSpec":
         """This spec with the loop parameters given explicitly (``run``/``compare``/``sweep``) that choose
@@ -106,6 +115,8 @@ class ResolvedArch:
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
     loop_values: dict         # what the loop takes from it: the algorithm, and the file's robot and trajectory
+    schedule: object = None   # archsim.arch.result.ScheduleSummary: the schedule, as values
+    keeps_up: bool = True     # archsim.arch.keepup's verdict
 
 
 def resolve_arch(spec: ArchSpec) -> ResolvedArch:
@@ -132,13 +143,17 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
 def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     from archsim.arch import build_plan, keep_up, load_config, run_plan
     from archsim.arch.keepup import VERDICT
-    from archsim.arch.config import resolve_path
+    from archsim.arch.config import config_of, resolve_path
     from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
     path, processors, unit_us, samples = spec.path, spec.processors, spec.unit_us, spec.samples
-    file = resolve_path(path)
-    content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
-    cfg = load_config(str(file))
+    if spec.table is not None:  # a config given as its table: the file it would be is named, never read
+        file, content_sha = Path(path), spec.sha256
+        cfg = config_of(copy.deepcopy(spec.table), file.name)
+    else:
+        file = resolve_path(path)
+        content_sha = hashlib.sha256(file.read_bytes()).hexdigest()
+        cfg = load_config(str(file))
     file_robot, file_trajectory = cfg.robot, cfg.trajectory
     cfg = arch_for_robot(cfg, spec.robot)
     algorithm = algorithm_of(cfg.algorithm, spec, file.name)
@@ -171,29 +186,27 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     if not keeping.keeps_up:  # its latency and lag grow with the samples scheduled: no Timing to run
         timing = replace(timing, lag_samples=0, lag_per_sample=(), control_delay_s=0.0,
                          source=f"{timing.source}: {VERDICT}, not simulated")
-    summary = sched.to_dict()
-    for volatile in ("wall_s", "source"):
-        summary.pop(volatile, None)
-    summary.get("config", {}).pop("file", None)
+    summary = sched.summary()
+    record = summary.record
     width_key = cfg.kind.width_key
     columns = {
-        "architecture": summary["architecture"],
-        "arch_name": cfg.name,
+        "plan": summary.plan,
+        "architecture": cfg.name,
         "arch_sha256": content_sha,
-        "processors": int(summary["processors"]),
+        "processors": summary.processors,
         "unit_us": float(cfg.ops.t_mul_us + cfg.ops.t_add_us),
-        "latency_s": summary["latency_s"] if keeping.keeps_up else None,
-        "deadline_met": bool(summary["deadline_met"]),
+        "latency_s": summary.latency_s if keeping.keeps_up else None,
+        "deadline_met": summary.deadline_met,
         "keeps_up": keeping.keeps_up,
         "drift_s": keeping.drift_s,
-        "utilization": canonical_json(summary["utilization"]),
-        "schedule_json": canonical_json(summary),
-        "arch_json": canonical_json(summary.get("config", {})),
+        "utilization": canonical_json(record["utilization"]),
+        "schedule_json": canonical_json(record),   # for the store only: this process passes ``summary`` on
+        "arch_json": canonical_json(summary.config),
     }
     if width_key:
-        columns["arch_width"] = int(cfg.opts[width_key])
+        columns["pes"] = int(cfg.opts[width_key])
     columns["algorithm"] = algorithm.name
-    columns["scheduled"] = canonical_json(summary.get("scheduled", []))
+    columns["scheduled"] = canonical_json(record.get("scheduled", []))
     key_part = {"sha256": content_sha, "processors": processors, "unit_us": unit_us, "samples": samples,
                 "algorithm": algorithm.name, "lag_mode": algorithm.lag_mode}
     if algorithm.velocity_estimator != "difference":  # (so a key without the estimator is what it was)
@@ -206,7 +219,7 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     for key, override, from_file in (("robot", spec.robot, file_robot), ("trajectory", spec.trajectory, file_trajectory)):
         if override is not None or from_file is not None:
             loop_values[key] = override if override is not None else from_file
-    return ResolvedArch(timing, key_part, columns, loop_values)
+    return ResolvedArch(timing, key_part, columns, loop_values, summary, keeping.keeps_up)
 
 
 def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None = None) -> Job:
@@ -223,10 +236,10 @@ def make_job(loop: LoopConfig, arch: ArchSpec | None = None, labels: dict | None
         guard = bool(loop.noise_rad > 0 and loop.get("law.guard_factor") > 0)
         resolved = resolve_arch(replace(arch, law_guard=guard))
         loop = replace(loop.with_values(resolved.loop_values), timing=resolved.timing)
-        check_arch_joints(loop.robot, json.loads(resolved.columns["arch_json"]).get("n"), arch.path)
+        check_arch_joints(loop.robot, resolved.schedule.joints, arch.path)
         arch_columns = dict(resolved.columns)
         key_arch = resolved.key_part
-        keeps = bool(resolved.columns["keeps_up"])
+        keeps = resolved.keeps_up
     loop.validate()
     key = key_of({**loop.to_dict(), **input_files(loop)}, key_arch, code_sha256())
     return Job(loop=loop, key=key, arch_columns=arch_columns, labels=dict(labels or {}), keeps_up=keeps)
@@ -299,17 +312,6 @@ def check_lags(jobs: list[Job]) -> None:
         check_run(c, contexts[where])
 
 
-#: Parameter key -> the column of a row that shows it; every other key gets a column of its own name.
-PARAM_COLUMNS = {
-    "robot": "robot", "trajectory": "trajectory", "speed_m_s": "speed_m_s", "seed": "seed",
-    "controller": "controller", "identifier": "identifier", "identifier.lag_mode": "lag_mode",
-    "plant.payload_kg": "payload_kg",
-    "plant.noise_rad": "noise_rad", "timing.period_s": "period_s", "timing.lag_samples": "lag_samples",
-    "timing.id_every": "id_every", "timing.id_mode": "id_mode", "timing.control_delay_s": "control_delay_s",
-    "timing.model_every": "model_every", "timing.model_age": "model_age",
-}
-
-
 def row_of(job: Job) -> dict:
     """Run one job's simulation and flatten its summary into one store row (a machine that cannot keep
     up: :func:`unsimulated_row`)."""
@@ -344,7 +346,8 @@ def run_batch(jobs: list[Job]) -> list[dict]:
 
 
 def flatten(summary: dict, job: Job) -> dict:
-    """One flat row: scalar columns, per-joint columns, and the resolved config as JSON."""
+    """One flat row of the run record (:data:`archsim.loop.record.RECORD`): scalar columns, per-joint
+    columns, and the resolved config as JSON."""
     cfg = job.loop
     t = cfg.timing
     row = {
@@ -393,8 +396,7 @@ def flatten(summary: dict, job: Job) -> dict:
             if registry.param(key).attr is not None or key in summary["config"]["options"]:
                 row[key] = value
     row.update(job.arch_columns)
-    for name, values in (("max_error", summary["max_error_rad"]), ("rms_error", summary["rms_error_rad"]),
-                         ("peak_torque", summary["peak_torque_nm"])):
-        for j, v in enumerate(values, start=1):
+    for name in JOINT_LISTS:
+        for j, v in enumerate(summary[name], start=1):
             row[f"{name}_j{j}"] = v
     return row
