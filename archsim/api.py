@@ -172,7 +172,7 @@ def compare(archs, speeds=(1.25, 1.5, 2.5, 3.5, 4.25), *, store: str | Path = DE
             scheduler: str | None = None, samples: int = 100, values: dict | None = None, **keywords) -> Table:
     """Every architecture at every speed (``archsim compare``); ``workers`` 0 runs in this process, None one
     Dask worker per core."""
-    from archsim.commands.compare import with_algorithm_labels
+    from archsim.report.comparison import with_algorithm_labels
     from archsim.experiments.compare import compare as run_compare
 
     given = dict(values or {})

@@ -13,7 +13,8 @@ import pandas as pd
 import pytest
 
 from archsim.cli import main
-from archsim.experiments.compare import COLUMNS, DEFAULT_SPEEDS, SHOWN, TERMINAL_COLUMNS, compare
+from archsim.experiments.compare import COLUMNS, DEFAULT_SPEEDS, SHOWN, compare
+from archsim.report.comparison import TERMINAL_COLUMNS
 from archsim.experiments.distributed import Executor
 from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
 from archsim.loop.metrics import THRESHOLDS, VERDICTS

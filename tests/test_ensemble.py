@@ -8,7 +8,8 @@ import pytest
 
 from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
-from archsim.experiments.compare import compare, verdict_grid
+from archsim.experiments.compare import compare
+from archsim.report.comparison import verdict_grid
 from archsim.experiments.distributed import Executor, run_jobs
 from archsim.experiments.ensemble import collapse, member_jobs
 from archsim.experiments.jobs import make_job

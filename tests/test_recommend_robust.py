@@ -16,7 +16,8 @@ import pytest
 
 from archsim.cli import main
 from archsim.commands.recommend import NOTHING_MEETS
-from archsim.experiments.edges import edge_line, edges, widens
+from archsim.experiments.edges import edges, widens
+from archsim.report.recommendation import edge_line
 from archsim.experiments.recommend import ROBUST_SEEDS, SEED_FRACTION, exclusions, meets, seeded_conditions
 from archsim.experiments.space import candidates, load_space
 from archsim.loop import registry

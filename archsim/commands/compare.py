@@ -30,67 +30,6 @@ def add_arguments(p):
     add_executor_arguments(p)
 
 
-def with_algorithm_labels(df):
-    """The table with each row's ``config`` naming its algorithm too, for the plots' legends."""
-    def label(config, algorithm, lag_mode):
-        mode = f", {lag_mode}" if isinstance(lag_mode, str) else ""
-        return f"{config} ({algorithm}{mode})" if isinstance(algorithm, str) else config
-
-    return df.assign(config=[label(c, a, m) for c, a, m in zip(df["config"], df.get("algorithm", [None] * len(df)),
-                                                              df.get("lag_mode", [None] * len(df)))])
-
-
-def terminal_report(df, colour: bool = False) -> str:
-    """What ``--format table`` prints: the conditions line, one row per configuration, the verdict grid."""
-    from archsim.experiments.compare import TERMINAL_COLUMNS, verdict_grid
-    from archsim.report.conditions import conditions_line, wrapped
-    from archsim.report.tables import text_table
-
-    grid = verdict_grid(df)
-    parts = [wrapped(conditions_line(df)), "", text_table(per_config(df), TERMINAL_COLUMNS), "",
-             text_table(grid, list(grid.columns), colour=colour)]
-    notes = stop_notes(df)
-    if "behind_ms" in parts[2].splitlines()[0]:
-        notes.append("behind_ms = how much later, each sample, a machine that cannot keep up finishes "
-                     "(its latency grows without bound: no Timing, not simulated; docs/verdicts.md)")
-    return "\n".join(parts + ([""] + notes if notes else []))
-
-
-def per_config(df):
-    """One row per configuration: what its schedule gives (:data:`TERMINAL_COLUMNS`, times in ms), the
-    conditions it does not share with every other row, and its ``architecture`` (the file's ``name``)
-    only where that is not the ``config`` label already."""
-    from archsim.experiments.compare import TERMINAL_COLUMNS
-    from archsim.report.conditions import per_row_columns
-
-    first = df.drop_duplicates("config")
-    out = first.assign(period_ms=first["period_s"] * 1e3, latency_ms=first["latency_s"] * 1e3,
-                       lag=first["lag_samples"], deadline=first["deadline_met"])
-    behind = first["keeps_up"].eq(False) if "keeps_up" in first.columns else None
-    if behind is not None and behind.any():  # ms a sample a machine that cannot keep up falls further behind
-        out = out.assign(behind_ms=(first["drift_s"] * 1e3).where(behind))
-    cols = [c for c in per_row_columns(df, TERMINAL_COLUMNS) if c in out.columns]
-    if df["period_s"].nunique(dropna=False) == 1:
-        cols.remove("period_ms")
-    if "architecture" in cols and (out["architecture"] == out["config"]).all():
-        cols.remove("architecture")
-    return out[cols].reset_index(drop=True)
-
-
-def stop_notes(df) -> list[str]:
-    """What the grid's ``id`` and ``div`` mean in this table: each code with the failures it stands for."""
-    from archsim.experiments.compare import stop_code
-
-    codes: dict[str, list[str]] = {}
-    for by, d, failure in zip(df.get("stopped_by", [None] * len(df)), df["diverged_at_s"], df["failure"]):
-        code = stop_code(by, d)
-        if code is not None and isinstance(failure, str) and failure not in codes.setdefault(code, []):
-            codes[code].append(failure)
-    what = {"id": "the identifier's update failed at T s", "div": "the loop diverged at T s"}
-    return [f"{code + ' T s':<8} = {what[code]} ({'; '.join(texts)})" for code, texts in codes.items()] + (
-        ["(the max |e| of a stopped run, up to its stop: --format csv)"] if codes else [])
-
-
 def run(args) -> int:
     fmt = output_format(args)
     writable_dir(args.out, "--out")
@@ -106,6 +45,7 @@ def run(args) -> int:
     # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
     from archsim.experiments.compare import COLUMNS, SHOWN, compare  # noqa: PLC0415
     from archsim.experiments.ensemble import with_ensemble  # noqa: PLC0415
+    from archsim.report.comparison import terminal_report, with_algorithm_labels  # noqa: PLC0415
     from archsim.report.conditions import conditions_line  # noqa: PLC0415
     from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
 

@@ -38,12 +38,6 @@ COLUMNS = ("config", "architecture", "plan", "robot", "trajectory", "algorithm",
 #: Shown in the Markdown table (a diverged run's max error is only that of the samples before it stopped).
 SHOWN = COLUMNS
 
-#: The terminal's first table, one row per configuration (what its schedule gives); the conditions all
-#: rows share are left out (the conditions line states them).  The runs are the grid below it.
-TERMINAL_COLUMNS = ("config", "architecture", "robot", "trajectory", "algorithm", "lag_mode", "period_ms",
-                    "noise_rad", "payload_kg", "processors", "unit_us", "latency_ms", "lag", "deadline",
-                    "behind_ms")
-
 
 def labels_for(configs: Sequence[str]) -> list[str]:
     """Short names for the table: file stems, or the paths as given where two stems collide."""
@@ -83,27 +77,3 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
     return df[front + [c for c in df.columns if c not in front]]
 
 
-def stop_code(stopped_by, diverged_at_s) -> str | None:
-    """How the grid marks a run that stopped: ``id`` (its identifier's update failed), ``div`` (diverged)."""
-    if pd.isna(diverged_at_s):
-        return None
-    return "id" if stopped_by == "identifier" else "div"
-
-
-def verdict_grid(df: pd.DataFrame) -> pd.DataFrame:
-    """Wide view: one row per configuration, one column per speed, cells ``max|e| verdict`` (or what stopped
-    the run and when: ``div 0.61 s``, ``id 1.57 s``, :func:`stop_code`)."""
-    stops = df["stopped_by"] if "stopped_by" in df.columns else [None] * len(df)
-    spreads = (zip(df["max_abs_error_min"], df["max_abs_error_max"], df["straddles"]) if "ensemble" in df.columns
-               else [(None, None, None)] * len(df))
-    cells = df.assign(cell=[v if pd.isna(e) and pd.isna(d) else  # not simulated: the verdict is all there is
-                            (f"{stop_code(b, d)} {d:.2f} s" if pd.notna(d) else f"{e:.3f}")
-                            + (f" ({lo:.3f}-{hi:.3f})" if lo is not None and pd.notna(lo) and pd.isna(d) else "")
-                            + f" {'FAILS' if v == 'fails' else v}" + (f" {s}" if isinstance(s, str) else "")
-                            for e, v, d, b, (lo, hi, s) in zip(df["max_abs_error_rad"], df["verdict"],
-                                                              df["diverged_at_s"], stops, spreads)])
-    order = list(dict.fromkeys(df["config"]))
-    wide = cells.pivot_table(index="config", columns="speed_m_s", values="cell", aggfunc="first")
-    wide = wide.reindex(order)
-    wide.columns = [f"{s:g} m/s" for s in wide.columns]
-    return wide.reset_index()

@@ -61,13 +61,3 @@ def edges(best: dict, cands: list, scheduled: list, wider=widens) -> list[dict]:
     return out
 
 
-def edge_line(found_it: bool, notes: list[dict]) -> str | None:
-    """recommend's text line for the edges of a choice (None if it is inside the space)."""
-    if not notes:
-        return None
-    what = "; ".join(f"unit_us {n['unit_us']:g} us is the fastest {n['family']} searches" if n["edge"] == "fastest unit"
-                     else f"{n['processors']} processors is the widest {n['family']} searches ({n['key']})"
-                     for n in notes)
-    beyond = "a cheaper machine" if found_it else "a machine that meets the requirement"
-    why = f"{beyond} may lie beyond it"
-    return f"edge of the space: {what}: {why}; widen it with " + " and ".join(n["widen"] for n in notes)

@@ -416,9 +416,3 @@ def pareto(records: list[dict]) -> list[dict]:
     return front
 
 
-def margins(row: dict, requirement_rad: float) -> dict:
-    """Distances to the requirement and to the fails threshold (positive: inside); None for a diverged run."""
-    if row["diverged"]:
-        return {"margin_rad": None, "margin_fails_rad": None}
-    e = row["max_abs_error_rad"]
-    return {"margin_rad": requirement_rad - e, "margin_fails_rad": THRESHOLDS.fails_rad - e}
