@@ -17,7 +17,7 @@ plug-in's set-up through ``cfg.get(key)``.
 
 from __future__ import annotations
 
-from archsim.algorithms import ct_graph
+from archsim.algorithms import capc_graph, ct_graph
 from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
 from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
@@ -250,6 +250,41 @@ PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity c
                          model_steps=LOOP_MODEL_STEPS, refreshes_model=False,
                          reference=_code("baselines", "PidReference"))
 
+CAPC_PARAMS = (
+    Param("controller.capc.q_factor", "float", 1.0, "", "Q = diag(rho I, I) of (3.18) with the position weight "
+          "rho times this factor; 1 = the rule's rho, which with the rule's R gives a unit-inertia double "
+          "integrator the double closed-loop pole exp(-w T) of the other controllers' critically damped servo "
+          "(w = servo.omega_rad_s; docs/algorithms.md, CAPC). Lee and Chung found the law sensitive to Q and R "
+          "(Sect. 3.12): its windows vary both factors.", "--capc-q-factor", low=0, low_open=True,
+          allowed_text="a factor > 0"),
+    Param("controller.capc.r_factor", "float", 1.0, "", "R = diag(r / D_jj(q_0)^2) of (3.18) times this factor; 1 = "
+          "the rule's r (with the rule's Q: a double pole at exp(-w T) per joint of nominal inertia D_jj).",
+          "--capc-r-factor", low=0, low_open=True, allowed_text="a factor > 0"),
+    Param("controller.capc.alpha", "float", 1.0, "", "P(0) = alpha diag(1 / s_i^2) of the RLS of A, B, s the "
+          "regressor's scales (e, w e, D_jj w^2 e; e = 0.05 rad, the tracking bound): 1 = one regressor entry at its "
+          "scale gives the first update the gain alpha / (1 + alpha) = 1/2; A(0), B(0) from the nominal model "
+          "at q_0 (Sect. 3.11).", "--capc-alpha", low=0, low_open=True, allowed_text="a P(0) scale > 0"),
+    Param("controller.capc.lambda", "float", 1.0, "", "Forgetting factor of the RLS of A, B; 1 = none (Sect. 2.7's): "
+          "a closed loop that tracks barely excites the perturbation model, and forgetting would wind P up.",
+          "--capc-lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+)
+
+CAPC = Controller(
+    name="capc",
+    summary="centralized adaptive perturbation control, Sect. 3.5 (Lee and Chung 1984): nominal torque plus a "
+            "one-step LQ feedback on an RLS-identified perturbation model",
+    params=CAPC_PARAMS,
+    uses_identifier=False,  # a self-tuner: its RLS of A, B is in its own state (docs/algorithms.md, CAPC)
+    setup=_code("capc", "_setup"),
+    step=_code("capc", "capc_step"),
+    graph=capc_graph.capc_graph,
+    model_steps=capc_graph.MODEL_STEPS,
+    refreshes_model=False,  # its RLS and gain run every sample: model_every, model_age change nothing
+    reference=_code("capc", "CapcReference"),
+    windows=(Setting("controller.capc.r_factor", "R factor", (1e-2, 1e-1, 1.0, 1e1, 1e2)),
+             Setting("controller.capc.q_factor", "Q factor", (1e-2, 1e-1, 1.0, 1e1, 1e2))),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -266,4 +301,5 @@ PLUGINS = (
     PID,
     PID_GRAVITY,
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
+    CAPC,             # centralized adaptive perturbation control (Sect. 3.5, Lee and Chung 1984)
 )

@@ -373,6 +373,9 @@ class Controller:
     reference : class, optional
         Its NumPy-level law (``torque``, ``bitwise``), of which its set-up's :attr:`ControllerSetup.reference`
         is an instance: the oracle loop's.
+    windows : tuple of Setting
+        The grids of its own parameters over which its sensitivity is declared (CAPC's Q and R factors, whose
+        choice the thesis calls sensitive, Sect. 3.12); empty: none.
     """
 
     name: str
@@ -386,3 +389,4 @@ class Controller:
     refreshes_model: bool = True
     guards_law: bool = False
     reference: object = None
+    windows: tuple[Setting, ...] = ()
