@@ -281,6 +281,7 @@ CAPC = Controller(
     model_steps=capc_graph.MODEL_STEPS,
     refreshes_model=False,  # its RLS and gain run every sample: model_every, model_age change nothing
     reference=_code("capc", "CapcReference"),
+    failure="CAPC solve failed (R + B^T Q B singular, or the RLS of A, B lost positive definiteness)",
     windows=(Setting("controller.capc.r_factor", "R factor", (1e-2, 1e-1, 1.0, 1e1, 1e2)),
              Setting("controller.capc.q_factor", "Q factor", (1e-2, 1e-1, 1.0, 1e1, 1e2))),
 )

@@ -373,6 +373,9 @@ class Controller:
     reference : class, optional
         Its NumPy-level law (``torque``, ``bitwise``), of which its set-up's :attr:`ControllerSetup.reference`
         is an instance: the oracle loop's.
+    failure : str
+        Why a run stopped when its step returns ``FAIL_SINGULAR``; empty: the ACTC law's text ("singular A'
+        in the control solve").
     windows : tuple of Setting
         The grids of its own parameters over which its sensitivity is declared (CAPC's Q and R factors, whose
         choice the thesis calls sensitive, Sect. 3.12); empty: none.
@@ -389,4 +392,5 @@ class Controller:
     refreshes_model: bool = True
     guards_law: bool = False
     reference: object = None
+    failure: str = ""
     windows: tuple[Setting, ...] = ()

@@ -24,7 +24,7 @@ from archsim.dynamics.plant import Plant
 from archsim.contract import resolve
 from archsim.loop import kernel, registry
 from archsim.loop.metrics import THRESHOLDS
-from archsim.loop.run import FAILURES, LoopOutput, Run, model_age, setup
+from archsim.loop.run import FAILURES, LoopOutput, Run, failure_text, model_age, setup
 from archsim.loop.timing import refreshes_at
 
 
@@ -143,11 +143,11 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
             _, code = law.torque(k, True, *measured[k - age], theta_c)
             refresh = False
             if code != kernel.OK:
-                stop, failure, n_states, n_tau = k, FAILURES[code], k + 1, k
+                stop, failure, n_states, n_tau = k, failure_text(code, cfg), k + 1, k
                 break
         u, code = law.torque(k, refresh, q_law, qd_law, theta_c)
         if code != kernel.OK:
-            stop, failure, n_states, n_tau = k, FAILURES[code], k + 1, k
+            stop, failure, n_states, n_tau = k, failure_text(code, cfg), k + 1, k
             break
         tau[k] = u
         if not np.all(np.isfinite(u)) or np.max(np.abs(u)) > THRESHOLDS.divergence_torque_nm:

@@ -12,13 +12,16 @@ import numpy as np
 import pytest
 
 from archsim.algorithms import capc
+from archsim.arch.config import ARCH_DIR
 from archsim.algorithms.capc_graph import RLS_STEPS, capc_graph, n_model_params
 from archsim.algorithms.dynamics_graph import rnea_ops, trig_evaluations
 from archsim.cli import main
-from archsim.contract import OK, Path
+from archsim.contract import FAIL_SINGULAR, OK, Path
 from archsim.dynamics import fastdyn
 from archsim.dynamics.robot import load_robot
 from archsim.loop import registry
+from archsim.loop.config import LoopConfig
+from archsim.loop.run import FAILURES, failure_text
 from archsim.loop.metrics import THRESHOLDS
 from test_graph_counts import NS, C, E, V, Counting, arm_inputs, count, counting_arm, path_inputs, steps_total
 
@@ -127,8 +130,14 @@ def test_capc_is_declared_after_the_existing_plug_ins():
     assert {s.key for s in ctrl.windows} == {"controller.capc.q_factor", "controller.capc.r_factor"}
 
 
+def test_a_failed_solve_is_reported_in_capcs_words():
+    assert failure_text(FAIL_SINGULAR, LoopConfig(controller="capc")) == registry.controller("capc").failure
+    assert "CAPC" in registry.controller("capc").failure
+    assert failure_text(FAIL_SINGULAR, LoopConfig(controller="actc")) == FAILURES[FAIL_SINGULAR]
+
+
 def test_the_uniprocessor_schedules_capc(capsys):
-    assert main(["schedule", "workloads/architectures/uniprocessor.toml", "--algorithm", "capc", "--samples", "20",
-                 "--json"]) == 0
+    path = str(ARCH_DIR / "uniprocessor.toml")
+    assert main(["schedule", path, "--algorithm", "capc", "--samples", "20", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["samples"] == 20

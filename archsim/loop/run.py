@@ -458,6 +458,8 @@ def stopped_by(code: int) -> str | None:
 def failure_text(code: int, cfg: LoopConfig) -> str:
     if code == kernel.FAIL_COVARIANCE:
         return registry.identifier(cfg.identifier).failure
+    if code == kernel.FAIL_SINGULAR:  # the controller's own text, else the ACTC law's
+        return registry.controller(cfg.controller).failure or FAILURES[code]
     return FAILURES[code]
 
 
