@@ -141,3 +141,21 @@ def test_the_uniprocessor_schedules_capc(capsys):
     assert main(["schedule", path, "--algorithm", "capc", "--samples", "20", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["samples"] == 20
+
+
+def test_the_reference_is_the_step_bit_for_bit_on_the_puma_600():
+    """The set-up's reference and the compiled step on the same measurements, sample after sample (n = 6; the
+    oracle loop of tests/test_loop_kernel.py runs the closed loop on a three-joint arm)."""
+    from archsim.loop.run import setup
+    run = setup(LoopConfig(controller="capc", speed_m_s=2.5))
+    ref, ctrl, ctx = run.ctrl.reference, run.ctrl, run.ctx
+    arm = ref.arm
+    rng = np.random.default_rng(0)
+    state, u = np.zeros(ctrl.state_size), np.zeros(6)
+    for k in range(40):
+        qm = ctx.q_des[k] + 1e-3 * rng.normal(size=6)
+        qdm = ctx.qd_des[k] + 1e-2 * rng.normal(size=6)
+        code = capc.capc_step(k, True, arm, ctrl.consts, state, qm, qdm, ref.path, np.zeros((1, 1)), 0.016, u)
+        u_ref, code_ref = ref.torque(k, True, qm, qdm, None)
+        assert code == code_ref == OK
+        np.testing.assert_array_equal(u, u_ref)
