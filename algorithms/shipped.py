@@ -23,6 +23,7 @@ from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
 from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
+from archsim.algorithms.pidc_graph import pidc_graph, pidc_joint_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.contract import Param
 from archsim.contract import Controller, Identifier, Lazy, Setting
@@ -250,6 +251,35 @@ PID_GRAVITY = Controller(name="pid-gravity", summary="PID with nominal gravity c
                          model_steps=LOOP_MODEL_STEPS, refreshes_model=False,
                          reference=_code("baselines", "PidReference"))
 
+PIDC_PARAMS = (
+    Param("controller.pidc.lambda", "float", 1.0, "", "Forgetting factor of each joint's RLS: Sect. 2.7's "
+          "lambda = 1.0, the thesis's value for its self-tuners (Sect. 3.10 gives none for PIDC).", "--pidc-lambda",
+          low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+    Param("controller.pidc.p0", "float", 1000.0, "", "P(0) = p0 I of each joint's RLS: Sect. 2.7's 1000 I, the "
+          "thesis's value for its self-tuners (Sect. 3.10 gives none for PIDC).", "--pidc-p0", low=0,
+          low_open=True, allowed_text="a P(0) scale > 0"),
+    Param("controller.pidc.guess_factor", "float", 1.0, "", "The initial guess theta_j(0) = [-2, 1, b, b], "
+          "b = factor T^2 / (2 D_jj(q_0)): the zero-order-hold model of the joint as its nominal inertia's "
+          "double integrator (factor 1), a rule fixed in advance where the thesis (Sect. 3.11) finds only "
+          "trial and error; the windows vary the factor (the thesis's sensitivity to the initial guess).",
+          "--pidc-guess-factor", low=0, low_open=True, allowed_text="a factor > 0"),
+)
+
+PIDC = Controller(
+    name="pidc",
+    summary="adaptive PID, one per joint (thesis Sect. 3.7): per-joint RLS on a SISO model (3.22), poles placed "
+            "at A_m (3.24), PID (3.23) plus nominal gravity",
+    params=PIDC_PARAMS,
+    uses_identifier=False,
+    setup=_code("pidc", "_setup"),
+    step=_code("pidc", "pidc_step"),
+    graph=pidc_graph,
+    refreshes_model=False,
+    reference=_code("pidc", "PidcReference"),
+    joint_graph=pidc_joint_graph,
+    windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -266,4 +296,5 @@ PLUGINS = (
     PID,
     PID_GRAVITY,
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
+    PIDC,             # adaptive PID, one per joint (Sect. 3.7): decentralized
 )

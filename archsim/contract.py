@@ -373,6 +373,16 @@ class Controller:
     reference : class, optional
         Its NumPy-level law (``torque``, ``bitwise``), of which its set-up's :attr:`ControllerSetup.reference`
         is an instance: the oracle loop's.
+    joint_graph : callable, optional
+        ``joint_graph(n) -> TaskGraph``: one joint's per-sample computation, for a decentralized controller
+        (PIDC, thesis Sect. 3.7); None: it is not decentralized.  Given, it says the controller computes each
+        joint's torque from that joint's own data, and that ``graph(n)`` is n copies of it plus the steps
+        not named in it (say the nominal gravity G(q), which reads every joint), which a per-joint
+        architecture (:mod:`archsim.arch.per_joint`) runs on its master; the joint graph's last step is the
+        one that reads the master's result.
+    windows : tuple of Setting
+        As :attr:`Identifier.windows`: the grid of one of its own parameters over which its sensitivity
+        is reported; empty: none.
     """
 
     name: str
@@ -386,3 +396,5 @@ class Controller:
     refreshes_model: bool = True
     guards_law: bool = False
     reference: object = None
+    joint_graph: Callable | None = None
+    windows: tuple[Setting, ...] = ()
