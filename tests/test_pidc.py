@@ -1,0 +1,123 @@
+"""PIDC (thesis Sect. 3.7): its design places the poles, its graphs count its kernel's arithmetic.
+
+The counts use tests/test_graph_counts.py's harness (the kernel's Python source on counting numbers).
+One convention is PIDC's own: its dense 4 x 4 elimination subtracts from the Sylvester matrix's stored
+zeros, real arithmetic on a processor that runs the dense solve, so those subtractions count as
+additions (the harness's ``count`` refuses them, to make a graph decide: this one does).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from archsim.algorithms import pidc
+from archsim.algorithms.dynamics_graph import rnea_ops, trig_evaluations
+from archsim.algorithms.pidc_graph import JOINT_STEPS, pidc_graph, pidc_joint_graph
+from archsim.algorithms.taskgraph import Ops
+from archsim.contract import Path
+from archsim.loop import registry
+from tests.test_graph_counts import TALLY, C, V, arm_inputs, counted, counting_arm, path_inputs
+
+NS = (1, 2, 3, 6)
+
+
+def _state(n: int, seed: int = 0) -> np.ndarray:
+    """A state after some samples: theta near the double integrator's, P symmetric positive definite, a history."""
+    rng = np.random.default_rng(seed)
+    st = np.zeros(n * pidc.STRIDE + pidc.SCRATCH)
+    for j in range(n):
+        o = j * pidc.STRIDE
+        st[o:o + 4] = [-2.0, 1.0, 1e-4, 1e-4] + 1e-3 * rng.normal(size=4)
+        a = rng.normal(size=(4, 4))
+        st[o + 4:o + 20] = (a @ a.T + 4.0 * np.eye(4)).reshape(-1)
+        st[o + 20:o + 24] = rng.normal(size=4)
+        st[o + 24:o + 28] = rng.normal(size=4)
+    return st
+
+
+def _consts(n: int) -> np.ndarray:
+    theta0 = pidc.initial_theta(np.linspace(1.0, 3.0, n), 0.016, 1.0)
+    return pidc.pack_consts(0.99, pidc.closed_loop_poles(10.0, 0.016), 1000.0, theta0)
+
+
+def _count_step(n: int):
+    arm, q, qd = arm_inputs(n)
+    path = path_inputs(n, 1)
+    u = np.empty(n, dtype=object)
+    TALLY.clear()
+    code = counted(pidc.pidc_step)(1, False, counting_arm(arm), C(_consts(n)), C(_state(n)), C(q), C(qd),
+                                   Path(*(C(x) for x in path)), C(np.zeros((1, n))), 0.016, u)
+    t = dict(TALLY)
+    assert t.get("sqrt", 0) == 0
+    ops = Ops(t.get("mult", 0), t.get("add", 0) + t.get("neg", 0) + t.get("zero_sub", 0), t.get("div", 0))
+    return code, ops, t.get("trig", 0), V(u)
+
+
+@pytest.mark.parametrize("n", NS)
+def test_pidc_graph_is_pidc_step(n):
+    code, ops, trig, u = _count_step(n)
+    assert code == 0
+    assert ops == pidc_graph(n).total
+    assert trig == trig_evaluations(n)
+    # the n-joint total is n joint graphs and the gravity; a joint's own: 82 mult, 81 add, 11 div
+    joint = pidc_joint_graph(n).total
+    assert pidc_graph(n).total == joint.scale(n) + rnea_ops(n)
+    assert joint == Ops(82, 81, 11)
+    assert pidc_joint_graph(n).names == JOINT_STEPS
+
+
+def test_counted_run_equals_the_compiled_step():
+    n = 3
+    arm, q, qd = arm_inputs(n)
+    path = Path(*path_inputs(n, 1))
+    u = np.zeros(n)
+    assert pidc.pidc_step(1, False, arm, _consts(n), _state(n), q, qd, path, np.zeros((1, n)), 0.016, u) == 0
+    np.testing.assert_allclose(_count_step(n)[3], u, rtol=1e-10)
+
+
+def test_the_design_places_every_pole_at_the_rule():
+    consts = _consts(1)
+    st = _state(1)
+    pidc.joint_step(1, consts, st[:pidc.STRIDE], st[pidc.STRIDE:], 0, 0.3, 0.31)
+    a1, a2, b0, b1 = st[0:4]
+    gamma, alpha, beta0, beta2 = st[24:28]
+    closed = (np.convolve(np.convolve([1.0, a1, a2], [1.0, -1.0]), [1.0, gamma])
+              + np.concatenate([[0.0], np.convolve([b0, b1], [alpha + beta0, -(beta0 + beta2), beta2]), ]))
+    want = np.concatenate([[1.0], pidc.closed_loop_poles(10.0, 0.016)])
+    np.testing.assert_allclose(closed, want, atol=1e-9)
+    assert np.allclose(np.roots(want), math.exp(-0.16), atol=1e-3)  # a quadruple root (rounding splits it)
+
+
+def test_exp_neg_is_the_exponential():
+    for x in (0.0, 0.16, 0.5, 1.0, 3.7, 20.0):
+        assert pidc.exp_neg(x) == pytest.approx(math.exp(-x), rel=1e-14)
+
+
+def test_the_reference_equals_the_kernel_bit_for_bit_on_its_own():
+    """Two hundred samples of both on a made-up measured path (the oracle loop runs them closed)."""
+    n = 2
+    arm, _, _ = arm_inputs(n)
+    t = np.arange(201) * 0.016
+    q_des = np.stack([0.3 * np.sin(t), 0.2 * np.cos(t)], axis=1)
+    path = Path(q_des, q_des, q_des)
+    consts = _consts(n)
+    ref = pidc.PidcReference(consts, arm, path)
+    state = np.zeros(n * pidc.STRIDE + pidc.SCRATCH)
+    u = np.zeros(n)
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        qm = q_des[k] + 0.01 * rng.normal(size=n)
+        pidc.pidc_step(k, False, arm, consts, state, qm, qm, path, np.zeros((1, n)), 0.016, u)
+        u_ref, code = ref.torque(k, False, qm, qm, None)
+        assert code == 0
+        assert np.array_equal(u, u_ref), k
+
+
+def test_pidc_is_declared_decentralized_and_last():
+    ctrl = registry.controller("pidc")
+    assert ctrl.joint_graph is pidc_joint_graph and not ctrl.uses_identifier and not ctrl.refreshes_model
+    assert [c.name for c in registry.controllers()][-1] == "pidc"  # the existing plug-ins keep their numbers
+    assert ctrl.windows[0].key == "controller.pidc.guess_factor"
