@@ -15,13 +15,15 @@ from archsim.arch.array import KIND as ARRAY
 from archsim.arch.dual_rate import KIND as DUAL_RATE
 from archsim.arch.hierarchy import KIND as HIERARCHY
 from archsim.arch.kind import ArchKind
+from archsim.arch.per_joint import KIND as PER_JOINT
 from archsim.arch.pipeline import KIND as PIPELINE
 from archsim.arch.uniprocessor import KIND as UNIPROCESSOR
 from archsim.errors import ConfigError
 from archsim.schema import ARCH_COMMON, Key, Table
 
 #: Kind name -> its declaration.
-ARCH_KINDS: dict[str, ArchKind] = {k.name: k for k in (UNIPROCESSOR, ARRAY, PIPELINE, DUAL_RATE, HIERARCHY)}
+ARCH_KINDS: dict[str, ArchKind] = {k.name: k for k in (UNIPROCESSOR, ARRAY, PIPELINE, DUAL_RATE, HIERARCHY,
+                                                          PER_JOINT)}
 
 
 def arch_kind(name, where: str | None = None, *, required: bool = False) -> ArchKind:
