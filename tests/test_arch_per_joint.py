@@ -21,7 +21,8 @@ def test_each_joint_processor_does_exactly_its_joints_graph():
         proc = f"per_joint.joint{j}"
         mine = trace[trace.resource == proc]
         assert set(mine.task.str.split(".").str[0]) == {f"j{j}"}      # only joint j's tasks run on it
-        assert sorted(set(mine.task)) == sorted(f"j{j}.{s}" for s in ("regressor", "rls", "design", "law", "torque"))
+        steps = ("regressor", "rls", "design", "law", "torque")
+        assert sorted(set(mine.task)) == sorted(f"j{j}.{s}" for s in steps)
         per_sample = (mine.finish_s - mine.start_s).groupby(mine["sample"]).sum()
         assert per_sample.values == pytest.approx([joint_us * 1e-6] * len(per_sample), rel=1e-9)
         assert res.utilization[proc] == pytest.approx(joint_us / 16000.0, rel=1e-6)

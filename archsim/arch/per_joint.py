@@ -56,7 +56,8 @@ def build(cfg: ArchConfig) -> Plan:
             tasks.append(Task(f"j{j + 1}.{st.name}", (proc,), cfg.ops.cost_us(st.ops),
                               after=prev + (("send",) if waits_master else ()), step=st.name))
             prev = (f"j{j + 1}.{st.name}",)
-    resources = {**({MASTER: "cpu"} if master else {}), **{p: "cpu" for p in joints}, **({BUS: "bus"} if master else {})}
+    resources = {**({MASTER: "cpu"} if master else {}), **{p: "cpu" for p in joints},
+                 **({BUS: "bus"} if master else {})}
     outputs = tuple(f"j{j + 1}.{last}" for j in range(n))
     return Plan("per-joint", cfg.period_s, resources, (Stage("control", tuple(tasks), skippable=False),),
                 output_stage="control", output_tasks=outputs, counted=cfg.count,

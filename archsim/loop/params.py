@@ -57,7 +57,8 @@ CORE: tuple[Param, ...] = (
     _p("model.scale", "float", 1.0, "", "The controller's nominal masses and inertias = the true ones times this.",
        "--model-scale", low=0, low_open=True, attr="model_scale", allowed_text="a factor > 0"),
     _p("servo.omega_rad_s", "float", 10.0, "rad/s", "Servo bandwidth: K1 = 2w, K2 = w^2 (critically damped, "
-       "Sect. 4.1); PID gains from the same w.", "--omega", low=0, low_open=True, attr="omega_rad_s",
+       "Sect. 4.1); PID gains and PIDC's poles (all four at e^(-wT)) from the same w.", "--omega", low=0,
+       low_open=True, attr="omega_rad_s",
        allowed_text="a bandwidth > 0 rad/s"),
     _p("timing.period_s", "float", 0.016, "s", "The thesis's sample period (Sect. 3.10).", "--period-s",
        low=0, low_open=True, attr="timing.period_s", allowed_text="a period > 0 s"),
