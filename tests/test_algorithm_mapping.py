@@ -24,6 +24,7 @@ BUILT_FOR = {  # what each file says it was built for (docs/architectures.md)
     "dual_rate_identifier": "actc/thesis", "hierarchy_puma560": "pid", "pipeline_compensated": "actc/thesis",
     "pipeline_thesis": "actc/thesis", "uniprocessor": "actc/thesis", "uniprocessor_separate": "actc/thesis",
     "array_shared": "actc/kalman-shared", "array_shared_law_on_pes": "actc/kalman-shared",
+    "per_joint_pidc": "pidc",
 }
 
 
@@ -71,6 +72,8 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
     ("dual_rate_craig", "pid", "model terms"),
     ("array_thesis", "ct", "computes no identifier update"),
     ("pipeline_thesis", "actc/frozen", "computes no identifier update"),
+    ("per_joint_pidc", "actc/kalman", "decentralized"),
+    ("per_joint_pidc", "pid", "decentralized"),
 ])
 def test_an_algorithm_an_architecture_cannot_host_exits_2_naming_both(arch, algorithm, why, capsys, tmp_path):
     with pytest.raises(ConfigError) as err:
