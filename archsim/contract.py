@@ -382,7 +382,8 @@ class Controller:
         one that reads the master's result.
     windows : tuple of Setting
         As :attr:`Identifier.windows`: the grid of one of its own parameters over which its sensitivity
-        is reported; empty: none.
+        is to be reported (PIDC's initial guess); empty: none.  Declared only: the reproduction's windows
+        (:mod:`archsim.experiments.windows`) read the identifiers' alone so far.
     """
 
     name: str
