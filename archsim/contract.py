@@ -376,9 +376,17 @@ class Controller:
     failure : str
         Why a run stopped when its step returns ``FAIL_SINGULAR``; empty: the ACTC law's text ("singular A'
         in the control solve").
+    joint_graph : callable, optional
+        ``joint_graph(n) -> TaskGraph``: one joint's per-sample computation, for a decentralized controller
+        (PIDC, thesis Sect. 3.7); None: it is not decentralized.  Given, it says the controller computes each
+        joint's torque from that joint's own data, and that ``graph(n)`` is n copies of it plus the steps
+        not named in it (say the nominal gravity G(q), which reads every joint), which a per-joint
+        architecture (:mod:`archsim.arch.per_joint`) runs on its master; the joint graph's last step is the
+        one that reads the master's result.
     windows : tuple of Setting
-        The grids of its own parameters over which its sensitivity is declared (CAPC's Q and R factors, whose
-        choice the thesis calls sensitive, Sect. 3.12); empty: none.
+        As :attr:`Identifier.windows`: the grids of its own parameters over which its sensitivity is declared
+        (CAPC's Q and R factors, Sect. 3.12; PIDC's initial guess, Sect. 3.11); empty: none.  Declared only:
+        the reproduction's windows (:mod:`archsim.experiments.windows`) read the identifiers' alone so far.
     """
 
     name: str
@@ -393,4 +401,5 @@ class Controller:
     guards_law: bool = False
     reference: object = None
     failure: str = ""
+    joint_graph: Callable | None = None
     windows: tuple[Setting, ...] = ()
