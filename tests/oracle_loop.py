@@ -126,7 +126,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm, n_id)
                 gain[k] = g
                 cov = run.ident.cov0 if len(state) < 2 else state[1] if state[1].ndim == 3 else state[1][None]
-                code = kernel.identifier_code(ok, g, state[0], cov, run.p_limit)  # a state without one: the set-up's
+                code = kernel.identifier_health(ok, g, state[0], cov, run.p_limit)  # a state without one: the set-up's
                 if code != kernel.OK:
                     stop, n_states, n_tau = k, k + 1, k
                     failure = why if code == kernel.FAIL_COVARIANCE else FAILURES[code]

@@ -281,15 +281,15 @@ def test_the_step_kernels_report_non_finite_input_as_a_nan_gain():
     assert np.isnan(gain)
 
 
-def test_identifier_code_orders_the_reasons():
+def test_identifier_health_orders_the_reasons():
     theta, p = np.zeros((3, 2)), np.eye(3)[None]
-    assert loop_kernel.identifier_code(True, 0.5, theta, p, 10.0) == loop_kernel.OK
-    assert loop_kernel.identifier_code(True, np.nan, theta, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
-    assert loop_kernel.identifier_code(False, np.inf, theta, p, 10.0) == loop_kernel.FAIL_COVARIANCE
-    assert loop_kernel.identifier_code(True, 0.5, theta, p, 2.0) == loop_kernel.FAIL_BLOWUP
+    assert loop_kernel.identifier_health(True, 0.5, theta, p, 10.0) == loop_kernel.OK
+    assert loop_kernel.identifier_health(True, np.nan, theta, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
+    assert loop_kernel.identifier_health(False, np.inf, theta, p, 10.0) == loop_kernel.FAIL_COVARIANCE
+    assert loop_kernel.identifier_health(True, 0.5, theta, p, 2.0) == loop_kernel.FAIL_BLOWUP
     bad = theta.copy()
     bad[2, 1] = np.inf
-    assert loop_kernel.identifier_code(True, 0.5, bad, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
+    assert loop_kernel.identifier_health(True, 0.5, bad, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
 
 
 def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):

@@ -75,7 +75,7 @@ class IdentState(NamedTuple):
     cov: np.ndarray        # (L, c, d, d) ring buffer of covariances
     consts: np.ndarray
     work: np.ndarray
-    p_limit: float         # largest trace of the covariance (identifier_code)
+    p_limit: float         # largest trace of the covariance (identifier_health)
     active: bool           # the controller uses the identifier
 
 
@@ -108,7 +108,7 @@ def covariance_trace(p):
 
 
 @njit(cache=True)
-def identifier_code(ok, gain, rows, cov, p_limit):
+def identifier_health(ok, gain, rows, cov, p_limit):
     """Whether an identifier update left a usable state: ``OK`` or a ``FAIL_*`` code.
 
     A nan gain, non-finite rows or trace P is ``FAIL_ID_NONFINITE``; the
@@ -225,7 +225,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 lag = max(k - n_id, 0) % ring
                 g, ok = identify(ident.kind, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
                                  psi, qdm, n_id, ident.consts, ident.rows[slot], ident.cov[slot], ident.work)
-                code = identifier_code(ok, g, ident.rows[slot], ident.cov[slot], ident.p_limit)
+                code = identifier_health(ok, g, ident.rows[slot], ident.cov[slot], ident.p_limit)
                 out.gain[k] = g
                 if code != OK:
                     return k + 1, k, code, k

@@ -110,11 +110,13 @@ def check_lag_mode(mode, where: str = "--lag-mode"):
     return mode
 
 
-def identifier_code(name: str) -> int:
+def identifier_index(name: str) -> int:
+    """The identifier's position in the registry: the index the compiled loop dispatches on."""
     return list(_IDENTIFIERS).index(identifier(name).name)
 
 
-def controller_code(name: str) -> int:
+def controller_index(name: str) -> int:
+    """The controller's position in the registry: the index the compiled loop dispatches on."""
     return list(_CONTROLLERS).index(controller(name).name)
 
 

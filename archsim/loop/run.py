@@ -391,13 +391,13 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
         rows[:] = s.rows0
         cov = np.empty((ring,) + s.cov0.shape)
         cov[:] = s.cov0
-        ident = kernel.IdentState(registry.identifier_code(cfg.identifier), rows, cov,
+        ident = kernel.IdentState(registry.identifier_index(cfg.identifier), rows, cov,
                                   np.ascontiguousarray(s.consts, dtype=float), np.zeros(s.work_size),
                                   float(run.p_limit), True)
     else:
         ident = kernel.IdentState(0, np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros(1), np.zeros(1), math.inf,
                                   False)
-    ctrl = kernel.CtrlState(registry.controller_code(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
+    ctrl = kernel.CtrlState(registry.controller_index(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
                             np.zeros(run.ctrl.state_size))
     sim = kernel.Sim(
         float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, float(run.delay_frac_s), lags,
