@@ -70,7 +70,7 @@ class Sim(NamedTuple):
 
 
 class IdentState(NamedTuple):
-    kind: int              # registry code
+    index: int             # the identifier's position in the registry (registry.identifier_index)
     rows: np.ndarray       # (L, a, b) ring buffer of parameter rows; slot 0 holds the initial state
     cov: np.ndarray        # (L, c, d, d) ring buffer of covariances
     consts: np.ndarray
@@ -80,7 +80,7 @@ class IdentState(NamedTuple):
 
 
 class CtrlState(NamedTuple):
-    kind: int
+    index: int             # the controller's position in the registry (registry.controller_index)
     consts: np.ndarray
     state: np.ndarray
 
@@ -142,17 +142,17 @@ def _hold_step(plant_arm, q, qd, tau, hold, j, h_s, steps, u_id_k, weight, id_ap
     return q, qd
 
 
-def identify(kind, rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
+def identify(index, rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     """Placeholder: the generated module defines the dispatch over the registry (module docstring)."""
     raise NotImplementedError("archsim.loop.kernel.run_loop runs only as compiled by archsim.loop.build")
 
 
-def identified_theta(kind, rows, consts, out):
+def identified_theta(index, rows, consts, out):
     """Placeholder (see :func:`identify`)."""
     raise NotImplementedError("archsim.loop.kernel.run_loop runs only as compiled by archsim.loop.build")
 
 
-def control(kind, k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
+def control(index, k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u):
     """Placeholder (see :func:`identify`)."""
     raise NotImplementedError("archsim.loop.kernel.run_loop runs only as compiled by archsim.loop.build")
 
@@ -223,7 +223,7 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 regressor(y_meas[k - sim.unit], out.u_id[k - sim.unit], psi)
                 n_id = max(sim.lags[k % n_lags], 1) if sim.id_lagged else 1
                 lag = max(k - n_id, 0) % ring
-                g, ok = identify(ident.kind, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
+                g, ok = identify(ident.index, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
                                  psi, qdm, n_id, ident.consts, ident.rows[slot], ident.cov[slot], ident.work)
                 code = identifier_health(ok, g, ident.rows[slot], ident.cov[slot], ident.p_limit)
                 out.gain[k] = g
@@ -233,25 +233,25 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 ident.rows[slot] = ident.rows[prev]
                 ident.cov[slot] = ident.cov[prev]
             if out.log_theta:
-                identified_theta(ident.kind, ident.rows[slot], ident.consts, theta_new)
+                identified_theta(ident.index, ident.rows[slot], ident.consts, theta_new)
                 for r in range(npar):
                     for j in range(n):
                         out.theta_log[k, r, j] = theta_new[r, j] / sim.unit if r >= n else theta_new[r, j]
             if refresh and (k == 0 or k >= sim.startup):  # in the start-up the law keeps Theta(0) (k = 0's)
                 src = max(k - sim.lags[k % n_lags], 0) % ring
-                identified_theta(ident.kind, ident.rows[src], ident.consts, theta_c)
+                identified_theta(ident.index, ident.rows[src], ident.consts, theta_c)
                 if sim.unit > 1:
                     for r in range(n, npar):
                         for j in range(n):
                             theta_c[r, j] /= sim.unit
         src = max(k - age, 0)
         if refresh and src < k:  # the model terms of the older (measured) state; its torque is not applied
-            code = control(ctrl.kind, k, True, nominal_arm, ctrl.consts, ctrl.state, q_meas[src], y_meas[src], path,
+            code = control(ctrl.index, k, True, nominal_arm, ctrl.consts, ctrl.state, q_meas[src], y_meas[src], path,
                            theta_c, period_s, u)
             if code != OK:
                 return k + 1, k, code, k
             refresh = False
-        code = control(ctrl.kind, k, refresh, nominal_arm, ctrl.consts, ctrl.state, q_law, qd_law, path, theta_c,
+        code = control(ctrl.index, k, refresh, nominal_arm, ctrl.consts, ctrl.state, q_law, qd_law, path, theta_c,
                        period_s, u)
         if code != OK:
             return k + 1, k, code, k
