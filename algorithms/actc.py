@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from archsim.algorithms.regressor import n_params, product_pairs, products
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.regressor import product_pairs, products
 from archsim.dynamics import fastdyn, portable
 from archsim.contract import FAIL_SINGULAR, OK
 from archsim.contract import ControllerSetup, Path

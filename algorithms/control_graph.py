@@ -64,7 +64,7 @@ def control_graph(n: int) -> TaskGraph:
              per_item=Ops(mult=n, add=n - 1), inputs=("Ainv", "r"), outputs=("U",),
              after=("invert", "rhs")),
     )
-    sizes = {"y": n, "v": n, "yc": m, "b": n, "Ainv": n * n, "r": n, "U": n, "theta": n * n_params_ctl(n)}
+    sizes = {"y": n, "v": n, "yc": m, "b": n, "Ainv": n * n, "r": n, "U": n, "theta": n * n_law_rows(n)}
     kernel = actc_graph(n).total
     notes = (
         "The thesis gives 'approximately 500 multiplications and 500 additions' for the control "
@@ -118,7 +118,7 @@ def actc_graph(n: int) -> TaskGraph:
              per_item=Ops(mult=n * (n - 1) // 2, add=n * (n - 1) // 2, div=n),
              inputs=("Ar",), outputs=("U",), after=("eliminate",)),
     )
-    sizes = {"y": n, "v": n, "yc": m, "b": n, "r": n, "Ar": n * (n + 1), "U": n, "theta": n * n_params_ctl(n)}
+    sizes = {"y": n, "v": n, "yc": m, "b": n, "r": n, "Ar": n * (n + 1), "U": n, "theta": n * n_law_rows(n)}
     notes = (
         "Counts are actc_step's as it executes (tests/test_graph_counts.py): a sum of K terms the code starts "
         "at 0.0 costs K - 1 additions; pivoting (comparisons, swaps) and A''s copy are not arithmetic.",
@@ -128,7 +128,7 @@ def actc_graph(n: int) -> TaskGraph:
                      notes)
 
 
-def n_params_ctl(n: int) -> int:
+def n_law_rows(n: int) -> int:
     """Rows of Theta the controller reads: A' (n), B' (1), C' (n(n+1)/2); the y block is not needed."""
     return n + 1 + n * (n + 1) // 2
 

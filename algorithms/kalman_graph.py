@@ -37,7 +37,7 @@ split over rows (the diagonal) rather than over the triangle.
 
 from __future__ import annotations
 
-from archsim.algorithms.rls_graph import n_params
+from archsim.algorithms.dims import n_params
 from archsim.contract import LAG_MODES
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 

@@ -29,7 +29,7 @@ step          computes                               split (extent)
 from __future__ import annotations
 
 from archsim.algorithms.kalman_graph import n_filter_params
-from archsim.algorithms.rls_graph import n_params
+from archsim.algorithms.dims import n_params
 from archsim.contract import LAG_MODES
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 

@@ -49,7 +49,8 @@ from archsim.algorithms.actc import nominal_theta, theta_from_blocks
 from archsim.algorithms.kalman import (KalmanIdentifier, KalmanSettings, adjusted_settings, compensated_dy, kf_step,
                                        nominal_ct_run, settings_rule)
 from archsim.algorithms.kalman_split_graph import groups, n_filter_params_group
-from archsim.algorithms.regressor import n_params, products_ref, regressor_ref
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.regressor import products_ref, regressor_ref
 from archsim.dynamics import fastdyn, portable
 from archsim.contract import IdentifierSetup
 

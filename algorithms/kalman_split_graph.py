@@ -22,7 +22,7 @@ from dataclasses import replace
 
 from archsim.algorithms.control_graph import actc_graph
 from archsim.algorithms.kalman_graph import kalman_graph
-from archsim.algorithms.rls_graph import n_params
+from archsim.algorithms.dims import n_params
 from archsim.algorithms.taskgraph import Ops, TaskGraph
 from archsim.errors import ConfigError
 

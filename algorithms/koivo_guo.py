@@ -18,7 +18,8 @@ from archsim.algorithms.position_model import dynamics_terms
 from archsim.dynamics import portable
 
 
-def n_params(n: int) -> int:
+def n_koivo_guo_params(n: int) -> int:
+    """3n + 1: Y(k-1), Y(k-2), U(k-2) and the constant 1, the length of psi in (3.7) with B1 = 0."""
     return 3 * n + 1
 
 

@@ -9,7 +9,8 @@ Table 5.1's steps 1-7 with p = 3n + 1 + n(n+1)/2 parameters per output (16 for n
 
 from __future__ import annotations
 
-from archsim.algorithms.position_model import n_params, n_products
+from archsim.algorithms.dims import n_products
+from archsim.algorithms.position_model import n_position_params
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 
 
@@ -30,7 +31,7 @@ def position_regressor_graph(n: int) -> TaskGraph:
         Step("psi.V", "V(k-2) = products v_i v_j, i <= j (4.26)", "m", m,
              per_item=Ops(mult=1), inputs=("v",), outputs=("psi",), after=("psi.v",)),
     )
-    sizes = {"Y1": n, "Y2": n, "U2": n, "v": n, "psi": n_params(n)}
+    sizes = {"Y1": n, "Y2": n, "U2": n, "v": n, "psi": n_position_params(n)}
     return TaskGraph("position.regressor", "Waknis 1988, Sect. 4.2, (4.23), (4.26)-(4.27), (4.34)", n, steps, sizes,
                      ("The 1/T^2 of (4.27) is applied as 1/T to each velocity before the products: n multiplications "
                       "instead of n(n+1)/2.",))

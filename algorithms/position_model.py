@@ -30,14 +30,11 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import coriolis_columns
+from archsim.algorithms.dims import n_products
 from archsim.dynamics import fastdyn, portable
 
 
-def n_products(n: int) -> int:
-    return n * (n + 1) // 2
-
-
-def n_params(n: int) -> int:
+def n_position_params(n: int) -> int:
     """p = 3n + 1 + n(n+1)/2: Y(k-1), Y(k-2), U(k-2), the constant 1 and V(k-2) (4.34)."""
     return 3 * n + 1 + n_products(n)
 

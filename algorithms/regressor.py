@@ -11,14 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-
-def n_products(n: int) -> int:
-    return n * (n + 1) // 2
-
-
-def n_params(n: int) -> int:
-    """p = 2n + 1 + n(n+1)/2, the length of psi (Sect. 5.1: 34 for n = 6)."""
-    return 2 * n + 1 + n_products(n)
+from archsim.algorithms.dims import n_params, n_products  # noqa: F401 (the sizes, imported from here too)
 
 
 def product_pairs(n: int) -> list[tuple[int, int]]:

@@ -13,14 +13,10 @@ and starts step 7ii from P(k-N); ``literal`` is the thesis's graph.
 
 from __future__ import annotations
 
+from archsim.algorithms.dims import n_params
 from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 from archsim.contract import LAG_MODES
 
-
-
-def n_params(n: int) -> int:
-    """p = 2n + 1 + n(n+1)/2: y, U, the constant -1 and the velocity products (4.19)."""
-    return 2 * n + 1 + n * (n + 1) // 2
 
 
 def regressor_ops(n: int) -> Ops:

@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from archsim.algorithms.estimator import estimate_ref
-from archsim.algorithms.regressor import n_params, regressor
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.regressor import regressor
 from archsim.dynamics.plant import Plant
 from archsim.contract import resolve
 from archsim.loop import kernel, registry

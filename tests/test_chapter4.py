@@ -33,16 +33,16 @@ def test_position_regressor_is_its_numpy_reference():
     rng = np.random.default_rng(0)
     for n in (1, 3, 6):
         y1, y2, u2 = rng.normal(size=n), rng.normal(size=n), rng.normal(size=n) * 50
-        out, v = np.empty(position_model.n_params(n)), np.empty(n)
+        out, v = np.empty(position_model.n_position_params(n)), np.empty(n)
         position_model.position_regressor(y1, y2, u2, 1.0 / 0.016, v, out)
         np.testing.assert_allclose(out, position_model.position_regressor_ref(y1, y2, u2, 0.016), rtol=1e-13)
-    assert position_model.n_params(3) == 16  # 3n + 1 + n(n+1)/2 (4.34)
+    assert position_model.n_position_params(3) == 16  # 3n + 1 + n(n+1)/2 (4.34)
 
 
 @pytest.mark.parametrize("n", (1, 2, 3, 6))
 def test_position_regressor_op_count_is_derived_from_n(n):
     rng = np.random.default_rng(n)
-    p = position_model.n_params(n)
+    p = position_model.n_position_params(n)
     c = count(position_model.position_regressor, C(rng.normal(size=n)), C(rng.normal(size=n)), C(rng.normal(size=n)),
               Counting(62.5), E(n), E(p))
     assert c.ops == regressor_ops(n) == position_regressor_graph(n).total
@@ -53,7 +53,7 @@ def _residuals(period_s: float, substeps: int, model, data, inertia_factor: floa
     exp = openloop.run_excitation(duration_s=2.0, period_s=period_s, substeps=substeps)
     y, n = exp.q_rad, exp.q_rad.shape[1]
     res, second = [], []
-    psi, v = np.empty(position_model.n_params(n)), np.empty(n)
+    psi, v = np.empty(position_model.n_position_params(n)), np.empty(n)
     for k in range(2, len(y)):
         theta = position_model.true_theta(model, y[k - 2], period_s)
         theta[2 * n:3 * n] *= inertia_factor  # A' = T^2 D^-1

@@ -43,7 +43,8 @@ from archsim.algorithms.dynamics_graph import crba_ops, rnea_ops, trig_evaluatio
 from archsim.algorithms.kalman_graph import kalman_graph, kalman_theta_ops, n_filter_params
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.pid_graph import pid_graph, pid_gravity_graph, pid_loop_graph
-from archsim.algorithms.rls_graph import n_params, regressor_ops, rls_graph
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.rls_graph import regressor_ops, rls_graph
 from archsim.algorithms.taskgraph import Ops
 from archsim.dynamics import fastdyn
 from archsim.contract import Path

@@ -8,7 +8,8 @@ from archsim.algorithms import actc
 from archsim.algorithms import kalman_split as ks
 from archsim.algorithms.kalman import kf_step
 from archsim.algorithms.kalman_split_graph import groups, n_filter_params_group
-from archsim.algorithms.regressor import n_params, product_pairs
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.regressor import product_pairs
 from archsim.experiments.split_claim import cross_coupling
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from oracle_loop import run_oracle
 from archsim.algorithms import actc
 from archsim.algorithms.control_graph import GUARD_STEP
-from archsim.algorithms.regressor import n_params
+from archsim.algorithms.dims import n_params
 from archsim.cli import main
 from archsim.experiments.jobs import ArchSpec, make_job
 from archsim.loop.algorithm import Algorithm

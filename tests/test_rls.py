@@ -145,7 +145,7 @@ def test_op_count_of_one_step_equals_table_5_1():
     under multiplications; its printed multiplication total 2882 is not the sum of
     its own rows (2822): our total is checked against the rows.
     """
-    from archsim.algorithms.regressor import n_params
+    from archsim.algorithms.dims import n_params
 
     rng = np.random.default_rng(2)
     n = 6

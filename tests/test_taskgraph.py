@@ -15,7 +15,8 @@ from archsim.algorithms.ct_graph import SERVO_STEPS as CT_SERVO_STEPS
 from archsim.algorithms.ct_graph import ct_graph
 from archsim.algorithms.kalman_graph import kalman_graph, n_filter_params
 from archsim.algorithms.pid_graph import pid_graph, pid_gravity_graph, pid_loop_graph
-from archsim.algorithms.rls_graph import n_params, rls_graph
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.algorithms.taskgraph import Ops
 from archsim.cli import main
 

@@ -34,7 +34,7 @@ its step 2 for all of P(k-1) (its full rows, both triangles).
 
 from __future__ import annotations
 
-from archsim.algorithms.control_graph import n_params_ctl
+from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.taskgraph import Ops, TaskGraph
 from archsim.arch.des import Plan, Stage, Task
 from archsim.arch.interconnect import Link
@@ -125,7 +125,7 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
     # Set 3
     T.append(Task("L.bcast", (cu, bus), link.broadcast_us(g.sizes["L"]), kind="broadcast",
                   after=tuple(f"L.ret.pe{i + 1}" for i in with_rows), step="5"))
-    ctl_rows = n_params_ctl(n)
+    ctl_rows = n_law_rows(n)
     for i, pe in enumerate(pes):
         own = f"pe{i + 1}"
         if outs[i]:
@@ -196,7 +196,7 @@ def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str =
                           step=first.name)]
     per_filter = {first.name: per_filter0}
     per_filter.update({s.name: s.ops for s in rest})
-    ctl_rows = n_params_ctl(n)
+    ctl_rows = n_law_rows(n)
     for i, pe in enumerate(pes):
         if not outs[i]:
             continue

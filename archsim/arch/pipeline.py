@@ -27,7 +27,7 @@ module 1; steps 3-6 on one and step 7 on two in module 2 (:data:`THESIS_MODULES`
 
 from __future__ import annotations
 
-from archsim.algorithms.control_graph import n_params_ctl
+from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.algorithms.taskgraph import Step
 from archsim.arch.des import Plan, Stage, Task
@@ -145,7 +145,7 @@ def build(cfg: ArchConfig) -> Plan:
                 continue
             words = part_words(step, d, items)
             if d == "theta" and dst == "control":
-                words = items * n_params_ctl(n) if step.split == "n" else n * n_params_ctl(n)
+                words = items * n_law_rows(n) if step.split == "n" else n * n_law_rows(n)
             task = Task(f"{d}.to.{dst}.{src.procs[pi].split('.')[-1]}", (BUS,), link.transfer_us(words),
                         kind="transfer", waits=((local, 0),), provides=(provides,),
                         release_s=((src.module + 1) * T if latched else None), step=src_step)

@@ -9,7 +9,7 @@ what the loop then runs.
 
 from __future__ import annotations
 
-from archsim.algorithms.control_graph import n_params_ctl
+from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.taskgraph import TaskGraph
 from archsim.arch.des import Task
 from archsim.arch.interconnect import Link
@@ -46,7 +46,7 @@ def insert_after(tasks: list[Task], name: str, task: Task) -> list[Task]:
 def theta_transfer(n: int, sender: str, bus: str, link: Link, *, after: str, name: str = "theta.send",
                    words: int | None = None) -> Task:
     """Theta (the rows the controller needs: A', B', C') sent to the control processor."""
-    w = n * n_params_ctl(n) if words is None else words
+    w = n * n_law_rows(n) if words is None else words
     return Task(name, (sender, bus), link.transfer_us(w), kind="transfer", after=(after,),
                 provides=(THETA_CTL,), step="theta")
 

@@ -7,7 +7,8 @@ import io
 import json
 
 from archsim.algorithms.control_graph import control_graph
-from archsim.algorithms.rls_graph import n_params, rls_graph
+from archsim.algorithms.dims import n_params
+from archsim.algorithms.rls_graph import rls_graph
 from archsim.commands.output_args import add_output_arguments, output_format
 from archsim.errors import ConfigError
 

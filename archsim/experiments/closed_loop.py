@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from archsim.algorithms.rls_graph import n_params
+from archsim.algorithms.dims import n_params
 from archsim.experiments import claims
 from archsim.experiments.jobs import ArchSpec
 from archsim.loop import registry

@@ -354,7 +354,7 @@ def power(exp: Experiment, robot: str = ROBOT, period_s: float = PERIOD_S) -> di
     mdl = fastdyn.pack(load_robot(robot))
     y, u = exp.q_rad, exp.u_nm
     n = y.shape[1]
-    psi, v = np.empty(position_model.n_params(n)), np.empty(n)
+    psi, v = np.empty(position_model.n_position_params(n)), np.empty(n)
     neglected, error = [], []
     for k in range(2, len(y)):
         theta = position_model.true_theta(mdl, y[k - 2], period_s)

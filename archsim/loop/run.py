@@ -39,7 +39,7 @@ import numpy as np
 
 from archsim.version import __version__
 from archsim.algorithms.actc import nominal_theta
-from archsim.algorithms.regressor import n_params
+from archsim.algorithms.dims import n_params
 from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import ROBOT_DIR, build_model, check_mass_matrix, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
