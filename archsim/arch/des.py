@@ -95,9 +95,9 @@ class _CountingEnvironment(simpy.Environment):
 class _Job:
     stage: str
     sample: int
-    release_s: int            # ticks, as every time of a running simulation
-    ready_s: int | None = None
-    finish_s: int | None = None
+    release_ticks: int        # ticks, as every time of a running simulation
+    ready_ticks: int | None = None
+    finish_ticks: int | None = None
     skipped: bool = False
     reason: str = ""
     blocked_by: int | None = None  # skipped because this sample of the stage was still running
@@ -294,8 +294,8 @@ class Simulation:
             return {name: data[:, i].copy() for i, name in enumerate(names)}
 
         order = sorted(self.jobs, key=lambda j: (self.stage_index[j.stage], j.sample))  # as extend() gives them
-        jobs = [(self.label[j.stage], j.sample, j.release_s, -1 if j.ready_s is None else j.ready_s,
-                 -1 if j.finish_s is None else j.finish_s, j.skipped, self.label[j.reason if j.blocked_by is None else ""],
+        jobs = [(self.label[j.stage], j.sample, j.release_ticks, -1 if j.ready_ticks is None else j.ready_ticks,
+                 -1 if j.finish_ticks is None else j.finish_ticks, j.skipped, self.label[j.reason if j.blocked_by is None else ""],
                  -1 if j.blocked_by is None else j.blocked_by) for j in order]
         job_cols = cols(jobs, JOB_FIELDS)
         job_cols["skipped"] = job_cols["skipped"].astype(bool)
@@ -311,12 +311,12 @@ class Simulation:
 
     def _job(self, st: Stage, k: int):
         env = self.env
-        release_s = k * self.T + self.stage_rel[st.name]
-        if release_s > env.now:
-            yield env.release_timeout(release_s - env.now, _RELEASE_BASE + self.stage_index[st.name] * 10**9 + k)
+        release_ticks = k * self.T + self.stage_rel[st.name]
+        if release_ticks > env.now:
+            yield env.release_timeout(release_ticks - env.now, _RELEASE_BASE + self.stage_index[st.name] * 10**9 + k)
         if k + st.every < self.horizon:
             self._new_job(st, k + st.every)
-        job = _Job(st.name, k, release_s, done=env.event())
+        job = _Job(st.name, k, release_ticks, done=env.event())
         job.done._arch = ("done", st.name, k)
         self.jobs.append(job)
         self.open_jobs[id(job)] = job
@@ -324,7 +324,7 @@ class Simulation:
         if st.skippable and not st.relay:
             if ext:
                 yield simpy.AllOf(env, [self.event(d, v) for d, v in ext])
-            job.ready_s = env.now
+            job.ready_ticks = env.now
             prev = self.last_job.get(st.name)
             cascade = any((d, v) in self.skipped_versions for d, v in ext)
             overrun = prev is not None and not prev.done.triggered
@@ -343,7 +343,7 @@ class Simulation:
             self._spawn(st, k, job, prev)
             if ext:
                 yield simpy.AllOf(env, [self.event(d, v) for d, v in ext])
-            job.ready_s = env.now
+            job.ready_ticks = env.now
 
     def _skip(self, st: Stage, k: int, prev: _Job | None):
         """Dropped job: its data versions resolve when the previous job's do, never as 'ready'."""
@@ -399,7 +399,7 @@ class Simulation:
 
     def _finish(self, job: _Job):
         yield simpy.AllOf(self.env, list(job.tasks_done.values()))
-        job.finish_s = self.env.now
+        job.finish_ticks = self.env.now
         self.open_jobs.pop(id(job), None)
         job.done.succeed()
 

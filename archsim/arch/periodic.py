@@ -40,7 +40,7 @@ from archsim.arch.records import busy_ticks, extend, extend_drift, release_limit
 _PENDING = simpy.events.PENDING
 #: Generator locals that are not state: the simulation itself, the environment, constants.
 _SKIP = frozenset({"self", "env"})
-_TIMES = frozenset({"release_s", "release", "ready", "start", "finish"})
+_TIMES = frozenset({"release_ticks", "release", "ready", "start", "finish"})
 _PLAIN = frozenset({"d", "datum", "r", "names", "order", "dur", "cascade", "overrun"})
 _EVENTS = frozenset({"ev", "older", "mine", "req"})
 _EVENT_LISTS = frozenset({"deps", "evs"})
@@ -91,8 +91,8 @@ class Detector:
         procs = sorted(desc.process(proc) for proc in sim.procs)
         queue = desc.queue()
         resources = desc.resources()
-        jobs = sorted(repr((desc.job_id(job), job.release_s - desc.tb,
-                            None if job.ready_s is None else job.ready_s - desc.tb, sorted(job.dropped)))
+        jobs = sorted(repr((desc.job_id(job), job.release_ticks - desc.tb,
+                            None if job.ready_ticks is None else job.ready_ticks - desc.tb, sorted(job.dropped)))
                       for job in desc.noted_jobs(sim.open_jobs.values()))
         last = tuple((st, desc.job_id(j), j.done.triggered) for st, j in sorted(sim.last_job.items()))
         data = self._data(k, desc.note, desc.vrel)
@@ -131,7 +131,7 @@ def _versions(sim, k: int, note, vrel, samples: list[int], hi: int) -> tuple:
 class _Describer:
     """Writes processes, events, queues and jobs down relative to sample ``k`` and time ``tb`` (ticks).
 
-    ``own_release``: a process's release locals (``release_s``, ``release``) are written relative to
+    ``own_release``: a process's release locals (``release_ticks``, ``release``) are written relative to
     its own sample's k T, not to ``tb`` (a saturated schedule's releases are behind it: they are read
     no more).  The events referred to are noted on the way and described by :meth:`described`.
     """
@@ -182,7 +182,7 @@ class _Describer:
                     self.note(e)
 
     def local(self, name, value, own: int):
-        if name in ("release_s", "release") and self.own_release:
+        if name in ("release_ticks", "release") and self.own_release:
             return ("own", value - own * self.sim.T)
         if name in _TIMES:
             return value - self.tb
@@ -346,7 +346,7 @@ class DriftDetector:
         """Job ``job``'s state relative to its own sample and release, if it is dormant; else None."""
         if job.done.triggered or any(e.triggered for e in job.tasks_done.values()):
             return None
-        if (job.ready_s is not None) if self.ext[st.name] else (job.ready_s != job.release_s):
+        if (job.ready_ticks is not None) if self.ext[st.name] else (job.ready_ticks != job.release_ticks):
             return None
         for proc in procs:
             target = proc._target
@@ -356,7 +356,7 @@ class DriftDetector:
                 return None
         known = self.tails.get(id(job))
         if known is None:
-            desc = _Describer(self.sim, job.sample, job.release_s, own_release=True)
+            desc = _Describer(self.sim, job.sample, job.release_ticks, own_release=True)
             known = repr((sorted(desc.process(proc) for proc in procs),
                           sorted(repr((desc.job_id(j), sorted(j.dropped))) for j in desc.noted_jobs([job])),
                           desc.described()))
@@ -400,7 +400,7 @@ class DriftDetector:
         procs = sorted(desc.process(proc) for key, ps in by_job.items() if key not in dormant for proc in ps)
         queue = desc.queue()
         resources = desc.resources(lambda req: (names[req.priority[1]], req.priority[0]) not in dormant)
-        job_rows = sorted(repr((desc.job_id(j), j.ready_s - t if self.ext[j.stage] and j.ready_s is not None
+        job_rows = sorted(repr((desc.job_id(j), j.ready_ticks - t if self.ext[j.stage] and j.ready_ticks is not None
                                 else None, sorted(j.dropped))) for j in desc.noted_jobs(active))
         hi = max(a - st.every for st, a in zip(sim.plan.stages, starts.values()))
         data = _versions(sim, f, desc.note, desc.vrel, [j.sample for j in active] + [f], hi)
