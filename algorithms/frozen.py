@@ -40,7 +40,7 @@ def frozen_theta(rows, consts, out):
     out[:] = rows
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
     return IdentifierSetup(rows0=theta0.copy(), cov0=np.zeros((1, 1, 1)), consts=np.zeros(1), work_size=1,
                            q_trace=None, reference=FrozenIdentifier())
 

@@ -431,9 +431,9 @@ def prior_inputs(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: 
 
 
 def adjusted_settings(settings: KalmanSettings, r_factor: float, noise_rad: float, period_s: float,
-                      unit: int) -> KalmanSettings:
+                      samples_per_step: int) -> KalmanSettings:
     """The rule's settings for one run: R times the gain sweep's factor, plus a known encoder noise's share,
-    and the covariances of the identifier's model at ``unit`` samples a step (docs/algorithms.md)."""
+    and the covariances of the identifier's model at ``samples_per_step`` samples a step (docs/algorithms.md)."""
     r_var = settings.r_var
     if r_factor != 1.0:
         # The gain sweep's "noise ratio": R scaled, P0 and Q kept; larger R, smaller gain g.
@@ -443,12 +443,12 @@ def adjusted_settings(settings: KalmanSettings, r_factor: float, noise_rad: floa
         # differenced velocity (n_k - 2 n_(k-1) + n_(k-2)) / T: variance 6 sigma^2 / T^2.
         r_var = r_var + 6.0 * noise_rad**2 / period_s**2
     p0, q_diag = settings.p0_diag, settings.q_diag
-    if unit > 1:  # the identifier's model at unit * T: covariances scale
-        p0, q_diag, r_var = p0 * unit**2, q_diag * (unit * unit * unit), r_var * unit
+    if samples_per_step > 1:  # the identifier's model at samples_per_step * T: covariances scale
+        p0, q_diag, r_var = p0 * samples_per_step**2, q_diag * (samples_per_step * samples_per_step * samples_per_step), r_var * samples_per_step
     return KalmanSettings(settings.u_scale, settings.yc_scale, p0, q_diag, r_var)
 
 
-def rule_settings(cfg, ctx, unit: int, prefix: str = "identifier.kalman") -> KalmanSettings:
+def rule_settings(cfg, ctx, samples_per_step: int, prefix: str = "identifier.kalman") -> KalmanSettings:
     """The rule's settings for one run (:func:`kalman_settings`, then :func:`adjusted_settings`).
 
     ``prefix`` names the plug-in whose ``q_factor``, ``r_factor`` and ``rated_payload_kg`` apply
@@ -456,7 +456,7 @@ def rule_settings(cfg, ctx, unit: int, prefix: str = "identifier.kalman") -> Kal
     """
     settings = kalman_settings(ctx, cfg.model_scale, cfg.get(f"{prefix}.rated_payload_kg"),
                                cfg.omega_rad_s, cfg.substep_s, cfg.get(f"{prefix}.q_factor"))
-    return adjusted_settings(settings, cfg.get(f"{prefix}.r_factor"), cfg.noise_rad, ctx.period_s, unit)
+    return adjusted_settings(settings, cfg.get(f"{prefix}.r_factor"), cfg.noise_rad, ctx.period_s, samples_per_step)
 
 
 def rule(cfg, ctx, prefix: str = "identifier.kalman") -> dict:
@@ -465,8 +465,8 @@ def rule(cfg, ctx, prefix: str = "identifier.kalman") -> dict:
     return {name: getattr(settings, name) for name in _FIELDS}
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    settings = rule_settings(cfg, ctx, unit)
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
+    settings = rule_settings(cfg, ctx, samples_per_step)
     chi2, cap, box = safeguards(cfg, settings.p0_diag)
     ident = KalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode(), gate_chi2=chi2, walk_cap=cap, box=box)
     rows, p0 = ident.initial_state(theta0)

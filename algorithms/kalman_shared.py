@@ -218,9 +218,9 @@ def kalman_shared_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, co
     return g, s > 0.0 and np.isfinite(g)
 
 
-def settings_for(cfg, ctx, unit: int) -> SharedSettings:
+def settings_for(cfg, ctx, samples_per_step: int) -> SharedSettings:
     """The bank's rule for one run (its own factors), merged into one diagonal by ``merge``."""
-    bank = rule_settings(cfg, ctx, unit, "identifier.kalman-shared")
+    bank = rule_settings(cfg, ctx, samples_per_step, "identifier.kalman-shared")
     return shared_settings(bank, cfg.get("identifier.kalman-shared.merge"))
 
 
@@ -230,8 +230,8 @@ def rule(cfg, ctx) -> dict:
     return {f.name: getattr(settings, f.name) for f in fields(settings)}
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
-    settings = settings_for(cfg, ctx, unit)
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
+    settings = settings_for(cfg, ctx, samples_per_step)
     ident = SharedKalmanIdentifier(settings, lag_mode=cfg.resolved_lag_mode())
     rows, p0 = ident.initial_state(theta0)
     n, m = rows.shape

@@ -284,12 +284,12 @@ def split_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s
     return _SETTINGS[key]
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
     n = ctx.spec.n
     # The default identifier's factors, at their defaults: its options are refused for another identifier.
     rule = split_settings(ctx, cfg.model_scale, cfg.get("identifier.kalman.rated_payload_kg"), cfg.omega_rad_s,
                           cfg.substep_s, cfg.get("identifier.kalman.q_factor"))
-    settings = tuple(adjusted_settings(s, cfg.get("identifier.kalman.r_factor"), cfg.noise_rad, ctx.period_s, unit)
+    settings = tuple(adjusted_settings(s, cfg.get("identifier.kalman.r_factor"), cfg.noise_rad, ctx.period_s, samples_per_step)
                      for s in rule)
     ident = SplitIdentifier(settings, lag_mode=cfg.resolved_lag_mode())
     rows, cov = ident.initial_state(theta0)

@@ -217,11 +217,11 @@ class ModelReferenceIdentifier:
         return (rows, f), gain, ok, ("" if ok else "model-reference adaptation gain lost positive definiteness")
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
     npar, n = theta0.shape
     w = npar - n
     rows = initial_rows(theta0, np.zeros(n))  # the closed loop starts at rest: model velocity 0
-    consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * unit, 1)
+    consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * samples_per_step, 1)
     cov0 = cfg.get("identifier.model-reference.alpha") * np.eye(w)
     return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0,
                            reference=ModelReferenceIdentifier(consts, cov0, np.zeros(n)))

@@ -165,7 +165,7 @@ def thesis_theta(rows, consts, out):
     out[:] = rows
 
 
-def _setup(cfg, ctx, theta0, unit) -> IdentifierSetup:
+def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
     """The plug-in's set-up: alpha and lambda as given, else the rule's (:mod:`archsim.algorithms.rls_rule`)."""
     alpha, lam = cfg.get("identifier.thesis.alpha"), cfg.get("identifier.thesis.lambda")
     if alpha is None or lam is None:

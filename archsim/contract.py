@@ -295,9 +295,11 @@ class Identifier:
     failure : str
         Why a run stopped when ``step`` returns ok False.
     setup : callable
-        ``setup(cfg, ctx, theta0, unit) -> IdentifierSetup``: ``theta0`` (p x n) is
-        Theta(0) from the nominal model, in the identifier's model unit
-        (``unit`` samples per model step, reduced rate "period").
+        ``setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup``: ``theta0``
+        (p x n) is Theta(0) from the nominal model, discretised at the identifier's
+        model step; ``samples_per_step`` (an int) is the number of samples T in one
+        model step (M at the reduced rate "period", else 1).  The loop passes the
+        arguments positionally, so a plug-in may name them as it likes.
     step, theta : numba dispatchers
         The compiled update and Theta (module docstring).
     lag_modes : tuple of str

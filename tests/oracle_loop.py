@@ -82,7 +82,7 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
 
     # Controller state: the identifier's NumPy-level reference and the law's (their set-ups give them).
     m_rate = timing.id_every
-    unit = run.unit
+    samples_per_step = run.samples_per_step
     uses_identifier = registry.controller(cfg.controller).uses_identifier
     ident = run.ident.reference if uses_identifier else None
     assert not uses_identifier or ident is not None, f"identifier {cfg.identifier}: its set-up gives no reference"
@@ -120,8 +120,8 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
 
         if uses_identifier:
             state = hist[-1]
-            if k >= unit and k % m_rate == 0:
-                regressor(y_meas[k - unit], u_id[k - unit], psi)
+            if k >= samples_per_step and k % m_rate == 0:
+                regressor(y_meas[k - samples_per_step], u_id[k - samples_per_step], psi)
                 n_id = max(timing.lag_at(k), 1) if cfg.resolved_lag_mode() != "controller" else 1
                 lag_state = hist[max(k - n_id, 0)]
                 state, g, ok, why = ident.update(hist[k - 1], lag_state, psi, qdm, n_id)
@@ -136,9 +136,9 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
             if k > 0:
                 hist.append(state)
             if theta_log is not None:
-                theta_log.append(_from_unit(ident.theta(state), n, unit).copy())
+                theta_log.append(_from_model_step(ident.theta(state), n, samples_per_step).copy())
             if refresh and (k == 0 or k >= run.ident.startup_samples):
-                theta_c = _from_unit(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, unit)
+                theta_c = _from_model_step(ident.theta(hist[max(k - timing.lag_at(k), 0)]), n, samples_per_step)
         if refresh and age > 0 and k >= age:
             # the model terms from the state the model processor had, A samples ago; that torque is not applied
             _, code = law.torque(k, True, *measured[k - age], theta_c)
@@ -188,9 +188,9 @@ def oracle_loop(run: Run, plant_backend: str = "numba", record_theta: bool = Fal
 
 
 
-def _from_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
-    if unit == 1:
+def _from_model_step(theta: np.ndarray, n: int, samples_per_step: int) -> np.ndarray:
+    if samples_per_step == 1:
         return theta
     out = theta.copy()
-    out[n:] /= unit
+    out[n:] /= samples_per_step
     return out

@@ -58,7 +58,7 @@ PACKAGE = {
             out[:] = rows
 
 
-        def setup(cfg, ctx, theta0, unit):
+        def setup(cfg, ctx, theta0, samples_per_step):
             return IdentifierSetup(rows0=theta0.copy(), cov0=np.zeros((1, 1, 1)),
                                    consts=np.array([cfg.get("identifier.epgrad.mu")]), work_size=1, q_trace=None)
         ''',

@@ -68,7 +68,7 @@ class ToyReference:
         return state[0]
 
 
-def toy_setup(cfg, ctx, theta0, unit):
+def toy_setup(cfg, ctx, theta0, samples_per_step):
     mu = cfg.get("identifier.toy.mu")
     return IdentifierSetup(rows0=theta0.copy(), cov0=np.zeros((1, 1, 1)), consts=np.array([mu]), work_size=1,
                            q_trace=None, reference=ToyReference(mu))

@@ -50,7 +50,7 @@ class Sim(NamedTuple):
     delay_frac_s: float    # ... plus this part of the next one (0 <= frac < h_s): the exact delay
     lags: np.ndarray       # (L_pat,) int64: N_k = lags[k % L_pat]
     id_every: int          # M of the reduced-rate identifier
-    unit: int              # the identifier's model unit (M in the "period" reading, else 1)
+    samples_per_step: int  # samples per identifier model step (M in the "period" reading, else 1)
     model_every: int       # dual-rate model period M
     model_age: int         # ... and age A: refreshed at k = 0 and k = A + jM, from the state of k - A (Timing)
     torque_limit_nm: float
@@ -219,8 +219,8 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
         if ident.active:
             slot = k % ring
             prev = (k - 1) % ring
-            if k >= sim.unit and k % sim.id_every == 0:
-                regressor(y_meas[k - sim.unit], out.u_id[k - sim.unit], psi)
+            if k >= sim.samples_per_step and k % sim.id_every == 0:
+                regressor(y_meas[k - sim.samples_per_step], out.u_id[k - sim.samples_per_step], psi)
                 n_id = max(sim.lags[k % n_lags], 1) if sim.id_lagged else 1
                 lag = max(k - n_id, 0) % ring
                 g, ok = identify(ident.index, ident.rows[prev], ident.cov[prev], ident.rows[lag], ident.cov[lag],
@@ -236,14 +236,14 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
                 identified_theta(ident.index, ident.rows[slot], ident.consts, theta_new)
                 for r in range(npar):
                     for j in range(n):
-                        out.theta_log[k, r, j] = theta_new[r, j] / sim.unit if r >= n else theta_new[r, j]
+                        out.theta_log[k, r, j] = theta_new[r, j] / sim.samples_per_step if r >= n else theta_new[r, j]
             if refresh and (k == 0 or k >= sim.startup):  # in the start-up the law keeps Theta(0) (k = 0's)
                 src = max(k - sim.lags[k % n_lags], 0) % ring
                 identified_theta(ident.index, ident.rows[src], ident.consts, theta_c)
-                if sim.unit > 1:
+                if sim.samples_per_step > 1:
                     for r in range(n, npar):
                         for j in range(n):
-                            theta_c[r, j] /= sim.unit
+                            theta_c[r, j] /= sim.samples_per_step
         src = max(k - age, 0)
         if refresh and src < k:  # the model terms of the older (measured) state; its torque is not applied
             code = control(ctrl.index, k, True, nominal_arm, ctrl.consts, ctrl.state, q_meas[src], y_meas[src], path,

@@ -212,8 +212,8 @@ class Run:
     noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
     hold: np.ndarray         # nominal gravity torque at q_0, held before the first torque acts
     q0: np.ndarray           # the arm's q(0): q_des(0), moved by a few ulps for an ensemble member > 0
-    unit: int                # the identifier's model is discretised at unit * T
-    theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's unit (if it has one)
+    samples_per_step: int    # the identifier's model is discretised at samples_per_step * T
+    theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's model step (if it has one)
     ident: object            # IdentifierSetup (controllers that use an identifier), else None
     ctrl: object             # ControllerSetup
     p_limit: float           # largest trace of the identifier's covariance (docs/verdicts.md); inf without one
@@ -253,19 +253,19 @@ def setup(cfg: LoopConfig) -> Run:
     rng = np.random.default_rng(cfg.seed)
     noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
     period_mode = timing.id_mode == "period" and timing.id_every > 1
-    unit = timing.id_every if period_mode else 1
+    samples_per_step = timing.id_every if period_mode else 1
     controller = registry.controller(cfg.controller)
     ident, p_limit, theta0 = None, math.inf, None
     if controller.uses_identifier:
-        theta0 = _to_unit(theta_t.copy(), n, unit)
-        ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, unit)
+        theta0 = _to_model_step(theta_t.copy(), n, samples_per_step)
+        ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, samples_per_step)
         if ident.q_trace is not None:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
     q0 = start_state(ctx.q_des[0], cfg.get(MEMBER_KEY))
     est_gain = None if cfg.velocity_estimator == "difference" else estimator_gains(ctx, cfg.noise_rad)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
-               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl,
+               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, samples_per_step=samples_per_step, theta0=theta0, ident=ident, ctrl=ctrl,
                p_limit=p_limit, est_gain=est_gain)
 
 
@@ -401,7 +401,7 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
                             np.zeros(run.ctrl.state_size))
     sim = kernel.Sim(
         float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, float(run.delay_frac_s), lags,
-        timing.id_every, run.unit, timing.model_every, model_age(cfg),
+        timing.id_every, run.samples_per_step, timing.model_every, model_age(cfg),
         float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
         cfg.id_input == "applied", watch.new_flags(), run.q0, cfg.resolved_lag_mode() != "controller",
@@ -461,10 +461,10 @@ def failure_text(code: int, cfg: LoopConfig) -> str:
     return FAILURES[code]
 
 
-def _to_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
-    """Per-T Theta -> the identifier's model discretised at unit * T (non-identity rows times unit)."""
-    if unit == 1:
+def _to_model_step(theta: np.ndarray, n: int, samples_per_step: int) -> np.ndarray:
+    """Per-T Theta -> the identifier's model discretised at samples_per_step * T (non-identity rows times it)."""
+    if samples_per_step == 1:
         return theta
     out = theta.copy()
-    out[n:] *= unit
+    out[n:] *= samples_per_step
     return out
