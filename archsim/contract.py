@@ -90,8 +90,8 @@ class Param:
     ----------
     key : str
         Dotted name (``plant.payload_kg``), used by ``--set`` and ``sweep --set``.
-    kind : {"float", "int", "choice", "str"}
-        Value type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
+    value_type : {"float", "int", "choice", "str"}
+        The value's type; ``choice`` takes one of ``choices``, ``str`` a name or a path.
     default
         Value when not given; None: decided by something else, said by ``default_text``.
     unit : str
@@ -111,7 +111,7 @@ class Param:
     """
 
     key: str
-    kind: str
+    value_type: str
     default: object
     unit: str
     reason: str
@@ -139,11 +139,11 @@ class Param:
         """What the parameter allows, in words (the tail of its ConfigError)."""
         if self.allowed_text:
             return self.allowed_text
-        if self.kind == "choice":
+        if self.value_type == "choice":
             return "one of " + ", ".join(self.choices)
-        if self.kind == "str":
+        if self.value_type == "str":
             return "a shipped name or a .toml file"
-        what = "an integer" if self.kind == "int" else "a number"
+        what = "an integer" if self.value_type == "int" else "a number"
         parts = []
         if self.low is not None:
             parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
@@ -155,13 +155,13 @@ class Param:
     def check(self, value, where: str | None = None):
         """``value`` if it is allowed, else a ConfigError naming ``flag`` (or ``where``)."""
         name = where or self.flag
-        if self.kind == "choice":
+        if self.value_type == "choice":
             if value is None and self.default is None:
                 return None
             if not isinstance(value, str) or value not in self.choices:
                 raise ConfigError(name, value, self.allowed)
             return value
-        if self.kind == "str":
+        if self.value_type == "str":
             if value is None and self.default is None:
                 return None
             if not isinstance(value, str) or not value:
@@ -170,7 +170,7 @@ class Param:
         if value is None and self.default is None:
             return None
         # A bool or a string is a wrong type, not a number to compare (no TypeError from the API).
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.kind == "int" and not isinstance(value, int)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.value_type == "int" and not isinstance(value, int)):
             raise ConfigError(name, value, self.allowed)
         if not math.isfinite(value):
             raise ConfigError(name, value, self.allowed)
@@ -183,13 +183,13 @@ class Param:
     def parse(self, text: str, where: str | None = None):
         """A command-line string as this parameter's value (checked)."""
         name = where or self.flag
-        if self.kind in ("choice", "str"):
+        if self.value_type in ("choice", "str"):
             return self.check(text, name)
         try:
-            value = int(text) if self.kind == "int" else float(text)
+            value = int(text) if self.value_type == "int" else float(text)
         except (TypeError, ValueError):
             raise ConfigError(name, text, self.allowed) from None
-        if self.kind == "float" and not math.isfinite(value):
+        if self.value_type == "float" and not math.isfinite(value):
             raise ConfigError(name, text, self.allowed)
         try:
             return self.check(value, name)

@@ -35,7 +35,7 @@ def dest(key: str) -> str:
 
 def _help(p: Param, values: bool) -> str:
     default = p.default_shown
-    unit = f" {p.unit}" if p.unit and p.default is not None and p.kind in ("float", "int") else ""
+    unit = f" {p.unit}" if p.unit and p.default is not None and p.value_type in ("float", "int") else ""
     what = f"{p.allowed}" + (" (values: a:b, a:b:step or a comma list)" if values and p.sweepable else "")
     return f"{p.key}: {what}; default {default}{unit}"
 
@@ -47,7 +47,7 @@ def add_loop_arguments(parser, skip: tuple[str, ...] = (), values: bool = False)
         if p.key in skip:
             continue
         g.add_argument(p.flag, *p.aliases, dest=dest(p.key), default=None,
-                       metavar="VALUES" if values and p.sweepable else p.kind.upper(), help=_help(p, values))
+                       metavar="VALUES" if values and p.sweepable else p.value_type.upper(), help=_help(p, values))
     g.add_argument("--algorithm", default=None, metavar="NAME",
                    help="controller[/identifier], e.g. actc/thesis, ct, pid (= --controller and --identifier); with "
                         "an architecture, the algorithm mapped onto it instead of the one its file names")

@@ -50,7 +50,7 @@ def rows() -> list[dict]:
 
     out = []
     for p in registry.params().values():
-        out.append({"key": p.key, "flag": " / ".join((p.flag,) + p.aliases), "type": p.kind,
+        out.append({"key": p.key, "flag": " / ".join((p.flag,) + p.aliases), "type": p.value_type,
                     "default": p.default, "default_shown": p.default_shown, "unit": p.unit, "allowed": p.allowed,
                     "sweepable": p.sweepable, "reason": p.reason})
     return out

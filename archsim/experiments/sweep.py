@@ -73,8 +73,8 @@ def parse_values(text: str, dim: Param, where: str | None = None) -> list:
     values: list = []
     for item in text.split(","):
         item = item.strip()
-        if dim.kind in ("choice", "str"):
-            if dim.kind == "str":
+        if dim.value_type in ("choice", "str"):
+            if dim.value_type == "str":
                 values.append(dim.check(item))
                 continue
             if item not in dim.choices:
@@ -89,7 +89,7 @@ def parse_values(text: str, dim: Param, where: str | None = None) -> list:
             points = nums
         else:
             start, stop = nums[0], nums[1]
-            if len(parts) == 2 and dim.kind == "float":
+            if len(parts) == 2 and dim.value_type == "float":
                 raise ConfigError(dim.flag, text, f"a step for a range of {dim.allowed} (a:b:step)")
             step = nums[2] if len(parts) == 3 else Decimal(1)
             if not step > 0:
@@ -102,7 +102,7 @@ def parse_values(text: str, dim: Param, where: str | None = None) -> list:
             points = [start + i * step for i in range(count)]
         for p in points:
             _check_low(p, dim, text)
-            values.append(int(p) if dim.kind == "int" else float(p))
+            values.append(int(p) if dim.value_type == "int" else float(p))
     return list(dict.fromkeys(values))
 
 
@@ -113,7 +113,7 @@ def _decimal(part: str, dim: Param, text: str) -> Decimal:
         raise ConfigError(dim.flag, text, f"{dim.allowed} as a:b[:step] or a comma list") from None
     if not value.is_finite():
         raise ConfigError(dim.flag, text, dim.allowed)
-    if dim.kind == "int" and value != value.to_integral_value():
+    if dim.value_type == "int" and value != value.to_integral_value():
         raise ConfigError(dim.flag, text, dim.allowed)
     return value
 

@@ -26,8 +26,8 @@ MAX_MEMBER = 999_999
 MAX_ENSEMBLE = 256
 
 
-def _p(key, kind, default, unit, reason, flag, **kw) -> Param:
-    return Param(key, kind, default, unit, reason, flag, **kw)
+def _p(key, value_type, default, unit, reason, flag, **kw) -> Param:
+    return Param(key, value_type, default, unit, reason, flag, **kw)
 
 
 #: The loop's own parameters (each shipped identifier's and controller's are declared in algorithms/shipped.py).
