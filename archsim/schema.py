@@ -1,6 +1,6 @@
 """One schema for every input file: robots, trajectories, architectures, experiments.
 
-Each file kind is a :data:`Table` of :class:`Key` s: type, whether required,
+Each file type is a :data:`Table` of :class:`Key` s: type, whether required,
 default, range, choices, vector length, nested tables.  :func:`validate`
 checks a parsed TOML document against it (unknown keys, missing keys, wrong
 types, non-finite numbers, out-of-range values) and returns it with the
@@ -25,7 +25,8 @@ from pathlib import Path
 
 from archsim.errors import ConfigError, check_keys
 
-KINDS = ("robot", "trajectory", "architecture", "experiment", "space")
+#: The types of input file (``archsim check --file-type``).
+FILE_TYPES = ("robot", "trajectory", "architecture", "experiment", "space")
 
 #: Most processors in one place (array PEs, a pipeline group, the dual-rate identifier's):
 #: far more than the 595 upper-triangle entries of P that the widest step splits for n = 6,
@@ -122,14 +123,14 @@ def _in_range(v, k: Key) -> bool:
     return True
 
 
-def _scalar_ok(v, kind: str, k: Key) -> bool:
-    if kind == "number":
+def _scalar_ok(v, scalar_type: str, k: Key) -> bool:
+    if scalar_type == "number":
         return _is_number(v) and _in_range(v, k)
-    if kind == "integer":
+    if scalar_type == "integer":
         return _is_integer(v) and _in_range(v, k)
-    if kind == "string":
+    if scalar_type == "string":
         return isinstance(v, str) and (not k.choices or v in k.choices)
-    raise AssertionError(kind)
+    raise AssertionError(scalar_type)
 
 
 def validate(data: dict, table: Table, where: str | None, scope: str = "") -> dict:
@@ -271,8 +272,8 @@ def read_toml(path: str | Path) -> dict:
         raise ConfigError("toml", msg, "valid TOML", str(path)) from None
 
 
-def detect_kind(path: str | Path, data: dict) -> str:
-    """The file's kind: from its directory (``robots/`` ...), else from its content.
+def detect_file_type(path: str | Path, data: dict) -> str:
+    """The file's type (one of :data:`FILE_TYPES`): from its directory (``robots/`` ...), else from its content.
 
     Content: ``[[link]]`` = robot, ``q_start_deg`` = trajectory, ``arch`` =
     architecture, ``[table_5_1]`` = experiment, ``[[family]]`` = a search space of ``archsim recommend``.
@@ -282,12 +283,12 @@ def detect_kind(path: str | Path, data: dict) -> str:
               "experiments": "experiment", "spaces": "space"}
     if parent in by_dir:
         return by_dir[parent]
-    for key, kind in (("link", "robot"), ("q_start_deg", "trajectory"), ("arch", "architecture"),
-                      ("table_5_1", "experiment"), ("family", "space")):
+    for key, file_type in (("link", "robot"), ("q_start_deg", "trajectory"), ("arch", "architecture"),
+                           ("table_5_1", "experiment"), ("family", "space")):
         if key in data:
-            return kind
-    raise ConfigError("kind", None, "a robot ([[link]]), trajectory (q_start_deg), architecture (arch = ...) or "
-                      "experiment ([table_5_1]) file, a recommend space ([[family]]), or --kind", str(path))
+            return file_type
+    raise ConfigError("file type", None, "a robot ([[link]]), trajectory (q_start_deg), architecture (arch = ...) or "
+                      "experiment ([table_5_1]) file, a recommend space ([[family]]), or --file-type", str(path))
 
 
 # --- the schemas ------------------------------------------------------------------------------

@@ -164,10 +164,10 @@ def toml_text(d: dict) -> str:
     return "".join(f"{json.dumps(k)} = {toml_value(v)}\n" for k, v in d.items())
 
 
-def table_of(kind: str, data: dict) -> dict:
-    if kind == "experiment":
+def table_of(file_type: str, data: dict) -> dict:
+    if file_type == "experiment":
         return claims.EXPERIMENT
-    return architecture_table(data["arch"]) if kind == "architecture" else schema.SCHEMAS[kind]
+    return architecture_table(data["arch"]) if file_type == "architecture" else schema.SCHEMAS[file_type]
 
 
 def entries(data: dict, table: dict, path: tuple = ()):
@@ -227,30 +227,30 @@ def bad_values(key: schema.Key, value, draw) -> list:
 
 @st.composite
 def mutated_files(draw):
-    """(kind, source, TOML text, the key the error must name, the line of a syntax error or None)."""
-    kind = draw(st.sampled_from(list(SOURCES)))
-    source = draw(st.sampled_from(SOURCES[kind]))
+    """(file_type, source, TOML text, the key the error must name, the line of a syntax error or None)."""
+    file_type = draw(st.sampled_from(list(SOURCES)))
+    source = draw(st.sampled_from(SOURCES[file_type]))
     data = tomllib.loads((WORKLOADS / source).read_text())
-    table = table_of(kind, data)
+    table = table_of(file_type, data)
     how = draw(st.sampled_from(["drop", "unknown", "bad value", "bad element", "joint limit", "syntax"]))
     present = list(entries(data, table))
     required = [(p, k) for p, k, _ in present if k.required]
     vectors = [(p, k, v) for p, k, v in present if k.type == "vector"]
-    if (how == "bad element" and not vectors) or (how == "joint limit" and kind not in ("robot", "trajectory")):
+    if (how == "bad element" and not vectors) or (how == "joint limit" and file_type not in ("robot", "trajectory")):
         how = "syntax"
     if how == "drop":
         path, _ = draw(st.sampled_from(required))
         del get_parent(data, path)[path[-1]]
-        return kind, source, toml_text(data), dotted(path), None
+        return file_type, source, toml_text(data), dotted(path), None
     if how == "unknown":
         path, _, d = draw(st.sampled_from(list(tables_in(data, table))))
         name = draw(st.from_regex(r"[a-z][a-z0-9_]{0,12}", fullmatch=True).filter(lambda s: s not in d))
         d[name] = draw(st.sampled_from([1, 2.5, "x", True, [1, 2]]))
-        return kind, source, toml_text(data), dotted(path + (name,)), None
+        return file_type, source, toml_text(data), dotted(path + (name,)), None
     if how == "bad value":
         path, key, value = draw(st.sampled_from([e for e in present if e[0] != ("arch",)]))
         get_parent(data, path)[path[-1]] = draw(st.sampled_from(bad_values(key, value, draw)))
-        return kind, source, toml_text(data), dotted(path), None
+        return file_type, source, toml_text(data), dotted(path), None
     if how == "bad element":
         path, key, value = draw(st.sampled_from(vectors))
         i = draw(st.integers(0, len(value) - 1))
@@ -262,12 +262,12 @@ def mutated_files(draw):
         if key.choices:
             bad.append("no-such-step")
         value[i] = draw(st.sampled_from(bad))
-        return kind, source, toml_text(data), f"{dotted(path)}[{i}]", None
+        return file_type, source, toml_text(data), f"{dotted(path)}[{i}]", None
     if how == "joint limit":
-        if kind == "robot":  # q_min above q_max
+        if file_type == "robot":  # q_min above q_max
             i = draw(st.integers(0, len(data["link"]) - 1))
             data["link"][i]["q_min_deg"] = data["link"][i]["q_max_deg"] + draw(st.floats(0.0, 360.0))
-            return kind, source, toml_text(data), f"link[{i}].q_min_deg", None
+            return file_type, source, toml_text(data), f"link[{i}].q_min_deg", None
         from archsim.dynamics.robot import load_robot
 
         arm = load_robot(ROBOT_FOR[source])
@@ -275,26 +275,26 @@ def mutated_files(draw):
         i = draw(st.integers(0, arm.n - 1))
         lo, hi = math.degrees(arm.q_min_rad[i]), math.degrees(arm.q_max_rad[i])
         data[key][i] = draw(st.one_of(st.floats(hi + 0.01, hi + 720.0), st.floats(lo - 720.0, lo - 0.01)))
-        return kind, source, toml_text(data), f"{key}[{i}]", None
+        return file_type, source, toml_text(data), f"{key}[{i}]", None
     # A TOML syntax error on a chosen line of the shipped text.
     lines = (WORKLOADS / source).read_text().splitlines()
     at = draw(st.integers(0, len(lines)))
     junk = draw(st.sampled_from(["= 1", "key = ", "[table", 'x = "unclosed', "a = 1 b = 2", "[[]]"]))
     lines.insert(at, junk)
-    return kind, source, "\n".join(lines) + "\n", "toml", at + 1
+    return file_type, source, "\n".join(lines) + "\n", "toml", at + 1
 
 
-def commands_for(kind: str, source: str, path: Path, out: Path) -> list[list[str]]:
+def commands_for(file_type: str, source: str, path: Path, out: Path) -> list[list[str]]:
     """CLI invocations that read the file: check, and the command that would use it."""
-    cmds = [["check", "--kind", kind, str(path)]]
-    if kind == "robot":
+    cmds = [["check", "--file-type", file_type, str(path)]]
+    if file_type == "robot":
         traj = "puma560" if "560" in source else "thesis"
         cmds.append(["run", "--robot", str(path), "--trajectory", traj, "--plot", str(out / "e.png"), "--json"])
-    elif kind == "trajectory":
+    elif file_type == "trajectory":
         robot = ROBOT_FOR[source]
         cmds[0] += ["--robot", robot]
         cmds.append(["run", "--robot", robot, "--trajectory", str(path), "--plot", str(out / "e.png")])
-    elif kind == "architecture":
+    elif file_type == "architecture":
         cmds.append(["schedule", str(path), "--gantt", str(out / "g.png"), "--samples", "3"])
     return cmds
 
@@ -306,13 +306,13 @@ def test_random_invalid_files_give_one_line_naming_file_and_key(capsys):
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
     @given(case=mutated_files())
     def prop(case):
-        kind, source, text, key, line = case
+        file_type, source, text, key, line = case
         n = next(_SERIAL)
         path = _DIR / f"bad{n}.toml"  # a new name each time: the loop caches contexts by name
         path.write_text(text)
         out = _DIR / f"out{n}"
         out.mkdir()
-        for args in commands_for(kind, source, path, out):
+        for args in commands_for(file_type, source, path, out):
             capsys.readouterr()
             try:
                 code = main(args)
@@ -330,10 +330,10 @@ def test_random_invalid_files_give_one_line_naming_file_and_key(capsys):
             assert not any(out.iterdir())
             COUNTS["invalid-file invocations"] += 1
         COUNTS["invalid files"] += 1
-        hows[(kind, "syntax" if line else key.split("[")[0].split(".")[-1])] += 1
+        hows[(file_type, "syntax" if line else key.split("[")[0].split(".")[-1])] += 1
 
     prop()
-    kinds = Counter(k for k, _ in hows.elements())
-    print(f"\ninvalid files: {COUNTS['invalid files']} ({dict(kinds)}), "
-          f"{COUNTS['invalid-file invocations']} CLI invocations, {len(hows)} distinct (kind, key)")
-    assert COUNTS["invalid files"] >= 300 and set(kinds) == set(SOURCES)
+    file_types = Counter(k for k, _ in hows.elements())
+    print(f"\ninvalid files: {COUNTS['invalid files']} ({dict(file_types)}), "
+          f"{COUNTS['invalid-file invocations']} CLI invocations, {len(hows)} distinct (file_type, key)")
+    assert COUNTS["invalid files"] >= 300 and set(file_types) == set(SOURCES)

@@ -51,19 +51,19 @@ def test_every_shipped_config_validates(capsys):
     assert out.err == ""
     lines = out.out.splitlines()
     assert len(lines) == len(SHIPPED)
-    kinds = {re.match(r"ok (\S+) \((\w+)", line).groups() for line in lines}
-    assert {k for _, k in kinds} == set(schema.KINDS)
+    file_types = {re.match(r"ok (\S+) \((\w+)", line).groups() for line in lines}
+    assert {k for _, k in file_types} == set(schema.FILE_TYPES)
 
 
-def test_check_detects_the_kind_from_the_content(tmp_path, capsys):
+def test_check_detects_the_file_type_from_the_content(tmp_path, capsys):
     for src in (ROBOT_DIR / "puma560.toml", TRAJ_DIR / "thesis.toml", WORKLOADS / "architectures" / "array_thesis.toml",
                 WORKLOADS / "experiments" / "thesis.toml", WORKLOADS / "spaces" / "default.toml"):
         dst = tmp_path / src.name.replace(".toml", f"_{src.parent.name}.toml")
         dst.write_text(src.read_text())
     assert main(["check", *sorted(map(str, tmp_path.iterdir()))]) == 0
     out = capsys.readouterr().out
-    for kind in schema.KINDS:
-        assert f"({kind}" in out
+    for file_type in schema.FILE_TYPES:
+        assert f"({file_type}" in out
 
 
 def test_check_reports_every_bad_file_on_its_own_line_and_exits_2(tmp_path, capsys):
@@ -81,13 +81,14 @@ def test_check_reports_every_bad_file_on_its_own_line_and_exits_2(tmp_path, caps
     assert "missing.toml" in errors[2]
 
 
-def test_a_file_of_unknown_kind_needs_kind(tmp_path, capsys):
+def test_a_file_of_unknown_type_needs_file_type(tmp_path, capsys):
     path = tmp_path / "what.toml"
     path.write_text("x = 1\n")
     assert main(["check", str(path)]) == 2
-    assert "kind" in one_error_line(capsys)
-    assert main(["check", "--kind", "robot", str(path)]) == 2
-    assert "x = 1" in one_error_line(capsys)
+    assert "--file-type" in one_error_line(capsys)
+    for flag in ("--file-type", "--kind"):  # --kind: the older spelling, still taken
+        assert main(["check", flag, "robot", str(path)]) == 2
+        assert "x = 1" in one_error_line(capsys)
 
 
 # -- the schema: keys, types, ranges ------------------------------------------------------------
