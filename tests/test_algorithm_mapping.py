@@ -142,7 +142,7 @@ def test_the_processors_do_all_of_the_algorithms_work_and_no_more(name, algorith
     work = {"identifier": 0.0, "control": 0.0}
     for st in plan.stages:
         for t in st.tasks:
-            if t.kind == "compute":
+            if t.activity == "compute":
                 work["control" if st.name in control_stages else "identifier"] += t.duration_us
     g_id = alg.identifier_graph(cfg.n)
     assert work["identifier"] == pytest.approx(cfg.ops.cost_us(g_id.total) if g_id is not None else 0.0, rel=1e-12)

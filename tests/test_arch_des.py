@@ -37,7 +37,7 @@ def test_simulation_tiny_plan_full_trace():
     # a1 (10 us) on cpu1, then a1 sends x over the bus (5 us); b1 on cpu2 waits for x (20 us);
     # c1 on cpu2 is ready at once (3 us) and goes first.  Period 100 us, 2 samples.
     plan = Plan("tiny", 1e-4, {"cpu1": "cpu", "cpu2": "cpu", "bus": "bus"}, (
-        Stage("A", (Task("a1", ("cpu1",), 10.0), Task("a2", ("cpu1", "bus"), 5.0, kind="transfer", after=("a1",),
+        Stage("A", (Task("a1", ("cpu1",), 10.0), Task("a2", ("cpu1", "bus"), 5.0, activity="transfer", after=("a1",),
                                                       provides=("x",)))),
         Stage("B", (Task("c1", ("cpu2",), 3.0), Task("b1", ("cpu2",), 20.0, waits=(("x", 0),))), skippable=False),
     ), output_stage="B", output_tasks=("b1",))

@@ -202,7 +202,7 @@ def check_schedule(plan: Plan, raw, samples: int, jitter_frac: float) -> dict:
         assert len({(r["start_s"], r["finish_s"]) for r in rows}) == 1, key
         start, finish = rows[0]["start_s"], rows[0]["finish_s"]
         d = round(task.duration_us * 1e6) / TICKS_PER_S
-        stretch = 1.0 + (jitter_frac if task.kind == "compute" else 0.0)
+        stretch = 1.0 + (jitter_frac if task.activity == "compute" else 0.0)
         assert d - EPS <= finish - start <= d * stretch + EPS, (key, finish - start, d)
         runs[key] = (start, finish)
     jobs = {(j.stage, j.sample): j for j in raw.jobs}

@@ -101,7 +101,7 @@ def test_timing_for_api():
     tim, res = timing_for(str(ARCH_DIR / "pipeline_thesis.toml"), samples=10)
     assert isinstance(tim, Timing) and tim.lag_samples == 3
     assert res.to_dict()["lag_samples"] == 3
-    assert list(res.trace.columns[:6]) == ["sample", "stage", "task", "step", "kind", "resource"]
+    assert list(res.trace.columns[:6]) == ["sample", "stage", "task", "step", "activity", "resource"]
 
 
 def test_engine_does_not_import_matplotlib():

@@ -55,13 +55,13 @@ def scheduled_graphs(plan: Plan, cfg: ArchConfig) -> dict[str, list[str]]:
     alg = cfg.algorithm
     graphs = (("identifier", alg.identifier_graph(cfg.n)), ("control", alg.control_graph(cfg.n)))
     out = {}
-    for kind, g in graphs:
+    for role, g in graphs:
         if g is None:
             continue
         if g.name in steps:
-            out[kind] = list(g.names)
+            out[role] = list(g.names)
         elif any(name in steps for name in g.names):
-            out[kind] = [name for name in g.names if name in steps]
+            out[role] = [name for name in g.names if name in steps]
     return out
 
 

@@ -93,7 +93,7 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
         shared, per_row = _scaling(g)
         T.append(Task("step0.cu", (cu,), ops.cost_us(shared), step="0"))
     p = g.sizes["psi"]
-    T.append(Task("psi.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast",
+    T.append(Task("psi.bcast", (cu, bus), link.broadcast_us(p), activity="broadcast",
                   after=("step0.cu",) if scaling else (), step="0" if scaling else "1"))
     with_rows = [i for i in range(k) if rows[i] > 0]
     # Set 1 (and, lag-compensated, the innovation's correction 1c on the PE's own newest Theta columns)
@@ -111,19 +111,19 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
             T.append(Task(f"step2.{own}", (pe,), cost("2", i), after=("psi.bcast",),
                           waits=((f"{prefix}.P", -every),), step="2"))
             T.append(Task(f"step3.{own}", (pe,), cost("3", i), after=(f"step2.{own}",), step="3"))
-            T.append(Task(f"temp.ret.{own}", (pe, bus), link.transfer_us(g.sizes["temp"]), kind="transfer",
+            T.append(Task(f"temp.ret.{own}", (pe, bus), link.transfer_us(g.sizes["temp"]), activity="transfer",
                           after=(f"step3.{own}",), step="3"))
     # Set 2
     T.append(Task("step3.cu", (cu,), ops.cost_us(s["3"].reduce_ops(len(with_rows))),
                   after=tuple(f"temp.ret.pe{i + 1}" for i in with_rows), step="3"))
     T.append(Task("temp.bcast", (cu, bus), link.broadcast_us(g.sizes["temp"] + g.sizes.get("lambda", 0)),
-                  kind="broadcast", after=("step3.cu",), step="4"))
+                  activity="broadcast", after=("step3.cu",), step="4"))
     for i in with_rows:
         T.append(Task(f"step4.pe{i + 1}", (pes[i],), cost("4", i), after=("temp.bcast",), step="4"))
         T.append(Task(f"L.ret.pe{i + 1}", (pes[i], bus), link.transfer_us(g.sizes["L"] * rows[i] // extent),
-                      kind="transfer", after=(f"step4.pe{i + 1}",), step="4"))
+                      activity="transfer", after=(f"step4.pe{i + 1}",), step="4"))
     # Set 3
-    T.append(Task("L.bcast", (cu, bus), link.broadcast_us(g.sizes["L"]), kind="broadcast",
+    T.append(Task("L.bcast", (cu, bus), link.broadcast_us(g.sizes["L"]), activity="broadcast",
                   after=tuple(f"L.ret.pe{i + 1}" for i in with_rows), step="5"))
     ctl_rows = n_law_rows(n)
     for i, pe in enumerate(pes):
@@ -135,7 +135,7 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
             T.append(Task(f"step6.{own}", (pe,), cost("6", i), after=(f"step5.{own}",),
                           provides=(f"{prefix}.theta.{own}",) + ((theta_datum,) if local else ()), step="6"))
             if not local:
-                T.append(Task(f"theta.send.{own}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), kind="transfer",
+                T.append(Task(f"theta.send.{own}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), activity="transfer",
                               after=(f"step6.{own}",), provides=(theta_datum,), step="theta"))
         if tri[i]:
             T.append(Task(f"step7i.{own}", (pe,), cost("7i", i), after=("L.bcast",), step="7i"))
@@ -146,7 +146,7 @@ def array_identifier(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: 
                           step="7iii"))
             if mirror[i]:
                 words = g.sizes["P"] * mirror[i] // sum(tri)  # each mirrored element of every covariance
-                T.append(Task(f"P.mirror.{own}", (pe, bus), link.transfer_us(words), kind="transfer",
+                T.append(Task(f"P.mirror.{own}", (pe, bus), link.transfer_us(words), activity="transfer",
                               after=(last,), provides=(f"{prefix}.P",), step="7iii"))
     return resources, T
 
@@ -192,7 +192,7 @@ def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str =
     # y(k-1): p words, as psi.  Its per-filter part (compensated: N Q) goes to the filters' PEs.
     shared, per_filter0 = _scaling(g)
     T: list[Task] = [Task(f"step{first.name}.cu", (cu,), ops.cost_us(shared), step=first.name),
-                     Task("x.bcast", (cu, bus), link.broadcast_us(p), kind="broadcast", after=(f"step{first.name}.cu",),
+                     Task("x.bcast", (cu, bus), link.broadcast_us(p), activity="broadcast", after=(f"step{first.name}.cu",),
                           step=first.name)]
     per_filter = {first.name: per_filter0}
     per_filter.update({s.name: s.ops for s in rest})
@@ -214,7 +214,7 @@ def filter_bank(g: TaskGraph, k: int, ops: OpTimes, link: Link, *, prefix: str =
                           after=("x.bcast",) + tuple(f"step{a}.pe{i + 1}" for a in s.after if a != first.name),
                           waits=tuple((f"{tag}.{d}", -every) for d in s.prev), provides=provides, step=s.name))
         if not local:
-            T.append(Task(f"theta.send.pe{i + 1}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), kind="transfer",
+            T.append(Task(f"theta.send.pe{i + 1}", (pe, bus), link.transfer_us(outs[i] * ctl_rows), activity="transfer",
                           after=(f"step{last['theta']}.pe{i + 1}",), provides=(theta_datum,), step="theta"))
     return resources, T
 
@@ -258,8 +258,8 @@ def build(cfg: ArchConfig) -> Plan:
         ctl = control_program(cfg, "control.cpu", mode=mode)
         out = ("apply",)
     else:
-        resources = {**{r: kind for r, kind in resources.items() if kind != "bus"}, law_pe(k): "pe",
-                     **{r: kind for r, kind in resources.items() if kind == "bus"}}
+        resources = {**{r: rt for r, rt in resources.items() if rt != "bus"}, law_pe(k): "pe",
+                     **{r: rt for r, rt in resources.items() if rt == "bus"}}
         law = cfg.algorithm.control_graph(cfg.n)
         ctl = law_on_array(law, cfg.algorithm.model_steps, k, cfg.ops, cfg.link, mode=law_mode(cfg, mode))
         out = output_tasks(law, k)

@@ -76,18 +76,18 @@ def law_on_array(g: TaskGraph, model_steps: tuple[str, ...], k: int, ops: OpTime
         if src == place[s.name] or set(src) == {i}:   # split the same way, or all on this PE: it stays
             return [name(a, i)]
         if set(src) == {home}:              # the law PE's result to a split step: via the CU's broadcast
-            sent = add(Task(f"{a}.send", (pes[home], bus), link.transfer_us(words), kind="transfer",
+            sent = add(Task(f"{a}.send", (pes[home], bus), link.transfer_us(words), activity="transfer",
                             after=(name(a, home),), step=a))
-            return [add(Task(f"{a}.bcast", (cu, bus), link.broadcast_us(words), kind="broadcast", after=(sent,),
+            return [add(Task(f"{a}.bcast", (cu, bus), link.broadcast_us(words), activity="broadcast", after=(sent,),
                              step=a))]
         to_home = set(place[s.name]) == {home}  # a split result to the law PE: the other PEs send their parts
         rets = [add(Task(f"{a}.ret.pe{j + 1}", (pes[j], bus), link.transfer_us(words * src[j] // steps[a].extent),
-                         kind="transfer", after=(name(a, j),), step=a)) if not (to_home and j == home) else name(a, j)
+                         activity="transfer", after=(name(a, j),), step=a)) if not (to_home and j == home) else name(a, j)
                 for j in src]
         if to_home:
             return rets
         # split another way: every part to the CU, which broadcasts the whole
-        return [add(Task(f"{a}.bcast", (cu, bus), link.broadcast_us(words), kind="broadcast", after=tuple(rets),
+        return [add(Task(f"{a}.bcast", (cu, bus), link.broadcast_us(words), activity="broadcast", after=tuple(rets),
                          step=a))]
 
     latched = False
@@ -95,7 +95,7 @@ def law_on_array(g: TaskGraph, model_steps: tuple[str, ...], k: int, ops: OpTime
         for i, items in place[s.name].items():
             after = []
             if "y" in s.inputs and not any("y" in steps[a].outputs for a in s.after):  # the measurement
-                after.append(add(Task("y.bcast", (cu, bus), link.broadcast_us(g.sizes["y"]), kind="broadcast",
+                after.append(add(Task("y.bcast", (cu, bus), link.broadcast_us(g.sizes["y"]), activity="broadcast",
                                       step=s.name)))
             for a in s.after:
                 after += moved(a, s, i)

@@ -52,7 +52,7 @@ import numpy as np
 import simpy
 
 from archsim.arch.periodic import Detector, drift_possible, drift_run, extend
-from archsim.arch.plan import KINDS, POLICIES, RESOURCE_KINDS, Plan, Stage, Task  # noqa: F401
+from archsim.arch.plan import ACTIVITIES, POLICIES, RESOURCE_TYPES, Plan, Stage, Task  # noqa: F401
 from archsim.arch.records import (INITIAL as _INITIAL, JOB_FIELDS, LABEL_FIELDS, LATCH_FIELDS,  # noqa: F401
                                   READY_FIELDS, TICKS_PER_S, TRACE_FIELDS, JobRecord, RawSchedule, ticks)
 
@@ -165,7 +165,7 @@ class Simulation:
         for st in plan.stages:
             self._code(st.name)
             for t in st.tasks:
-                for name in (t.name, t.step, t.kind, *t.resources, *t.provides, *t.latches, *(d for d, _ in t.waits)):
+                for name in (t.name, t.step, t.activity, *t.resources, *t.provides, *t.latches, *(d for d, _ in t.waits)):
                     self._code(name)
         self.procs: set = set()          # live processes (for the periodic detector's snapshot)
         self.open_jobs: dict[int, _Job] = {}  # created, neither finished nor skipped
@@ -427,7 +427,7 @@ class Simulation:
             reqs.append((r, req))
         start = env.now
         dur = self.dur[(st.name, t.name)]
-        if self.jitter_frac > 0 and t.kind == "compute":
+        if self.jitter_frac > 0 and t.activity == "compute":
             dur = int(round(dur * (1.0 + self.jitter_frac * float(self.rng.random()))))
         if dur > 0:
             yield self._timeout(dur)
@@ -444,6 +444,6 @@ class Simulation:
             self.latches.append((self.label[st.name], k, self.label[t.name], self.label[d], v, start, finish))
         names = self.label
         for r, _ in reqs:
-            self.trace.append((k, names[st.name], names[t.name], names[t.step], names[t.kind], names[r], ready, start,
+            self.trace.append((k, names[st.name], names[t.name], names[t.step], names[t.activity], names[r], ready, start,
                                finish))
         job.tasks_done[t.name].succeed()

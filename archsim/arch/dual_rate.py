@@ -70,7 +70,7 @@ def _model_plan(cfg: ArchConfig, every: int) -> Plan:
     resources = {"servo.cpu": "cpu", "model.cpu": "cpu", "bus": "bus"}
     model = control_program(cfg, "model.cpu", mode="none", steps=model_steps)
     words = n * n + n  # the n x n matrix of the law (A'^-1 or D) and its n-vector (B' + C' y_c or h)
-    model.append(Task("model.send", ("model.cpu", "bus"), cfg.link.transfer_us(words), kind="transfer",
+    model.append(Task("model.send", ("model.cpu", "bus"), cfg.link.transfer_us(words), activity="transfer",
                       after=tuple(t.name for t in model), provides=(MODEL_DATUM,), step="model"))
     servo_steps = tuple(s for s in graph.names if s not in model_steps)
     servo = control_tasks(graph, model_steps, "servo.cpu", cfg.ops, mode="newest", theta=MODEL_DATUM,

@@ -34,7 +34,7 @@ def build(cfg: ArchConfig) -> Plan:
     master = (
         Task("setpoints", ("hierarchy.master",), float(cfg.opts["master_work_us"]), step="master"),
         Task("setpoints.send", ("hierarchy.master", "hierarchy.bus"),
-             cfg.link.transfer_us(n * cfg.opts["setpoint_words"]), kind="transfer", after=("setpoints",),
+             cfg.link.transfer_us(n * cfg.opts["setpoint_words"]), activity="transfer", after=("setpoints",),
              provides=(SETPOINT,), step="setpoint"),
     )
     pid_us = cfg.ops.cost_us(pid_graph().total)

@@ -147,7 +147,7 @@ def build(cfg: ArchConfig) -> Plan:
             if d == "theta" and dst == "control":
                 words = items * n_law_rows(n) if step.split == "n" else n * n_law_rows(n)
             task = Task(f"{d}.to.{dst}.{src.procs[pi].split('.')[-1]}", (BUS,), link.transfer_us(words),
-                        kind="transfer", waits=((local, 0),), provides=(provides,),
+                        activity="transfer", waits=((local, 0),), provides=(provides,),
                         release_s=((src.module + 1) * T if latched else None), step=src_step)
             if src.module == dst_module and not feedback:
                 module_tasks[src.module].append(Task(task.name, task.resources, task.duration_us, "transfer",
@@ -189,7 +189,7 @@ def build(cfg: ArchConfig) -> Plan:
                                 if items == 0 or (sp.is_reduction and pi > 0):
                                     continue
                                 mtasks.append(Task(f"{d}.gather.{grp.gid}.p{pi + 1}", (BUS,),
-                                                   link.broadcast_us(part_words(sp, d, items)), kind="broadcast",
+                                                   link.broadcast_us(part_words(sp, d, items)), activity="broadcast",
                                                    waits=((f"{d}.{src}@{grp.gid}", 0),), provides=(gathered,),
                                                    step=src))
                         waits.append((gathered, 0))
@@ -207,11 +207,11 @@ def build(cfg: ArchConfig) -> Plan:
                                        waits=tuple(waits), step=sname))
                 for pi in used[1:]:
                     mtasks.append(Task(f"{base}.ret.p{pi + 1}", (grp.procs[pi], BUS), link.transfer_us(1),
-                                       kind="transfer", after=(f"{base}.p{pi + 1}",), step=sname))
+                                       activity="transfer", after=(f"{base}.p{pi + 1}",), step=sname))
                 mtasks.append(Task(f"{base}.reduce", (grp.procs[0],), ops.cost_us(step.reduce_ops(len(used))),
                                    after=(f"{base}.p1",) + tuple(f"{base}.ret.p{pi + 1}" for pi in used[1:]),
                                    step=sname))
-                mtasks.append(Task(f"{base}.bcast", (grp.procs[0], BUS), link.broadcast_us(1), kind="broadcast",
+                mtasks.append(Task(f"{base}.bcast", (grp.procs[0], BUS), link.broadcast_us(1), activity="broadcast",
                                    after=(f"{base}.reduce",), provides=provides, step=sname))
             else:
                 for pi, items in enumerate(parts):

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-KINDS = ("compute", "broadcast", "transfer")
-RESOURCE_KINDS = ("cpu", "pe", "cu", "bus")
+#: What a task does on its resources (:attr:`Task.activity`, the trace's ``activity`` column).
+ACTIVITIES = ("compute", "broadcast", "transfer")
+#: What a resource is (:attr:`Plan.resources`).
+RESOURCE_TYPES = ("cpu", "pe", "cu", "bus")
 POLICIES = ("late", "skip")
 
 
@@ -27,7 +29,8 @@ class Task:
         the processor it runs on (a transfer holds its sender and the bus).
     duration_us : float
         Nominal duration.
-    kind : {"compute", "broadcast", "transfer"}
+    activity : {"compute", "broadcast", "transfer"}
+        What it does: compute on its processor, or move data over the bus.
     after : tuple of str
         Tasks of the same job that must finish first.
     waits : tuple of (str, int)
@@ -43,7 +46,7 @@ class Task:
     name: str
     resources: tuple[str, ...]
     duration_us: float
-    kind: str = "compute"
+    activity: str = "compute"
     after: tuple[str, ...] = ()
     waits: tuple[tuple[str, int], ...] = ()
     provides: tuple[str, ...] = ()
@@ -52,8 +55,8 @@ class Task:
     step: str = ""
 
     def __post_init__(self):
-        if self.kind not in KINDS:
-            raise ValueError(f"task {self.name}: kind {self.kind!r} not in {KINDS}")
+        if self.activity not in ACTIVITIES:
+            raise ValueError(f"task {self.name}: activity {self.activity!r} not in {ACTIVITIES}")
         if not self.resources:
             raise ValueError(f"task {self.name}: no resource")
         if self.duration_us < 0:
@@ -89,7 +92,7 @@ class Plan:
     Attributes
     ----------
     resources : dict
-        Resource name -> kind (cpu, pe, cu, bus), in display order.
+        Resource name -> its type (cpu, pe, cu, bus), in display order.
     output_stage, output_tasks :
         The torque is out when these tasks of the stage's job have finished
         (per-sample latency and control delay).
@@ -116,9 +119,9 @@ class Plan:
     meta: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        for r, kind in self.resources.items():
-            if kind not in RESOURCE_KINDS:
-                raise ValueError(f"resource {r}: kind {kind!r}")
+        for r, resource_type in self.resources.items():
+            if resource_type not in RESOURCE_TYPES:
+                raise ValueError(f"resource {r}: type {resource_type!r}")
         for st in self.stages:
             for t in st.tasks:
                 for r in t.resources:

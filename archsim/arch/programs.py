@@ -47,7 +47,7 @@ def theta_transfer(n: int, sender: str, bus: str, link: Link, *, after: str, nam
                    words: int | None = None) -> Task:
     """Theta (the rows the controller needs: A', B', C') sent to the control processor."""
     w = n * n_law_rows(n) if words is None else words
-    return Task(name, (sender, bus), link.transfer_us(w), kind="transfer", after=(after,),
+    return Task(name, (sender, bus), link.transfer_us(w), activity="transfer", after=(after,),
                 provides=(THETA_CTL,), step="theta")
 
 

@@ -41,12 +41,12 @@ class JobRecord:
 
 
 #: Record layouts (tuples, times in ticks), in the order a simulation appends them.
-TRACE_FIELDS = ("sample", "stage", "task", "step", "kind", "resource", "ready_s", "start_s", "finish_s")
+TRACE_FIELDS = ("sample", "stage", "task", "step", "activity", "resource", "ready_s", "start_s", "finish_s")
 LATCH_FIELDS = ("stage", "sample", "task", "datum", "version", "time_s", "at_s")
 READY_FIELDS = ("datum", "version", "time_s")
 JOB_FIELDS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "reason", "blocked_by")
 #: Columns that hold names, as indices into :attr:`RawSchedule.labels`.
-LABEL_FIELDS = ("stage", "task", "step", "kind", "resource", "datum")
+LABEL_FIELDS = ("stage", "task", "step", "activity", "resource", "datum")
 
 
 @dataclass

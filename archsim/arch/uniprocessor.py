@@ -26,7 +26,7 @@ def build(cfg: ArchConfig) -> Plan:
         resources = {"cpu": "cpu"}
         ident = identifier_on_cpu(g, "cpu", ops, tag="id") if g is not None else []
         # Theta is already in the CPU's memory: step 6 delivers it to the controller
-        ident = [Task(t.name, t.resources, t.duration_us, t.kind, t.after, t.waits,
+        ident = [Task(t.name, t.resources, t.duration_us, t.activity, t.after, t.waits,
                       t.provides + ((THETA_CTL,) if t.step == "6" else ()), t.latches, t.release_s, t.step)
                  for t in ident]
     else:

@@ -31,11 +31,11 @@ def plot_gantt(result, path: str | Path, samples: tuple[int, ...] | None = None)
     for _, r in tr.iterrows():
         y = rows.index(r.resource)
         x0, w = r.start_s * 1e3, (r.finish_s - r.start_s) * 1e3
-        hatch = "//" if r.kind != "compute" else None
+        hatch = "//" if r.activity != "compute" else None
         alpha = 0.55 + 0.45 * ((r["sample"] - min(samples)) % 2 == 0)
         ax.barh(y, w, left=x0, height=0.7, color=colour[r.stage], alpha=alpha, edgecolor="black",
                 linewidth=0.3, hatch=hatch)
-        if w > 0.025 * t_end and r.kind == "compute":
+        if w > 0.025 * t_end and r.activity == "compute":
             ax.text(x0 + w / 2, y, f"{r.step}·{r['sample']}", ha="center", va="center", fontsize=6)
     for k in range(min(samples), max(samples) + 2):
         ax.axvline(k * T_ms, color="grey", linestyle="--", linewidth=0.7)
