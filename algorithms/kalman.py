@@ -444,7 +444,8 @@ def adjusted_settings(settings: KalmanSettings, r_factor: float, noise_rad: floa
         r_var = r_var + 6.0 * noise_rad**2 / period_s**2
     p0, q_diag = settings.p0_diag, settings.q_diag
     if samples_per_step > 1:  # the identifier's model at samples_per_step * T: covariances scale
-        p0, q_diag, r_var = p0 * samples_per_step**2, q_diag * (samples_per_step * samples_per_step * samples_per_step), r_var * samples_per_step
+        m = samples_per_step
+        p0, q_diag, r_var = p0 * m**2, q_diag * (m * m * m), r_var * m
     return KalmanSettings(settings.u_scale, settings.yc_scale, p0, q_diag, r_var)
 
 
