@@ -16,14 +16,14 @@ strictly positive real.
 Here the compensator is the model's known output dynamics, so the adapted
 error is an equation error whose regressor holds model quantities only:
 
-* ``kind 0``, the velocity model (4.17) of the closed loop: ``Theta^T = [I | A' | B' | C']``,
+* ``MODEL_VELOCITY`` (0), the velocity model (4.17) of the closed loop: ``Theta^T = [I | A' | B' | C']``,
   the I known; compensator 1 - z^-1; ``phi = [U(k-1); -1; -yhat_c(k-1)]``,
   error ``y(k) - y(k-1) - W^T phi``, model ``yhat(k) = yhat(k-1) + W^T phi``.
-* ``kind 1``, the position model (4.31): ``Theta^T = [2I | I | A' | B' | C']``, 2I and I known;
+* ``MODEL_POSITION`` (1), the position model (4.31): ``Theta^T = [2I | I | A' | B' | C']``, 2I and I known;
   compensator (1 - z^-1)^2; ``phi = [U(k-2); 1; Vhat(k-2)]`` with Vhat the products of the
   model's velocities (yhat(k-1) - yhat(k-2)) / T; error ``Y(k) - 2Y(k-1) + Y(k-2) - W^T phi``;
   model ``yhat(k) = 2 yhat(k-1) - yhat(k-2) + W^T phi``.
-* ``kind 2``, a linear model in the thesis's form (2.7), ``psi = [-y(k-1) .. -y(k-na); u ...]``:
+* ``MODEL_LINEAR`` (2), a linear model in the thesis's form (2.7), ``psi = [-y(k-1) .. -y(k-na); u ...]``:
   Landau's parallel model itself, nothing known, no compensator; ``phi = [-yhat(k-1) ..; u ...]``,
   error ``y(k) - W^T phi``, a posteriori model output ``yhat(k) = W(k)^T phi``.
 
@@ -31,7 +31,7 @@ W (the unknown rows of Theta) and the adaptation gain F follow steps 1-7 of
 Sect. 5.1 with ``phi`` for ``psi`` and the compensated error (:func:`archsim.algorithms.rls.rls_step`;
 F(0) = alpha I by the same rule as the thesis's RLS, Sect. 2.7's 1000 I).  Plug-in state
 (:mod:`archsim.contract`): rows = Theta (p x n) then ``h`` rows of model outputs,
-newest first; covariance = F as (1, w, w); consts = [kind, lambda, 1/T, h, known row blocks,
+newest first; covariance = F as (1, w, w); consts = [model, lambda, 1/T, h, known row blocks,
 model input given].  The regression always uses the system's input (psi's, known exactly); a
 model placed in its own loop (the Chapter 4 experiments) is driven by its own input, passed after psi.
 """
@@ -44,16 +44,17 @@ from numba import njit
 from archsim.algorithms.rls import rls_step
 from archsim.contract import IdentifierSetup
 
-VELOCITY, POSITION, LINEAR = 0, 1, 2
-KNOWN_ROWS = {VELOCITY: 1, POSITION: 2, LINEAR: 0}  # known rows of Theta, in blocks of n
-HISTORY = {VELOCITY: 1, POSITION: 2}  # model outputs kept (kind 2: na, its number of output lags)
+#: Which model the plug-in identifies (consts[0]; module docstring).
+MODEL_VELOCITY, MODEL_POSITION, MODEL_LINEAR = 0, 1, 2
+KNOWN_ROWS = {MODEL_VELOCITY: 1, MODEL_POSITION: 2, MODEL_LINEAR: 0}  # known rows of Theta, in blocks of n
+HISTORY = {MODEL_VELOCITY: 1, MODEL_POSITION: 2}  # model outputs kept (MODEL_LINEAR: na, its number of output lags)
 
 
 @njit(cache=True)
-def model_regressor(kind, psi, rows, npar, n, inv_t, known, phi):
+def model_regressor(model, psi, rows, npar, n, inv_t, known, phi):
     """phi: psi's input entries with every output-dependent entry taken from the model (module docstring)."""
     w = npar - known
-    if kind == 0:
+    if model == MODEL_VELOCITY:
         yh = rows[npar]
         for i in range(w - n * (n + 1) // 2):
             phi[i] = psi[known + i]  # U(k-1), -1
@@ -62,7 +63,7 @@ def model_regressor(kind, psi, rows, npar, n, inv_t, known, phi):
             for j in range(i, n):
                 phi[m] = -yh[i] * yh[j]
                 m += 1
-    elif kind == 1:
+    elif model == MODEL_POSITION:
         y1, y2 = rows[npar], rows[npar + 1]
         for i in range(n + 1):
             phi[i] = psi[known + i]  # U(k-2), 1
@@ -82,12 +83,12 @@ def model_regressor(kind, psi, rows, npar, n, inv_t, known, phi):
 
 
 @njit(cache=True)
-def compensated_error_target(kind, psi, y, n, target):
+def compensated_error_target(model, psi, y, n, target):
     """What the unknown rows must explain: the measured output through the compensator (module docstring)."""
     for i in range(n):
-        if kind == 0:
+        if model == MODEL_VELOCITY:
             target[i] = y[i] - psi[i]
-        elif kind == 1:
+        elif model == MODEL_POSITION:
             target[i] = y[i] - 2.0 * psi[i] - psi[n + i]
         else:
             target[i] = y[i]
@@ -96,7 +97,7 @@ def compensated_error_target(kind, psi, y, n, target):
 @njit(cache=True)
 def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, consts, rows_out, cov_out, work):
     """One update: the model's regressor, the RLS-type adaptation on the compensated error, the model's new output."""
-    kind = int(consts[0])
+    model = int(consts[0])
     lam, inv_t, hist, known_blocks = consts[1], consts[2], int(consts[3]), int(consts[4])
     n = rows_prev.shape[1]
     npar = rows_prev.shape[0] - hist
@@ -106,8 +107,8 @@ def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, 
     target = work[w:w + n]
     gwork = work[w + n:2 * w + n]
     err = work[2 * w + n:2 * w + 2 * n]
-    model_regressor(kind, psi, rows_prev, npar, n, inv_t, known, phi)
-    compensated_error_target(kind, psi, y, n, target)
+    model_regressor(model, psi, rows_prev, npar, n, inv_t, known, phi)
+    compensated_error_target(model, psi, y, n, target)
     for i in range(known):
         for j in range(n):
             rows_out[i, j] = rows_prev[i, j]
@@ -120,12 +121,12 @@ def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, 
         acc = 0.0
         for i in range(w):
             x = phi[i]
-            if model_input and kind != 2 and i < n:
+            if model_input and model != MODEL_LINEAR and i < n:
                 x = psi[npar + i]
             acc += rows_out[known + i, j] * x
-        if kind == 0:
+        if model == MODEL_VELOCITY:
             acc += rows_prev[npar, j]
-        elif kind == 1:
+        elif model == MODEL_POSITION:
             acc += 2.0 * rows_prev[npar, j] - rows_prev[npar + 1, j]
         err[j] = acc
     for h in range(hist - 1, 0, -1):
@@ -141,9 +142,9 @@ def model_reference_theta(rows, consts, out):
     out[:] = rows[:out.shape[0]]
 
 
-def consts_for(kind: int, n: int, lam: float, period_s: float, history: int, model_input: bool = False) -> np.ndarray:
+def consts_for(model: int, n: int, lam: float, period_s: float, history: int, model_input: bool = False) -> np.ndarray:
     """The plug-in's constants; ``model_input``: psi carries, after its p entries, the n inputs of the model."""
-    return np.array([float(kind), float(lam), 1.0 / period_s, float(history), float(KNOWN_ROWS[kind]),
+    return np.array([float(model), float(lam), 1.0 / period_s, float(history), float(KNOWN_ROWS[model]),
                      1.0 if model_input else 0.0])
 
 
@@ -164,7 +165,7 @@ class ModelReferenceIdentifier:
 
     def __init__(self, consts: np.ndarray, f0: np.ndarray, outputs0: np.ndarray):
         self.consts, self.f0, self.outputs0 = consts, f0, outputs0
-        self.kind, self.lam, self.inv_t = int(consts[0]), consts[1], consts[2]
+        self.model, self.lam, self.inv_t = int(consts[0]), consts[1], consts[2]
         self.hist, self.known_blocks, self.model_input = int(consts[3]), int(consts[4]), consts[5] > 0.5
 
     def initial_state(self, theta0: np.ndarray):
@@ -174,11 +175,11 @@ class ModelReferenceIdentifier:
         return state[0][: state[0].shape[0] - self.hist]
 
     def _phi(self, psi, rows, npar, n, w):
-        known, kind = self.known_blocks * n, self.kind
-        if kind == LINEAR:
+        known, model = self.known_blocks * n, self.model
+        if model == MODEL_LINEAR:
             na = rows.shape[0] - npar
             return np.concatenate([-rows[npar:npar + na].reshape(-1), psi[na * n:w]])
-        if kind == VELOCITY:
+        if model == MODEL_VELOCITY:
             yh = rows[npar]
             heads, outer = psi[known:known + w - n * (n + 1) // 2], [-yh[i] * yh[j] for i in range(n) for j in range(i, n)]
         else:
@@ -194,21 +195,21 @@ class ModelReferenceIdentifier:
         npar, known = rows_prev.shape[0] - self.hist, self.known_blocks * n
         w = npar - known
         phi = self._phi(psi, rows_prev, npar, n, w)
-        target = {VELOCITY: y - psi[:n], POSITION: y - 2.0 * psi[:n] - psi[n:2 * n], LINEAR: y.copy()}[self.kind]
+        target = {MODEL_VELOCITY: y - psi[:n], MODEL_POSITION: y - 2.0 * psi[:n] - psi[n:2 * n], MODEL_LINEAR: y.copy()}[self.model]
         rows, f = rows_prev.copy(), np.empty_like(f_prev)
         temp, gain = rls_step(rows_prev[known:npar], f_prev, rows_lag[known:npar], f_lag, phi, target, self.lam,
                               rows[known:npar], f, np.empty(w), np.empty(n))
         x = phi.copy()
-        if self.model_input and self.kind != LINEAR:
+        if self.model_input and self.model != MODEL_LINEAR:
             x[:n] = psi[npar:npar + n]
         out = np.empty(n)
         for j in range(n):
             acc = 0.0
             for i in range(w):
                 acc += rows[known + i, j] * x[i]
-            if self.kind == VELOCITY:
+            if self.model == MODEL_VELOCITY:
                 acc += rows_prev[npar, j]
-            elif self.kind == POSITION:
+            elif self.model == MODEL_POSITION:
                 acc += 2.0 * rows_prev[npar, j] - rows_prev[npar + 1, j]
             out[j] = acc
         rows[npar + 1:] = rows_prev[npar:-1]
@@ -221,7 +222,7 @@ def _setup(cfg, ctx, theta0, samples_per_step) -> IdentifierSetup:
     npar, n = theta0.shape
     w = npar - n
     rows = initial_rows(theta0, np.zeros(n))  # the closed loop starts at rest: model velocity 0
-    consts = consts_for(VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * samples_per_step, 1)
+    consts = consts_for(MODEL_VELOCITY, n, cfg.get("identifier.model-reference.lambda"), ctx.period_s * samples_per_step, 1)
     cov0 = cfg.get("identifier.model-reference.alpha") * np.eye(w)
     return IdentifierSetup(rows0=rows, cov0=cov0[None], consts=consts, work_size=work_size(w, n), q_trace=0.0,
                            reference=ModelReferenceIdentifier(consts, cov0, np.zeros(n)))

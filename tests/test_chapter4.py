@@ -119,7 +119,7 @@ def _identify(u, ym, which: str) -> np.ndarray:
     plugin = registry.identifier("model-reference")  # through the plug-in point
     rows = model_reference.initial_rows(theta0, np.zeros((2, 1)))
     cov = 1000.0 * np.eye(4)[None]
-    consts = model_reference.consts_for(model_reference.LINEAR, 1, 1.0, 1.0, 2)
+    consts = model_reference.consts_for(model_reference.MODEL_LINEAR, 1, 1.0, 1.0, 2)
     work = np.zeros(model_reference.work_size(4, 1))
     rows_new, cov_new = np.empty_like(rows), np.empty_like(cov)
     for k in range(2, len(u)):

@@ -258,7 +258,7 @@ def identify_model_reference(y: np.ndarray, exp: Experiment, theta0: np.ndarray,
         return exp.ff_nm[k] + exp.perturbation_nm[k] + exp.kp * (qr - yh[k]) + exp.kd * (qdr - vel)
 
     uh[0], uh[1] = model_torque(0), model_torque(1)
-    consts = model_reference.consts_for(model_reference.POSITION, n, lam, period_s, 2, model_input=True)
+    consts = model_reference.consts_for(model_reference.MODEL_POSITION, n, lam, period_s, 2, model_input=True)
     rows = model_reference.initial_rows(theta0, np.vstack([yh[1], yh[0]]))
     cov = alpha * np.eye(w)[None]
     rows_new, cov_new = np.empty_like(rows), np.empty_like(cov)
