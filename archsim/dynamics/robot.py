@@ -284,7 +284,7 @@ def _example_robot(name: str) -> RobotSpec:
 # Pinocchio's joint models (shortname) that archsim simulates, with their axis; the rest are named in the error.
 _REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0),
              "JointModelRevoluteUnaligned": None}
-_KIND = {
+_JOINT_TYPES = {
     "JointModelPX": "prismatic", "JointModelPY": "prismatic", "JointModelPZ": "prismatic",
     "JointModelPrismaticUnaligned": "prismatic", "JointModelFreeFlyer": "floating", "JointModelPlanar": "planar",
     "JointModelSpherical": "spherical", "JointModelSphericalZYX": "spherical", "JointModelTranslation": "translation",
@@ -356,8 +356,8 @@ def from_model(model: pin.Model, name: str, source: str, tool_frame: str | None 
     for j in range(1, n + 1):
         joint, short = model.names[j], model.joints[j].shortname()
         if short not in _REVOLUTE:
-            kind = _KIND.get(short, short)
-            raise ConfigError("joint", joint, f"a revolute joint with limits, not {kind}: archsim simulates serial "
+            joint_type = _JOINT_TYPES.get(short, short)
+            raise ConfigError("joint", joint, f"a revolute joint with limits, not {joint_type}: archsim simulates serial "
                               "revolute chains (docs/robots.md)", where)
         if model.parents[j] != j - 1:
             raise ConfigError("joint", joint, f"a joint whose parent is the previous joint "
