@@ -75,7 +75,7 @@ def test_shortcut_equals_full_simulation_on_shipped_architectures(name):
     assert not full[0].periodic  # periodic=False simulates every sample
     assert_same(full, short)
     if name in BACKLOG:
-        assert short[0].periodic.get("kind") == "drift"
+        assert short[0].periodic.get("lock") == "drift"
     else:
         lock = short[0].periodic
         assert lock and lock["simulated_samples"] < 150 and short[0].n_events < full[0].n_events
@@ -250,7 +250,7 @@ def test_drift_on_one_overloaded_cpu_matches_the_hand_computed_latency(samples, 
     full, short = both_plan(plan, samples)
     assert_same(full, short)
     lock = short[0].periodic
-    assert lock["kind"] == "drift" and lock["period_samples"] == 1
+    assert lock["lock"] == "drift" and lock["period_samples"] == 1
     W, T = 25 * 10**9, 16 * 10**9
     if tasks == 1:
         assert lock["shift_ticks"] == W
@@ -283,7 +283,7 @@ def test_drift_on_two_overloaded_stages(cpus, samples):
     full, short = both_plan(two_stages(cpus), samples)
     assert_same(full, short)
     lock = short[0].periodic
-    assert lock["kind"] == "drift" and lock["shift_ticks"] > lock["period_samples"] * 16 * 10**9
+    assert lock["lock"] == "drift" and lock["shift_ticks"] > lock["period_samples"] * 16 * 10**9
     assert short[0].n_events < full[0].n_events
 
 
@@ -292,7 +292,7 @@ def test_drift_cost_does_not_grow_with_the_samples():
     plan = one_cpu(25000.0)
     a = Simulation(plan, 200, "late").run()
     b = Simulation(plan, 5000, "late").run()
-    assert a.periodic["kind"] == b.periodic["kind"] == "drift"
+    assert a.periodic["lock"] == b.periodic["lock"] == "drift"
     assert a.n_events == b.n_events == b.periodic["events"]
     assert len(b.job_cols["sample"]) == 5000 and b.job_cols["finish_s"][-1] == 5000 * 25 * 10**9
     full = Simulation(plan, 5000, "late", periodic=False).run()
@@ -310,7 +310,7 @@ def test_no_drift_with_jitter_or_skip():
     assert Simulation(plan, 300, "late").run().periodic  # the same plan without jitter takes it
     full, short = both_plan(plan, 300, "skip")
     assert_same(full, short)
-    assert short[0].periodic.get("kind") != "drift"
+    assert short[0].periodic.get("lock") != "drift"
 
 
 @pytest.mark.parametrize("samples", [50, 200, 777, pytest.param(5000, marks=pytest.mark.slow)])
@@ -323,7 +323,7 @@ def test_uniprocessor_backlog_equals_full_simulation(samples):
     plan = build_plan(cfg)
     full, short = both(cfg, plan, samples)
     assert_same(full, short)
-    assert (short[0].periodic.get("kind") == "drift") == (samples >= 2 * PROBE_SAMPLES)
+    assert (short[0].periodic.get("lock") == "drift") == (samples >= 2 * PROBE_SAMPLES)
 
 
 def _overloaded(plan: Plan, factor: float) -> Plan:
@@ -353,7 +353,7 @@ def test_drift_equals_full_simulation_on_generated_overloaded_architectures(grou
         full, short = both_plan(plan, samples)
         assert_same(full, short)
         seen["examples"] += 1
-        seen["drift"] += short[0].periodic.get("kind") == "drift"
+        seen["drift"] += short[0].periodic.get("lock") == "drift"
 
     prop()
     print(f"\noverloaded, {group}: {seen}")

@@ -37,7 +37,7 @@ def test_uniprocessor_falls_behind_by_its_work_minus_the_period():
     """One CPU with W = 68.675 ms of work a sample (the drift lock's period) and T = 16 ms: W - T a sample."""
     ku, res = keep_up(load_config("uniprocessor"))
     assert not ku.keeps_up and ku.verdict == VERDICT and res.samples == RULE_SAMPLES
-    assert res.periodic["kind"] == "drift" and res.periodic["period_samples"] == 1
+    assert res.periodic["lock"] == "drift" and res.periodic["period_samples"] == 1
     assert ku.drift_s == pytest.approx(res.periodic["period_s"] - 0.016, abs=1e-12)
     assert ku.drift_s == pytest.approx(0.052675, abs=1e-12)
     # the latency a K-sample schedule gives depends on K (what the rule replaces)

@@ -338,7 +338,7 @@ class DriftDetector:
                 or max(starts1.values()) + p + self.reach > sim.horizon):
             return
         self.active = False
-        self.lock = {"kind": "drift", "from_sample": f1, "period_samples": p, "locked_at": f,
+        self.lock = {"lock": "drift", "from_sample": f1, "period_samples": p, "locked_at": f,
                      "from_tick": t1, "locked_tick": t, "shift_ticks": shift, "period_s": shift / TICKS_PER_S,
                      "copies": (sim.samples - sim.horizon) // p, "simulated_samples": sim.horizon}
 

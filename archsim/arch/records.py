@@ -186,7 +186,7 @@ def window(lock: dict, T: int) -> tuple[int, int, int, int, int]:
     """(lo, hi, p, dt, copies) of a lock: the block [lo, hi) of instants (ticks) is inserted ``copies``
     more times, each p samples and dt ticks later (plain: k1 T, k2 T, p, p T; drift: t1, t2, p, D)."""
     p = lock["period_samples"]
-    if lock.get("kind") == "drift":
+    if lock.get("lock") == "drift":
         return lock["from_tick"], lock["locked_tick"], p, lock["shift_ticks"], lock["copies"]
     return lock["from_sample"] * T, lock["locked_at"] * T, p, p * T, lock["copies"]
 

@@ -100,7 +100,7 @@ def behind_report(rule, keeping) -> list[str]:
     d = rule.to_dict()
     p = d["periodic"]
     lines = _head(d, samples=False) + [f"  verdict           {keeping.text(d['period_s'])}"]
-    if p.get("kind") == "drift":
+    if p.get("lock") == "drift":
         n = p["period_samples"]
         lines.append(f"  drift             from front sample {p['from_sample']}: {n} sample{'s' if n != 1 else ''} done "
                      f"every {p['period_s'] * 1e3:.3f} ms (the DES's drift lock, docs/des.md)")
