@@ -28,7 +28,7 @@ def plugin_rows() -> list[dict]:
     out = []
     for p in registry.identifiers() + registry.controllers():
         ident = isinstance(p, Identifier)
-        out.append({"name": p.name, "kind": "identifier" if ident else "controller", "summary": p.summary,
+        out.append({"name": p.name, "role": "identifier" if ident else "controller", "summary": p.summary,
                     "lag_modes": list(p.lag_modes) if ident and p.adapts else [],
                     "scheduled": p.graph is not None, "reference": p.reference is not None,
                     "rule": ident and p.rule is not None, "params": [q.key for q in p.params]})
@@ -37,9 +37,9 @@ def plugin_rows() -> list[dict]:
 
 def plugins_markdown() -> str:
     """The plug-ins as Markdown: docs/algorithms.md's table of them is exactly this."""
-    lines = ["| name | kind | lag modes | scheduled | reference | rule | what it is |", "|---|---|---|---|---|---|---|"]
+    lines = ["| name | role | lag modes | scheduled | reference | rule | what it is |", "|---|---|---|---|---|---|---|"]
     for r in plugin_rows():
-        cells = [f"`{r['name']}`", r["kind"], ", ".join(r["lag_modes"]) or "-", "yes" if r["scheduled"] else "no",
+        cells = [f"`{r['name']}`", r["role"], ", ".join(r["lag_modes"]) or "-", "yes" if r["scheduled"] else "no",
                  "yes" if r["reference"] else "no", "yes" if r["rule"] else "-", r["summary"]]
         lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
     return "\n".join(lines) + "\n"
@@ -80,7 +80,7 @@ def run(args) -> int:
             width = max(len(r["name"]) for r in table)
             for r in table:
                 modes = ", ".join(r["lag_modes"]) or "-"
-                sys.stdout.write(f"{r['name']:<{width}}  {r['kind']:<10}  {modes:<32}  {r['summary']}\n")
+                sys.stdout.write(f"{r['name']:<{width}}  {r['role']:<10}  {modes:<32}  {r['summary']}\n")
         return 0
     if fmt == "json":
         json.dump(rows(), sys.stdout, indent=2)

@@ -30,13 +30,13 @@ def add_arguments(p):
     add_loop_arguments(p)
 
 
-def number(text: str, key: str, kind=float, allowed: str = "a number"):
+def number(text: str, key: str, value_type=float, allowed: str = "a number"):
     """Parse a CLI number, or a ConfigError naming the argument."""
     try:
-        value = kind(text)
+        value = value_type(text)
     except (TypeError, ValueError):
         raise ConfigError(key, text, allowed) from None
-    if kind is float and not math.isfinite(value):
+    if value_type is float and not math.isfinite(value):
         raise ConfigError(key, text, allowed)
     return value
 

@@ -66,8 +66,8 @@ def unregister(name: str) -> None:
     _changed()
 
 
-def _check_params(plugin, kind: str) -> None:
-    prefix = f"{kind}.{plugin.name}."
+def _check_params(plugin, role: str) -> None:
+    prefix = f"{role}.{plugin.name}."
     for p in plugin.params:
         if not p.key.startswith(prefix) or p.attr is not None:
             raise ValueError(f"{plugin.name}: parameter {p.key} must be named {prefix}* and kept in options")
