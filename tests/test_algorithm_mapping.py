@@ -48,8 +48,8 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
         expected["identifier"] = list(alg.identifier_graph(n).names)
     got = sched["scheduled_steps"]
     assert set(got) == set(expected) and sched["scheduled"] == alg.graph_names()
-    for kind, steps in expected.items():
-        assert got[kind] == steps, (kind, got[kind])
+    for role, steps in expected.items():
+        assert got[role] == steps, (role, got[role])
     # The loop side: the run's controller and identifier are those plug-ins; the identifier updated
     # (finite gains) exactly when its graph was scheduled.
     run = simulate(job.loop)

@@ -292,9 +292,9 @@ def test_an_architecture_runs_the_loops_robot_with_its_n(capsys):
 _BODY = '<inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
 
 
-def _joint(name, kind, parent, child, extra=""):
-    limit = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if kind in ("revolute", "prismatic") else ""
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+def _joint(name, joint_type, parent, child, extra=""):
+    limit = '<limit lower="-1" upper="1" effort="1" velocity="1"/>' if joint_type in ("revolute", "prismatic") else ""
+    return (f'<joint name="{name}" type="{joint_type}"><parent link="{parent}"/><child link="{child}"/>'
             f'<axis xyz="0 0 1"/>{limit}{extra}</joint>')
 
 
