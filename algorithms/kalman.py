@@ -4,10 +4,12 @@ Same model (4.17) and control law as the thesis, identified differently
 (docs/algorithms.md):
 
 * the known identity block of Theta is fixed, and the filter identifies
-  ``dy_j = y_j(k) - y_j(k-1) = theta_j^T phi(k)`` with
-  ``phi = [U(k-1); -1; -y_c(k-1)]`` (m = n + 1 + n(n+1)/2 = 28 parameters per output);
-* in scaled coordinates: ``U_j`` divided by ``max |tau_nom,j|`` and ``y_c,r`` by
-  ``max |y_c,r|`` on the commanded path, so all regressors are O(1);
+  ``dy_j = y_j(k) - y_j(k-1) = theta_j^T phi(k)`` with ``phi`` the *scaled*
+  regressor: psi (4.19) without its y block, ``[U(k-1); -1; -y_c(k-1)]``
+  (m = n + 1 + n(n+1)/2 = 28 parameters per output), in scaled coordinates;
+* the scaling: ``U_j`` divided by ``max |tau_nom,j|`` and ``y_c,r`` by
+  ``max |y_c,r|`` on the commanded path, so all regressors are O(1)
+  (``phi = S psi[n:]``, :func:`scaled_inputs`; ``pphi`` is (P + Q) phi);
 * parameters follow a random walk ``theta(k) = theta(k-1) + w``, ``w ~ N(0, Q)``.
 
 Settings come from a rule fixed in advance (:func:`settings_rule`), computed

@@ -17,18 +17,18 @@ Here the compensator is the model's known output dynamics, so the adapted
 error is an equation error whose regressor holds model quantities only:
 
 * ``MODEL_VELOCITY`` (0), the velocity model (4.17) of the closed loop: ``Theta^T = [I | A' | B' | C']``,
-  the I known; compensator 1 - z^-1; ``phi = [U(k-1); -1; -yhat_c(k-1)]``,
-  error ``y(k) - y(k-1) - W^T phi``, model ``yhat(k) = yhat(k-1) + W^T phi``.
+  the I known; compensator 1 - z^-1; ``psi_model = [U(k-1); -1; -yhat_c(k-1)]``,
+  error ``y(k) - y(k-1) - W^T psi_model``, model ``yhat(k) = yhat(k-1) + W^T psi_model``.
 * ``MODEL_POSITION`` (1), the position model (4.31): ``Theta^T = [2I | I | A' | B' | C']``, 2I and I known;
-  compensator (1 - z^-1)^2; ``phi = [U(k-2); 1; Vhat(k-2)]`` with Vhat the products of the
-  model's velocities (yhat(k-1) - yhat(k-2)) / T; error ``Y(k) - 2Y(k-1) + Y(k-2) - W^T phi``;
-  model ``yhat(k) = 2 yhat(k-1) - yhat(k-2) + W^T phi``.
+  compensator (1 - z^-1)^2; ``psi_model = [U(k-2); 1; Vhat(k-2)]`` with Vhat the products of the
+  model's velocities (yhat(k-1) - yhat(k-2)) / T; error ``Y(k) - 2Y(k-1) + Y(k-2) - W^T psi_model``;
+  model ``yhat(k) = 2 yhat(k-1) - yhat(k-2) + W^T psi_model``.
 * ``MODEL_LINEAR`` (2), a linear model in the thesis's form (2.7), ``psi = [-y(k-1) .. -y(k-na); u ...]``:
-  Landau's parallel model itself, nothing known, no compensator; ``phi = [-yhat(k-1) ..; u ...]``,
-  error ``y(k) - W^T phi``, a posteriori model output ``yhat(k) = W(k)^T phi``.
+  Landau's parallel model itself, nothing known, no compensator; ``psi_model = [-yhat(k-1) ..; u ...]``,
+  error ``y(k) - W^T psi_model``, a posteriori model output ``yhat(k) = W(k)^T psi_model``.
 
 W (the unknown rows of Theta) and the adaptation gain F follow steps 1-7 of
-Sect. 5.1 with ``phi`` for ``psi`` and the compensated error (:func:`archsim.algorithms.rls.rls_step`;
+Sect. 5.1 with ``psi_model`` for ``psi`` and the compensated error (:func:`archsim.algorithms.rls.rls_step`;
 F(0) = alpha I by the same rule as the thesis's RLS, Sect. 2.7's 1000 I).  Plug-in state
 (:mod:`archsim.contract`): rows = Theta (p x n) then ``h`` rows of model outputs,
 newest first; covariance = F as (1, w, w); consts = [model, lambda, 1/T, h, known row blocks,
@@ -51,35 +51,35 @@ HISTORY = {MODEL_VELOCITY: 1, MODEL_POSITION: 2}  # model outputs kept (MODEL_LI
 
 
 @njit(cache=True)
-def model_regressor(model, psi, rows, npar, n, inv_t, known, phi):
-    """phi: psi's input entries with every output-dependent entry taken from the model (module docstring)."""
+def model_regressor(model, psi, rows, npar, n, inv_t, known, psi_model):
+    """psi_model, the model's regressor: psi's input entries with every output-dependent entry taken from the model (module docstring)."""
     w = npar - known
     if model == MODEL_VELOCITY:
         yh = rows[npar]
         for i in range(w - n * (n + 1) // 2):
-            phi[i] = psi[known + i]  # U(k-1), -1
+            psi_model[i] = psi[known + i]  # U(k-1), -1
         m = w - n * (n + 1) // 2
         for i in range(n):
             for j in range(i, n):
-                phi[m] = -yh[i] * yh[j]
+                psi_model[m] = -yh[i] * yh[j]
                 m += 1
     elif model == MODEL_POSITION:
         y1, y2 = rows[npar], rows[npar + 1]
         for i in range(n + 1):
-            phi[i] = psi[known + i]  # U(k-2), 1
+            psi_model[i] = psi[known + i]  # U(k-2), 1
         m = n + 1
         for i in range(n):
             vi = (y1[i] - y2[i]) * inv_t
             for j in range(i, n):
-                phi[m] = vi * (y1[j] - y2[j]) * inv_t
+                psi_model[m] = vi * (y1[j] - y2[j]) * inv_t
                 m += 1
     else:
         na = rows.shape[0] - npar
         for lag in range(na):
             for i in range(n):
-                phi[lag * n + i] = -rows[npar + lag, i]
+                psi_model[lag * n + i] = -rows[npar + lag, i]
         for i in range(na * n, w):
-            phi[i] = psi[i]
+            psi_model[i] = psi[i]
 
 
 @njit(cache=True)
@@ -103,16 +103,16 @@ def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, 
     npar = rows_prev.shape[0] - hist
     known = known_blocks * n
     w = npar - known
-    phi = work[:w]
+    psi_model = work[:w]
     target = work[w:w + n]
     gwork = work[w + n:2 * w + n]
     err = work[2 * w + n:2 * w + 2 * n]
-    model_regressor(model, psi, rows_prev, npar, n, inv_t, known, phi)
+    model_regressor(model, psi, rows_prev, npar, n, inv_t, known, psi_model)
     compensated_error_target(model, psi, y, n, target)
     for i in range(known):
         for j in range(n):
             rows_out[i, j] = rows_prev[i, j]
-    temp, gain = rls_step(rows_prev[known:npar], cov_prev[0], rows_lag[known:npar], cov_lag[0], phi, target, lam,
+    temp, gain = rls_step(rows_prev[known:npar], cov_prev[0], rows_lag[known:npar], cov_lag[0], psi_model, target, lam,
                           rows_out[known:npar], cov_out[0], gwork, err)
     # The model's a posteriori output, then the history shifted by one.  With a model input given
     # (consts[5]: the n entries after psi's p), the model is driven by it instead of psi's input.
@@ -120,7 +120,7 @@ def model_reference_step(rows_prev, cov_prev, rows_lag, cov_lag, psi, y, n_lag, 
     for j in range(n):
         acc = 0.0
         for i in range(w):
-            x = phi[i]
+            x = psi_model[i]
             if model_input and model != MODEL_LINEAR and i < n:
                 x = psi[npar + i]
             acc += rows_out[known + i, j] * x
@@ -174,7 +174,7 @@ class ModelReferenceIdentifier:
     def theta(self, state) -> np.ndarray:
         return state[0][: state[0].shape[0] - self.hist]
 
-    def _phi(self, psi, rows, npar, n, w):
+    def _psi_model(self, psi, rows, npar, n, w):
         known, model = self.known_blocks * n, self.model
         if model == MODEL_LINEAR:
             na = rows.shape[0] - npar
@@ -194,12 +194,12 @@ class ModelReferenceIdentifier:
         n = rows_prev.shape[1]
         npar, known = rows_prev.shape[0] - self.hist, self.known_blocks * n
         w = npar - known
-        phi = self._phi(psi, rows_prev, npar, n, w)
+        psi_model = self._psi_model(psi, rows_prev, npar, n, w)
         target = {MODEL_VELOCITY: y - psi[:n], MODEL_POSITION: y - 2.0 * psi[:n] - psi[n:2 * n], MODEL_LINEAR: y.copy()}[self.model]
         rows, f = rows_prev.copy(), np.empty_like(f_prev)
-        temp, gain = rls_step(rows_prev[known:npar], f_prev, rows_lag[known:npar], f_lag, phi, target, self.lam,
+        temp, gain = rls_step(rows_prev[known:npar], f_prev, rows_lag[known:npar], f_lag, psi_model, target, self.lam,
                               rows[known:npar], f, np.empty(w), np.empty(n))
-        x = phi.copy()
+        x = psi_model.copy()
         if self.model_input and self.model != MODEL_LINEAR:
             x[:n] = psi[npar:npar + n]
         out = np.empty(n)

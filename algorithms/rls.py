@@ -32,12 +32,13 @@ from archsim.contract import IdentifierSetup
 
 
 @njit(cache=True)
-def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out, phi, err):
+def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out, p_psi, err):
     """One RLS recursion (steps 1-7) into ``theta_out``, ``p_out``.
 
     Returns ``(temp, gain)``: TEMP of step 3 (<= 0 means P has lost positive
     definiteness along psi; the gain is then inf, and nan if TEMP is nan) and
-    the per-sample gain ``g = psi^T PHI / TEMP`` (nan if P or psi is not finite),
+    the per-sample gain ``g = psi^T PHI / TEMP`` (nan if P or psi is not finite;
+    PHI = P psi, Table 5.1's name, goes to the work vector ``p_psi``),
     whose delayed-innovation stability bound is ``2 sin(pi / (2 (2N - 1)))``.
     """
     npar, nout = theta_prev.shape
@@ -50,10 +51,10 @@ def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out
         acc = 0.0
         for c in range(npar):
             acc += p_lag[i, c] * psi[c]
-        phi[i] = acc
+        p_psi[i] = acc
     r = 0.0  # step 3
     for i in range(npar):
-        r += psi[i] * phi[i]
+        r += psi[i] * p_psi[i]
     temp = lam + r
     if not temp > 0.0:
         for i in range(npar):
@@ -64,13 +65,13 @@ def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out
         # inf: P lost positive definiteness along psi; nan: P or psi is not finite.
         return temp, (np.inf if temp <= 0.0 else np.nan)
     for i in range(npar):  # steps 4-6
-        li = phi[i] / temp
+        li = p_psi[i] / temp
         for j in range(nout):
             theta_out[i, j] = theta_prev[i, j] + li * err[j]
     for i in range(npar):  # step 7, upper triangle then mirror
-        li = phi[i] / temp
+        li = p_psi[i] / temp
         for c in range(i, npar):
-            v = (p_prev[i, c] - li * phi[c]) / lam
+            v = (p_prev[i, c] - li * p_psi[c]) / lam
             p_out[i, c] = v
             p_out[c, i] = v
     return temp, r / temp
@@ -79,13 +80,13 @@ def rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam, theta_out, p_out
 def rls_step_ref(theta_prev, p_prev, theta_lag, p_lag, psi, y, lam):
     """NumPy reference of :func:`rls_step` (full matrices, then symmetrised from the upper triangle)."""
     e = y - theta_lag.T @ psi
-    phi = p_lag @ psi
-    temp = lam + psi @ phi
-    gain_vec = phi / temp
+    p_psi = p_lag @ psi
+    temp = lam + psi @ p_psi
+    gain_vec = p_psi / temp
     theta = theta_prev + np.outer(gain_vec, e)
-    p_new = (p_prev - np.outer(gain_vec, phi)) / lam
+    p_new = (p_prev - np.outer(gain_vec, p_psi)) / lam
     p_new = np.triu(p_new) + np.triu(p_new, 1).T
-    return theta, p_new, temp, (psi @ phi) / temp
+    return theta, p_new, temp, (psi @ p_psi) / temp
 
 
 @dataclass(frozen=True)
@@ -119,9 +120,9 @@ class ThesisRLS:
             y, p_prev = target, p_lag
         theta = np.empty_like(theta_prev)
         p_new = np.empty_like(p_prev)
-        phi = np.empty(theta_prev.shape[0])
+        p_psi = np.empty(theta_prev.shape[0])
         err = np.empty(theta_prev.shape[1])
-        temp, gain = rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, self.lam, theta, p_new, phi, err)
+        temp, gain = rls_step(theta_prev, p_prev, theta_lag, p_lag, psi, y, self.lam, theta, p_new, p_psi, err)
         ok = temp > 0.0 and np.isfinite(gain)
         return (theta, p_new), gain, ok, ("" if ok else "RLS covariance lost positive definiteness (TEMP <= 0)")
 

@@ -110,25 +110,25 @@ def _counted_rls(theta, cov, psi, y, lam):
             acc = acc + theta[i][j] * psi[i]
         e.append(y[j] - acc)
     mark("step 1")
-    phi = []
+    p_psi = []
     for i in range(p):  # step 2: PHI = P psi (full matrix-vector product)
         acc = cov[i][0] * psi[0]
         for c in range(1, p):
             acc = acc + cov[i][c] * psi[c]
-        phi.append(acc)
+        p_psi.append(acc)
     mark("step 2")
-    temp = psi[0] * phi[0]  # step 3: TEMP = lambda + psi^T PHI
+    temp = psi[0] * p_psi[0]  # step 3: TEMP = lambda + psi^T PHI
     for i in range(1, p):
-        temp = temp + psi[i] * phi[i]
+        temp = temp + psi[i] * p_psi[i]
     temp = temp + lam
     mark("step 3")
-    gain = [phi[i] / temp for i in range(p)]  # step 4
+    gain = [p_psi[i] / temp for i in range(p)]  # step 4
     mark("step 4")
     el = [[gain[i] * e[j] for j in range(n)] for i in range(p)]  # step 5
     mark("step 5")
     new_theta = [[theta[i][j] + el[i][j] for j in range(n)] for i in range(p)]  # step 6
     mark("step 6")
-    lphi = {(i, c): gain[i] * phi[c] for i in range(p) for c in range(i, p)}  # step 7 i, upper triangle
+    lphi = {(i, c): gain[i] * p_psi[c] for i in range(p) for c in range(i, p)}  # step 7 i, upper triangle
     mark("step 7 i")
     diff = {(i, c): cov[i][c] - lphi[i, c] for (i, c) in lphi}  # step 7 ii
     mark("step 7 ii")
