@@ -23,7 +23,7 @@ from archsim.cli import main
 from archsim.experiments.distributed import Executor, run_configs
 from archsim.errors import ConfigError
 from archsim.loop.config import LoopConfig
-from archsim.loop.run import MAX_SAMPLES, simulate
+from archsim.loop.run import MAX_RUN_SAMPLES, simulate
 from oracle_loop import run_oracle
 from archsim.dynamics.robot import ROBOT_DIR, load_robot
 from archsim.loop.timing import Timing
@@ -205,7 +205,7 @@ def test_a_speed_so_slow_the_run_exceeds_the_sample_cap_is_rejected_before_any_w
     assert "m/s" in exc.value.allowed
     with pytest.raises(ConfigError, match="--period-s"):
         simulate(LoopConfig(timing=Timing(period_s=1e-6)))
-    assert MAX_SAMPLES == 20_000
+    assert MAX_RUN_SAMPLES == 20_000
 
 
 @pytest.mark.parametrize("timing, key", [

@@ -120,7 +120,7 @@ class Context:
 
 #: Most samples one run may have (docs/validation.md): 320 s at the thesis's 16 ms; a
 #: slower speed or a shorter period than that allows is a ConfigError, not an hour-long run.
-MAX_SAMPLES = 20_000
+MAX_RUN_SAMPLES = 20_000
 
 
 def inputs_digest(robot: str, trajectory: str) -> tuple:
@@ -132,7 +132,7 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
     """Robot, move at the speed, and the commanded path at the sample instants (cached by the files' content).
 
     Raises ConfigError for a speed the trajectory cannot reach, a period longer
-    than the move's acceleration ramp, or a run of more than :data:`MAX_SAMPLES`
+    than the move's acceleration ramp, or a run of more than :data:`MAX_RUN_SAMPLES`
     samples (docs/validation.md).
     """
     return _context(robot, trajectory, speed_m_s, period_s, inputs_digest(robot, trajectory))
@@ -145,19 +145,19 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
     if period_s > move.t_accel_s:
         raise ConfigError("--period-s", period_s, f"a period <= the trajectory's t_accel_s = {move.t_accel_s:g} s "
                           "(at least one sample per acceleration ramp)")
-    longest_s = MAX_SAMPLES * period_s
+    longest_s = MAX_RUN_SAMPLES * period_s
     if move.duration_s > longest_s:  # even the file's own speed is too long a run at this period
-        raise ConfigError("--period-s", period_s, f"a period >= {move.duration_s / MAX_SAMPLES:.3g} s "
-                          f"(the {move.duration_s:.4g} s run would take more than {MAX_SAMPLES} samples)")
+        raise ConfigError("--period-s", period_s, f"a period >= {move.duration_s / MAX_RUN_SAMPLES:.3g} s "
+                          f"(the {move.duration_s:.4g} s run would take more than {MAX_RUN_SAMPLES} samples)")
     if speed_m_s is None:
         speed = peak_tool_speed_m_s(move, spec)
     else:
         move, _ = move_at_speed(move, spec, speed_m_s, max_duration_s=longest_s)
         speed = float(speed_m_s)
     n_samples = int(np.ceil(move.duration_s / period_s - 1e-9))
-    if n_samples > MAX_SAMPLES:
+    if n_samples > MAX_RUN_SAMPLES:
         raise ConfigError("--speed", speed_m_s, f"a faster speed (this one needs a {move.duration_s:.4g} s run, "
-                          f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
+                          f"{n_samples} samples at {period_s:g} s: more than {MAX_RUN_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
     # Forward dynamics must be defined along the path, not only at the mid-range pose load_robot checks.
