@@ -103,19 +103,19 @@ def kalman_graph(n: int, lag_mode: str = "compensated", m: int | None = None, re
     steps += [
         Step("2", f"PHI_j = (P_j(k-N) + {q_term}) x, every j", "p", m,
              per_item=Ops(mult=n * (m + 1), add=n * m),  # per filter: Q_aa x_a + an m-term row product
-             inputs=("P", "x") + q_in, outputs=("pphi",), after=("0",), prev=("P",)),
+             inputs=("P", "x") + q_in, outputs=("PHI",), after=("0",), prev=("P",)),
         Step("3", "s_j = R_j + x^T PHI_j; the innovation gate; g_j = x^T PHI_j / s_j", "p", m,
              per_item=Ops(mult=n, add=n), per_part=Ops(add=-n),
              # + R_j, the gate (e_j^2, chi2 s_j and, where it acts, s_j = e_j^2 / chi2), the gain;
              # combine n partial sums
              reduce_base=Ops(mult=2 * n if gate else 0, add=n, div=2 * n if gate else n), reduce_per_part=Ops(add=n),
-             inputs=("x", "pphi"), outputs=("temp",), after=("0", "2"),
+             inputs=("x", "PHI"), outputs=("temp",), after=("0", "2"),
              note="n of the divisions are the gain g_j, the loop's identifier diagnostic; the gate's 2 n "
                   "multiplications and n divisions are counted as if it acted on every output (a machine budgets "
                   "for them; noise-free it is off and does none: docs/algorithms.md, Safeguards)"),
         Step("4", "K_j = PHI_j / s_j, every j", "p", m,
              per_item=Ops(div=2 * n),
-             inputs=("pphi", "temp"), outputs=("L",), after=("2", "3"),
+             inputs=("PHI", "temp"), outputs=("L",), after=("2", "3"),
              note="kf_step divides PHI_j by s_j twice, for the rows update and again for the covariance "
                   "update: both counted here"),
         Step("5", "EL_j = K_j e_j", "n", n,
@@ -123,7 +123,7 @@ def kalman_graph(n: int, lag_mode: str = "compensated", m: int | None = None, re
         Step("6", "rows_j(k) = rows_j(k-1) + EL_j", "n", n,
              per_item=Ops(add=m), inputs=("theta", "EL"), outputs=("theta",), after=("5",)),
         Step("7i", "LPHI_j = K_j PHI_j^T (one triangle), every j", "tri", tri,
-             per_item=Ops(mult=n), inputs=("L", "pphi"), outputs=("LPHI",), after=("2", "4")),
+             per_item=Ops(mult=n), inputs=("L", "PHI"), outputs=("LPHI",), after=("2", "4")),
         Step("7ii", f"P_j(k) = {p_base} - LPHI_j (one triangle)", "tri", tri,
              per_item=Ops(add=n), inputs=("P", "LPHI"), outputs=("P",), after=("7i",),
              prev=("P",) if comp else (),
@@ -132,7 +132,7 @@ def kalman_graph(n: int, lag_mode: str = "compensated", m: int | None = None, re
              per_item=Ops(add=n), inputs=("P",) + q_in, outputs=("P",),
              after=(("0",) if comp else ()) + ("7ii",)),
     ]
-    sizes = {"y": n, "psi": n_params(n), "x": regressors * m, "theta": n * m, "P": n * tri, "e": n, "pphi": n * m, "temp": n,
+    sizes = {"y": n, "psi": n_params(n), "x": regressors * m, "theta": n * m, "P": n * tri, "e": n, "PHI": n * m, "temp": n,
              "L": n * m, "EL": n * m, "LPHI": n * tri}
     if comp:
         sizes.update({"NQ": n * m})

@@ -70,19 +70,19 @@ def kalman_shared_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
     steps += [
         Step("2", f"PHI = (P~(k-N) + {q_term}) x", "p", m,
              per_item=Ops(mult=m + 1, add=m),  # Q_aa x_a + an m-term row product
-             inputs=("P", "x") + q_in, outputs=("pphi",), after=("0",), prev=("P",)),
+             inputs=("P", "x") + q_in, outputs=("PHI",), after=("0",), prev=("P",)),
         Step("3", "s = 1 + x^T PHI; g = x^T PHI / s", "p", m,
              per_item=Ops(mult=1, add=1), per_part=Ops(add=-1),
              reduce_base=Ops(add=1, div=1), reduce_per_part=Ops(add=1),  # + 1, the gain; combine partial sums
-             inputs=("x", "pphi"), outputs=("temp",), after=("0", "2"),
+             inputs=("x", "PHI"), outputs=("temp",), after=("0", "2"),
              note="the division is the gain g, the loop's identifier diagnostic"),
-        Step("4", "K = PHI / s", "p", m, per_item=Ops(div=1), inputs=("pphi", "temp"), outputs=("L",),
+        Step("4", "K = PHI / s", "p", m, per_item=Ops(div=1), inputs=("PHI", "temp"), outputs=("L",),
              after=("2", "3")),
         Step("5", "EL_j = K e_j", "n", n, per_item=Ops(mult=m), inputs=("L", "e"), outputs=("EL",),
              after=("1c", "4") if comp else ("1", "4")),
         Step("6", "rows_j(k) = rows_j(k-1) + EL_j", "n", n, per_item=Ops(add=m), inputs=("theta", "EL"),
              outputs=("theta",), after=("5",)),
-        Step("7i", "LPHI = K PHI^T (one triangle)", "tri", tri, per_item=Ops(mult=1), inputs=("L", "pphi"),
+        Step("7i", "LPHI = K PHI^T (one triangle)", "tri", tri, per_item=Ops(mult=1), inputs=("L", "PHI"),
              outputs=("LPHI",), after=("2", "4")),
         Step("7ii", f"P~(k) = {p_base} - LPHI (one triangle)", "tri", tri, per_item=Ops(add=1),
              inputs=("P", "LPHI"), outputs=("P",), after=("7i",), prev=("P",) if comp else (),
@@ -90,7 +90,7 @@ def kalman_shared_graph(n: int, lag_mode: str = "compensated") -> TaskGraph:
         Step("7iii", f"P~(k) = P~(k) + {q_term} (diagonal)", "p", m, per_item=Ops(add=1),
              inputs=("P",) + q_in, outputs=("P",), after=(("0",) if comp else ()) + ("7ii",)),
     ]
-    sizes = {"y": n, "psi": n_params(n), "x": m, "theta": n * m, "P": tri, "e": n, "pphi": m, "temp": 1,
+    sizes = {"y": n, "psi": n_params(n), "x": m, "theta": n * m, "P": tri, "e": n, "PHI": m, "temp": 1,
              "L": m, "EL": n * m, "LPHI": tri}
     if comp:
         sizes["NQ"] = m

@@ -5,7 +5,7 @@ symmetric, with p = 2n + 1 + n(n+1)/2 (34 for n = 6).  Counts follow the
 steps exactly as written; step 7 computes only one triangle of the symmetric
 p x p matrices (p(p+1)/2 elements), as the thesis says, while step 2 uses the
 full matrix-vector product P psi (p^2 multiplications), as Table 5.1 prints.
-The steps keep Table 5.1's names (PHI = P psi, LPHI = L PHI^T); the datum PHI is ``p_psi``.
+The steps and data keep Table 5.1's names (PHI = P psi, the code's ``p_psi``; LPHI = L PHI^T).
 
 The ``compensated`` lag mode (:func:`archsim.algorithms.rls.compensated_target`)
 adds step 1c before step 1, the measurement corrected to the newest Theta,
@@ -66,14 +66,14 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
     steps = first + (
         Step("2", "PHI = P(k-1) psi(k)", "p", p,
              per_item=Ops(mult=p, add=p - 1),  # full row of P times psi
-             inputs=("P", "psi"), outputs=("p_psi",), prev=("P",)),
+             inputs=("P", "psi"), outputs=("PHI",), prev=("P",)),
         Step("3", "TEMP = lambda + psi^T(k) PHI", "p", p,
              per_item=Ops(mult=1, add=1), per_part=Ops(add=-1),
              reduce_base=Ops(add=1), reduce_per_part=Ops(add=1),  # + lambda; combine partial sums
-             inputs=("psi", "p_psi"), outputs=("temp",), after=("2",)),
+             inputs=("psi", "PHI"), outputs=("temp",), after=("2",)),
         Step("4", "L(k) = PHI / TEMP", "p", p,
              per_item=Ops(div=1),
-             inputs=("p_psi", "temp"), outputs=("L",), after=("2", "3"),
+             inputs=("PHI", "temp"), outputs=("L",), after=("2", "3"),
              note="p divisions; Table 5.1 lists them under multiplications"),
         Step("5", "EL = L(k) e^T(k)", "n", n,
              per_item=Ops(mult=p),
@@ -83,7 +83,7 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
              inputs=("theta", "EL"), outputs=("theta",), after=("5",)),
         Step("7i", "LPHI = L(k) PHI^T (one triangle)", "tri", tri,
              per_item=Ops(mult=1),
-             inputs=("L", "p_psi"), outputs=("LPHI",), after=("2", "4")),
+             inputs=("L", "PHI"), outputs=("LPHI",), after=("2", "4")),
         Step("7ii", f"P(k) = P(k-{'N' if comp else '1'}) - LPHI (one triangle)", "tri", tri,
              per_item=Ops(add=1),
              inputs=("P", "LPHI"), outputs=("P",), after=("7i",), prev=("P",) if comp else (),
@@ -94,7 +94,7 @@ def rls_graph(n: int, lag_mode: str = "literal") -> TaskGraph:
              note="p(p+1)/2 divisions by lambda; Table 5.1 lists them under multiplications"),
     )
     # lambda: the forgetting factor step 7iii divides by, which the array's CU broadcasts with TEMP
-    sizes = {"y": n, "psi": p, "theta": n * p, "P": tri, "e": n, "p_psi": p, "temp": 1,
+    sizes = {"y": n, "psi": p, "theta": n * p, "P": tri, "e": n, "PHI": p, "temp": 1,
              "L": p, "EL": n * p, "LPHI": tri, "lambda": 1}
     notes = (
         "Steps 4 and 7iii are divisions (PHI/TEMP, P/lambda); Table 5.1 counts them as multiplications.",
