@@ -49,8 +49,8 @@ def test_the_graphs_the_des_scheduled_are_the_graphs_the_loop_ran(name):
         expected["identifier"] = list(alg.identifier_graph(n).names)
     got = sched["scheduled_steps"]
     assert set(got) == set(expected) and sched["scheduled"] == alg.graph_names()
-    for kind, steps in expected.items():
-        assert got[kind] == steps, (kind, got[kind])
+    for role, steps in expected.items():
+        assert got[role] == steps, (role, got[role])
     # The loop side: the run's controller and identifier are those plug-ins; the identifier updated
     # (finite gains) exactly when its graph was scheduled.
     run = simulate(job.loop)
@@ -145,7 +145,7 @@ def test_the_processors_do_all_of_the_algorithms_work_and_no_more(name, algorith
     work = {"identifier": 0.0, "control": 0.0}
     for st in plan.stages:
         for t in st.tasks:
-            if t.kind == "compute":
+            if t.activity == "compute":
                 work["control" if st.name in control_stages else "identifier"] += t.duration_us
     g_id = alg.identifier_graph(cfg.n)
     assert work["identifier"] == pytest.approx(cfg.ops.cost_us(g_id.total) if g_id is not None else 0.0, rel=1e-12)

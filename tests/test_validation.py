@@ -23,7 +23,7 @@ from archsim.cli import main
 from archsim.experiments.distributed import Executor, run_configs
 from archsim.errors import ConfigError
 from archsim.loop.config import LoopConfig
-from archsim.loop.run import MAX_SAMPLES, simulate
+from archsim.loop.run import MAX_RUN_SAMPLES, simulate
 from oracle_loop import run_oracle
 from archsim.dynamics.robot import ROBOT_DIR, load_robot
 from archsim.loop.timing import Timing
@@ -51,19 +51,19 @@ def test_every_shipped_config_validates(capsys):
     assert out.err == ""
     lines = out.out.splitlines()
     assert len(lines) == len(SHIPPED)
-    kinds = {re.match(r"ok (\S+) \((\w+)", line).groups() for line in lines}
-    assert {k for _, k in kinds} == set(schema.KINDS)
+    file_types = {re.match(r"ok (\S+) \((\w+)", line).groups() for line in lines}
+    assert {k for _, k in file_types} == set(schema.FILE_TYPES)
 
 
-def test_check_detects_the_kind_from_the_content(tmp_path, capsys):
+def test_check_detects_the_file_type_from_the_content(tmp_path, capsys):
     for src in (ROBOT_DIR / "puma560.toml", TRAJ_DIR / "thesis.toml", WORKLOADS / "architectures" / "array_thesis.toml",
                 WORKLOADS / "experiments" / "thesis.toml", WORKLOADS / "spaces" / "default.toml"):
         dst = tmp_path / src.name.replace(".toml", f"_{src.parent.name}.toml")
         dst.write_text(src.read_text())
     assert main(["check", *sorted(map(str, tmp_path.iterdir()))]) == 0
     out = capsys.readouterr().out
-    for kind in schema.KINDS:
-        assert f"({kind}" in out
+    for file_type in schema.FILE_TYPES:
+        assert f"({file_type}" in out
 
 
 def test_check_reports_every_bad_file_on_its_own_line_and_exits_2(tmp_path, capsys):
@@ -81,13 +81,14 @@ def test_check_reports_every_bad_file_on_its_own_line_and_exits_2(tmp_path, caps
     assert "missing.toml" in errors[2]
 
 
-def test_a_file_of_unknown_kind_needs_kind(tmp_path, capsys):
+def test_a_file_of_unknown_type_needs_file_type(tmp_path, capsys):
     path = tmp_path / "what.toml"
     path.write_text("x = 1\n")
     assert main(["check", str(path)]) == 2
-    assert "kind" in one_error_line(capsys)
-    assert main(["check", "--kind", "robot", str(path)]) == 2
-    assert "x = 1" in one_error_line(capsys)
+    assert "--file-type" in one_error_line(capsys)
+    for flag in ("--file-type", "--kind"):  # --kind: the older spelling, still taken
+        assert main(["check", flag, "robot", str(path)]) == 2
+        assert "x = 1" in one_error_line(capsys)
 
 
 # -- the schema: keys, types, ranges ------------------------------------------------------------
@@ -204,7 +205,7 @@ def test_a_speed_so_slow_the_run_exceeds_the_sample_cap_is_rejected_before_any_w
     assert "m/s" in exc.value.allowed
     with pytest.raises(ConfigError, match="--period-s"):
         simulate(LoopConfig(timing=Timing(period_s=1e-6)))
-    assert MAX_SAMPLES == 20_000
+    assert MAX_RUN_SAMPLES == 20_000
 
 
 @pytest.mark.parametrize("timing, key", [
@@ -281,15 +282,15 @@ def test_the_step_kernels_report_non_finite_input_as_a_nan_gain():
     assert np.isnan(gain)
 
 
-def test_identifier_code_orders_the_reasons():
+def test_identifier_health_orders_the_reasons():
     theta, p = np.zeros((3, 2)), np.eye(3)[None]
-    assert loop_kernel.identifier_code(True, 0.5, theta, p, 10.0) == loop_kernel.OK
-    assert loop_kernel.identifier_code(True, np.nan, theta, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
-    assert loop_kernel.identifier_code(False, np.inf, theta, p, 10.0) == loop_kernel.FAIL_COVARIANCE
-    assert loop_kernel.identifier_code(True, 0.5, theta, p, 2.0) == loop_kernel.FAIL_BLOWUP
+    assert loop_kernel.identifier_health(True, 0.5, theta, p, 10.0) == loop_kernel.OK
+    assert loop_kernel.identifier_health(True, np.nan, theta, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
+    assert loop_kernel.identifier_health(False, np.inf, theta, p, 10.0) == loop_kernel.FAIL_COVARIANCE
+    assert loop_kernel.identifier_health(True, 0.5, theta, p, 2.0) == loop_kernel.FAIL_BLOWUP
     bad = theta.copy()
     bad[2, 1] = np.inf
-    assert loop_kernel.identifier_code(True, 0.5, bad, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
+    assert loop_kernel.identifier_health(True, 0.5, bad, p, 10.0) == loop_kernel.FAIL_ID_NONFINITE
 
 
 def test_a_sweep_with_failing_runs_completes_with_them_marked(tmp_path):

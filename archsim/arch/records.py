@@ -41,12 +41,12 @@ class JobRecord:
 
 
 #: Record layouts (tuples, times in ticks), in the order a simulation appends them.
-TRACE_FIELDS = ("sample", "stage", "task", "step", "kind", "resource", "ready_s", "start_s", "finish_s")
+TRACE_FIELDS = ("sample", "stage", "task", "step", "activity", "resource", "ready_s", "start_s", "finish_s")
 LATCH_FIELDS = ("stage", "sample", "task", "datum", "version", "time_s", "at_s")
 READY_FIELDS = ("datum", "version", "time_s")
 JOB_FIELDS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped", "reason", "blocked_by")
 #: Columns that hold names, as indices into :attr:`RawSchedule.labels`.
-LABEL_FIELDS = ("stage", "task", "step", "kind", "resource", "datum")
+LABEL_FIELDS = ("stage", "task", "step", "activity", "resource", "datum")
 
 
 @dataclass
@@ -186,7 +186,7 @@ def window(lock: dict, T: int) -> tuple[int, int, int, int, int]:
     """(lo, hi, p, dt, copies) of a lock: the block [lo, hi) of instants (ticks) is inserted ``copies``
     more times, each p samples and dt ticks later (plain: k1 T, k2 T, p, p T; drift: t1, t2, p, D)."""
     p = lock["period_samples"]
-    if lock.get("kind") == "drift":
+    if lock.get("lock") == "drift":
         return lock["from_tick"], lock["locked_tick"], p, lock["shift_ticks"], lock["copies"]
     return lock["from_sample"] * T, lock["locked_at"] * T, p, p * T, lock["copies"]
 

@@ -66,8 +66,8 @@ def unregister(name: str) -> None:
     _changed()
 
 
-def _check_params(plugin, kind: str) -> None:
-    prefix = f"{kind}.{plugin.name}."
+def _check_params(plugin, role: str) -> None:
+    prefix = f"{role}.{plugin.name}."
     for p in plugin.params:
         if not p.key.startswith(prefix) or p.attr is not None:
             raise ValueError(f"{plugin.name}: parameter {p.key} must be named {prefix}* and kept in options")
@@ -110,11 +110,13 @@ def check_lag_mode(mode, where: str = "--lag-mode"):
     return mode
 
 
-def identifier_code(name: str) -> int:
+def identifier_index(name: str) -> int:
+    """The identifier's position in the registry: the index the compiled loop dispatches on."""
     return list(_IDENTIFIERS).index(identifier(name).name)
 
 
-def controller_code(name: str) -> int:
+def controller_index(name: str) -> int:
+    """The controller's position in the registry: the index the compiled loop dispatches on."""
     return list(_CONTROLLERS).index(controller(name).name)
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from archsim import cache
 from archsim.version import __version__
 from archsim.algorithms.actc import nominal_theta
-from archsim.algorithms.regressor import n_params
+from archsim.algorithms.dims import n_params
 from archsim.dynamics import fastdyn, integrate
 from archsim.dynamics.robot import ROBOT_DIR, build_model, check_mass_matrix, file_digest, load_robot
 from archsim.dynamics.trajectory import TRAJ_DIR, load_move, move_at_speed, peak_tool_speed_m_s
@@ -120,7 +120,7 @@ class Context:
 
 #: Most samples one run may have (docs/validation.md): 320 s at the thesis's 16 ms; a
 #: slower speed or a shorter period than that allows is a ConfigError, not an hour-long run.
-MAX_SAMPLES = 20_000
+MAX_RUN_SAMPLES = 20_000
 
 
 def inputs_digest(robot: str, trajectory: str) -> tuple:
@@ -132,7 +132,7 @@ def context(robot: str, trajectory: str, speed_m_s: float | None, period_s: floa
     """Robot, move at the speed, and the commanded path at the sample instants (cached by the files' content).
 
     Raises ConfigError for a speed the trajectory cannot reach, a period longer
-    than the move's acceleration ramp, or a run of more than :data:`MAX_SAMPLES`
+    than the move's acceleration ramp, or a run of more than :data:`MAX_RUN_SAMPLES`
     samples (docs/validation.md).
     """
     return _context(robot, trajectory, speed_m_s, period_s, inputs_digest(robot, trajectory))
@@ -145,19 +145,19 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
     if period_s > move.t_accel_s:
         raise ConfigError("--period-s", period_s, f"a period <= the trajectory's t_accel_s = {move.t_accel_s:g} s "
                           "(at least one sample per acceleration ramp)")
-    longest_s = MAX_SAMPLES * period_s
+    longest_s = MAX_RUN_SAMPLES * period_s
     if move.duration_s > longest_s:  # even the file's own speed is too long a run at this period
-        raise ConfigError("--period-s", period_s, f"a period >= {move.duration_s / MAX_SAMPLES:.3g} s "
-                          f"(the {move.duration_s:.4g} s run would take more than {MAX_SAMPLES} samples)")
+        raise ConfigError("--period-s", period_s, f"a period >= {move.duration_s / MAX_RUN_SAMPLES:.3g} s "
+                          f"(the {move.duration_s:.4g} s run would take more than {MAX_RUN_SAMPLES} samples)")
     if speed_m_s is None:
         speed = peak_tool_speed_m_s(move, spec)
     else:
         move, _ = move_at_speed(move, spec, speed_m_s, max_duration_s=longest_s)
         speed = float(speed_m_s)
     n_samples = int(np.ceil(move.duration_s / period_s - 1e-9))
-    if n_samples > MAX_SAMPLES:
+    if n_samples > MAX_RUN_SAMPLES:
         raise ConfigError("--speed", speed_m_s, f"a faster speed (this one needs a {move.duration_s:.4g} s run, "
-                          f"{n_samples} samples at {period_s:g} s: more than {MAX_SAMPLES})")
+                          f"{n_samples} samples at {period_s:g} s: more than {MAX_RUN_SAMPLES})")
     t = np.arange(n_samples + 1) * period_s
     q, qd, qdd = move.sample(t)
     # Forward dynamics must be defined along the path, not only at the mid-range pose load_robot checks.
@@ -212,8 +212,8 @@ class Run:
     noise: np.ndarray | None  # (K+1, n) encoder noise: row 0 before t = 0, row k+1 at sample k
     hold: np.ndarray         # nominal gravity torque at q_0, held before the first torque acts
     q0: np.ndarray           # the arm's q(0): q_des(0), moved by a few ulps for an ensemble member > 0
-    unit: int                # the identifier's model is discretised at unit * T
-    theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's unit (if it has one)
+    samples_per_step: int    # the identifier's model is discretised at samples_per_step * T
+    theta0: np.ndarray | None  # Theta(0) of the nominal model in the identifier's model step (if it has one)
     ident: object            # IdentifierSetup (controllers that use an identifier), else None
     ctrl: object             # ControllerSetup
     p_limit: float           # largest trace of the identifier's covariance (docs/verdicts.md); inf without one
@@ -253,19 +253,19 @@ def setup(cfg: LoopConfig) -> Run:
     rng = np.random.default_rng(cfg.seed)
     noise = rng.normal(0.0, cfg.noise_rad, (n_samples + 1, n)) if cfg.noise_rad > 0 else None
     period_mode = timing.id_mode == "period" and timing.id_every > 1
-    unit = timing.id_every if period_mode else 1
+    samples_per_step = timing.id_every if period_mode else 1
     controller = registry.controller(cfg.controller)
     ident, p_limit, theta0 = None, math.inf, None
     if controller.uses_identifier:
-        theta0 = _to_unit(theta_t.copy(), n, unit)
-        ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, unit)
+        theta0 = _to_model_step(theta_t.copy(), n, samples_per_step)
+        ident = registry.identifier(cfg.identifier).setup(cfg, ctx, theta0, samples_per_step)
         if ident.q_trace is not None:
             p_limit = THRESHOLDS.covariance_growth * (kernel.covariance_trace(ident.cov0) + ident.q_trace)
     ctrl = controller.setup(cfg, ctx, nominal)
     q0 = start_state(ctx.q_des[0], cfg.get(MEMBER_KEY))
     est_gain = None if cfg.velocity_estimator == "difference" else estimator_gains(ctx, cfg.noise_rad)
     return Run(cfg=cfg, ctx=ctx, plant_arm=plant_arm, nominal=nominal, n_sub=n_sub, h_s=h, delay_sub=delay_sub,
-               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, unit=unit, theta0=theta0, ident=ident, ctrl=ctrl,
+               delay_frac_s=delay_frac, noise=noise, hold=hold, q0=q0, samples_per_step=samples_per_step, theta0=theta0, ident=ident, ctrl=ctrl,
                p_limit=p_limit, est_gain=est_gain)
 
 
@@ -391,17 +391,17 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
         rows[:] = s.rows0
         cov = np.empty((ring,) + s.cov0.shape)
         cov[:] = s.cov0
-        ident = kernel.IdentState(registry.identifier_code(cfg.identifier), rows, cov,
+        ident = kernel.IdentState(registry.identifier_index(cfg.identifier), rows, cov,
                                   np.ascontiguousarray(s.consts, dtype=float), np.zeros(s.work_size),
                                   float(run.p_limit), True)
     else:
         ident = kernel.IdentState(0, np.zeros((1, 1, 1)), np.zeros((1, 1, 1, 1)), np.zeros(1), np.zeros(1), math.inf,
                                   False)
-    ctrl = kernel.CtrlState(registry.controller_code(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
+    ctrl = kernel.CtrlState(registry.controller_index(cfg.controller), np.ascontiguousarray(run.ctrl.consts, dtype=float),
                             np.zeros(run.ctrl.state_size))
     sim = kernel.Sim(
         float(timing.period_s), float(run.h_s), run.n_sub, run.delay_sub, float(run.delay_frac_s), lags,
-        timing.id_every, run.unit, timing.model_every, model_age(cfg),
+        timing.id_every, run.samples_per_step, timing.model_every, model_age(cfg),
         float(THRESHOLDS.divergence_torque_nm), float(THRESHOLDS.divergence_error_rad),
         run.noise if run.noise is not None else np.zeros((1, n)), run.noise is not None, run.hold,
         cfg.id_input == "applied", watch.new_flags(), run.q0, cfg.resolved_lag_mode() != "controller",
@@ -463,10 +463,10 @@ def failure_text(code: int, cfg: LoopConfig) -> str:
     return FAILURES[code]
 
 
-def _to_unit(theta: np.ndarray, n: int, unit: int) -> np.ndarray:
-    """Per-T Theta -> the identifier's model discretised at unit * T (non-identity rows times unit)."""
-    if unit == 1:
+def _to_model_step(theta: np.ndarray, n: int, samples_per_step: int) -> np.ndarray:
+    """Per-T Theta -> the identifier's model discretised at samples_per_step * T (non-identity rows times it)."""
+    if samples_per_step == 1:
         return theta
     out = theta.copy()
-    out[n:] *= unit
+    out[n:] *= samples_per_step
     return out
