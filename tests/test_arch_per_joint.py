@@ -10,11 +10,11 @@ from archsim.errors import ConfigError
 
 def test_each_joint_processor_does_exactly_its_joints_graph():
     tim, res = timing_for("per_joint_pidc", samples=20)
-    n, unit = 6, 25.0
+    n, unit_us = 6, 25.0
     # By hand: a joint's PIDC per sample (tests/test_pidc.py counts the kernel): regressor 2 add; RLS on 4
     # parameters 52 mult, 34 add, 1 div; the design (dense 4 x 4 solve) 26 mult, 36 add, 10 div; the law
     # 4 mult, 8 add; + G_j 1 add: 82 + 81 + 11 = 174 ops at 12.5 us (half a unit) = 2175 us.
-    joint_us = (82 + 81 + 11) * unit / 2
+    joint_us = (82 + 81 + 11) * unit_us / 2
     assert joint_us == 2175.0
     trace = res.trace
     for j in range(1, n + 1):
@@ -28,7 +28,7 @@ def test_each_joint_processor_does_exactly_its_joints_graph():
         assert res.utilization[proc] == pytest.approx(joint_us / 16000.0, rel=1e-6)
     # the master: G(q), the RNEA on qd = 0 for 6 joints, 680 mult + 553 add = 1233 ops (archsim.algorithms.dynamics_graph.rnea_ops)
     from archsim.algorithms.dynamics_graph import rnea_ops
-    g_us = rnea_ops(n).total * unit / 2
+    g_us = rnea_ops(n).total * unit_us / 2
     master = trace[trace.resource == "per_joint.master"]
     assert set(master.task) == {"gravity", "send"}
     # the torque is out after G (g_us), its 6 words on the bus (1 us each) and the joints' last addition

@@ -47,7 +47,7 @@ def build(cfg: ArchConfig) -> Plan:
         prev = (st.name,)
     if master:
         master.append(Task("send", (MASTER, BUS), cfg.link.transfer_us(n * cfg.opts["result_words"]),
-                           kind="transfer", after=prev, step="send"))
+                           activity="transfer", after=prev, step="send"))
     tasks = list(master)
     for j, proc in enumerate(joints):
         prev = ()

@@ -79,7 +79,7 @@ class ScheduleResult:
     Attributes
     ----------
     trace : pandas.DataFrame
-        One row per (task, resource): sample, stage, task, step, kind,
+        One row per (task, resource): sample, stage, task, step, activity,
         resource, ready_s, start_s, finish_s (seconds from t = 0; sample k
         starts at k * period_s).  Built from the raw columns when first read.
     jobs : pandas.DataFrame
@@ -108,7 +108,7 @@ class ScheduleResult:
     n_events: int
     end_s: float
     wall_s: float = 0.0
-    scheduled: dict = field(default_factory=dict)  # graph kind -> its steps the plan schedules (arch.scheduled_graphs)
+    scheduled: dict = field(default_factory=dict)  # graph role -> its steps the plan schedules (arch.scheduled_graphs)
     source: str = ""
     actions: list[dict] = field(default_factory=list)
     _trace: pd.DataFrame | None = field(default=None, repr=False)
@@ -184,7 +184,7 @@ class ScheduleResult:
             return [r for r in self.plan.resources if any(r == c or r.startswith(c + ".") or
                                                           (c.endswith("*") and r.startswith(c[:-1]))
                                                           for c in self.plan.counted)]
-        return [r for r, kind in self.plan.resources.items() if kind in ("cpu", "pe")]
+        return [r for r, resource_type in self.plan.resources.items() if resource_type in ("cpu", "pe")]
 
     @property
     def misses(self) -> int:

@@ -49,7 +49,7 @@ MIN_SAMPLES = 100
 #: cycle detection (its second half must repeat) sees it settle, ...
 RATE_CYCLES = 8
 #: ... and at most this many.
-MAX_SAMPLES = 1024
+MAX_AUTO_SAMPLES = 1024
 #: ``--robust default``: the thesis's encoder noise (Sect. 4.3), an unknown 5 kg payload (docs/plant.md)
 #: and a nominal model 20 % light, each against none.
 ROBUST_DEFAULT = (("plant.noise_rad", "0,0.001"), ("plant.payload_kg", "0,5"), ("model.scale", "0.8,1"))
@@ -153,13 +153,13 @@ def auto_samples(spec: ArchSpec) -> int:
     k = MIN_SAMPLES
     while True:
         res = resolve_arch(replace(spec, samples=k))
-        if not res.keeps_up or k >= MAX_SAMPLES:
+        if not res.keeps_up or k >= MAX_AUTO_SAMPLES:
             return k
         t = res.timing
         need = RATE_CYCLES * max(t.id_every, t.model_every, len(t.lag_per_sample) or 1)
         if k >= need and res.schedule.settled:
             return k
-        k = min(MAX_SAMPLES, max(need, 2 * k))
+        k = min(MAX_AUTO_SAMPLES, max(need, 2 * k))
 
 
 def schedule_candidate(candidate: Candidate, grid: dict, base: LoopConfig,

@@ -41,16 +41,16 @@ _CTRL_ARGS = "k, refresh, arm, consts, state, qm, qdm, path, theta, period_s, u"
 
 
 
-def _dispatch(kind: str, args: str, names: list[str]) -> str:
-    """Source of one dispatcher: ``if kind == 0: return step_0(...)`` over the plug-ins."""
-    lines = ["@njit(cache=True)", f"def {kind}(kind, {args}):"]
+def _dispatch(name: str, args: str, names: list[str]) -> str:
+    """Source of one dispatcher: ``if index == 0: return step_0(...)`` over the plug-ins."""
+    lines = ["@njit(cache=True)", f"def {name}(index, {args}):"]
     call_args = args
-    for code, name in enumerate(names):
+    for code, plugin in enumerate(names):
         word = "if" if code == 0 else "elif"
-        lines.append(f"    {word} kind == {code}:  # {name}")
-        lines.append(f"        return _{kind}_{code}({call_args})")
+        lines.append(f"    {word} index == {code}:  # {plugin}")
+        lines.append(f"        return _{name}_{code}({call_args})")
     # Unreachable (codes are checked in Python); numba needs one return type on every path.
-    lines.append(f"    return _{kind}_0({call_args})")
+    lines.append(f"    return _{name}_0({call_args})")
     return "\n".join(lines)
 
 
