@@ -80,8 +80,8 @@ class Run:
         ``archsim.report.tables.flat`` of it is what the command line's CSV and Parquet hold)."""
         import pandas as pd
 
-        from archsim.experiments.jobs import flatten, unsimulated_row
-        from archsim.experiments.rows import normalize
+        from archsim.runner.jobs import flatten, unsimulated_row
+        from archsim.runner.rows import normalize
 
         row = flatten(self.summary, self.job) if self.result is not None else unsimulated_row(self.job)
         return normalize(pd.DataFrame([row]))
@@ -100,7 +100,7 @@ def simulate(cfg: "LoopConfig | None" = None, *, arch: str | None = None, sample
              record_theta: bool = False, values: dict | None = None, **keywords) -> Run:
     """Run one closed loop (``archsim run``): ``cfg`` (or the defaults) with the parameters given set; with
     ``arch``, the Timing of that architecture's schedule (``samples`` samples) of the algorithm it names."""
-    from archsim.experiments.jobs import ArchSpec, make_job
+    from archsim.runner.jobs import ArchSpec, make_job
     from archsim.loop.run import simulate as run_loop
 
     given = dict(values or {})
@@ -115,7 +115,7 @@ def simulate(cfg: "LoopConfig | None" = None, *, arch: str | None = None, sample
 
 @dataclass
 class Schedule:
-    """An architecture's schedule (``archsim schedule``): ``result`` (:class:`~archsim.arch.result.ScheduleResult`)
+    """An architecture's schedule (``archsim schedule``): ``result`` (:class:`~archsim.des.result.ScheduleResult`)
     and the ``timing`` it hands the loop."""
 
     result: object
@@ -163,7 +163,7 @@ class Table:
 
 
 def _executor(workers: int | None, scheduler: str | None = None):
-    from archsim.experiments.distributed import Executor
+    from archsim.runner.distributed import Executor
 
     return Executor(workers=workers, scheduler=scheduler, progress=False)
 
@@ -188,7 +188,7 @@ def sweep(grid: dict, *, arch: str | None = None, store: str | Path = DEFAULT_ST
           scheduler: str | None = None, samples: int = 100, values: dict | None = None, **keywords) -> Table:
     """A grid of closed loops (``archsim sweep``): ``grid`` maps parameters (named as keywords are) to lists."""
     from archsim.commands.sweep import series_of
-    from archsim.experiments.distributed import run_jobs
+    from archsim.runner.distributed import run_jobs
     from archsim.experiments.sweep import sweep_jobs
 
     given = dict(values or {})
@@ -222,7 +222,7 @@ def recommend(speeds, *, space: str = "default", store: str | Path = DEFAULT_STO
     """The cheapest machine of ``space`` that meets the requirement at each speed (``archsim recommend``)."""
     from archsim.experiments.recommend import search
     from archsim.experiments.space import candidates, load_space
-    from archsim.experiments.store import ResultStore
+    from archsim.runner.store import ResultStore
     from archsim.loop.metrics import THRESHOLDS
 
     given = dict(values or {})

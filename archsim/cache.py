@@ -4,7 +4,7 @@ Disk.  One setting, ``ARCHSIM_CACHE``: the root folder (default
 ``$XDG_CACHE_HOME/archsim``, else ``~/.cache/archsim``), one subfolder per cache
 (:func:`folder`): ``kernels/`` (the generated loop modules and numba's
 compilations of them, :mod:`archsim.loop.build`), ``schedules/``
-(:mod:`archsim.arch.cache`), ``settings/`` (the identifiers' settings rules,
+(:mod:`archsim.des.cache`), ``settings/`` (the identifiers' settings rules,
 :mod:`archsim.algorithms.settings_store`), ``imports/`` (each module's import statements, by
 the hash of its source: parsing is most of a code key's cost).  ``ARCHSIM_CACHE=off`` turns the disk
 caches off; the kernels, which numba can only compile from a file, then go to a

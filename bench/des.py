@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from archsim.arch import build_plan, load_config, run_plan  # noqa: E402
-from archsim.arch.des import Simulation  # noqa: E402
-from archsim.arch.result import ScheduleResult  # noqa: E402
+from archsim.des.simulation import Simulation  # noqa: E402
+from archsim.des.result import ScheduleResult  # noqa: E402
 
 SHIPPED = sorted(p.stem for p in (ROOT / "workloads" / "architectures").glob("*.toml"))
 TARGET = 1.5

@@ -14,7 +14,7 @@ import os
 import tempfile
 import time
 
-from archsim.experiments.distributed import Executor
+from archsim.runner.distributed import Executor
 from archsim.experiments.reproduce import run_thesis
 
 

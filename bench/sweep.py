@@ -31,8 +31,8 @@ import sys
 import tempfile
 import time
 
-from archsim.experiments.distributed import Executor, batch_size, run_jobs
-from archsim.experiments.jobs import run_batch
+from archsim.runner.distributed import Executor, batch_size, run_jobs
+from archsim.runner.jobs import run_batch
 from archsim.experiments.sweep import parse_grid, sweep_jobs
 
 #: 10^4 runs: 2 lags x 2 speeds x 2500 seeds, with encoder noise so each seed is a different run.
@@ -131,9 +131,9 @@ def stored_read(n: int, store_dir: str) -> None:
     """
     import pandas as pd
 
-    from archsim.experiments.distributed import table_of_batch
-    from archsim.experiments.compaction import MAX_PART_ROWS
-    from archsim.experiments.store import ResultStore
+    from archsim.runner.distributed import table_of_batch
+    from archsim.runner.compaction import MAX_PART_ROWS
+    from archsim.runner.store import ResultStore
 
     t0 = time.perf_counter()
     jobs = sweep_jobs(parse_grid(grid(n)))

@@ -19,7 +19,7 @@ with its stdout and stderr in ``log``.  ``KILL`` says when it dies by SIGKILL:
 - ``{"in": "unlinked", "part": n}``: right after the n-th part deleted (a compaction's sources).
 
 ``{"compact": "STORE", "log": ..., "kill": ...}`` compacts the store at STORE
-instead (:func:`archsim.experiments.compaction.compact`; every part counts as small; merged parts of at most 5 rows, so one
+instead (:func:`archsim.runner.compaction.compact`; every part counts as small; merged parts of at most 5 rows, so one
 compaction writes several), under the same kills.
 
 Forking a warm process makes a kill cost a fraction of a second instead of
@@ -43,7 +43,7 @@ def _die():
 
 def _inject(kill: dict) -> None:
     """Patch the store's file operations in this (child) process to SIGKILL it at the requested point."""
-    import archsim.experiments.store as store
+    import archsim.runner.store as store
 
     where, nth = kill["in"], int(kill["part"])
     count = {"n": 0}
@@ -100,8 +100,8 @@ def _child(args: list[str], log: str, kill: dict | None, compact: str | None = N
         if kill and "in" in kill:
             _inject(kill)
         if compact is not None:  # a compaction of the store at that path, every part small
-            from archsim.experiments.compaction import compact as compact_store
-            from archsim.experiments.store import ResultStore
+            from archsim.runner.compaction import compact as compact_store
+            from archsim.runner.store import ResultStore
 
             for line in compact_store(ResultStore(compact), min_parts=2, max_rows=5):
                 print(line)

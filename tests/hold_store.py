@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 import time
 
-from archsim.experiments.store import ResultStore
+from archsim.runner.store import ResultStore
 
 #: The longest the held process waits for its signal before it gives up (exit 3): a test that never sends one.
 WAIT_S = 300

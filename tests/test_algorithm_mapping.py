@@ -12,7 +12,7 @@ import pytest
 from archsim.arch import load_config
 from archsim.cli import main
 from archsim.errors import ConfigError
-from archsim.experiments.jobs import ArchSpec, make_job, resolve_arch
+from archsim.runner.jobs import ArchSpec, make_job, resolve_arch
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate

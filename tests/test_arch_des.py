@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from archsim.arch import schedule
-from archsim.arch.des import Plan, Simulation, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
+from archsim.des.simulation import Simulation
 
 HEAD = """joints = 1
 period_s = 0.0002

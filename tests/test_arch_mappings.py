@@ -20,7 +20,8 @@ from archsim.algorithms.taskgraph import Ops, Step, TaskGraph
 from archsim.arch import build_plan, load_config, schedule
 from archsim.arch.array import identifier_on_array, sets_missing
 from archsim.arch.array_law import law_on_array, output_tasks
-from archsim.arch.des import Plan, Simulation, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
+from archsim.des.simulation import Simulation
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes
 from archsim.arch.programs import THETA_CTL

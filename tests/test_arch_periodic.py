@@ -1,10 +1,10 @@
-"""The periodic shortcut of the DES (archsim/arch/periodic.py, docs/des.md) against the full simulation.
+"""The periodic shortcut of the DES (archsim/des/periodic.py, docs/des.md) against the full simulation.
 
 With jitter off, a simulation that stops once its complete state repeats and
 extends its records by the period must give exactly what simulating every
 sample gives: the same raw records (bit for bit), hence the same trace, jobs,
 misses, latencies, lags, utilisation and Timing.  With jitter on it must not
-take the shortcut.  And schedules are cached by content (archsim/arch/cache.py).
+take the shortcut.  And schedules are cached by content (archsim/des/cache.py).
 """
 
 from __future__ import annotations
@@ -21,10 +21,11 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
-from archsim.arch import cache as schedule_cache
-from archsim.arch.des import Plan, Simulation, Stage, Task
-from archsim.arch.periodic import PROBE_SAMPLES
-from archsim.arch.result import ScheduleResult
+from archsim.des import cache as schedule_cache
+from archsim.des.plan import Plan, Stage, Task
+from archsim.des.simulation import Simulation
+from archsim.des.periodic import PROBE_SAMPLES
+from archsim.des.result import ScheduleResult
 from test_arch_properties import FIXED, FROZEN, architecture
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -199,7 +200,7 @@ def test_cache_off_and_a_broken_file(tmp_path, monkeypatch):
 
 def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
     """The jobs of a sweep over speeds resolve their architecture through the cache: one DES run of each schedule."""
-    from archsim.experiments import jobs
+    from archsim.runner import jobs
 
     monkeypatch.setenv("ARCHSIM_CACHE", str(tmp_path))
     schedule_cache.clear_memo()
@@ -217,13 +218,13 @@ def test_sweep_schedules_each_architecture_once(tmp_path, monkeypatch):
     jobs._resolve_arch.cache_clear()  # a new process would start here: the disk cache answers
     schedule_cache.clear_memo()
     jobs.resolve_arch(spec)
-    # the schedule of its samples and the keep-up rule's (archsim.arch.keepup): each simulated once
+    # the schedule of its samples and the keep-up rule's (archsim.des.keepup): each simulated once
     assert calls == ["pipeline.2modules.latched"] * 2
     jobs._resolve_arch.cache_clear()
     schedule_cache.clear_memo()
 
 
-# -- saturated schedules: the drift shortcut (archsim/arch/periodic.py, DriftDetector) ------------
+# -- saturated schedules: the drift shortcut (archsim/des/periodic.py, DriftDetector) ------------
 
 def one_cpu(work_us: float, period_s: float = 0.016, tasks: int = 1) -> Plan:
     """One CPU, one stage of ``tasks`` tasks in a chain (``work_us`` in all); each job waits for the previous one."""

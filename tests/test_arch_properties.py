@@ -34,8 +34,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from archsim.arch import build_plan, load_config
-from archsim.arch.des import TICKS_PER_S, Plan, Simulation, ticks
-from archsim.arch.result import ScheduleResult
+from archsim.des.records import TICKS_PER_S, ticks
+from archsim.des.plan import Plan
+from archsim.des.simulation import Simulation
+from archsim.des.result import ScheduleResult
 from archsim.errors import ConfigError
 
 EPS = 1e-12  # s; times are sums of a few hundred durations of >= 1e-9 s

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from archsim import cache
-from archsim.experiments import codehash
+from archsim.runner import codehash
 from test_structure import _roots, _tree
 
 
@@ -65,9 +65,9 @@ def test_a_code_key_changes_with_its_closure_only(tmp_path):
 def test_the_store_fingerprint_covers_the_numerics_and_not_the_edge():
     names = {rel for rel, _ in codehash.code_files()}
     inside = {"archsim/loop/kernel.py", "archsim/loop/run.py", "archsim/loop/build.py", "algorithms/kalman.py",
-              "algorithms/rls.py", "algorithms/rls_rule.py", "algorithms/actc.py", "archsim/arch/des.py",
+              "algorithms/rls.py", "algorithms/rls_rule.py", "algorithms/actc.py", "archsim/des/simulation.py",
               "archsim/arch/pipeline.py", "archsim/dynamics/fastdyn.py", "archsim/dynamics/integrate.py",
-              "archsim/experiments/jobs.py", "workloads/robots/puma560.toml", "workloads/trajectories/thesis.toml"}
+              "archsim/runner/jobs.py", "workloads/robots/puma560.toml", "workloads/trajectories/thesis.toml"}
     assert inside <= names, inside - names
     edge = {n for n in names if n.startswith(("archsim/commands/", "archsim/report/", "workloads/architectures/",
                                                "workloads/experiments/", "workloads/spaces/"))}

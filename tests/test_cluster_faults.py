@@ -27,7 +27,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from archsim.cli import main
-from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.runner.store import VOLATILE_COLUMNS, ResultStore
 
 ROOT = Path(__file__).resolve().parent.parent
 DASK = Path(sys.executable).with_name("dask")

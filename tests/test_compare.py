@@ -15,8 +15,8 @@ import pytest
 from archsim.cli import main
 from archsim.experiments.compare import COLUMNS, DEFAULT_SPEEDS, SHOWN, compare
 from archsim.report.comparison import TERMINAL_COLUMNS
-from archsim.experiments.distributed import Executor
-from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.runner.distributed import Executor
+from archsim.runner.store import VOLATILE_COLUMNS, ResultStore
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 from archsim.loop.run import LoopConfig
 from archsim.report.conditions import conditions_line

@@ -5,9 +5,9 @@ import logging
 import pandas as pd
 import pytest
 
-from archsim.experiments.distributed import Executor, Progress, run_configs, run_jobs
+from archsim.runner.distributed import Executor, Progress, run_configs, run_jobs
 from archsim.loop.run import LoopConfig
-from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.runner.store import VOLATILE_COLUMNS, ResultStore
 from archsim.experiments.sweep import parse_grid, sweep_jobs
 from archsim.loop.timing import Timing
 

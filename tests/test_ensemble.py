@@ -10,10 +10,10 @@ from archsim.arch.config import ARCH_DIR
 from archsim.cli import main
 from archsim.experiments.compare import compare
 from archsim.report.comparison import verdict_grid
-from archsim.experiments.distributed import Executor, run_jobs
-from archsim.experiments.ensemble import collapse, member_jobs
-from archsim.experiments.jobs import make_job
-from archsim.experiments.store import ResultStore
+from archsim.runner.distributed import Executor, run_jobs
+from archsim.runner.ensemble import collapse, member_jobs
+from archsim.runner.jobs import make_job
+from archsim.runner.store import ResultStore
 from archsim.loop.config import LoopConfig
 from archsim.loop.ensemble import figures, member_config, start_offsets, start_state, summaries_figures
 from archsim.loop.metrics import ensemble_verdict, verdict

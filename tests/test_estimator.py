@@ -107,7 +107,7 @@ def test_estimator_step_leads_the_law_and_the_des_charges_it():
 
 
 def test_the_estimator_reaches_the_architectures_schedule():
-    from archsim.experiments.jobs import ArchSpec, resolve_arch
+    from archsim.runner.jobs import ArchSpec, resolve_arch
 
     spec = ArchSpec("uniprocessor").with_overrides({"controller": "ct", "sensor.velocity_estimator": "kalman"})
     res = resolve_arch(spec)

@@ -23,7 +23,7 @@ import pandas as pd
 import pytest
 
 from archsim.cli import main
-from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.runner.store import VOLATILE_COLUMNS, ResultStore
 
 ROOT = Path(__file__).resolve().parent.parent
 HOLD = Path(__file__).with_name("hold_store.py")

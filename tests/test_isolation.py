@@ -9,12 +9,12 @@ import sys
 from pathlib import Path
 
 from archsim import cache
-from archsim.arch import cache as schedule_cache
+from archsim.des import cache as schedule_cache
 from conftest import CACHE_VARS
 
 USER_CACHE = Path.home() / ".cache"
 ENV_READ = re.compile(r"""(?:environ\.get\(|environ\[|getenv\()\s*["']([A-Z_]+)["']""")
-WHERE = ("import json; from archsim.cache import kernel_folder; from archsim.arch.cache import cache_dir; "
+WHERE = ("import json; from archsim.cache import kernel_folder; from archsim.des.cache import cache_dir; "
          "print(json.dumps([str(kernel_folder()), str(cache_dir())]))")
 
 

@@ -11,11 +11,11 @@ from dataclasses import replace
 
 import pytest
 
-import archsim.experiments.jobs as jobs_module
+import archsim.runner.jobs as jobs_module
 from archsim.errors import ConfigError
-from archsim.experiments.codehash import code_files, code_sha256
-from archsim.experiments.jobs import ArchSpec, input_files, make_job, resolve_arch
-from archsim.experiments.store import key_of
+from archsim.runner.codehash import code_files, code_sha256
+from archsim.runner.jobs import ArchSpec, input_files, make_job, resolve_arch
+from archsim.runner.store import key_of
 from archsim.experiments.sweep import ARCH_PARAMS, parse_grid, points, sweep_jobs
 from archsim.loop.config import LoopConfig
 from archsim.loop.timing import Timing
@@ -126,4 +126,4 @@ def test_the_sweep_module_is_outside_the_code_fingerprint():
     # Keys hold the fingerprint: the job-building code lives where editing it keeps every stored key.
     covered = {rel for rel, _ in code_files()}
     assert "archsim/experiments/sweep.py" not in covered
-    assert "archsim/experiments/jobs.py" in covered
+    assert "archsim/runner/jobs.py" in covered

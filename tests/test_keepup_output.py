@@ -1,6 +1,6 @@
 """A machine that cannot keep up is a result everywhere; every table command's output alike.
 
-"Cannot keep up" (archsim.arch.keepup, one rule): compare, sweep and run --arch report it as a verdict
+"Cannot keep up" (archsim.des.keepup, one rule): compare, sweep and run --arch report it as a verdict
 and simulate nothing; the result store gives it back.  Output: every "wrote" on stderr, --json and
 --format on every table command, a plot not drawn says why, an --out folder holds only what the last
 run wrote, plots of any number of series.
@@ -16,9 +16,9 @@ import pandas as pd
 import pytest
 
 from archsim.arch import keep_up, load_config, schedule
-from archsim.arch.keepup import RULE_SAMPLES, VERDICT
+from archsim.des.keepup import RULE_SAMPLES, VERDICT
 from archsim.cli import main
-from archsim.experiments.store import ResultStore
+from archsim.runner.store import ResultStore
 from archsim.report.manifest import MANIFEST, OutFolder
 from archsim.report.plot_style import series_colours, series_markers
 

@@ -13,7 +13,7 @@ from archsim.algorithms import actc
 from archsim.algorithms.control_graph import GUARD_STEP
 from archsim.algorithms.dims import n_params
 from archsim.cli import main
-from archsim.experiments.jobs import ArchSpec, make_job
+from archsim.runner.jobs import ArchSpec, make_job
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.config import LoopConfig
 from archsim.contract import Path
@@ -102,7 +102,7 @@ def test_refusals_are_counted_by_the_oracle():
 
 
 def test_the_schedule_budgets_the_guard_under_noise():
-    from archsim.experiments.jobs import resolve_arch
+    from archsim.runner.jobs import resolve_arch
 
     plain, guarded = (resolve_arch(ArchSpec("array_shared", samples=24, law_guard=g)) for g in (False, True))
     assert GUARD_STEP not in plain.columns["schedule_json"] and GUARD_STEP in guarded.columns["schedule_json"]

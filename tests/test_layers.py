@@ -14,8 +14,8 @@ from test_structure import PRODUCT, _roots, _tree, import_graph
 
 #: Lowest first: a package may import the packages before it.  ``archsim`` is the package's
 #: ``__init__`` (the lazy public API); top-level modules are their own layers.
-LAYERS = ("version", "errors", "cache", "contract", "suggest", "schema", "workloads", "dynamics", "algorithms", "loop", "arch",
-          "report", "experiments", "commands", "cli", "api", "archsim")
+LAYERS = ("version", "errors", "cache", "contract", "suggest", "schema", "workloads", "dynamics", "algorithms", "loop", "des", "arch",
+          "report", "runner", "experiments", "commands", "cli", "api", "archsim")
 
 #: Upward imports allowed for now, each with what would end it: none is left.
 KNOWN: dict[tuple[str, str], str] = {}

@@ -16,12 +16,12 @@ import pytest
 
 from archsim.algorithms.actc import critically_damped_gains
 from archsim.arch import schedule, timing_for
-from archsim.arch.result import first_use_ages
+from archsim.des.result import first_use_ages
 from archsim.dynamics import fastdyn
 from archsim.dynamics.robot import load_robot
 from archsim.errors import ConfigError
 from archsim.experiments.compare import compare
-from archsim.experiments.distributed import Executor
+from archsim.runner.distributed import Executor
 from archsim.loop.run import LoopConfig, setup, simulate
 from archsim.loop.timing import Timing
 

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from archsim.experiments.jobs import ArchSpec, make_job, resolve_arch
+from archsim.runner.jobs import ArchSpec, make_job, resolve_arch
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate
 from archsim.loop.timing import Timing

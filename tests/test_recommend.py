@@ -20,7 +20,7 @@ import pytest
 from archsim.cli import main
 from archsim.commands.recommend import NOTHING_MEETS
 from archsim.errors import ConfigError
-from archsim.arch.result import MAX_CYCLE, cycle_of, steady_pattern
+from archsim.des.result import MAX_CYCLE, cycle_of, steady_pattern
 from archsim.experiments.recommend import choose, cost, pareto, robust_texts
 from archsim.experiments.space import candidates, load_space, restrict, toml_text
 from archsim.experiments.spaces import DEFAULT_SPACE, SPACES

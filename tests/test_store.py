@@ -5,10 +5,11 @@ from dataclasses import replace
 import pandas as pd
 import pytest
 
-from archsim.experiments.jobs import ArchSpec, make_job
+from archsim.runner.jobs import ArchSpec, make_job
 from archsim.loop.run import LoopConfig
-from archsim.experiments.compaction import compact, tidy
-from archsim.experiments.store import COLUMNS, ResultStore, canonical_json, key_of
+from archsim.runner.compaction import compact, tidy
+from archsim.loop.record import COLUMNS
+from archsim.runner.store import ResultStore, canonical_json, key_of
 from archsim.loop.timing import Timing
 
 
@@ -113,11 +114,11 @@ def test_make_job_rejects_bad_configs_before_running():
 
 def test_code_fingerprint_follows_the_numerics_not_the_edge():
     # The fingerprint's files are the import closure of the row-making code (tests/test_cache.py has more).
-    from archsim.experiments import codehash
+    from archsim.runner import codehash
 
     names = {rel for rel, _ in codehash.code_files()}
     assert {"archsim/loop/run.py", "archsim/loop/kernel.py", "algorithms/kalman.py", "algorithms/rls.py",
-            "archsim/experiments/jobs.py", "workloads/robots/puma600.toml"} <= names
+            "archsim/runner/jobs.py", "workloads/robots/puma600.toml"} <= names
     assert not {n for n in names if n.startswith(("archsim/commands/", "archsim/report/", "workloads/architectures/"))}
     assert "archsim/cli.py" not in names
     assert key_of({"x": 1}, code="a") != key_of({"x": 1}, code="b")
@@ -127,7 +128,7 @@ def _brute_force(store_dir, keys=None):
     """What a read must give, by hand: every readable part of ours in name order, first row of a key wins."""
     import pyarrow.parquet as pq
 
-    from archsim.experiments.store import normalize
+    from archsim.runner.rows import normalize
 
     frames = []
     for p in sorted(store_dir.iterdir()):

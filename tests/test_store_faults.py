@@ -28,7 +28,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from archsim.experiments.store import HOST_TAG, TMP_PREFIX, VOLATILE_COLUMNS, ResultStore
+from archsim.runner.store import HOST_TAG, TMP_PREFIX, VOLATILE_COLUMNS, ResultStore
 
 SERVER = Path(__file__).with_name("fault_server.py")
 ROOT = Path(__file__).resolve().parent.parent

@@ -14,7 +14,7 @@ import pytest
 
 from archsim.cli import main
 from archsim.errors import ConfigError
-from archsim.experiments.store import VOLATILE_COLUMNS, ResultStore
+from archsim.runner.store import VOLATILE_COLUMNS, ResultStore
 from archsim.experiments.sweep import dimensions, parse_grid, parse_values, points, sweep_jobs
 from archsim.loop.metrics import THRESHOLDS, VERDICTS
 from archsim.loop.run import LoopConfig, simulate

@@ -397,7 +397,7 @@ def test_what_a_general_arm_adds_to_the_counted_kernels():
 
 def test_an_edited_robot_file_is_a_new_store_key(tmp_path):
     """A robot read by path is keyed by its content (shipped ones by the code fingerprint): no stale rows."""
-    from archsim.experiments.jobs import make_job
+    from archsim.runner.jobs import make_job
 
     path = tmp_path / "arm.urdf"
     path.write_text(Path(SKEW).read_text())

@@ -20,7 +20,7 @@ from archsim.arch import pipeline
 from archsim.arch.kinds import ARCH_KINDS, architecture_table
 from archsim.loop import kernel as loop_kernel
 from archsim.cli import main
-from archsim.experiments.distributed import Executor, run_configs
+from archsim.runner.distributed import Executor, run_configs
 from archsim.errors import ConfigError
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import MAX_RUN_SAMPLES, simulate

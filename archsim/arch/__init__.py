@@ -13,9 +13,10 @@ from __future__ import annotations
 import time
 
 from archsim.arch.config import load_config
-from archsim.arch.des import Plan, Simulation
+from archsim.des.plan import Plan
+from archsim.des.simulation import Simulation
 from archsim.arch.kind import ArchConfig
-from archsim.arch.result import ScheduleResult
+from archsim.des.result import ScheduleResult
 from archsim.errors import ConfigError
 from archsim.schema import MAX_DES_SAMPLES
 from archsim.loop.timing import Timing
@@ -30,10 +31,10 @@ def build_plan(cfg: ArchConfig) -> Plan:
 
 def run_plan(plan: Plan, cfg: ArchConfig, samples: int, cached: bool = False) -> ScheduleResult:
     """Run the DES of a compiled plan; ``cached``: the schedule of the same content if one was made
-    (:mod:`archsim.arch.cache`: in this process or on disk)."""
+    (:mod:`archsim.des.cache`: in this process or on disk)."""
     t0 = time.perf_counter()
     if cached:
-        from archsim.arch.cache import simulate_cached
+        from archsim.des.cache import simulate_cached
 
         raw = simulate_cached(plan, samples, cfg.overrun, cfg.jitter_frac, cfg.seed)
     else:
@@ -78,12 +79,12 @@ def schedule(cfg: ArchConfig | str, samples: int | None = None, unit_us: float |
 
 
 def keep_up(cfg: ArchConfig, plan: Plan | None = None):
-    """Whether the machine keeps up (:mod:`archsim.arch.keepup`, the one rule) and the schedule it was read from.
+    """Whether the machine keeps up (:mod:`archsim.des.keepup`, the one rule) and the schedule it was read from.
 
-    Schedules :data:`archsim.arch.keepup.RULE_SAMPLES` samples whatever the caller schedules (from the
+    Schedules :data:`archsim.des.keepup.RULE_SAMPLES` samples whatever the caller schedules (from the
     schedule cache when it has them).  Returns ``(KeepUp, ScheduleResult)``.
     """
-    from archsim.arch.keepup import RULE_SAMPLES, judge
+    from archsim.des.keepup import RULE_SAMPLES, judge
 
     res = run_plan(plan if plan is not None else build_plan(cfg), cfg, RULE_SAMPLES, cached=True)
     return judge(res, cfg.jitter_frac), res

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.taskgraph import Ops, TaskGraph
-from archsim.arch.des import Plan, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
 from archsim.arch.interconnect import Link
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split, triangle_assignment

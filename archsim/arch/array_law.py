@@ -35,7 +35,7 @@ there (every PE computes with that version: its columns are double-buffered).
 from __future__ import annotations
 
 from archsim.algorithms.taskgraph import Step, TaskGraph
-from archsim.arch.des import Task
+from archsim.des.plan import Task
 from archsim.arch.interconnect import Link
 from archsim.arch.partition import block_split
 from archsim.arch.processor import OpTimes

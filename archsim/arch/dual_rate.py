@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 
 from archsim.arch.array import identifier_on_array
-from archsim.arch.des import Plan, Simulation, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
+from archsim.des.simulation import Simulation
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import (THETA_CTL, cannot_host, control_program, control_tasks, identifier_graph,
                                    identifier_on_cpu, insert_after, theta_transfer)

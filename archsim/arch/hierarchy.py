@@ -13,7 +13,7 @@ the joint servo period and ``model_every`` the set-point refresh ratio
 from __future__ import annotations
 
 from archsim.algorithms.pid_graph import pid_graph
-from archsim.arch.des import Plan, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import cannot_host
 from archsim.errors import ConfigError

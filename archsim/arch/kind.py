@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-from archsim.arch.des import Plan
+from archsim.des.plan import Plan
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes
 from archsim.schema import Table

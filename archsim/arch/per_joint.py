@@ -15,7 +15,7 @@ done.  A controller with an identifier, or without a joint graph, is refused.
 
 from __future__ import annotations
 
-from archsim.arch.des import Plan, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import cannot_host
 from archsim.loop import registry

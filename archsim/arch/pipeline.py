@@ -30,7 +30,7 @@ from __future__ import annotations
 from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.algorithms.taskgraph import Step
-from archsim.arch.des import Plan, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.partition import block_split
 from archsim.arch.programs import THETA_CTL, control_program, identifier_graph

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from archsim.algorithms.control_graph import n_law_rows
 from archsim.algorithms.taskgraph import TaskGraph
-from archsim.arch.des import Task
+from archsim.des.plan import Task
 from archsim.arch.interconnect import Link
 from archsim.arch.processor import OpTimes
 from archsim.errors import ConfigError

@@ -10,7 +10,7 @@ Theta(k-1), P(k-1); the controller waits for Theta(k) (``controller_theta =
 
 from __future__ import annotations
 
-from archsim.arch.des import Plan, Stage, Task
+from archsim.des.plan import Plan, Stage, Task
 from archsim.arch.kind import ArchConfig, ArchKind
 from archsim.arch.programs import THETA_CTL, control_program, identifier_on_cpu, insert_after, theta_transfer
 from archsim.schema import Key

@@ -44,7 +44,7 @@ def run(args) -> int:
     members = ensemble_from_args(args, values)
     # Bad values are reported above, before the loop's numerics, pandas and Dask are imported.
     from archsim.experiments.compare import COLUMNS, SHOWN, compare  # noqa: PLC0415
-    from archsim.experiments.ensemble import with_ensemble  # noqa: PLC0415
+    from archsim.runner.ensemble import with_ensemble  # noqa: PLC0415
     from archsim.report.comparison import terminal_report, with_algorithm_labels  # noqa: PLC0415
     from archsim.report.conditions import conditions_line  # noqa: PLC0415
     from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415

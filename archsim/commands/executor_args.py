@@ -27,8 +27,8 @@ def add_executor_arguments(p) -> None:
 
 
 def executor_from_args(args):
-    """The sweep's :class:`~archsim.experiments.distributed.Executor` (Dask imported only when a command runs)."""
-    from archsim.experiments.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
+    """The sweep's :class:`~archsim.runner.distributed.Executor` (Dask imported only when a command runs)."""
+    from archsim.runner.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
 
     workers = None if args.workers is None else number(args.workers, "--workers", int, "an integer >= 0")
     batch = None if args.batch is None else number(args.batch, "--batch", int, "an integer >= 1")

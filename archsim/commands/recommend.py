@@ -73,7 +73,7 @@ def run(args) -> int:
     from archsim.arch.kinds import ARCH_KINDS
     from archsim.experiments.recommend import ROBUST_SEEDS, robust_texts, search
     from archsim.experiments.space import candidates, load_space, restrict, space_text
-    from archsim.experiments.store import ResultStore
+    from archsim.runner.store import ResultStore
     from archsim.experiments.sweep import ARCH_PARAMS, dimensions, parse_values
     from archsim.loop.algorithm import Algorithm
     from archsim.loop.config import LoopConfig

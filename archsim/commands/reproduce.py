@@ -41,7 +41,7 @@ def run(args) -> int:
             workers = int(args.workers)
         except ValueError:
             raise ConfigError("--workers", args.workers, "an integer >= 0") from None
-    from archsim.experiments.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
+    from archsim.runner.distributed import Executor  # noqa: PLC0415 - pandas and Dask: not for --help
 
     from archsim.dynamics.robot import load_robot  # noqa: PLC0415 - Pinocchio: not for --help
 

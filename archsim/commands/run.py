@@ -50,7 +50,7 @@ def arch_path(name: str, resolve) -> None:
 
 
 def job_from_args(args):
-    """The run as a :class:`~archsim.experiments.jobs.Job`: the table's defaults, the given parameters, the
+    """The run as a :class:`~archsim.runner.jobs.Job`: the table's defaults, the given parameters, the
     architecture's Timing (``keeps_up`` False: the architecture cannot keep up, and has none)."""
     from archsim.loop.config import LoopConfig
 
@@ -58,7 +58,7 @@ def job_from_args(args):
     cfg = LoopConfig().with_values(values)
     if args.arch:
         from archsim.arch.config import resolve_path
-        from archsim.experiments.jobs import ArchSpec, make_job
+        from archsim.runner.jobs import ArchSpec, make_job
         from archsim.loop import registry
 
         arch_path(args.arch, resolve_path)
@@ -74,7 +74,7 @@ def job_from_args(args):
         return job
     cfg.validate()
     check_idle([cfg], given(args))
-    from archsim.experiments.jobs import Job
+    from archsim.runner.jobs import Job
 
     return Job(cfg, "")
 
@@ -147,7 +147,7 @@ class RunProgress:
 
 def cannot_keep_up(job, args, fmt: str) -> int:
     """``archsim run --arch`` of a machine that cannot keep up: its verdict and drift (nothing simulated)."""
-    from archsim.arch.keepup import VERDICT
+    from archsim.des.keepup import VERDICT
 
     c = job.arch_columns
     period_s = job.loop.timing.period_s

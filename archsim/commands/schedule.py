@@ -52,7 +52,7 @@ def run(args) -> int:
     robot = robot_from_args(args)
     if robot is not None:
         from archsim.arch import load_config
-        from archsim.experiments.jobs import arch_for_robot, check_arch_joints
+        from archsim.runner.jobs import arch_for_robot, check_arch_joints
 
         cfg = arch_for_robot(load_config(cfg) if isinstance(cfg, str) else cfg, robot)
         check_arch_joints(robot, cfg.n, args.config)

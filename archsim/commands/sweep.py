@@ -80,8 +80,8 @@ def run(args) -> int:
     swept.update({key: (dim.flag, getattr(args, f"dim_{key}")) for key, dim in ARCH_PARAMS.items()
                   if getattr(args, f"dim_{key}") is not None})
     grid = parse_grid(swept)  # bad values are reported before the loop's numerics, pandas and Dask are imported
-    from archsim.experiments.distributed import run_jobs  # noqa: PLC0415
-    from archsim.experiments.store import ResultStore  # noqa: PLC0415
+    from archsim.runner.distributed import run_jobs  # noqa: PLC0415
+    from archsim.runner.store import ResultStore  # noqa: PLC0415
     from archsim.report.tables import render, use_colour, write_tables  # noqa: PLC0415
 
     base = LoopConfig().with_values({**fixed, **algorithm_values(args, fixed)})
@@ -115,7 +115,7 @@ def run(args) -> int:
         text = render(df, cols, fmt, colour=use_colour(sys.stdout) and fmt == "table")
         sys.stdout.write(text.rstrip("\n") + "\n" + "".join(f"{note}\n" for note in notes))
     sys.stderr.write(robot_note(df))
-    from archsim.arch.keepup import ALL_VERDICTS, VERDICT
+    from archsim.des.keepup import ALL_VERDICTS, VERDICT
 
     counts = df["verdict"].value_counts()
     tally = ", ".join(f"{counts.get(v, 0)} {v}" for v in ALL_VERDICTS if v != VERDICT or counts.get(v, 0))

@@ -19,7 +19,7 @@ from archsim.algorithms.control_graph import MODEL_STEPS, actc_graph, control_gr
 from archsim.algorithms.rls_graph import rls_graph
 from archsim import schema
 from archsim.arch import build_plan, load_config, run_plan
-from archsim.arch.keepup import ALL_VERDICTS, VERDICT as KEEPUP_VERDICT
+from archsim.des.keepup import ALL_VERDICTS, VERDICT as KEEPUP_VERDICT
 from archsim.errors import ConfigError
 from archsim.loop.algorithm import Algorithm
 from archsim.loop.run import LoopConfig

@@ -15,7 +15,7 @@ from dataclasses import replace
 
 from archsim.algorithms.dims import n_params
 from archsim.experiments import claims
-from archsim.experiments.jobs import ArchSpec
+from archsim.runner.jobs import ArchSpec
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.timing import Timing

@@ -3,7 +3,7 @@
 One row per (configuration, speed).  Each configuration runs the algorithm
 its file names (or the one given, ``overrides``): the DES schedules that
 algorithm's task graphs and its Timing drives the loop that runs it
-(:func:`archsim.experiments.jobs.make_job`); the rest of the closed loop is
+(:func:`archsim.runner.jobs.make_job`); the rest of the closed loop is
 the same for all (``base``).  The rows say which algorithm and which graphs
 (``algorithm``, ``controller``, ``identifier``, ``lag_mode``, ``scheduled``),
 so a table of two architectures doing different work says so.
@@ -17,11 +17,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from archsim.experiments.distributed import Executor, run_jobs
-from archsim.experiments.ensemble import collapse, member_jobs, with_ensemble
-from archsim.experiments.jobs import ArchSpec, Job, make_job
+from archsim.runner.distributed import Executor, run_jobs
+from archsim.runner.ensemble import collapse, member_jobs, with_ensemble
+from archsim.runner.jobs import ArchSpec, Job, make_job
 from archsim.loop.config import LoopConfig
-from archsim.experiments.store import ResultStore
+from archsim.runner.store import ResultStore
 
 #: The thesis's speeds (Sect. 4.1.3, 5.3.2) and 2.5 m/s between them.
 DEFAULT_SPEEDS = (1.25, 1.5, 2.5, 3.5, 4.25)
@@ -67,7 +67,7 @@ def compare(configs: Sequence[str], store: ResultStore | str, speeds: Sequence[f
 
     ``ensemble`` > 1: every (config, speed) runs that many last-bit perturbed members (through the
     executor, each stored under its own key) and its row holds the plain run's columns, the members'
-    spread and their verdict (:mod:`archsim.experiments.ensemble`).
+    spread and their verdict (:mod:`archsim.runner.ensemble`).
     """
     jobs = member_jobs(lambda cfg: compare_jobs(configs, speeds, cfg, samples, overrides), base, ensemble)
     df = run_jobs(jobs, store, executor, label="compare")

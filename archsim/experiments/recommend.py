@@ -2,10 +2,10 @@
 
 Every candidate of the space (:mod:`archsim.experiments.space`: a complete
 architecture file with the algorithm it runs) is scheduled once by the DES; a
-candidate that cannot keep up with the sample period (:mod:`archsim.arch.keepup`,
+candidate that cannot keep up with the sample period (:mod:`archsim.des.keepup`,
 the rule every command applies) is not simulated.  The others become sweep jobs
 (:func:`archsim.experiments.sweep.sweep_jobs`: one per speed and condition)
-and run through :func:`archsim.experiments.distributed.run_jobs` into the
+and run through :func:`archsim.runner.distributed.run_jobs` into the
 result store, so a second run, or one interrupted, reuses what is stored.
 
 Per speed the worst case over the conditions (one, or the ``--robust`` set) is
@@ -30,8 +30,8 @@ from dataclasses import dataclass, field, replace
 import pandas as pd
 
 from archsim.errors import ConfigError
-from archsim.experiments.distributed import Executor, Progress, run_jobs
-from archsim.experiments.jobs import ArchSpec, resolve_arch
+from archsim.runner.distributed import Executor, Progress, run_jobs
+from archsim.runner.jobs import ArchSpec, resolve_arch
 from archsim.experiments.space import Candidate
 from archsim.experiments.sweep import parse_grid, points, sweep_jobs
 from archsim.loop import registry
@@ -230,7 +230,7 @@ def cluster_for(executor: Executor):
     if executor.serial:
         yield None, executor
         return
-    from archsim.experiments.distributed import connect, disconnect  # noqa: PLC0415 - Dask: only for a cluster
+    from archsim.runner.distributed import connect, disconnect  # noqa: PLC0415 - Dask: only for a cluster
 
     client, local = connect(executor)
     try:

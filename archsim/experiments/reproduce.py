@@ -5,7 +5,7 @@ T10-T12 are the identification experiments of Chapter 4 on the three-joint PUMA 
 which archsim runs under a stabilising PD servo (the thesis calls them open loop;
 :mod:`archsim.experiments.openloop`), on two reference paths.
 
-The closed-loop runs go through the executor (:func:`archsim.experiments.distributed.run_configs`:
+The closed-loop runs go through the executor (:func:`archsim.runner.distributed.run_configs`:
 Dask, result store, resume); the few runs whose time series are drawn or whose
 Theta is compared with the truth run in this process.  Judgements:
 :mod:`archsim.experiments.claims`; the gain sweep: :mod:`archsim.experiments.gainsweep`.
@@ -27,8 +27,8 @@ from archsim.version import __version__
 from archsim.experiments import claims, closed_loop, split_claim
 from archsim.experiments import gainsweep, openloop, reading_tables, readings
 from archsim.experiments import windows as lag_windows
-from archsim.experiments.distributed import Executor, run_configs
-from archsim.experiments.jobs import ArchSpec
+from archsim.runner.distributed import Executor, run_configs
+from archsim.runner.jobs import ArchSpec
 from archsim.loop.run import LoopConfig, simulate
 from archsim.loop.timing import Timing
 

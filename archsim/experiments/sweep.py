@@ -1,4 +1,4 @@
-"""Sweeps: a grid of values per parameter, expanded into one :class:`~archsim.experiments.jobs.Job` per point.
+"""Sweeps: a grid of values per parameter, expanded into one :class:`~archsim.runner.jobs.Job` per point.
 
 Any parameter of the loop (:mod:`archsim.loop.params`, by its flag or
 ``--set KEY=VALUES``) can be swept, and the architecture's ``processors`` and
@@ -30,7 +30,7 @@ from archsim.contract import Param
 from archsim.schema import MAX_PROCESSORS
 
 if TYPE_CHECKING:  # the jobs module imports the loop's numerics (numba, Pinocchio): not for --help
-    from archsim.experiments.jobs import Job
+    from archsim.runner.jobs import Job
 
 #: Most points a sweep may have (a typo such as 0:1e6 should not start a month of work).
 MAX_POINTS = 100_000
@@ -147,14 +147,14 @@ def points(grid: dict[str, list]) -> list[dict]:
 def sweep_jobs(grid: dict[str, list], base: LoopConfig = LoopConfig(), arch=None,
                samples: int = 100, overrides: dict | None = None) -> list[Job]:
     """One job per grid point: ``base`` with the point's values, its Timing from ``arch`` if given (a file's
-    path or name, or an :class:`~archsim.experiments.jobs.ArchSpec`, e.g. of a config given as its table).
+    path or name, or an :class:`~archsim.runner.jobs.ArchSpec`, e.g. of a config given as its table).
 
     Raises :class:`ConfigError` for a key that does not fit (``processors``
     without ``arch``, a ``timing.*`` key with it) or a value
     :func:`archsim.loop.run.simulate` would reject.  With ``arch``, the algorithm and arm are the
     file's unless ``overrides`` or the point give them (:meth:`ArchSpec.with_overrides`).
     """
-    from archsim.experiments.jobs import make_job  # noqa: PLC0415 - the loop's numerics: not for --help
+    from archsim.runner.jobs import make_job  # noqa: PLC0415 - the loop's numerics: not for --help
 
     dims = dimensions()
     for key in ARCH_PARAMS:
@@ -181,8 +181,8 @@ def _check_size(grid: dict[str, list]) -> None:
 
 
 def _point_config(point: dict, base: LoopConfig, arch, samples: int, overrides: dict | None) -> tuple:
-    """The loop config and architecture spec of one point, as :func:`archsim.experiments.jobs.make_job` takes them."""
-    from archsim.experiments.jobs import ArchSpec  # noqa: PLC0415 - the loop's numerics: not for --help
+    """The loop config and architecture spec of one point, as :func:`archsim.runner.jobs.make_job` takes them."""
+    from archsim.runner.jobs import ArchSpec  # noqa: PLC0415 - the loop's numerics: not for --help
 
     cfg = base.with_values({k: v for k, v in point.items() if k not in ARCH_PARAMS})
     spec = None
@@ -263,14 +263,14 @@ def varied(grid: dict[str, list]) -> list[str]:
 
 
 class JobVariants:
-    """Jobs that differ from one :func:`~archsim.experiments.jobs.make_job` gives only in plain fields of
+    """Jobs that differ from one :func:`~archsim.runner.jobs.make_job` gives only in plain fields of
     the loop (the seed, the speed, the payload, the Timing, ...), made at a few us each.
 
     ``make_job`` costs ~0.15 ms a job (the deep copies of ``to_dict``, the
     check of every parameter, the robot's file read and hashed for the key's
     digests), almost all of it the same for every point of a sweep.  Here the
     job is made once; its key's canonical JSON
-    (:func:`archsim.experiments.store.key_of`) is cut into one piece per field
+    (:func:`archsim.runner.store.key_of`) is cut into one piece per field
     of the loop, and a variant replaces the pieces of its fields (:meth:`piece`,
     made once per distinct value by the caller) and hashes the joined text:
     the same text, so the same key, as ``make_job`` gives
@@ -284,7 +284,7 @@ class JobVariants:
     files' digests the key holds) cannot.
 
     This lives in the sweep module, not in jobs.py: jobs.py is in the code's
-    fingerprint (:mod:`archsim.experiments.codehash`), and editing it would
+    fingerprint (:mod:`archsim.runner.codehash`), and editing it would
     change every key of every store.
     """
 
@@ -294,9 +294,9 @@ class JobVariants:
     FIELDS = frozenset(f.name for f in fields(LoopConfig))
 
     def __init__(self, loop: LoopConfig, arch, open_fields: tuple[str, ...]):
-        from archsim.experiments.codehash import code_sha256  # noqa: PLC0415 - the loop's numerics: not for --help
-        from archsim.experiments.jobs import input_files, make_job, resolve_arch  # noqa: PLC0415
-        from archsim.experiments.store import canonical_json  # noqa: PLC0415
+        from archsim.runner.codehash import code_sha256  # noqa: PLC0415 - the loop's numerics: not for --help
+        from archsim.runner.jobs import input_files, make_job, resolve_arch  # noqa: PLC0415
+        from archsim.runner.store import canonical_json  # noqa: PLC0415
 
         if not self.FIELDS.issuperset(open_fields) or self.FIXED.intersection(open_fields):
             raise ValueError(f"not fields a variant can change: {sorted(set(open_fields) - (self.FIELDS - self.FIXED))}")
@@ -312,7 +312,7 @@ class JobVariants:
     @staticmethod
     def piece(name: str, value) -> str:
         """The text of the loop's field ``name`` = ``value`` in the key's canonical JSON."""
-        from archsim.experiments.store import canonical_json  # noqa: PLC0415
+        from archsim.runner.store import canonical_json  # noqa: PLC0415
 
         return canonical_json(name) + ":" + canonical_json(value.to_dict() if name == "timing" else value)
 

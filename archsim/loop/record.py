@@ -2,7 +2,7 @@
 
 :data:`RECORD` declares every column of a result row: its name, its dtype and, for a column that
 shows a loop parameter, that parameter's key (``payload_kg`` shows ``plant.payload_kg``; a parameter
-that no column declares gets a column of its own dotted key).  :func:`archsim.experiments.jobs.flatten`
+that no column declares gets a column of its own dotted key).  :func:`archsim.runner.jobs.flatten`
 builds a row of these names, the store keeps them (its dtypes are :data:`COLUMNS`) and the tables show
 them as they are: ``architecture`` is the config's own ``name``, ``plan`` what the DES built of it
 (``array.k6``), ``pes`` the parallel width ``sweep --processors`` sets (while ``processors`` counts
@@ -69,7 +69,7 @@ RECORD: tuple[Column, ...] = (
     _C("unit_us", "float64"),
     _C("latency_s", "float64"),
     _C("deadline_met", "boolean"),
-    _C("keeps_up", "boolean"),            # the machine keeps up with its period (archsim.arch.keepup); null: no arch
+    _C("keeps_up", "boolean"),            # the machine keeps up with its period (archsim.des.keepup); null: no arch
     _C("drift_s", "float64"),             # s a sample its slowest stage falls behind (0 when it keeps up)
     _C("utilization", "object"),          # JSON dict
     _C("schedule_json", "object"),        # ScheduleResult.summary()'s record as JSON

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from archsim.arch.keepup import ALL_VERDICTS, VERDICT as BEHIND
+from archsim.des.keepup import ALL_VERDICTS, VERDICT as BEHIND
 
 #: A colour per verdict; a machine that cannot keep up (nothing simulated) is grey.
 VERDICT_COLOUR = {"tracks": "#2ca02c", "degraded": "#ff9f1c", "fails": "#d62728", BEHIND: "#7f7f7f"}

@@ -1,7 +1,7 @@
 """A fingerprint of the code and data a simulation's result depends on.
 
 The result store keys each row by its inputs *and* this fingerprint
-(:func:`archsim.experiments.store.key_of`), so changing the numerics (the loop,
+(:func:`archsim.runner.store.key_of`), so changing the numerics (the loop,
 an identifier, the plant, the DES) or a robot/trajectory file makes the store
 recompute instead of serving rows of the old code; the package version alone
 is not bumped on every such change.  The code covered is the import closure
@@ -22,7 +22,7 @@ from pathlib import Path
 from archsim import cache
 
 #: The modules whose code decides a result row: the job (``jobs.make_row``), the loop, the DES kinds, the arm.
-ROW_MODULES = ("archsim.experiments.jobs", "archsim.loop.run", "archsim.arch", "archsim.arch.kinds",
+ROW_MODULES = ("archsim.runner.jobs", "archsim.loop.run", "archsim.arch", "archsim.arch.kinds",
                "archsim.dynamics")
 #: The workload folders whose files a run reads (architectures are keyed per job, experiments are configs).
 DATA_DIRS = ("robots", "trajectories")

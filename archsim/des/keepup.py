@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from archsim.arch.des import TICKS_PER_S
+from archsim.des.records import TICKS_PER_S
 
 #: The verdict of a machine that cannot keep up (next to tracks, degraded, fails).
 VERDICT = "cannot keep up"
@@ -77,7 +77,7 @@ class KeepUp:
 
 
 def judge(res, jitter_frac: float = 0.0) -> KeepUp:
-    """The rule applied to a schedule (:class:`archsim.arch.result.ScheduleResult`) of :data:`RULE_SAMPLES`."""
+    """The rule applied to a schedule (:class:`archsim.des.result.ScheduleResult`) of :data:`RULE_SAMPLES`."""
     k = res.samples
     a, b, c = k // 2, (3 * k) // 4, k
     quarter = c - b

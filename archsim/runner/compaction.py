@@ -2,7 +2,7 @@
 
 See :func:`compact` and docs/sweeps.md (Compaction).  The store's reader knows
 the one thing compaction adds to a part: the ``archsim.replaces`` footer entry
-naming the parts whose rows it holds (:data:`archsim.experiments.store.REPLACES_META`).
+naming the parts whose rows it holds (:data:`archsim.runner.store.REPLACES_META`).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import os
 import pandas as pd
 import pyarrow as pa
 
-from archsim.experiments.rows import _concat, _conform
-from archsim.experiments.store import _PART_NS, LOCK_NAME, ReadReport, ResultStore, _Vanished
+from archsim.runner.rows import _concat, _conform
+from archsim.runner.store import _PART_NS, LOCK_NAME, ReadReport, ResultStore, _Vanished
 
 #: Compaction: when at least this many parts are small ...
 COMPACT_MIN_PARTS = 64

@@ -25,17 +25,17 @@ An overloaded machine under ``late`` never repeats relative to the boundary,
 but once saturated it may repeat relative to its processing front (the oldest
 open job): p samples processed in D > pT a period.  :func:`drift_run` simulates
 a probe of :data:`PROBE_SAMPLES` samples, the :class:`DriftDetector` looks for
-such a lock, and :func:`~archsim.arch.records.extend_drift` builds the K-sample
+such a lock, and :func:`~archsim.des.records.extend_drift` builds the K-sample
 records (docs/des.md, "Saturated schedules").  The records are extended in
-:mod:`archsim.arch.records`.
+:mod:`archsim.des.records`.
 """
 
 from __future__ import annotations
 
 import simpy
 
-from archsim.arch.records import INITIAL as _INITIAL, TICKS_PER_S, RawSchedule
-from archsim.arch.records import busy_ticks, extend, extend_drift, release_limited, rows_where  # noqa: F401
+from archsim.des.records import INITIAL as _INITIAL, TICKS_PER_S, RawSchedule
+from archsim.des.records import extend_drift, release_limited
 
 _PENDING = simpy.events.PENDING
 #: Generator locals that are not state: the simulation itself, the environment, constants.
@@ -47,7 +47,7 @@ _EVENT_LISTS = frozenset({"deps", "evs"})
 
 
 class Detector:
-    """Watches a :class:`~archsim.arch.des.Simulation` at sample boundaries for a repeated state."""
+    """Watches a :class:`~archsim.des.simulation.Simulation` at sample boundaries for a repeated state."""
 
     def __init__(self, sim):
         self.sim = sim

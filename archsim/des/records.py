@@ -1,8 +1,8 @@
 """What a DES run records: columns of integer clock ticks, their views in seconds, and their extension.
 
-:class:`RawSchedule` is what :class:`archsim.arch.des.Simulation` returns;
-:class:`archsim.arch.result.ScheduleResult` interprets it.  The clock counts
-picoseconds (docs/des.md).  When :mod:`archsim.arch.periodic` finds a schedule
+:class:`RawSchedule` is what :class:`archsim.des.simulation.Simulation` returns;
+:class:`archsim.des.result.ScheduleResult` interprets it.  The clock counts
+picoseconds (docs/des.md).  When :mod:`archsim.des.periodic` finds a schedule
 periodic (relative to the sample boundary: :func:`extend`) or drifting
 (relative to its processing front: :func:`extend_drift`), the records of the
 K-sample run are built here from the simulated run's, each record classified by
@@ -51,14 +51,14 @@ LABEL_FIELDS = ("stage", "task", "step", "activity", "resource", "datum")
 
 @dataclass
 class RawSchedule:
-    """What a :class:`Simulation` records; :class:`archsim.arch.result.ScheduleResult` interprets it.
+    """What a :class:`Simulation` records; :class:`archsim.des.result.ScheduleResult` interprets it.
 
     Columns (int64 numpy arrays, times in ticks: :data:`TICKS_PER_S`): ``trace_cols``
     (:data:`TRACE_FIELDS`), ``latch_cols`` (:data:`LATCH_FIELDS`), ``ready_cols``
     (:data:`READY_FIELDS`), ``job_cols`` (:data:`JOB_FIELDS`; -1 = not set); names
     (:data:`LABEL_FIELDS`, a job's reason) are indices into ``labels``.  The
     properties ``trace``, ``jobs``, ``latches`` and ``ready`` give them as rows in seconds (built once).
-    ``periodic`` says where the schedule locked (:mod:`archsim.arch.periodic`), empty if it did not.
+    ``periodic`` says where the schedule locked (:mod:`archsim.des.periodic`), empty if it did not.
     """
 
     trace_cols: dict

@@ -38,7 +38,7 @@ Time is kept in integer picoseconds (:data:`TICKS_PER_S`), so sums of
 durations are exact and a schedule that repeats repeats bit for bit; the
 :class:`RawSchedule` gives seconds.  With jitter off the simulation stops
 once its complete state repeats and extends its records by the period
-(:mod:`archsim.arch.periodic`, docs/des.md).
+(:mod:`archsim.des.periodic`, docs/des.md).
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import simpy
 
-from archsim.arch.periodic import Detector, drift_possible, drift_run, extend
-from archsim.arch.plan import ACTIVITIES, POLICIES, RESOURCE_TYPES, Plan, Stage, Task  # noqa: F401
-from archsim.arch.records import (INITIAL as _INITIAL, JOB_FIELDS, LABEL_FIELDS, LATCH_FIELDS,  # noqa: F401
-                                  READY_FIELDS, TICKS_PER_S, TRACE_FIELDS, JobRecord, RawSchedule, ticks)
+from archsim.des.periodic import Detector, drift_possible, drift_run
+from archsim.des.plan import POLICIES, Plan, Stage, Task
+from archsim.des.records import (INITIAL as _INITIAL, JOB_FIELDS, LATCH_FIELDS, READY_FIELDS, TRACE_FIELDS, RawSchedule,
+                                 extend, ticks)
 
 _RELEASE_BASE = -(10**18)  # event ids of job releases: before every other event of their instant
 _LATE = 2  # after SimPy's NORMAL (1): a processor freed at t is handed on after every other event at t
@@ -112,7 +112,7 @@ class Simulation:
 
     ``periodic`` (default on; never taken with jitter): stop once the schedule's
     complete state repeats and extend the records by its period
-    (:mod:`archsim.arch.periodic`); off, every sample is simulated.
+    (:mod:`archsim.des.periodic`); off, every sample is simulated.
     """
 
     def __init__(self, plan: Plan, samples: int, overrun: str = "late", jitter_frac: float = 0.0, seed: int = 0,

@@ -37,8 +37,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from archsim.experiments.rows import (COLUMNS, _Unfit, _conform, _concat, frame, normalize,  # noqa: F401 - re-exported
-                                      table_of_rows)
+from archsim.loop.record import COLUMNS
+from archsim.runner.rows import _Unfit, _conform, _concat, frame, normalize, table_of_rows
 
 PART_PREFIX = "part-"
 TMP_PREFIX = ".tmp-"
@@ -86,7 +86,7 @@ def key_of(loop: dict, arch: dict | None = None, code: str | None = None) -> str
         What the Timing came from, if an architecture: its file's content hash and
         any override (processors, unit_us, samples).  None for a Timing given by hand.
     code : str, optional
-        The simulation code's fingerprint (:func:`archsim.experiments.codehash.code_sha256`), so rows
+        The simulation code's fingerprint (:func:`archsim.runner.codehash.code_sha256`), so rows
         of older numerics are not reused.
     """
     return hashlib.sha256(canonical_json({"loop": loop, "arch": arch, "code": code}).encode()).hexdigest()
@@ -153,7 +153,7 @@ class ResultStore:
     path : path
         The directory (created by the first write).
     code : str, optional
-        The current simulation-code fingerprint (:func:`archsim.experiments.codehash.code_sha256`).
+        The current simulation-code fingerprint (:func:`archsim.runner.codehash.code_sha256`).
         When given, :meth:`read` and :meth:`keys` leave out rows of other code
         (reported), which could never match a current key anyway.
     """

@@ -1,7 +1,7 @@
 """A job: one closed-loop simulation to run, fully resolved, with its key and its result row.
 
 Sweeps, ``archsim compare`` and the thesis reproduction all reduce to a list of
-:class:`Job`; :func:`archsim.experiments.distributed.run_jobs` runs the missing ones and
+:class:`Job`; :func:`archsim.runner.distributed.run_jobs` runs the missing ones and
 returns the table.  A job is a pure function of its :class:`LoopConfig`
 (seed included), so where and in which batch it runs does not change its row.
 
@@ -9,7 +9,7 @@ When the Timing comes from an architecture (:class:`ArchSpec`), the DES is run
 here, in the submitting process, and the job carries the resolved Timing; the
 key then also covers the architecture file's content and the overrides, so two
 architectures that happen to give the same Timing still give two rows.  A machine
-that cannot keep up (:mod:`archsim.arch.keepup`, the one rule) has no Timing: its
+that cannot keep up (:mod:`archsim.des.keepup`, the one rule) has no Timing: its
 job is not simulated and its row says ``cannot keep up`` (:func:`unsimulated_row`).
 """
 
@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from archsim import cache
-from archsim.experiments.codehash import code_sha256
+from archsim.runner.codehash import code_sha256
 from archsim.errors import ConfigError
 from archsim.loop import registry
 from archsim.loop.algorithm import Algorithm
@@ -32,7 +32,7 @@ from archsim.loop.record import JOINT_LISTS, PARAM_COLUMNS
 from archsim.dynamics.robot import ROBOT_DIR, file_digest
 from archsim.loop.run import check_run, context, simulate
 from archsim.schema import MAX_DES_SAMPLES, MAX_PROCESSORS
-from archsim.experiments.store import canonical_json, key_of
+from archsim.runner.store import canonical_json, key_of
 
 
 @dataclass(frozen=True)
@@ -115,8 +115,8 @@ class ResolvedArch:
     key_part: dict            # what of the architecture the key covers
     columns: dict             # architecture columns of the row
     loop_values: dict         # what the loop takes from it: the algorithm, and the file's robot and trajectory
-    schedule: object = None   # archsim.arch.result.ScheduleSummary: the schedule, as values
-    keeps_up: bool = True     # archsim.arch.keepup's verdict
+    schedule: object = None   # archsim.des.result.ScheduleSummary: the schedule, as values
+    keeps_up: bool = True     # archsim.des.keepup's verdict
 
 
 def resolve_arch(spec: ArchSpec) -> ResolvedArch:
@@ -142,7 +142,7 @@ def algorithm_of(file_algorithm, spec: ArchSpec, where: str):
 @cache.memo(maxsize=256)
 def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
     from archsim.arch import build_plan, keep_up, load_config, run_plan
-    from archsim.arch.keepup import VERDICT
+    from archsim.des.keepup import VERDICT
     from archsim.arch.config import config_of, resolve_path
     from archsim.arch.kinds import widths  # the kinds' parallel-width keys
 
@@ -175,7 +175,7 @@ def _resolve_arch(spec: ArchSpec) -> ResolvedArch:
         raise ConfigError("--samples", samples, f"an integer in 1..{MAX_DES_SAMPLES}")
     plan = build_plan(cfg)
     keeping, rule_sched = keep_up(cfg, plan)
-    # By content (archsim.arch.cache).  A machine that cannot keep up gets no Timing, so its K-sample schedule
+    # By content (archsim.des.cache).  A machine that cannot keep up gets no Timing, so its K-sample schedule
     # is not made: its columns are those of the rule's own schedule (an overloaded machine's schedule costs
     # seconds: recommend's space has 71 of them).
     sched = run_plan(plan, cfg, samples, cached=True) if keeping.keeps_up else rule_sched
@@ -325,7 +325,7 @@ def unsimulated_row(job: Job) -> dict:
     """The row of a machine that cannot keep up: its verdict, its configuration and its schedule's columns;
     no error, lag or control delay (there is no Timing to run the loop on)."""
     from archsim.version import __version__
-    from archsim.arch.keepup import VERDICT
+    from archsim.des.keepup import VERDICT
 
     cfg = job.loop
     ctx = context(cfg.robot, cfg.trajectory, cfg.speed_m_s, cfg.timing.period_s)

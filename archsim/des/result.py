@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from archsim.arch.des import LABEL_FIELDS, TICKS_PER_S, TRACE_FIELDS, Plan, RawSchedule, ticks
-from archsim.arch.periodic import busy_ticks, rows_where
+from archsim.des.records import LABEL_FIELDS, TICKS_PER_S, TRACE_FIELDS, RawSchedule, ticks
+from archsim.des.plan import Plan
+from archsim.des.records import busy_ticks, rows_where
 from archsim.loop.timing import Timing
 
 
@@ -313,7 +314,7 @@ JOB_COLUMNS = ("stage", "sample", "release_s", "ready_s", "finish_s", "skipped",
 
 
 def _jobs_and_actions(plan: Plan, raw: RawSchedule, code: dict, T: int, overrun: str) -> tuple[dict, list[dict]]:
-    """The jobs table (misses by the overrun rule of :mod:`archsim.arch.des`) and the policy's actions.
+    """The jobs table (misses by the overrun rule of :mod:`archsim.des.simulation`) and the policy's actions.
 
     Job k of a stage misses if it is still running when the stage's next job is
     ready (the last job: at the same offset from its release, one ``every`` later).

@@ -14,7 +14,7 @@ import pyarrow as pa
 
 # COLUMNS: column -> pandas dtype of every column of the run record (archsim.loop.record), so parts written
 # by different batches (some with all-None columns) read back with the same dtypes.
-from archsim.loop.record import COLUMNS, JOINT_COLUMN as _JOINT_COLUMN, current_names  # noqa: F401 - re-exported
+from archsim.loop.record import COLUMNS, JOINT_COLUMN as _JOINT_COLUMN, current_names
 
 _F8, _I8 = np.dtype("float64"), np.dtype("int64")
 

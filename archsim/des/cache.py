@@ -1,12 +1,12 @@
 """Schedules cached by content: a sweep over speeds (or a second ``compare``) schedules each architecture once.
 
-A schedule is a pure function of the compiled :class:`~archsim.arch.des.Plan`
+A schedule is a pure function of the compiled :class:`~archsim.des.plan.Plan`
 (its resources and every task: what the architecture config and the
 algorithm's task graphs make of each other), the simulation's settings
 (samples, overrun policy, jitter, seed) and the DES code.  The key is a
 SHA-256 of the three (:func:`schedule_key`); the cached value is the
-:class:`~archsim.arch.des.RawSchedule`, which
-:meth:`~archsim.arch.result.ScheduleResult.from_raw` turns into a result with
+:class:`~archsim.des.records.RawSchedule`, which
+:meth:`~archsim.des.result.ScheduleResult.from_raw` turns into a result with
 the caller's own config record.  Two levels: a memo in the process (emptied by
 :func:`archsim.cache.clear_memos` too), and files ``<key>.pkl`` in :func:`cache_dir`
 (``schedules/`` of the cache root, :mod:`archsim.cache`; none with ``ARCHSIM_CACHE=off``),
@@ -24,12 +24,14 @@ from dataclasses import fields
 from pathlib import Path
 
 from archsim import cache
-from archsim.arch.des import Plan, RawSchedule, Simulation
+from archsim.des.plan import Plan
+from archsim.des.records import RawSchedule
+from archsim.des.simulation import Simulation
 
 _MEMO: OrderedDict[str, RawSchedule] = OrderedDict()
 _MEMO_SIZE = 256
 #: The modules whose code decides a RawSchedule (with what they import: :func:`archsim.cache.closure`).
-DES_MODULES = ("archsim.arch.des", "archsim.arch.periodic", "archsim.arch.records", "archsim.arch.plan")
+DES_MODULES = ("archsim.des.simulation", "archsim.des.periodic", "archsim.des.records", "archsim.des.plan")
 
 
 @cache.memo(maxsize=1)

@@ -38,12 +38,13 @@ from dataclasses import dataclass
 import pandas as pd
 import pyarrow as pa
 
-from archsim.experiments.codehash import code_sha256
-from archsim.experiments.compaction import compact, tidy
+from archsim.runner.codehash import code_sha256
+from archsim.runner.compaction import compact, tidy
 from archsim.errors import ConfigError
-from archsim.experiments.jobs import ArchSpec, Job, check_lags, make_job, run_batch
+from archsim.runner.jobs import ArchSpec, Job, check_lags, make_job, run_batch
 from archsim.loop.run import LoopConfig
-from archsim.experiments.store import ResultStore, frame, table_of_rows
+from archsim.runner.store import ResultStore
+from archsim.runner.rows import frame, table_of_rows
 
 #: Largest batch (one Parquet part): at ~6-9 ms a simulation, 2-3 s of work, against the ~20-30 ms a
 #: batch costs Dask and the part's write, so scheduling stays ~1 % of the run (docs/sweeps.md, Throughput).
@@ -161,7 +162,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
     Parameters
     ----------
     jobs : sequence of Job
-        From :func:`archsim.experiments.jobs.make_job` (or :func:`jobs_for`).
+        From :func:`archsim.runner.jobs.make_job` (or :func:`jobs_for`).
     store : ResultStore or path
         Where finished rows go (one part per batch) and are looked up by key.
     executor : Executor
@@ -173,7 +174,7 @@ def run_jobs(jobs: Sequence[Job], store: ResultStore | str | os.PathLike, execut
     -------
     pandas.DataFrame
         One row per job (a job listed twice appears twice), the job's labels
-        first, then the stored columns (archsim.experiments.store.COLUMNS).  ``attrs``
+        first, then the stored columns (archsim.runner.store.COLUMNS).  ``attrs``
         holds ``computed`` and ``reused`` (distinct simulations run now / found
         in the store), ``recomputed`` (of the computed, those the store listed
         but could not give back) and ``store_report`` (one line per file of

@@ -1,6 +1,6 @@
 """A compiled architecture: resources, and stages of tasks instantiated every sample.
 
-What :class:`archsim.arch.des.Simulation` runs (the model is described in
+What :class:`archsim.des.simulation.Simulation` runs (the model is described in
 that module's docstring and docs/architectures.md, "The simulation"); each
 kind's ``build`` makes one from its config.
 """
