@@ -17,7 +17,7 @@ vector, n innovations, Sect. 5.1) with the bank's scaling and random walk.
 This is equivalent to dividing each joint's output by the standard deviation
 of its residual, sqrt(R_j).
 
-The bank's settings (:func:`~archsim.algorithms.kalman.settings_rule`) give
+The bank's settings (:func:`~archsim.algorithms.kalman_rule.settings_rule`) give
 P~0_j and Q~_j per joint; the shared filter needs one diagonal of each.  The
 rule, fixed before any run (docs/algorithms.md, "The shared covariance"),
 merges them per parameter by the geometric mean over the joints: a
@@ -43,8 +43,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
-from archsim.algorithms.kalman import (KalmanSettings, _scaled_params, add_rows_times, compensated_dy, kalman_theta,
-                                       rule_settings, scaled_inputs)
+from archsim.algorithms.kalman import add_rows_times, compensated_dy, kalman_theta, scaled_inputs
+from archsim.algorithms.kalman_rule import KalmanSettings, rule_settings, scaled_params
 from archsim.dynamics import portable
 from archsim.contract import IdentifierSetup
 
@@ -163,7 +163,7 @@ class SharedKalmanIdentifier:
         return np.concatenate([1.0 / s.u_scale, [1.0], 1.0 / s.yc_scale])
 
     def initial_state(self, theta0: np.ndarray):
-        rows = _scaled_params(theta0, self.settings.u_scale, self.settings.yc_scale)
+        rows = scaled_params(theta0, self.settings.u_scale, self.settings.yc_scale)
         return (rows.copy(), np.diag(self.settings.p0_diag)[None].copy())
 
     def update(self, prev, lag, psi: np.ndarray, y: np.ndarray, n_lag: int = 1):

@@ -27,7 +27,7 @@ products).  They follow from the full model's Theta alone (T cancels):
 ``D / T = A'^-1``, ``G = A'^-1 B'``, ``H1 = A'^-1 C'``.
 
 Settings (docs/algorithms.md, "The arm/wrist decomposition"): the default
-identifier's rule (:func:`archsim.algorithms.kalman.settings_rule`), applied to
+identifier's rule (:func:`archsim.algorithms.kalman_rule.settings_rule`), applied to
 each group's model as it stands, fixed before any run: its scales from the
 group's torques and products on the commanded path, P0 and Q from its nominal
 parameters along the path (and a rated payload), R from the one-step residual
@@ -46,8 +46,9 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import nominal_theta, theta_from_blocks
-from archsim.algorithms.kalman import (KalmanIdentifier, KalmanSettings, adjusted_settings, compensated_dy, kf_step,
-                                       nominal_ct_run, settings_rule)
+from archsim.algorithms.kalman import compensated_dy, kf_step
+from archsim.algorithms.kalman_reference import KalmanIdentifier
+from archsim.algorithms.kalman_rule import KalmanSettings, adjusted_settings, settings_rule
 from archsim.algorithms.kalman_split_graph import groups, n_filter_params_group
 from archsim.algorithms.dims import n_params
 from archsim.algorithms.regressor import products_ref, regressor_ref
@@ -252,7 +253,7 @@ def group_material(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s
     tau_path = np.stack([fastdyn.rnea(nominal, *(np.ascontiguousarray(a[k], dtype=float)
                                                  for a in (ctx.q_des, ctx.qd_des, ctx.qdd_des)))
                          for k in range(k_path)])
-    q_run, qd_run, tau_run = nominal_ct_run(spec, ctx, omega_rad_s, substep_s)
+    q_run, qd_run, tau_run = ctx.nominal_run(omega_rad_s, substep_s)
     exact = fastdyn.pack(spec)
     theta_run = [nominal_theta(exact, q_run[k - 1], period_s) for k in range(1, len(tau_run))]
     out = []

@@ -4,7 +4,7 @@ The thesis gives no P(0) and no lambda for Chapters 4-5 (Sect. 2.7's 1000 I and
 lambda = 1 are those of its single-input examples), so archsim fixes them by a
 rule registered in advance (docs/reproduction.md, "The reading registered in
 advance"), the principle of the default identifier's rule
-(:func:`archsim.algorithms.kalman.settings_rule`) without its scaling:
+(:func:`archsim.algorithms.kalman_rule.settings_rule`) without its scaling:
 
 * an RLS with weight 1 is the Kalman filter of a constant parameter with prior
   covariance r P(0) (r the equation error's variance), so P(0) = prior variance / r.
@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from archsim.algorithms import kalman
+from archsim.algorithms import kalman_rule
+from archsim.algorithms.settings_store import cached
 from archsim.dynamics import portable
 
 
@@ -67,14 +68,14 @@ _SETTINGS: dict[tuple, ThesisSettings] = {}
 def thesis_settings(ctx, model_scale: float, rated_payload_kg: float, omega_rad_s: float,
                     substep_s: float) -> ThesisSettings:
     """The rule's settings for one (robot, path, speed, T); cached in the process and on disk as the default
-    identifier's are (:func:`archsim.algorithms.kalman.cached`)."""
+    identifier's are (:func:`archsim.algorithms.settings_store.cached`)."""
     key = ("thesis-rule", ctx.key, model_scale, rated_payload_kg, omega_rad_s, substep_s)
 
     def compute() -> ThesisSettings:
-        theta_path, theta_payload0, _, _, residual_ms = kalman.prior_inputs(ctx, *key[2:])
+        theta_path, theta_payload0, _, _, residual_ms = kalman_rule.prior_inputs(ctx, *key[2:])
         return thesis_rule(theta_path, theta_payload0, residual_ms)
 
-    return kalman.cached(_SETTINGS, ctx, key, compute, "thesis_settings", ThesisSettings, _FIELDS, __name__)
+    return cached(_SETTINGS, ctx, key, compute, "thesis_settings", ThesisSettings, _FIELDS, __name__)
 
 
 def rule(cfg, ctx) -> dict:

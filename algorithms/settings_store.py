@@ -1,11 +1,12 @@
 """Identifier settings cached in the process and on disk, under a hash of what they are computed from.
 
-The settings rules (:func:`archsim.algorithms.kalman.kalman_settings`, the thesis RLS's
+The settings rules (:func:`archsim.algorithms.kalman_rule.kalman_settings`, the thesis RLS's
 :mod:`archsim.algorithms.rls_rule`) run a nominal closed loop along the path (about 80 ms); a
 new process (a command, a Dask worker) reads their result from the ``settings/`` folder of the
 cache root (:mod:`archsim.cache`; none with ``ARCHSIM_CACHE=off``) instead.  The key hashes the
 robot, the commanded path, the arguments and the code that computes them: the import closure
-of the rule's module (:func:`archsim.cache.code_key`).
+of the rule's module and of the loop that runs the nominal closed loop with its computed-torque law
+(:data:`NOMINAL_RUN`; :func:`archsim.cache.code_key`).
 """
 
 from __future__ import annotations
@@ -38,6 +39,11 @@ def cached(memo: dict, ctx, key: tuple, compute, folder: str, cls, fields: tuple
     return settings
 
 
+#: The code of the nominal closed loop a rule reaches through its ``ctx`` (:meth:`archsim.loop.run.Context.nominal_run`):
+#: the loop and the computed-torque law it runs (named lazily by the declarations, so not in the loop's closure).
+NOMINAL_RUN = ("archsim.loop.run", "archsim.algorithms.baselines")
+
+
 def _stored_path(ctx, key, folder: str, rule: str) -> Path | None:
     """Where the settings of ``key`` are stored: a hash of the inputs and of the code that computes them
     (the closure of the module ``rule``), in ``folder`` of the settings cache; None when the caches are off."""
@@ -51,7 +57,7 @@ def _stored_path(ctx, key, folder: str, rule: str) -> Path | None:
         h.update(repr(ctx.spec).encode())
     for a in (ctx.t_s, ctx.q_des, ctx.qd_des, ctx.qdd_des):
         h.update(np.ascontiguousarray(a, dtype=float).tobytes())
-    h.update(cache.code_key(rule).encode())
+    h.update(cache.code_key(rule, *NOMINAL_RUN).encode())
     return base / folder / f"{h.hexdigest()[:24]}.npz"
 
 

@@ -104,13 +104,13 @@ KALMAN = Identifier(
     summary="archsim's default: one scaled random-walk Kalman filter per joint, settings from a fixed rule",
     params=KALMAN_PARAMS,
     failure="Kalman covariance lost positive definiteness",
-    setup=_code("kalman", "_setup"),
+    setup=_code("kalman_setup", "_setup"),
     step=_code("kalman", "kalman_step"),
     theta=_code("kalman", "kalman_theta"),
     lag_modes=("compensated", "literal", "controller"),  # compensated first: the default identifier takes a lag
     graph=kalman_graph,
-    reference=_code("kalman", "KalmanIdentifier"),
-    rule=_code("kalman", "rule"),
+    reference=_code("kalman_reference", "KalmanIdentifier"),
+    rule=_code("kalman_rule", "rule"),
     # Its gain is the measurement-noise ratio: R times a factor, from the rule's R up (docs/reproduction.md).
     gain=Setting("identifier.kalman.r_factor", "r_factor", (1.0, 1e2, 1e4, 1e6, 1e8)),
     windows=(Setting("identifier.kalman.r_factor", "R factor", (1.0, 1e2, 1e4, 1e6, 1e8)),),

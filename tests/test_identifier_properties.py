@@ -15,7 +15,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings, kf_step
+from archsim.algorithms.kalman import kf_step
+from archsim.algorithms.kalman_reference import KalmanIdentifier
+from archsim.algorithms.kalman_rule import KalmanSettings
 from archsim.algorithms.rls import ThesisRLS, rls_step
 
 SEEDS = st.integers(0, 2**32 - 1)

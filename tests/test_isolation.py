@@ -30,13 +30,13 @@ def test_every_cache_is_in_the_session_folder(session_caches):
 
 
 def test_the_kalman_settings_are_stored_in_the_session_folder(session_caches):
-    from archsim.algorithms import kalman, settings_store
+    from archsim.algorithms import kalman_rule, settings_store
     from archsim.loop.config import LoopConfig
     from archsim.loop.run import context
 
     cfg = LoopConfig()
     ctx = context(cfg.robot, cfg.trajectory, None, cfg.timing.period_s)
-    path = settings_store._stored_path(ctx, (ctx.key, 1.0, 5.0, 10.0, 0.002, 100.0), "kalman_settings", kalman.__name__)
+    path = settings_store._stored_path(ctx, (ctx.key, 1.0, 5.0, 10.0, 0.002, 100.0), "kalman_settings", kalman_rule.__name__)
     _outside_the_user_cache(path, session_caches)
 
 

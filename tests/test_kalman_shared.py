@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from archsim.algorithms import kalman, kalman_shared
-from archsim.algorithms.kalman import KalmanSettings
+from archsim.algorithms.kalman_rule import KalmanSettings
 from archsim.algorithms.kalman_graph import n_filter_params
 from archsim.dynamics import portable
 from archsim.loop.config import LoopConfig

@@ -5,7 +5,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from archsim.algorithms.actc import control_law_ref, gauss_solve, model_terms, servo_term
-from archsim.algorithms.kalman import kf_step, kf_step_ref
+from archsim.algorithms.kalman import kf_step
+from archsim.algorithms.kalman_reference import kf_step_ref
 from archsim.algorithms.dims import n_params
 from archsim.algorithms.regressor import products, products_ref, regressor, regressor_ref
 

@@ -13,7 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
+from archsim.algorithms.kalman_reference import KalmanIdentifier
+from archsim.algorithms.kalman_rule import KalmanSettings
 from archsim.algorithms.rls import ThesisRLS
 from archsim.errors import ConfigError
 from archsim.loop import registry

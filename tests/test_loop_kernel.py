@@ -12,7 +12,8 @@ the reference calls Pinocchio: 1e-9 relative.
 import numpy as np
 import pytest
 
-from archsim.algorithms.kalman import KalmanIdentifier, KalmanSettings
+from archsim.algorithms.kalman_reference import KalmanIdentifier
+from archsim.algorithms.kalman_rule import KalmanSettings
 from archsim.algorithms.kalman import kalman_theta
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import simulate

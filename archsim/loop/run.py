@@ -48,6 +48,7 @@ from archsim.loop import build, kernel, registry, watch
 from archsim.loop.config import MAX_SUBSTEPS, LoopConfig
 from archsim.loop.ensemble import MEMBER_KEY, start_state
 from archsim.loop.metrics import THRESHOLDS, error_metrics, lag_gain_bound, verdict
+from archsim.loop.timing import Timing
 from archsim.contract import Path
 
 @dataclass
@@ -116,6 +117,20 @@ class Context:
     @property
     def period_s(self) -> float:
         return self.key[3]
+
+    def nominal_run(self, omega_rad_s: float, substep_s: float):
+        """The nominal closed loop along this path, through the loop itself: (q, qd, tau) per sample.
+
+        Computed torque with the exact model on the nominal arm (no payload, friction, noise, delay or
+        lag; servo bandwidth ``omega_rad_s``, RK4 step ``substep_s``), what the identifiers' settings rules
+        take their residual from (:mod:`archsim.algorithms.kalman_rule`).  A plug-in's set-up reaches it
+        through its ``ctx``, so no plug-in re-implements a closed loop.  It stops where the loop stops a
+        run (docs/verdicts.md); then fewer samples enter the residual.
+        """
+        robot, trajectory, speed_m_s, period_s, _ = self.key
+        out = simulate(LoopConfig(robot=robot, trajectory=trajectory, speed_m_s=speed_m_s, controller="ct",
+                                  timing=Timing(period_s=period_s), omega_rad_s=omega_rad_s, substep_s=substep_s))
+        return out.q_rad, out.qd_rad_s, out.tau_nm
 
 
 #: Most samples one run may have (docs/validation.md): 320 s at the thesis's 16 ms; a
