@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from archsim.algorithms import capc_graph, ct_graph
 from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
+from archsim.algorithms.gstc_graph import gstc_graph, gstc_joint_graph
 from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
@@ -316,6 +317,37 @@ PIDC = Controller(
     windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
 )
 
+GSTC_PARAMS = (
+    Param("controller.gstc.lambda", "float", 1.0, "", "Forgetting factor of each joint's RLS of A, B, h: Sect. "
+          "2.7's lambda = 1.0, the thesis's value for its self-tuners (Sect. 3.10 gives none for GSTC).",
+          "--gstc-lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+    Param("controller.gstc.p0", "float", 1000.0, "", "P(0) = p0 I of each joint's RLS: Sect. 2.7's 1000 I, the "
+          "thesis's value for its self-tuners (Sect. 3.10 gives none for GSTC).", "--gstc-p0", low=0,
+          low_open=True, allowed_text="a P(0) scale > 0"),
+    Param("controller.gstc.guess_factor", "float", 1.0, "", "The initial guess theta_j(0) = [-2, 1, b, b, -2 b "
+          "G_j(q_0)], b = factor T^2 / (2 D_jj(q_0)): the zero-order-hold model of the joint as its nominal "
+          "inertia's double integrator (factor 1), h the forcing term that holds the arm at rest under the "
+          "nominal gravity; a rule fixed in advance where the thesis (Sect. 3.11) finds only trial and error, "
+          "PIDC's; the windows vary the factor (the thesis's sensitivity to the initial guess).",
+          "--gstc-guess-factor", low=0, low_open=True, allowed_text="a factor > 0"),
+)
+
+GSTC = Controller(
+    name="gstc",
+    summary="generalized self-tuning control with pole placement, one per joint (thesis Sect. 3.8, Clarke and "
+            "Gawthrop 1975): per-joint RLS of A, B, h (3.25), P, Q from B P + A Q = A_m (3.35), law (3.31)",
+    params=GSTC_PARAMS,
+    uses_identifier=False,  # a self-tuner: its RLS of A, B, h is in its own state (docs/algorithms.md, GSTC)
+    setup=_code("gstc", "_setup"),
+    step=_code("gstc", "gstc_step"),
+    graph=gstc_graph,
+    refreshes_model=False,
+    reference=_code("gstc", "GstcReference"),
+    failure="GSTC law has no solution: H(0) = b0 p0 + q0 = 0 in (3.31)",
+    joint_graph=gstc_joint_graph,
+    windows=(Setting("controller.gstc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -334,4 +366,5 @@ PLUGINS = (
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
     CAPC,             # centralized adaptive perturbation control (Sect. 3.5, Lee and Chung 1984)
     PIDC,             # adaptive PID, one per joint (Sect. 3.7): decentralized
+    GSTC,             # generalized self-tuning control with pole placement, one per joint (Sect. 3.8)
 )
