@@ -63,7 +63,8 @@ def gstc_joint_graph(n: int) -> TaskGraph:
     if n < 1:
         raise ValueError("n must be >= 1")
     return TaskGraph("gstc.joint", "archsim.algorithms.gstc.joint_step; thesis Sect. 3.8", 1,
-                     _joint_steps("none", 1), _sizes(1), ("Counts are joint_step's as it executes (tests/test_gstc.py).",))
+                     _joint_steps("none", 1), _sizes(1),
+                     ("Counts are joint_step's as it executes (tests/test_gstc.py).",))
 
 
 def gstc_graph(n: int) -> TaskGraph:

@@ -120,5 +120,5 @@ def test_pidc_is_declared_decentralized_and_last():
     ctrl = registry.controller("pidc")
     assert ctrl.joint_graph is pidc_joint_graph and not ctrl.uses_identifier and not ctrl.refreshes_model
     names = [c.name for c in registry.controllers()]
-    assert names.index("pidc") == names.index("capc") + 1  # appended after capc: the existing plug-ins keep their numbers
+    assert names.index("pidc") == names.index("capc") + 1  # after capc: the existing plug-ins keep their numbers
     assert ctrl.windows[0].key == "controller.pidc.guess_factor"
