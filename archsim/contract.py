@@ -375,6 +375,10 @@ class Controller:
     reference : class, optional
         Its NumPy-level law (``torque``, ``bitwise``), of which its set-up's :attr:`ControllerSetup.reference`
         is an instance: the oracle loop's.
+    self_tuning : bool
+        Whether it identifies a model of its own in its state (a self-tuner: pidc, gstc, capc), without an
+        identifier plug-in; False for a law with a fixed model (ct, pid).  An adaptive controller is one
+        that uses an identifier or tunes itself.
     failure : str
         Why a run stopped when its step returns ``FAIL_SINGULAR``; empty: the ACTC law's text ("singular A'
         in the control solve").
@@ -402,6 +406,7 @@ class Controller:
     refreshes_model: bool = True
     guards_law: bool = False
     reference: object = None
+    self_tuning: bool = False
     failure: str = ""
     joint_graph: Callable | None = None
     windows: tuple[Setting, ...] = ()

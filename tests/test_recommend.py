@@ -351,7 +351,7 @@ def test_every_shipped_space_loads_and_prints(capsys):
     for name in SPACES:
         space = load_space(name)
         cands = candidates(space, "puma600")
-        assert len({c.name for c in cands}) == len(cands) > (0 if name == "baselines" else 50)
+        assert len({c.name for c in cands}) == len(cands) > (0 if name in ("baselines", "chapter3") else 50)
         for c in cands[:: max(1, len(cands) // 10)]:
             assert tomllib.loads(c.text)["name"] == c.name
     assert main(["recommend", "--show-space"]) == 0

@@ -34,8 +34,9 @@ def add_arguments(p):
                              "--algorithm, --controller, --identifier and --lag-mode (closed loop, below) restrict "
                              "the space's algorithms; the other loop parameters are the conditions of every run")
     g.add_argument("--space", default="default", metavar="NAME|FILE.toml",
-                   help="the space: 'default' (adaptive controllers), 'all' (and the non-adaptive baselines) or a "
-                        "space file (default: default; see --show-space)")
+                   help="the space: 'default' (adaptive controllers), 'baselines' (the non-adaptive ones), 'chapter3' "
+                        "(the thesis's Chapter 3 controllers), 'all' (all three) or a space file (default: default; "
+                        "see --show-space)")
     g.add_argument("--show-space", action="store_true", help="print the space as TOML (a file to start from) and exit")
     g.add_argument("--kinds", default=None, metavar="LIST",
                    help="only these architecture kinds (comma list of uniprocessor, array, pipeline, dual-rate, "

@@ -1,8 +1,9 @@
 """The shipped search spaces of ``archsim recommend`` (docs/recommend.md), read from
 ``workloads/spaces/``.
 
-``default.toml`` is the default space, ``baselines.toml`` the non-adaptive baselines, and
-``all`` the default space followed by the baselines' families.  ``archsim check`` validates
+``default.toml`` is the default space, ``baselines.toml`` the non-adaptive baselines,
+``chapter3.toml`` the thesis's Chapter 3 controllers (one processor per joint for the decentralized
+ones), and ``all`` the default space followed by the baselines' and Chapter 3's families.  ``archsim check`` validates
 a space file; ``archsim recommend --show-space [--space NAME]`` prints one, to copy and edit.
 """
 
@@ -18,6 +19,10 @@ DEFAULT_SPACE = (SPACE_DIR / "default.toml").read_text()
 #: The non-adaptive baselines the space "all" adds.
 BASELINES = (SPACE_DIR / "baselines.toml").read_text()
 
+#: The thesis's Chapter 3 controllers the space "all" adds.
+CHAPTER3 = (SPACE_DIR / "chapter3.toml").read_text()
+
+
 def _families_only(text: str) -> str:
     """A space's text without its own ``name`` and ``source`` lines (to append its families to another)."""
     return "".join(line for line in text.splitlines(keepends=True)
@@ -28,6 +33,8 @@ def _families_only(text: str) -> str:
 SPACES = {
     "default": DEFAULT_SPACE,
     "baselines": BASELINES,
-    "all": "# The space 'all' of archsim recommend: the default space, then the non-adaptive baselines.\n"
-           + DEFAULT_SPACE.replace('name = "default"', 'name = "all"', 1) + "\n" + _families_only(BASELINES),
+    "chapter3": CHAPTER3,
+    "all": "# The space 'all' of archsim recommend: the default space, the non-adaptive baselines, Chapter 3's.\n"
+           + DEFAULT_SPACE.replace('name = "default"', 'name = "all"', 1) + "\n" + _families_only(BASELINES)
+           + "\n" + _families_only(CHAPTER3),
 }

@@ -11,6 +11,7 @@ import json
 import math
 from pathlib import Path
 
+from archsim.loop import registry
 from archsim.loop.metrics import THRESHOLDS
 
 
@@ -242,7 +243,7 @@ def text(found, header: dict, files: dict, notes: list[dict]) -> str:
         edge = edge_line(choice["found"], note["edges"])
         if edge:
             lines.append(f"    {edge}")
-        if not isinstance(best["lag_mode"], str) and header["conditions"] == 1:
+        if not adapts(best["algorithm"]) and header["conditions"] == 1:
             lines.append(f"    note: {best['algorithm']} identifies nothing: it is judged under the conditions above only; "
                          "--robust default adds an unknown payload and model error")
         if best["conditions"] > 1:
@@ -290,3 +291,10 @@ def edge_line(found_it: bool, notes: list[dict]) -> str | None:
     beyond = "a cheaper machine" if found_it else "a machine that meets the requirement"
     why = f"{beyond} may lie beyond it"
     return f"edge of the space: {what}: {why}; widen it with " + " and ".join(n["widen"] for n in notes)
+
+
+def adapts(algorithm: str) -> bool:
+    """Whether an algorithm (``CONTROLLER[/IDENTIFIER]``) identifies anything: an identifier, or a controller
+    that tunes itself (:attr:`archsim.contract.Controller.self_tuning`)."""
+    controller = registry.controller(algorithm.partition("/")[0])
+    return controller.uses_identifier or controller.self_tuning
