@@ -46,34 +46,67 @@ HEAD = 7            # consts before theta(0)
 
 
 @njit(cache=True)
-def sylvester_solve(m, r):
-    """Solve m x = r (4 x 4, row-major flat m) in place, x in r; partial pivoting. False if a pivot is 0."""
-    for c in range(4):
+def dense_solve(m, r, q):
+    """Solve m x = r (q x q, row-major flat m) in place, x in r; partial pivoting. False if a pivot is 0."""
+    for c in range(q):
         piv = c
-        for i in range(c + 1, 4):
-            if abs(m[i * 4 + c]) > abs(m[piv * 4 + c]):
+        for i in range(c + 1, q):
+            if abs(m[i * q + c]) > abs(m[piv * q + c]):
                 piv = i
-        if m[piv * 4 + c] == 0.0:
+        if m[piv * q + c] == 0.0:
             return False
         if piv != c:
-            for j in range(4):
-                t = m[c * 4 + j]
-                m[c * 4 + j] = m[piv * 4 + j]
-                m[piv * 4 + j] = t
+            for j in range(q):
+                t = m[c * q + j]
+                m[c * q + j] = m[piv * q + j]
+                m[piv * q + j] = t
             t = r[c]
             r[c] = r[piv]
             r[piv] = t
-        for i in range(c + 1, 4):
-            f = m[i * 4 + c] / m[c * 4 + c]
-            for j in range(c + 1, 4):
-                m[i * 4 + j] = m[i * 4 + j] - f * m[c * 4 + j]
+        for i in range(c + 1, q):
+            f = m[i * q + c] / m[c * q + c]
+            for j in range(c + 1, q):
+                m[i * q + j] = m[i * q + j] - f * m[c * q + j]
             r[i] = r[i] - f * r[c]
-    for c in range(3, -1, -1):
+    for c in range(q - 1, -1, -1):
         s = r[c]
-        for j in range(c + 1, 4):
-            s = s - m[c * 4 + j] * r[j]
-        r[c] = s / m[c * 4 + c]
+        for j in range(c + 1, q):
+            s = s - m[c * q + j] * r[j]
+        r[c] = s / m[c * q + c]
     return True
+
+
+@njit(cache=True)
+def sylvester_solve(m, r):
+    """PIDC's 4 x 4 Sylvester system (:func:`dense_solve`)."""
+    return dense_solve(m, r, 4)
+
+
+@njit(cache=True)
+def rls_forget(th, p, phi, y, lam, inv_lam, pphi, kg):
+    """One RLS update with forgetting of ``y = th' phi`` (p parameters, P row-major flat): K = P phi / (lambda
+    + phi' P phi), th += K (y - th' phi), P = (P - K (P phi)') / lambda, the upper triangle, mirrored."""
+    q = th.shape[0]
+    for i in range(q):
+        acc = 0.0
+        for l in range(q):
+            acc += p[i * q + l] * phi[l]
+        pphi[i] = acc
+    den = lam
+    pred = 0.0
+    for i in range(q):
+        den += phi[i] * pphi[i]
+        pred += th[i] * phi[i]
+    err = y - pred
+    inv = 1.0 / den
+    for i in range(q):
+        kg[i] = pphi[i] * inv
+        th[i] = th[i] + kg[i] * err
+    for i in range(q):  # P stays symmetric
+        for l in range(i, q):
+            v = (p[i * q + l] - kg[i] * pphi[l]) * inv_lam
+            p[i * q + l] = v
+            p[l * q + i] = v
 
 
 @njit(cache=True)
@@ -102,26 +135,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     phi[1] = -h[1]
     phi[2] = h[2]
     phi[3] = h[3]
-    for i in range(4):
-        acc = 0.0
-        for l in range(4):
-            acc += p[i * 4 + l] * phi[l]
-        pphi[i] = acc
-    den = consts[0]
-    pred = 0.0
-    for i in range(4):
-        den += phi[i] * pphi[i]
-        pred += th[i] * phi[i]
-    err = y - pred
-    inv = 1.0 / den
-    for i in range(4):
-        kg[i] = pphi[i] * inv
-        th[i] = th[i] + kg[i] * err
-    for i in range(4):  # P = (P - K (P phi)^T) / lambda, the upper triangle, mirrored: P stays symmetric
-        for l in range(i, 4):
-            v = (p[i * 4 + l] - kg[i] * pphi[l]) * consts[1]
-            p[i * 4 + l] = v
-            p[l * 4 + i] = v
+    rls_forget(th, p, phi, y, consts[0], consts[1], pphi, kg)
     # 2. pole placement: A (1 - z^-1)(1 + gamma z^-1) + z^-1 B (c0 + c1 z^-1 + c2 z^-2) = A_m, unknowns
     # (gamma, c0, c1, c2); the rows are the coefficients of z^-1 .. z^-4.
     a1, a2, b0, b1 = th[0], th[1], th[2], th[3]

@@ -24,6 +24,7 @@ from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
 from archsim.algorithms.pid_graph import LOOP_MODEL_STEPS, pid_gravity_graph, pid_loop_graph
 from archsim.algorithms.pidc_graph import pidc_graph, pidc_joint_graph
+from archsim.algorithms.ppst_graph import ppst_graph, ppst_joint_graph
 from archsim.algorithms.rls_graph import rls_graph
 from archsim.contract import Param
 from archsim.contract import Controller, Identifier, Lazy, Setting
@@ -316,6 +317,35 @@ PIDC = Controller(
     windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
 )
 
+PPST_PARAMS = (
+    Param("controller.ppst.lambda", "float", 1.0, "", "Forgetting factor of each joint's RLS of A, B, h (3.2): "
+          "Sect. 2.7's lambda = 1.0, the thesis's value for its self-tuners (Sect. 3.3 gives none).",
+          "--ppst-lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+    Param("controller.ppst.p0", "float", 1000.0, "", "P(0) = p0 I of each joint's RLS: Sect. 2.7's 1000 I, the "
+          "thesis's value for its self-tuners (Sect. 3.3 gives none).", "--ppst-p0", low=0, low_open=True,
+          allowed_text="a P(0) scale > 0"),
+    Param("controller.ppst.guess_factor", "float", 1.0, "", "The initial guess theta_j(0) = [-2, 1, b, b, "
+          "-2 b G_j(q_0)], b = factor T^2 / (2 D_jj(q_0)): the zero-order-hold model of the joint as its nominal "
+          "inertia's double integrator (factor 1), h holding it at rest under its nominal gravity; a rule fixed "
+          "in advance, as PIDC's; the windows vary the factor (the sensitivity to the initial guess).",
+          "--ppst-guess-factor", low=0, low_open=True, allowed_text="a factor > 0"),
+)
+
+PPST = Controller(
+    name="ppst",
+    summary="pole-placement self-tuning control, one per joint (thesis Sect. 3.3, Leininger and Wang 1982): "
+            "per-joint RLS of A, B, h (3.2), F, G from A G + z^-d B F = A_m (3.5), control (3.3), h cancelled",
+    params=PPST_PARAMS,
+    uses_identifier=False,  # a self-tuner: its RLS is in its own state (docs/algorithms.md, PPST)
+    setup=_code("ppst", "_setup"),
+    step=_code("ppst", "ppst_step"),
+    graph=ppst_graph,
+    refreshes_model=False,
+    reference=_code("ppst", "PpstReference"),
+    joint_graph=ppst_joint_graph,
+    windows=(Setting("controller.ppst.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -334,4 +364,5 @@ PLUGINS = (
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
     CAPC,             # centralized adaptive perturbation control (Sect. 3.5, Lee and Chung 1984)
     PIDC,             # adaptive PID, one per joint (Sect. 3.7): decentralized
+    PPST,             # pole-placement self-tuning, one per joint (Sect. 3.3): decentralized
 )

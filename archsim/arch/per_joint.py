@@ -33,7 +33,7 @@ def build(cfg: ArchConfig) -> Plan:
     """Joint j's graph on processor j; the controller's shared steps on the master (module docstring)."""
     ctrl = registry.controller(cfg.algorithm.controller)
     if ctrl.joint_graph is None or cfg.algorithm.identifier is not None:
-        raise cannot_host(cfg, "a decentralized controller, one that declares a joint graph (pidc), without an "
+        raise cannot_host(cfg, "a decentralized controller, one that declares a joint graph (pidc, ppst), without an "
                                f"identifier ({cfg.algorithm.label} is not)")
     n = cfg.n
     joint = ctrl.joint_graph(n)
