@@ -41,3 +41,25 @@ def test_per_joint_refuses_a_central_controller(tmp_path):
     path.write_text('arch = "per-joint"\ncontroller = "pid"\njoints = 6\n')
     with pytest.raises(ConfigError, match="decentralized"):
         schedule(str(path), 4)
+
+
+def test_ppst_on_its_per_joint_machine_needs_no_master():
+    """PPST (Sect. 3.3) shares no step between joints (h takes gravity's place): six joint processors, no master."""
+    tim, res = timing_for("per_joint_ppst", samples=20)
+    n, unit_us = 6, 25.0
+    # By hand: a joint's PPST per sample (tests/test_ppst.py counts the kernel): regressor 2 add; RLS on 5
+    # parameters 75 mult, 50 add, 1 div; the design (3 x 3 solve, B(1), 1 / B(1), t0) 12 mult, 14 add, 7 div;
+    # the law 6 mult, 5 add: 93 + 71 + 8 = 172 ops at 12.5 us (half a unit) = 2150 us.
+    joint_us = (93 + 71 + 8) * unit_us / 2
+    assert joint_us == 2150.0
+    trace = res.trace
+    assert set(trace.resource) == {f"per_joint.joint{j}" for j in range(1, n + 1)}
+    for j in range(1, n + 1):
+        proc = f"per_joint.joint{j}"
+        mine = trace[trace.resource == proc]
+        assert sorted(set(mine.task)) == sorted(f"j{j}.{s}" for s in ("regressor", "rls", "design", "law"))
+        per_sample = (mine.finish_s - mine.start_s).groupby(mine["sample"]).sum()
+        assert per_sample.values == pytest.approx([joint_us * 1e-6] * len(per_sample), rel=1e-9)
+        assert res.utilization[proc] == pytest.approx(joint_us / 16000.0, rel=1e-6)
+    assert tim.control_delay_s == pytest.approx(joint_us * 1e-6)
+    assert res.deadline_met and tim.lag_samples == 0
