@@ -33,8 +33,9 @@ def build(cfg: ArchConfig) -> Plan:
     """Joint j's graph on processor j; the controller's shared steps on the master (module docstring)."""
     ctrl = registry.controller(cfg.algorithm.controller)
     if ctrl.joint_graph is None or cfg.algorithm.identifier is not None:
-        raise cannot_host(cfg, "a decentralized controller, one that declares a joint graph (pidc, gstc), without an "
-                               f"identifier ({cfg.algorithm.label} is not)")
+        decentralized = ", ".join(c.name for c in registry.controllers() if c.joint_graph is not None)
+        raise cannot_host(cfg, f"a decentralized controller, one that declares a joint graph ({decentralized}), "
+                               f"without an identifier ({cfg.algorithm.label} is not)")
     n = cfg.n
     joint = ctrl.joint_graph(n)
     full = cfg.algorithm.control_graph(n)
