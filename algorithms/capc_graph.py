@@ -23,31 +23,40 @@ def n_model_params(n: int) -> int:
     return 6 * n * n
 
 
+def rls_steps(nz: int, n_out: int, z: str, y: str, y_after: tuple[str, ...], outputs_text: str) -> tuple[Step, ...]:
+    """The steps of :func:`archsim.algorithms.capc.rls_update` on an nz-vector regressor ``z`` and ``n_out``
+    outputs ``y`` (the data names), one P for all outputs; ``y_after``: the steps that compute ``y``;
+    ``outputs_text`` names the outputs' count in the title."""
+    tri = nz * (nz + 1) // 2
+    return (
+        Step("pz", f"P {z}(k-1)", "p", nz, per_item=Ops(mult=nz, add=nz - 1),
+             inputs=(z,), outputs=("pz",), prev=("P",)),
+        Step("denominator", f"s = lambda + {z}^T P {z}", "none", 1, per_item=Ops(mult=nz, add=nz),
+             inputs=(z, "pz"), outputs=("s",), after=("pz",)),
+        Step("gain", f"g = P {z} / s", "p", nz, per_item=Ops(div=1), inputs=("pz", "s"), outputs=("g",),
+             after=("denominator",)),
+        Step("theta", f"e_r = {y}_r - Theta_r^T {z}, Theta_r += g e_r ({outputs_text})", "n", n_out,
+             per_item=Ops(mult=2 * nz, add=2 * nz), inputs=(y, z, "g"), outputs=("theta",),
+             after=y_after + ("gain",), prev=("theta",)),
+        Step("cov", "P = (P - g (P z)^T) / lambda, upper triangle mirrored", "tri", tri,
+             per_item=Ops(mult=1, add=1, div=1), inputs=("g", "pz"), outputs=("P",), after=("gain",),
+             prev=("P",)),
+    )
+
+
 def capc_graph(n: int) -> TaskGraph:
     """Per-sample CAPC for an n-joint arm (module docstring), from the second sample on (the first has no
     data for the RLS: it starts from the nominal model's A(0), B(0))."""
     if n < 1:
         raise ValueError("n must be >= 1")
     nx, nz = 2 * n, 3 * n
-    tri = nz * (nz + 1) // 2
     steps = (
         Step("nominal", "u_n = RNEA(q_d, qd_d, qdd_d) of the nominal model", "none", 1,
              per_item=rnea_ops(n, with_qdd=True), inputs=("path",), outputs=("un",),
              note=f"+ {trig_evaluations(n)} trig (cos, sin of q_d), not in mult/add/div"),
         Step("perturb", "dx = [q - q_d; qd - qd_d]", "n", nx, per_item=Ops(add=1),
              inputs=("q", "qd", "path"), outputs=("dx",)),
-        Step("pz", "P z(k-1)", "p", nz, per_item=Ops(mult=nz, add=nz - 1),
-             inputs=("z",), outputs=("pz",), prev=("P",)),
-        Step("denominator", "s = lambda + z^T P z", "none", 1, per_item=Ops(mult=nz, add=nz),
-             inputs=("z", "pz"), outputs=("s",), after=("pz",)),
-        Step("gain", "g = P z / s", "p", nz, per_item=Ops(div=1), inputs=("pz", "s"), outputs=("g",),
-             after=("denominator",)),
-        Step("theta", "e_r = dx_r - Theta_r^T z, Theta_r += g e_r (2n outputs)", "n", nx,
-             per_item=Ops(mult=2 * nz, add=2 * nz), inputs=("dx", "z", "g"), outputs=("theta",),
-             after=("perturb", "gain"), prev=("theta",)),
-        Step("cov", "P = (P - g (P z)^T) / lambda, upper triangle mirrored", "tri", tri,
-             per_item=Ops(mult=1, add=1, div=1), inputs=("g", "pz"), outputs=("P",), after=("gain",),
-             prev=("P",)),
+    ) + rls_steps(nz, nx, "z", "dx", ("perturb",), "2n outputs") + (
         Step("qb", "Q B (Q diagonal)", "n", nx, per_item=Ops(mult=n), inputs=("theta",), outputs=("qb",),
              after=("theta",)),
         Step("gram", "M = R + B^T Q B (upper triangle mirrored)", "none", 1,

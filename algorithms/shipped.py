@@ -17,7 +17,7 @@ plug-in's set-up through ``cfg.get(key)``.
 
 from __future__ import annotations
 
-from archsim.algorithms import capc_graph, ct_graph
+from archsim.algorithms import alc_graph, capc_graph, ct_graph
 from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
 from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
@@ -316,6 +316,38 @@ PIDC = Controller(
     windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
 )
 
+ALC_PARAMS = (
+    Param("controller.alc.r_factor", "float", 1.0, "", "R = factor rho B_1(0)^T B_1(0) of (3.11), rho = p^2 / (1 - "
+          "p^2), p = exp(-w T) (w = servo.omega_rad_s): 1 = the rule's R, with which the one-step law on the "
+          "nominal model at q_0 gives every joint closed-loop poles of modulus p, the decay of the other "
+          "controllers' critically damped servo (no R puts them all at p: docs/algorithms.md, ALC). The thesis "
+          "finds R by trial and error (Sect. 3.12): the windows vary the factor.", "--alc-r-factor", low=0,
+          low_open=True, allowed_text="a factor > 0"),
+    Param("controller.alc.p0", "float", 1000.0, "", "P(0) = p0 I of the RLS of (3.7): Sect. 2.7's 1000 I, the "
+          "thesis's value for its self-tuners (Sect. 3.4 gives none); Theta(0) from the nominal model at q_0 "
+          "(Sect. 3.11 (3)).", "--alc-p0", low=0, low_open=True, allowed_text="a P(0) scale > 0"),
+    Param("controller.alc.lambda", "float", 1.0, "", "Forgetting factor of the RLS of (3.7): Sect. 2.7's "
+          "lambda = 1.0, the thesis's value for its self-tuners (Sect. 3.4 gives none).", "--alc-lambda", low=0,
+          low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+)
+
+ALC = Controller(
+    name="alc",
+    summary="adaptive linear control, Sect. 3.4 (Koivo and Guo 1983): RLS of the multivariable model (3.7), "
+            "one-step-ahead control with torque weight R (3.11)",
+    params=ALC_PARAMS,
+    uses_identifier=False,  # a self-tuner: its RLS of (3.7) is in its own state (docs/algorithms.md, ALC)
+    setup=_code("alc", "_setup"),
+    step=_code("alc", "alc_step"),
+    graph=alc_graph.alc_graph,
+    model_steps=alc_graph.MODEL_STEPS,
+    refreshes_model=False,  # its RLS and control run every sample
+    reference=_code("alc", "AlcReference"),
+    failure="ALC solve failed (B_1^T B_1 + R singular, or the RLS of (3.7) lost positive definiteness)",
+    windows=(Setting("controller.alc.r_factor", "R factor", (1e-2, 1e-1, 1.0, 1e1, 1e2)),
+             Setting("controller.alc.p0", "P(0)", (1e-3, 1.0, 1e3, 1e6))),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -334,4 +366,5 @@ PLUGINS = (
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
     CAPC,             # centralized adaptive perturbation control (Sect. 3.5, Lee and Chung 1984)
     PIDC,             # adaptive PID, one per joint (Sect. 3.7): decentralized
+    ALC,              # adaptive linear control (Sect. 3.4, Koivo and Guo 1983): centralized
 )
