@@ -77,6 +77,59 @@ def sylvester_solve(m, r):
 
 
 @njit(cache=True)
+def joint_start(th, p, h, consts, at, p0, y):
+    """k = 0: theta(0) from consts[at:at + 4], P(0) = p0 I, the history y(-1) = y(-2) = y, u(-1) = u(-2) = 0."""
+    for i in range(4):
+        th[i] = consts[at + i]
+        for l in range(4):
+            p[i * 4 + l] = p0 if i == l else 0.0
+    h[0] = y
+    h[1] = y
+    h[2] = 0.0
+    h[3] = 0.0
+
+
+@njit(cache=True)
+def regressor(h, phi):
+    """phi = [-y(k-1), -y(k-2), u(k-1), u(k-2)] from the history h = [y(k-1), y(k-2), u(k-1), u(k-2)]."""
+    phi[0] = -h[0]
+    phi[1] = -h[1]
+    phi[2] = h[2]
+    phi[3] = h[3]
+
+
+@njit(cache=True)
+def rls_prepare(th, p, phi, lam, pphi):
+    """The first half of an RLS update on 4 parameters (P flat, 4 x 4): P phi into pphi; returns
+    (lambda + phi' P phi, theta' phi)."""
+    for i in range(4):
+        acc = 0.0
+        for l in range(4):
+            acc += p[i * 4 + l] * phi[l]
+        pphi[i] = acc
+    den = lam
+    pred = 0.0
+    for i in range(4):
+        den += phi[i] * pphi[i]
+        pred += th[i] * phi[i]
+    return den, pred
+
+
+@njit(cache=True)
+def rls_apply(th, p, pphi, kg, err, inv, inv_lam):
+    """The second half: K = P phi / den (inv = 1 / den), theta += K err, P = (P - K (P phi)^T) / lambda, the
+    upper triangle, mirrored: P stays symmetric."""
+    for i in range(4):
+        kg[i] = pphi[i] * inv
+        th[i] = th[i] + kg[i] * err
+    for i in range(4):
+        for l in range(i, 4):
+            v = (p[i * 4 + l] - kg[i] * pphi[l]) * inv_lam
+            p[i * 4 + l] = v
+            p[l * 4 + i] = v
+
+
+@njit(cache=True)
 def joint_step(k, consts, st, scratch, j, y, yr):
     """One joint's RLS update, pole placement and PID law (3.23); returns u_j(k) without gravity."""
     th = st[0:4]
@@ -84,44 +137,16 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     h = st[20:24]
     g = st[24:28]
     if k == 0:
-        for i in range(4):
-            th[i] = consts[HEAD + 4 * j + i]
-            for l in range(4):
-                p[i * 4 + l] = consts[6] if i == l else 0.0
-        h[0] = y
-        h[1] = y
-        h[2] = 0.0
-        h[3] = 0.0
+        joint_start(th, p, h, consts, HEAD + 4 * j, consts[6], y)
     m = scratch[0:16]
     r = scratch[16:20]
     pphi = scratch[20:24]
     phi = scratch[24:28]
     kg = scratch[28:32]
     # 1. RLS on phi = [-y(k-1), -y(k-2), u(k-1), u(k-2)], forgetting factor lambda
-    phi[0] = -h[0]
-    phi[1] = -h[1]
-    phi[2] = h[2]
-    phi[3] = h[3]
-    for i in range(4):
-        acc = 0.0
-        for l in range(4):
-            acc += p[i * 4 + l] * phi[l]
-        pphi[i] = acc
-    den = consts[0]
-    pred = 0.0
-    for i in range(4):
-        den += phi[i] * pphi[i]
-        pred += th[i] * phi[i]
-    err = y - pred
-    inv = 1.0 / den
-    for i in range(4):
-        kg[i] = pphi[i] * inv
-        th[i] = th[i] + kg[i] * err
-    for i in range(4):  # P = (P - K (P phi)^T) / lambda, the upper triangle, mirrored: P stays symmetric
-        for l in range(i, 4):
-            v = (p[i * 4 + l] - kg[i] * pphi[l]) * consts[1]
-            p[i * 4 + l] = v
-            p[l * 4 + i] = v
+    regressor(h, phi)
+    den, pred = rls_prepare(th, p, phi, consts[0], pphi)
+    rls_apply(th, p, pphi, kg, y - pred, 1.0 / den, consts[1])
     # 2. pole placement: A (1 - z^-1)(1 + gamma z^-1) + z^-1 B (c0 + c1 z^-1 + c2 z^-2) = A_m, unknowns
     # (gamma, c0, c1, c2); the rows are the coefficients of z^-1 .. z^-4.
     a1, a2, b0, b1 = th[0], th[1], th[2], th[3]

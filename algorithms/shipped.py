@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from archsim.algorithms import capc_graph, ct_graph
 from archsim.algorithms.control_graph import ACTC_MODEL_STEPS, actc_graph
+from archsim.algorithms.dapc_graph import dapc_graph, dapc_joint_graph
 from archsim.algorithms.kalman_graph import kalman_graph
 from archsim.algorithms.kalman_shared_graph import kalman_shared_graph
 from archsim.algorithms.kalman_split_graph import actc_split_graph, kalman_split_graph
@@ -316,6 +317,40 @@ PIDC = Controller(
     windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
 )
 
+DAPC_PARAMS = (
+    Param("controller.dapc.lambda", "float", 1.0, "", "Forgetting factor of each joint's RLS: Sect. 2.7's "
+          "lambda = 1.0, the thesis's value for its self-tuners (Sect. 3.9-3.10 give none for DAPC).",
+          "--dapc-lambda", low=0, low_open=True, high=1.0, allowed_text="a forgetting factor in (0, 1]"),
+    Param("controller.dapc.p0", "float", 1000.0, "", "P(0) = p0 I of each joint's RLS: Sect. 2.7's 1000 I, the "
+          "thesis's value for its self-tuners (Sect. 3.9-3.10 give none for DAPC).", "--dapc-p0", low=0,
+          low_open=True, allowed_text="a P(0) scale > 0"),
+    Param("controller.dapc.guess_factor", "float", 1.0, "", "The initial guess theta_j(0) = [-2, 1, b, b], "
+          "b = factor T^2 / (2 D_jj(q_0)): the zero-order-hold model of the joint's perturbation as its nominal "
+          "inertia's double integrator (factor 1; PIDC's rule), fixed in advance where the thesis (Sect. 3.11) "
+          "finds only trial and error; the windows vary the factor.", "--dapc-guess-factor", low=0,
+          low_open=True, allowed_text="a factor > 0"),
+    Param("controller.dapc.poles", "choice", "bandwidth", "", "Where the M.V. law's C(z^-1) puts each joint's "
+          "closed-loop output poles: bandwidth = both at z = e^(-w T), the critically damped servo of the other "
+          "controllers (w = servo.omega_rad_s); origin = C = 1, Sect. 2.3's Algorithm 2 as written (deadbeat, "
+          "'erratic', Sect. 3.12) (docs/algorithms.md, DAPC).", "--dapc-poles", choices=("bandwidth", "origin")),
+)
+
+DAPC = Controller(
+    name="dapc",
+    summary="decentralized adaptive perturbation control (thesis Sect. 3.9): nominal torque plus, per joint, an "
+            "RLS-identified SISO perturbation model and the M.V. law of Sect. 2.3",
+    params=DAPC_PARAMS,
+    uses_identifier=False,  # a self-tuner per joint: its RLS is in its own state (docs/algorithms.md, DAPC)
+    setup=_code("dapc", "_setup"),
+    step=_code("dapc", "dapc_step"),
+    graph=dapc_graph,
+    refreshes_model=False,
+    reference=_code("dapc", "DapcReference"),
+    failure="DAPC failed (a joint's b0 identified as 0: no M.V. law; or its RLS lost positive definiteness)",
+    joint_graph=dapc_joint_graph,
+    windows=(Setting("controller.dapc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+)
+
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the
 #: first of each is the default).  Registered through the ``archsim.plugins`` entry-point group like a
 #: third-party package's (pyproject.toml; :func:`archsim.loop.registry.load_entry_points`).
@@ -334,4 +369,5 @@ PLUGINS = (
     ACTC_SPLIT,       # the ACTC law per joint group, on the arm/wrist decomposition (Sect. 4.1.4)
     CAPC,             # centralized adaptive perturbation control (Sect. 3.5, Lee and Chung 1984)
     PIDC,             # adaptive PID, one per joint (Sect. 3.7): decentralized
+    DAPC,             # decentralized adaptive perturbation control (Sect. 3.9), M.V. per joint
 )

@@ -24,7 +24,7 @@ BUILT_FOR = {  # what each file says it was built for (docs/architectures.md)
     "dual_rate_identifier": "actc/thesis", "hierarchy_puma560": "pid", "pipeline_compensated": "actc/thesis",
     "pipeline_thesis": "actc/thesis", "uniprocessor": "actc/thesis", "uniprocessor_separate": "actc/thesis",
     "array_shared": "actc/kalman-shared", "array_shared_law_on_pes": "actc/kalman-shared",
-    "per_joint_pidc": "pidc",
+    "per_joint_pidc": "pidc", "per_joint_dapc": "dapc",
 }
 
 

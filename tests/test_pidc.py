@@ -119,5 +119,6 @@ def test_the_reference_equals_the_kernel_bit_for_bit_on_its_own():
 def test_pidc_is_declared_decentralized_and_last():
     ctrl = registry.controller("pidc")
     assert ctrl.joint_graph is pidc_joint_graph and not ctrl.uses_identifier and not ctrl.refreshes_model
-    assert [c.name for c in registry.controllers()][-1] == "pidc"  # the existing plug-ins keep their numbers
+    names = [c.name for c in registry.controllers()]
+    assert names.index("pidc") == names.index("capc") + 1  # the existing plug-ins keep their numbers
     assert ctrl.windows[0].key == "controller.pidc.guess_factor"
