@@ -92,6 +92,9 @@ CASES = {
     "ct-payload-friction-noise": LoopConfig(**P3, controller="ct", payload_kg=2.0, friction_nms_rad=0.5, noise_rad=0.001, seed=5),
     "pid-gravity-noise": LoopConfig(**P3, controller="pid-gravity", noise_rad=0.001, seed=6),
     "kalman-1ms-substep": LoopConfig(**P3, substep_s=0.001, timing=Timing(control_delay_s=0.003)),
+    # DAPC diverges on the registry's three-joint case within 16 samples (its result, docs/algorithms.md): its
+    # closed loop runs long here (the whole 3.3 s move with a 5 kg payload at 1.25 m/s)
+    "puma600-dapc-payload5": LoopConfig(controller="dapc", speed_m_s=1.25, payload_kg=5.0),
     # the six-joint arm
     "puma600-kalman": LoopConfig(),
     "puma600-thesis": LoopConfig(identifier="thesis", timing=Timing(lag_samples=3)),
@@ -121,6 +124,8 @@ def registry_cases() -> dict[str, LoopConfig]:
 
 
 REGISTRY_CASES = registry_cases()
+#: Plug-ins whose registry case diverges within 20 samples, and the CASES entry that runs them long.
+SHORT = {"dapc": "puma600-dapc-payload5"}
 
 
 @pytest.mark.parametrize("name", list(REGISTRY_CASES))
@@ -128,6 +133,9 @@ def test_every_registered_plug_in_equals_its_reference(name):
     cfg = REGISTRY_CASES[name]
     fast, ref = run_both(cfg)
     assert_same_run(fast, ref, bitwise=bitwise(cfg))
+    if name in SHORT:  # it diverges early (a result, not a crash); its long oracle run is SHORT[name]
+        assert fast.failure is not None and SHORT[name] in CASES, name
+        return
     assert len(fast.tau_nm) > 20, (name, fast.failure)  # it ran long enough to test something
 
 
