@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import (exp_neg, initial_theta, joint_start, regressor, rls_apply, rls_prepare,
+from archsim.algorithms.pidc import (exp_neg, initial_theta, joint_start, push_history, regressor, rls_apply, rls_prepare,
                                     sum_fixed)
 from archsim.contract import FAIL_SINGULAR, OK, ControllerSetup
 from archsim.dynamics import fastdyn
@@ -57,7 +57,7 @@ def joint_step(k, consts, st, scratch, j, y):
     p = st[4:20]
     h = st[20:24]
     if k == 0:
-        joint_start(th, p, h, consts, HEAD + 4 * j, consts[4], y)
+        joint_start(th, p, h, consts, HEAD + 4 * j, consts[4], y, 0.0)
     pphi = scratch[0:4]
     phi = scratch[4:8]
     kg = scratch[8:12]
@@ -74,10 +74,7 @@ def joint_step(k, consts, st, scratch, j, y):
     g0 = consts[2] - a1
     g1 = consts[3] - a2
     du = -(g0 * y + g1 * h[0] + b1 * h[2]) / b0
-    h[1] = h[0]
-    h[0] = y
-    h[3] = h[2]
-    h[2] = du
+    push_history(h, y, du)
     return du, True
 
 

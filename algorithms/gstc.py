@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import exp_neg, sum_fixed
+from archsim.algorithms.pidc import exp_neg, joint_start, push_history, sum_fixed
 from archsim.contract import FAIL_SINGULAR, OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import bias, mass_matrix
@@ -86,14 +86,7 @@ def joint_step(k, consts, st, scratch, j, y, yr, yr1):
     dz = st[34:37]
     base = HEAD + PER_JOINT * j
     if k == 0:
-        for i in range(5):
-            th[i] = consts[base + i]
-            for l in range(5):
-                p[i * 5 + l] = consts[4] if i == l else 0.0
-        h[0] = y
-        h[1] = y
-        h[2] = consts[base + 5]
-        h[3] = consts[base + 5]
+        joint_start(th, p, h, consts, base, consts[4], y, consts[base + 5])
         dz[0] = 0.0
         dz[1] = 0.0
         dz[2] = 0.0
@@ -157,10 +150,7 @@ def joint_step(k, consts, st, scratch, j, y, yr, yr1):
         return 0.0, False
     # Step 4: (3.31) h0 u(k) + h1 u(k-1) + g0 y(k) + g1 y(k-1) - p0 y_r(k+1) - p1 y_r(k) + r = 0
     u = (p0 * yr1 + p1 * yr - g0 * y - g1 * h[0] - rr - h1 * h[2]) / h0
-    h[1] = h[0]
-    h[0] = y
-    h[3] = h[2]
-    h[2] = u
+    push_history(h, y, u)
     return u, True
 
 

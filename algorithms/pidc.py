@@ -83,16 +83,28 @@ def sylvester_solve(m, r):
 
 
 @njit(cache=True)
-def joint_start(th, p, h, consts, at, p0, y):
-    """k = 0: theta(0) from consts[at:at + 4], P(0) = p0 I, the history y(-1) = y(-2) = y, u(-1) = u(-2) = 0."""
-    for i in range(4):
+def joint_start(th, p, h, consts, at, p0, y, u_hold):
+    """k = 0 of a per-joint self-tuner: theta(0) from consts[at:at + q] (q = len(th)), P(0) = p0 I (flat, q x q),
+    the history at rest: y(-1) = y(-2) = y, u(-1) = u(-2) = u_hold (the hold torque; 0 where gravity is added
+    apart)."""
+    q = th.shape[0]
+    for i in range(q):
         th[i] = consts[at + i]
-        for l in range(4):
-            p[i * 4 + l] = p0 if i == l else 0.0
+        for l in range(q):
+            p[i * q + l] = p0 if i == l else 0.0
     h[0] = y
     h[1] = y
-    h[2] = 0.0
-    h[3] = 0.0
+    h[2] = u_hold
+    h[3] = u_hold
+
+
+@njit(cache=True)
+def push_history(h, y, u):
+    """The history h = [y(k-1), y(k-2), u(k-1), u(k-2)] moved on one sample: y(k) and u(k) in front."""
+    h[1] = h[0]
+    h[0] = y
+    h[3] = h[2]
+    h[2] = u
 
 
 @njit(cache=True)
@@ -153,7 +165,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     h = st[20:24]
     g = st[24:28]
     if k == 0:
-        joint_start(th, p, h, consts, HEAD + 4 * j, consts[6], y)
+        joint_start(th, p, h, consts, HEAD + 4 * j, consts[6], y, 0.0)
     m = scratch[0:16]
     r = scratch[16:20]
     pphi = scratch[20:24]
@@ -189,10 +201,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
         g[3] = r[3]
     # 3. the PID law (3.23), incremental, set point in the integral term only (2.38)
     u = h[2] + g[0] * (h[3] - h[2]) + g[1] * (yr - y) - g[2] * (y - h[0]) + g[3] * (h[0] - h[1])
-    h[1] = h[0]
-    h[0] = y
-    h[3] = h[2]
-    h[2] = u
+    push_history(h, y, u)
     return u
 
 

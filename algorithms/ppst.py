@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import dense_solve, exp_neg, rls_forget
+from archsim.algorithms.pidc import dense_solve, exp_neg, joint_start, push_history, rls_forget
 from archsim.contract import OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import mass_matrix
@@ -50,14 +50,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     g = st[34:39]
     o = HEAD + PER_JOINT * j
     if k == 0:
-        for i in range(5):
-            th[i] = consts[o + i]
-            for l in range(5):
-                p[i * 5 + l] = consts[6] if i == l else 0.0
-        h[0] = y
-        h[1] = y
-        h[2] = consts[o + 5]
-        h[3] = consts[o + 5]
+        joint_start(th, p, h, consts, o, consts[6], y, consts[o + 5])
     m = scratch[0:9]
     r = scratch[9:12]
     pphi = scratch[12:17]
@@ -96,10 +89,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     # 3. the control (3.3), h cancelled: G u = t0 y_r(k+1) - F y - G(1) h / B(1)
     rr = (1.0 + g[0]) * hh * g[4]
     u = g[3] * yr - g[1] * y - g[2] * h[0] - rr - g[0] * h[2]
-    h[1] = h[0]
-    h[0] = y
-    h[3] = h[2]
-    h[2] = u
+    push_history(h, y, u)
     return u
 
 
