@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import (exp_neg, initial_theta, joint_start, push_history, regressor, rls_apply, rls_prepare,
+from archsim.algorithms.pidc import (exp_neg, joint_rows, initial_theta, joint_start, push_history, regressor, rls_apply, rls_prepare,
                                     sum_fixed)
 from archsim.contract import FAIL_SINGULAR, OK, ControllerSetup
 from archsim.dynamics import fastdyn
@@ -192,3 +192,8 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
     consts = pack_consts(cfg.get("controller.dapc.lambda"), c, cfg.get("controller.dapc.p0"), theta0)
     return ControllerSetup(consts=consts, state_size=state_size(n),
                            reference=DapcReference(consts, arm, commanded_path(ctx)))
+
+
+def parameters(state, n: int) -> np.ndarray:
+    """DAPC's identified [a1, a2, b0, b1] of the perturbation model per joint (Controller.parameters)."""
+    return joint_rows(state, n, STRIDE, NPAR)

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import exp_neg, joint_start, push_history, sum_fixed
+from archsim.algorithms.pidc import joint_rows, exp_neg, joint_start, push_history, sum_fixed
 from archsim.contract import FAIL_SINGULAR, OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import bias, mass_matrix
@@ -279,3 +279,8 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
                          cfg.get("controller.gstc.p0"), theta0, gravity)
     return ControllerSetup(consts=consts, state_size=n * STRIDE + SCRATCH,
                            reference=GstcReference(consts, arm, commanded_path(ctx)))
+
+
+def parameters(state, n: int) -> np.ndarray:
+    """GSTC's identified [a1, a2, b0, b1, h] per joint (Controller.parameters)."""
+    return joint_rows(state, n, STRIDE, NPAR)

@@ -98,6 +98,18 @@ def joint_start(th, p, h, consts, at, p0, y, u_hold):
     h[3] = u_hold
 
 
+def joint_rows(state, n: int, stride: int, npar: int) -> np.ndarray:
+    """Each joint's identified theta_j, (..., n, npar), from a per-joint self-tuner's state (joint j's block
+    starts at j * stride with its theta) or from a log of states (K, s)."""
+    st = np.asarray(state, dtype=float)
+    return st[..., :n * stride].reshape(st.shape[:-1] + (n, stride))[..., :npar].copy()
+
+
+def parameters(state, n: int) -> np.ndarray:
+    """PIDC's identified [a1, a2, b0, b1] per joint (Controller.parameters)."""
+    return joint_rows(state, n, STRIDE, NPAR)
+
+
 @njit(cache=True)
 def push_history(h, y, u):
     """The history h = [y(k-1), y(k-2), u(k-1), u(k-2)] moved on one sample: y(k) and u(k) in front."""

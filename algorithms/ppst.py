@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import dense_solve, exp_neg, joint_start, push_history, rls_forget
+from archsim.algorithms.pidc import joint_rows, dense_solve, exp_neg, joint_start, push_history, rls_forget
 from archsim.contract import OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import mass_matrix
@@ -227,3 +227,8 @@ def _setup(cfg, ctx, nominal) -> ControllerSetup:
                          cfg.get("controller.ppst.p0"), theta0, gravity)
     return ControllerSetup(consts=consts, state_size=n * STRIDE + SCRATCH,
                            reference=PpstReference(consts, commanded_path(ctx)))
+
+
+def parameters(state, n: int) -> np.ndarray:
+    """PPST's identified [a1, a2, b0, b1, h] per joint (Controller.parameters)."""
+    return joint_rows(state, n, STRIDE, NPAR)

@@ -319,6 +319,7 @@ PIDC = Controller(
     reference=_code("pidc", "PidcReference"),
     joint_graph=pidc_joint_graph,
     windows=(Setting("controller.pidc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+    parameters=_code("pidc", "parameters"),
 )
 
 GSTC_PARAMS = (
@@ -351,6 +352,7 @@ GSTC = Controller(
     failure="GSTC law has no solution: H(0) = b0 p0 + q0 = 0 in (3.31)",
     joint_graph=gstc_joint_graph,
     windows=(Setting("controller.gstc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+    parameters=_code("gstc", "parameters"),
 )
 
 PPST_PARAMS = (
@@ -381,6 +383,7 @@ PPST = Controller(
     reference=_code("ppst", "PpstReference"),
     joint_graph=ppst_joint_graph,
     windows=(Setting("controller.ppst.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+    parameters=_code("ppst", "parameters"),
 )
 
 ALC_PARAMS = (
@@ -449,6 +452,7 @@ DAPC = Controller(
     failure="DAPC failed (a joint's b0 identified as 0: no M.V. law; or its RLS lost positive definiteness)",
     joint_graph=dapc_joint_graph,
     windows=(Setting("controller.dapc.guess_factor", "guess factor", (0.01, 0.1, 1.0, 10.0, 100.0)),),
+    parameters=_code("dapc", "parameters"),
 )
 
 #: Every shipped plug-in, in the order the compiled loop numbers them (identifiers, then controllers; the

@@ -393,6 +393,10 @@ class Controller:
         As :attr:`Identifier.windows`: the grids of its own parameters over which its sensitivity is declared
         (CAPC's Q and R factors, Sect. 3.12; PIDC's initial guess, Sect. 3.11); empty: none.  Declared only:
         the reproduction's windows (:mod:`archsim.experiments.windows`) read the identifiers' alone so far.
+    parameters : callable, optional
+        ``parameters(state, n) -> (..., n, p)``: a self-tuner's identified model, one row per joint, read from
+        its state (``ControllerSetup.state_size`` long) or from a log of states (``RunResult.ctrl_state``),
+        for the claims on convergence (Sect. 3.10) and on zeros (Sect. 3.11 (1)); None: not read.
     """
 
     name: str
@@ -410,3 +414,4 @@ class Controller:
     failure: str = ""
     joint_graph: Callable | None = None
     windows: tuple[Setting, ...] = ()
+    parameters: Callable | None = None

@@ -95,6 +95,8 @@ class Out(NamedTuple):
     u_id: np.ndarray       # (K, n) the torque the identifier is told acted over interval k
     theta_log: np.ndarray  # (K, p, n) newest identified Theta per sample, if log_theta
     log_theta: bool
+    state_log: np.ndarray  # (K, s) the controller's state after each sample's law, if log_state
+    log_state: bool
 
 
 @njit(cache=True)
@@ -256,6 +258,8 @@ def run_loop(plant_arm, nominal_arm, path, sim, ident, ctrl, out):
         if code != OK:
             return k + 1, k, code, k
         out.tau[k] = u
+        if out.log_state:
+            out.state_log[k] = ctrl.state
         for i in range(n):
             if not np.isfinite(u[i]) or abs(u[i]) > sim.torque_limit_nm:
                 return k + 1, k + 1, FAIL_TORQUE, k

@@ -68,6 +68,7 @@ class RunResult:
     wall_s: float
     theta: np.ndarray | None = None  # (K', p, n) newest identified Theta per sample, if recorded
     stopped_by: str | None = None    # "identifier" (its update failed) or "loop" (diverged); None: completed
+    ctrl_state: np.ndarray | None = None  # (K', s) the controller's state after each sample's law, if recorded
 
     @property
     def error_rad(self) -> np.ndarray:
@@ -180,18 +181,20 @@ def _context(robot: str, trajectory: str, speed_m_s: float | None, period_s: flo
     return Context((robot, trajectory, speed_m_s, period_s, digest), spec, move, speed, t, q, qd, qdd)
 
 
-def simulate(cfg: LoopConfig, record_theta: bool = False, progress=None) -> RunResult:
+def simulate(cfg: LoopConfig, record_theta: bool = False, progress=None, record_state: bool = False) -> RunResult:
     """Run one closed loop (module docstring) and return its :class:`RunResult`.
 
     ``record_theta`` keeps the identifier's newest Theta (per-T units) of every
-    sample in ``RunResult.theta`` (controllers that use an identifier).
+    sample in ``RunResult.theta`` (controllers that use an identifier); ``record_state`` keeps the
+    controller's state after each sample's law in ``RunResult.ctrl_state`` (a self-tuner's identified model:
+    its declaration's ``parameters`` reads it).
     ``progress(done, total)`` is called about every 0.5 s of a long run with the
     samples done (:mod:`archsim.loop.watch`, which also makes Ctrl-C stop the run).
     """
     cfg.validate()
     wall0 = time.perf_counter()
     run = setup(cfg)
-    out = _run_compiled(run, record_theta, progress)
+    out = _run_compiled(run, record_theta, progress, record_state)
     ctx = run.ctx
     result = RunResult(
         config=cfg,
@@ -207,6 +210,7 @@ def simulate(cfg: LoopConfig, record_theta: bool = False, progress=None) -> RunR
         wall_s=0.0,
         theta=out.theta,
         stopped_by=out.stopped_by,
+        ctrl_state=out.ctrl_state,
     )
     result.wall_s = time.perf_counter() - wall0
     return result
@@ -247,6 +251,7 @@ class LoopOutput:
     failure: str
     theta: np.ndarray | None = None  # (K', p, n) newest Theta per sample, if recorded
     stopped_by: str | None = None    # RunResult.stopped_by
+    ctrl_state: np.ndarray | None = None  # RunResult.ctrl_state
 
 
 def setup(cfg: LoopConfig) -> Run:
@@ -389,7 +394,7 @@ def _nominal_arm_of(robot: str, model_scale: float, digest: str | None) -> fastd
     return fastdyn.pack(load_robot(robot), 0.0, model_scale, None)
 
 
-def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
+def _run_compiled(run: Run, record_theta: bool, progress=None, record_state: bool = False) -> LoopOutput:
     """The samples of ``run`` in one call of the compiled loop (watched: :mod:`archsim.loop.watch`)."""
     cfg, ctx = run.cfg, run.ctx
     timing = cfg.timing
@@ -428,7 +433,8 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
     npar = n_params(n)
     out = kernel.Out(np.zeros((n_samples + 1, n)), np.zeros((n_samples + 1, n)), np.zeros((n_samples, n)),
                      np.full(n_samples, np.nan), np.zeros((n_samples, n)),
-                     np.zeros((n_samples, npar, n) if log_theta else (1, 1, 1)), log_theta)
+                     np.zeros((n_samples, npar, n) if log_theta else (1, 1, 1)), log_theta,
+                     np.zeros((n_samples, run.ctrl.state_size) if record_state else (1, 1)), record_state)
     path = Path(ctx.q_des, ctx.qd_des, ctx.qdd_des)
     args = (run.plant_arm, _nominal_arm(cfg.robot, float(cfg.model_scale)), path, sim, ident, ctrl, out)
     shown = None if progress is None else (lambda k: progress(k, n_samples))
@@ -436,8 +442,9 @@ def _run_compiled(run: Run, record_theta: bool, progress=None) -> LoopOutput:
     # Theta is logged after the identifier's update of each sample: also in the sample whose control
     # solve then failed (a singular A'), not in one whose update failed.
     theta = out.theta_log[: n_tau + (1 if code == kernel.FAIL_SINGULAR else 0)] if log_theta else None
+    ctrl_state = out.state_log[:n_tau].copy() if record_state else None  # the samples whose law succeeded
     return LoopOutput(out.q_log, out.qd_log, out.tau, out.gain, n_states, n_tau, stop, failure_text(code, cfg), theta,
-                      stopped_by(code))
+                      stopped_by(code), ctrl_state)
 
 
 #: Why a run stopped, by the kernel's code (the identifier's own reason for a lost covariance).
