@@ -107,6 +107,12 @@ def test_reproduce_takes_a_six_joint_robot_only(places, capsys):
     refused(["reproduce", "thesis", "--workers", "0", *dirs, "--robot", "nosuch"], "--robot", capsys, places)
 
 
+def test_reproduce_names_its_targets(places, capsys):
+    dirs = ["--out", places["out"], "--store", places["store"]]
+    refused(["reproduce", "chapter4", "--workers", "0", *dirs], "target", capsys, places,
+            more="'thesis' or 'chapter3'")
+
+
 def test_an_out_folder_that_is_a_file(places, capsys):
     refused(["sweep", "--lag", "0,1", "--workers", "0", "--out", places["file"], "--store", places["store"]],
             "--out", capsys, places, more="a folder")

@@ -41,7 +41,8 @@ _ROW_KEYS = ("verdict", "max_abs_error_rad", "max_abs_error_arm_rad", "max_abs_e
              "control_delay_s", "latency_s", "drift_s")
 
 
-def _summaries(df: pd.DataFrame) -> dict[str, dict]:
+def summaries(df: pd.DataFrame) -> dict[str, dict]:
+    """The executor's table as one summary dict per run label (the judges' input)."""
     out = {}
     for _, r in df.iterrows():
         d = {k: (None if pd.isna(r[k]) else r[k]) if k in r else None for k in _ROW_KEYS}
@@ -86,7 +87,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     table = run_configs(configs, store, executor, arch=archs, labels=labels, label="reproduce")
     for line in table.attrs.get("store_report", []):  # files of the store skipped or removed, reruns
         sys.stderr.write(f"archsim: store: {line}\n")
-    runs = _summaries(table)
+    runs = summaries(table)
 
     # 2. Judge each claim, per identifier and setting; and where the closed-loop claims hold over the gain setting.
     entries, windows = [], []
@@ -172,7 +173,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
     # The files hold only what the same arguments and package versions reproduce bit for bit
     # (`make reference`): how long this run took and how much of it the store had are left out.
     kept = {k: v for k, v in doc.items() if k not in ("computed", "wall_s")}
-    kept["made_with"] = _package_versions()
+    kept["made_with"] = package_versions()
     (out / "claims.json").write_text(json.dumps(kept, indent=2) + "\n")
     pd.DataFrame(entries).to_csv(out / "claims.csv", index=False)
     (out / "report.md").write_text(report_markdown(kept, limits))
@@ -184,7 +185,7 @@ def run_thesis(out_dir: str | Path, executor: Executor = Executor(), store: str 
 CHAPTER4_SETTING = "P(0) = 1000 I, lambda = 1"
 
 
-def _package_versions() -> dict[str, str]:
+def package_versions() -> dict[str, str]:
     """The versions of the packages whose arithmetic the figures depend on (docs/versions.md)."""
     from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
 

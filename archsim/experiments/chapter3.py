@@ -1,0 +1,134 @@
+"""``archsim reproduce chapter3``: the Chapter 3 claims T14-T18 and the algorithm x architecture trade-off.
+
+The claims (:mod:`archsim.experiments.chapter3_claims`, read as docs/chapter3.md registers) run on the
+ideal computer; T14's and T15's runs log the controllers' state (their identified models) and run in this
+process, the rest go through the executor (:func:`archsim.runner.distributed.run_configs`: Dask, result
+store, resume).  The trade-off (:mod:`archsim.experiments.tradeoff`) puts every algorithm of recommend's
+space ``all`` on the cheapest machine that keeps up at the thesis's 25 us and runs it under that machine's
+DES timing.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from archsim.experiments import chapter3_claims as c3
+from archsim.experiments.reproduce import package_versions, summaries
+from archsim.loop import registry
+from archsim.loop.config import LoopConfig
+from archsim.runner.distributed import Executor, run_configs
+from archsim.version import __version__
+
+
+def _state_results(base: LoopConfig) -> dict[str, dict]:
+    """T14's runs with the controller's state logged: per controller, its summary, parameter change and
+    (DAPC) the median |z| of its identified zeros per joint."""
+    from archsim.algorithms import dapc  # noqa: PLC0415 - numba: the claim's own
+    from archsim.loop.run import simulate  # noqa: PLC0415
+
+    out = {}
+    for cfg in c3.state_runs(base).values():
+        r = simulate(cfg, record_state=True)
+        n = r.q_rad.shape[1]
+        theta = registry.controller(cfg.controller).parameters(r.ctrl_state, n)
+        entry = {"summary": r.summary(), "change": c3.parameter_change(theta), "samples": len(theta)}
+        if cfg.controller == "dapc":
+            entry["zeros"] = c3.median_zeros(dapc.identified_zeros(theta.reshape(-1, theta.shape[-1]))
+                                             .reshape(len(theta), n))
+        out[cfg.controller] = entry
+    return out
+
+
+def judge(state: dict[str, dict], runs: dict[str, dict]) -> list[tuple[str, str, tuple]]:
+    """(claim, algorithm, (measured, agrees, why)) of T14-T18 from the state runs and the loop runs by label."""
+    s = {c: e["summary"] for c, e in state.items()}
+    out = [("T14", ", ".join(c3.SECT_3_10), c3.judge_t14(s, {c: e["change"] for c, e in state.items()})),
+           ("T15", "dapc", c3.judge_t15(state["dapc"]["zeros"], s["dapc"]))]
+    guesses = {c: {f: runs[c3.guess_label(c, f)] for f in c3.GUESS_FACTORS} for c in c3.SECT_3_10 + c3.BESIDE}
+    out.append(("T16", ", ".join(c3.SECT_3_10), c3.judge_t16(guesses)))
+    conditions = [(v, m, n) for v in c3.SPEEDS_M_S for m in c3.PAYLOADS_KG for n in c3.NOISES_RAD]
+    by_alg = {}
+    for ctrl, ident in c3.DISCUSSED:
+        name = c3.algorithm_name(ctrl, ident)
+        by_alg[name] = [runs[c3.condition_label("T17", name, *c)] for c in conditions]
+    for ctrl, ident in c3.DISCUSSED:
+        if ctrl == "actc":
+            rivals = {a: r for a, r in by_alg.items() if a == c3.algorithm_name(ctrl, ident) or not a.startswith("actc")}
+            out.append(("T17", c3.algorithm_name(ctrl, ident), c3.judge_t17(rivals, c3.algorithm_name(ctrl, ident))))
+    plain = [(v, m, 0.0) for v in c3.SPEEDS_M_S for m in c3.PAYLOADS_KG]
+    non_adaptive = {c: [runs[c3.condition_label("T18", c, *p)] for p in plain] for c, _ in c3.NON_ADAPTIVE}
+    actc = [runs[c3.condition_label("T18", "actc", *p)] for p in plain]
+    out.append(("T18", ", ".join(c for c, _ in c3.NON_ADAPTIVE), c3.judge_t18(non_adaptive, actc)))
+    return out
+
+
+def entry(claim_id: str, algorithm: str, robot: str, measured: str, agrees: bool, why: str) -> dict:
+    """One row of the claims table."""
+    c = c3.CLAIM_BY_ID[claim_id]
+    row = {"claim": claim_id, "identifier": algorithm, "robot": robot, "section": c.section, "thesis": c.thesis,
+           "reading": c.reading, "archsim": measured, "agrees": bool(agrees)}
+    if not agrees:
+        row["explanation"] = why or "see archsim column"
+    return row
+
+
+def run_chapter3(out_dir: str | Path, executor: Executor = Executor(), store: str | Path | None = None,
+                 base: LoopConfig | None = None, with_tradeoff: bool = True) -> dict:
+    """Run the Chapter 3 claims and the trade-off, write their files into ``out_dir``; return the document."""
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    store = Path(store) if store is not None else out / "store"
+    base = base or LoopConfig()
+    state = _state_results(base)
+    loops = c3.loop_runs(base)
+    table = run_configs(list(loops.values()), store, executor, labels=[{"label": k} for k in loops], label="chapter3")
+    entries = [entry(cid, alg, base.robot, *judged) for cid, alg, judged in judge(state, summaries(table))]
+    doc = {"archsim_version": __version__, "claims": entries, "figures": [],
+           "zeros_dapc": [float(z) for z in state["dapc"]["zeros"]],
+           "simulations": int(len(table)) + len(state), "tradeoff": []}
+    trade = None
+    if with_tradeoff:
+        from archsim.experiments.tradeoff import tradeoff  # noqa: PLC0415
+        from archsim.report.tradeoff_plot import plot_cost_vs_error  # noqa: PLC0415
+
+        trade = tradeoff(store, executor, base=base)
+        trade.table.to_csv(out / "tradeoff.csv", index=False)
+        plot_cost_vs_error(trade, str(out / "cost_vs_error.png"))
+        doc["figures"].append("cost_vs_error.png")
+        doc["tradeoff"] = json.loads(trade.table.to_json(orient="records"))
+    doc["made_with"] = package_versions()
+    (out / "claims.json").write_text(json.dumps(doc, indent=2) + "\n")
+    pd.DataFrame(entries).to_csv(out / "claims.csv", index=False)
+    (out / "report.md").write_text(report_markdown(doc, trade))
+    return {**doc, "wall_s": round(time.perf_counter() - t0, 2)}
+
+
+def _md(text) -> str:
+    return str(text).replace("|", "\\|")
+
+
+def report_markdown(doc: dict, trade=None) -> str:
+    """report.md: the conditions, the claims table, where archsim disagrees, the trade-off and its plot."""
+    lines = ["# archsim reproduction of Waknis 1988, Chapter 3", "",
+             f"archsim {doc['archsim_version']}; made with "
+             + ", ".join(f"{k} {v}" for k, v in doc["made_with"].items()) + " (docs/versions.md).",
+             "Claims T14-T18 as registered in advance (docs/chapter3.md): the PUMA 600 along the Sect. 3.10 move, "
+             "T = 16 ms, the ideal computer (no lag, no control delay), each controller at its settings rule; "
+             "verdicts: tracks <= 0.05 rad, fails > 0.2 rad or diverged.", "",
+             "| claim | algorithm | section | thesis | reading | archsim | agrees |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for e in doc["claims"]:
+        lines.append("| " + " | ".join(_md(e[k]) for k in ("claim", "identifier", "section", "thesis", "reading",
+                                                           "archsim")) + f" | {'yes' if e['agrees'] else '**no**'} |")
+    lines += ["", "## Where archsim disagrees, and why", ""]
+    lines += [f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" for e in doc["claims"] if not e["agrees"]]
+    if trade is not None:
+        lines += ["", "## The trade-off: each algorithm on the cheapest machine that keeps up at 25 us", "",
+                  trade.markdown()]
+    lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in doc["figures"]]
+    return "\n".join(lines) + "\n"
