@@ -58,6 +58,20 @@ def test_t15_one_joint_outside_the_unit_circle_is_non_minimum_phase():
     assert not agrees and "inside the unit circle" in why
 
 
+def test_t15_reports_the_run_beside_without_judging_it():
+    measured, agrees, _ = c3.judge_t15(np.array([0.9, 0.8]), FAIL, beside=(0.125, np.array([1.5, 1.0]), FAIL))
+    assert not agrees and "beside, at guess factor 0.125" in measured and "1.500, 1.000" in measured
+
+
+def test_the_guess_is_the_sampled_double_integrator_with_its_zero_on_the_unit_circle():
+    # b0 = b1: the zero-order-hold image of 1 / (D s^2) has its zero at z = -1 (Astrom, Hagander and Sternby
+    # 1984), whatever D: identification error moves it to either side of the circle (docs/chapter3.md, T15).
+    from archsim.algorithms import dapc
+
+    z = dapc.identified_zeros(dapc.initial_theta(np.array([0.5, 3.0, 40.0]), 0.016, 1.0))
+    np.testing.assert_array_equal(z, [-1.0, -1.0, -1.0])
+
+
 def test_median_zeros_reads_the_second_half():
     z = np.array([[5.0], [5.0], [0.5], [0.7]])
     assert c3.median_zeros(z)[0] == pytest.approx(0.6)

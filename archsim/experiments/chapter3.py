@@ -24,30 +24,42 @@ from archsim.runner.distributed import Executor, run_configs
 from archsim.version import __version__
 
 
-def _state_results(base: LoopConfig) -> dict[str, dict]:
-    """T14's runs with the controller's state logged: per controller, its summary, parameter change and
-    (DAPC) the median |z| of its identified zeros per joint."""
+def _logged(cfg: LoopConfig) -> dict:
+    """One run with the controller's state logged: its summary, parameter change and (DAPC) the median |z|
+    of its identified zeros per joint."""
     from archsim.algorithms import dapc  # noqa: PLC0415 - numba: the claim's own
     from archsim.loop.run import simulate  # noqa: PLC0415
 
-    out = {}
-    for cfg in c3.state_runs(base).values():
-        r = simulate(cfg, record_state=True)
-        n = r.q_rad.shape[1]
-        theta = registry.controller(cfg.controller).parameters(r.ctrl_state, n)
-        entry = {"summary": r.summary(), "change": c3.parameter_change(theta), "samples": len(theta)}
-        if cfg.controller == "dapc":
-            entry["zeros"] = c3.median_zeros(dapc.identified_zeros(theta.reshape(-1, theta.shape[-1]))
-                                             .reshape(len(theta), n))
-        out[cfg.controller] = entry
+    r = simulate(cfg, record_state=True)
+    n = r.q_rad.shape[1]
+    theta = registry.controller(cfg.controller).parameters(r.ctrl_state, n)
+    out = {"summary": r.summary(), "change": c3.parameter_change(theta), "samples": len(theta)}
+    if cfg.controller == "dapc":
+        out["zeros"] = c3.median_zeros(dapc.identified_zeros(theta.reshape(-1, theta.shape[-1])).reshape(len(theta), n))
     return out
 
 
-def judge(state: dict[str, dict], runs: dict[str, dict]) -> list[tuple[str, str, tuple]]:
-    """(claim, algorithm, (measured, agrees, why)) of T14-T18 from the state runs and the loop runs by label."""
+def _state_results(base: LoopConfig) -> dict[str, dict]:
+    """T14's runs (:func:`_logged`) by controller."""
+    return {cfg.controller: _logged(cfg) for cfg in c3.state_runs(base).values()}
+
+
+def _dapc_beside(base: LoopConfig, runs: dict[str, dict]) -> tuple | None:
+    """DAPC at the smallest guess factor at which it does not fail (T16's window), logged: reported beside
+    T15's run, (factor, median |z| per joint, summary); None if it fails at every factor."""
+    w = c3.window({f: runs[c3.guess_label("dapc", f)] for f in c3.GUESS_FACTORS})
+    if not w:
+        return None
+    got = _logged(c3.state_runs(base)["T14.dapc"].with_values({"controller.dapc.guess_factor": w[0]}))
+    return w[0], got["zeros"], got["summary"]
+
+
+def judge(state: dict[str, dict], runs: dict[str, dict], beside=None) -> list[tuple[str, str, tuple]]:
+    """(claim, algorithm, (measured, agrees, why)) of T14-T18 from the state runs and the loop runs by label;
+    ``beside``: T15's run at a guess that works (:func:`_dapc_beside`)."""
     s = {c: e["summary"] for c, e in state.items()}
     out = [("T14", ", ".join(c3.SECT_3_10), c3.judge_t14(s, {c: e["change"] for c, e in state.items()})),
-           ("T15", "dapc", c3.judge_t15(state["dapc"]["zeros"], s["dapc"]))]
+           ("T15", "dapc", c3.judge_t15(state["dapc"]["zeros"], s["dapc"], beside))]
     guesses = {c: {f: runs[c3.guess_label(c, f)] for f in c3.GUESS_FACTORS} for c in c3.SECT_3_10 + c3.BESIDE}
     out.append(("T16", ", ".join(c3.SECT_3_10), c3.judge_t16(guesses)))
     conditions = [(v, m, n) for v in c3.SPEEDS_M_S for m in c3.PAYLOADS_KG for n in c3.NOISES_RAD]
@@ -87,7 +99,8 @@ def run_chapter3(out_dir: str | Path, executor: Executor = Executor(), store: st
     state = _state_results(base)
     loops = c3.loop_runs(base)
     table = run_configs(list(loops.values()), store, executor, labels=[{"label": k} for k in loops], label="chapter3")
-    entries = [entry(cid, alg, base.robot, *judged) for cid, alg, judged in judge(state, summaries(table))]
+    runs = summaries(table)
+    entries = [entry(cid, alg, base.robot, *judged) for cid, alg, judged in judge(state, runs, _dapc_beside(base, runs))]
     doc = {"archsim_version": __version__, "claims": entries, "figures": [],
            "zeros_dapc": [float(z) for z in state["dapc"]["zeros"]],
            "simulations": int(len(table)) + len(state), "tradeoff": []}

@@ -164,11 +164,16 @@ def judge_t14(runs: dict[str, dict], changes: dict[str, float]) -> tuple[str, bo
     return measured, not reasons, "; ".join(reasons)
 
 
-def judge_t15(zeros_median: np.ndarray, s: dict) -> tuple[str, bool, str]:
-    """T15: ``zeros_median`` per joint (:func:`median_zeros`) of the DAPC run summarised by ``s``."""
+def judge_t15(zeros_median: np.ndarray, s: dict, beside: tuple[float, np.ndarray, dict] | None = None
+              ) -> tuple[str, bool, str]:
+    """T15: ``zeros_median`` per joint (:func:`median_zeros`) of the DAPC run summarised by ``s``; ``beside``
+    (guess factor, its zeros, its summary): a run at a guess where DAPC does not fail, reported, not judged."""
     nmp = [j + 1 for j, z in enumerate(zeros_median) if z > 1.0]
     measured = (f"median |z| of the identified zeros, joints 1-{len(zeros_median)}: "
                 + ", ".join(f"{z:.3f}" for z in zeros_median) + f" (run: {_fmt(s)})")
+    if beside is not None:
+        f, z, sb = beside
+        measured += (f"; beside, at guess factor {f:.3g} ({_fmt(sb)}): " + ", ".join(f"{x:.3f}" for x in z))
     if nmp:
         return measured + f"; non-minimum phase: joint(s) {', '.join(map(str, nmp))}", True, ""
     return measured, False, "every joint's identified zero lies inside the unit circle (median over the second half)"
