@@ -18,22 +18,14 @@ from archsim.algorithms.taskgraph import Ops
 from archsim.arch import timing_for
 from archsim.contract import Path
 from archsim.loop import registry
-from tests.test_graph_counts import TALLY, C, V, arm_inputs, counted, counting_arm, path_inputs
+from tests.self_tuner_counts import assert_counted_equals_compiled, count_step, joint_state
+from tests.test_graph_counts import arm_inputs
 
 NS = (1, 2, 3, 6)
 
 
 def _state(n: int, seed: int = 0) -> np.ndarray:
-    """A state after some samples: theta near the double integrator's, P symmetric positive definite, a history."""
-    rng = np.random.default_rng(seed)
-    st = np.zeros(n * gstc.STRIDE + gstc.SCRATCH)
-    for j in range(n):
-        o = j * gstc.STRIDE
-        st[o:o + 5] = [-2.0, 1.0, 1e-4, 1e-4, -1e-3] + 1e-3 * rng.normal(size=5)
-        a = rng.normal(size=(5, 5))
-        st[o + 5:o + 30] = (a @ a.T + 5.0 * np.eye(5)).reshape(-1)
-        st[o + 30:o + 37] = rng.normal(size=7)
-    return st
+    return joint_state(n, gstc.STRIDE, gstc.SCRATCH, [-2.0, 1.0, 1e-4, 1e-4, -1e-3], (7,), seed)
 
 
 def _consts(n: int) -> np.ndarray:
@@ -43,21 +35,13 @@ def _consts(n: int) -> np.ndarray:
 
 
 def _count_step(n: int):
-    arm, q, qd = arm_inputs(n)
-    path = path_inputs(n, 1)
-    u = np.empty(n, dtype=object)
-    TALLY.clear()
-    code = counted(gstc.gstc_step)(1, False, counting_arm(arm), C(_consts(n)), C(_state(n)), C(q), C(qd),
-                                   Path(*(C(x) for x in path)), C(np.zeros((1, n))), 0.016, u)
-    t = dict(TALLY)
-    assert t.get("sqrt", 0) == 0 and t.get("trig", 0) == 0
-    ops = Ops(t.get("mult", 0), t.get("add", 0) + t.get("neg", 0) + t.get("zero_sub", 0), t.get("div", 0))
-    return code, ops, V(u)
+    return count_step(gstc.gstc_step, n, _consts(n), _state(n), 1)
 
 
 @pytest.mark.parametrize("n", NS)
 def test_gstc_graph_is_gstc_step(n):
-    code, ops, _ = _count_step(n)
+    code, ops, trig, _ = _count_step(n)
+    assert trig == 0  # no trigonometry: the nominal gravity is held, not recomputed
     assert code == 0
     assert ops == gstc_graph(n).total
     # the n-joint total is n joint graphs and nothing else; a joint's own: 96 mult, 71 add, 8 div
@@ -68,13 +52,7 @@ def test_gstc_graph_is_gstc_step(n):
 
 
 def test_counted_run_equals_the_compiled_step():
-    n = 3
-    arm, q, qd = arm_inputs(n)
-    path = Path(*path_inputs(n, 1))
-    u = np.zeros(n)
-    assert gstc.gstc_step(1, False, arm, _consts(n), _state(n), q, qd, path, np.zeros((1, n)), 0.016, u) == 0
-    np.testing.assert_allclose(_count_step(n)[2], u, rtol=1e-10)
-
+    assert_counted_equals_compiled(gstc.gstc_step, 3, _consts(3), _state(3), 1)
 
 def test_the_design_assigns_both_poles_and_the_law_solves_3_31():
     consts = _consts(1)

@@ -19,23 +19,14 @@ from archsim.algorithms.pidc_graph import JOINT_STEPS, pidc_graph, pidc_joint_gr
 from archsim.algorithms.taskgraph import Ops
 from archsim.contract import Path
 from archsim.loop import registry
-from tests.test_graph_counts import TALLY, C, V, arm_inputs, counted, counting_arm, path_inputs
+from tests.self_tuner_counts import assert_counted_equals_compiled, count_step, joint_state
+from tests.test_graph_counts import arm_inputs
 
 NS = (1, 2, 3, 6)
 
 
 def _state(n: int, seed: int = 0) -> np.ndarray:
-    """A state after some samples: theta near the double integrator's, P symmetric positive definite, a history."""
-    rng = np.random.default_rng(seed)
-    st = np.zeros(n * pidc.STRIDE + pidc.SCRATCH)
-    for j in range(n):
-        o = j * pidc.STRIDE
-        st[o:o + 4] = [-2.0, 1.0, 1e-4, 1e-4] + 1e-3 * rng.normal(size=4)
-        a = rng.normal(size=(4, 4))
-        st[o + 4:o + 20] = (a @ a.T + 4.0 * np.eye(4)).reshape(-1)
-        st[o + 20:o + 24] = rng.normal(size=4)
-        st[o + 24:o + 28] = rng.normal(size=4)
-    return st
+    return joint_state(n, pidc.STRIDE, pidc.SCRATCH, [-2.0, 1.0, 1e-4, 1e-4], (4, 4), seed)
 
 
 def _consts(n: int) -> np.ndarray:
@@ -44,16 +35,7 @@ def _consts(n: int) -> np.ndarray:
 
 
 def _count_step(n: int):
-    arm, q, qd = arm_inputs(n)
-    path = path_inputs(n, 1)
-    u = np.empty(n, dtype=object)
-    TALLY.clear()
-    code = counted(pidc.pidc_step)(1, False, counting_arm(arm), C(_consts(n)), C(_state(n)), C(q), C(qd),
-                                   Path(*(C(x) for x in path)), C(np.zeros((1, n))), 0.016, u)
-    t = dict(TALLY)
-    assert t.get("sqrt", 0) == 0
-    ops = Ops(t.get("mult", 0), t.get("add", 0) + t.get("neg", 0) + t.get("zero_sub", 0), t.get("div", 0))
-    return code, ops, t.get("trig", 0), V(u)
+    return count_step(pidc.pidc_step, n, _consts(n), _state(n), 1)
 
 
 @pytest.mark.parametrize("n", NS)
@@ -70,13 +52,7 @@ def test_pidc_graph_is_pidc_step(n):
 
 
 def test_counted_run_equals_the_compiled_step():
-    n = 3
-    arm, q, qd = arm_inputs(n)
-    path = Path(*path_inputs(n, 1))
-    u = np.zeros(n)
-    assert pidc.pidc_step(1, False, arm, _consts(n), _state(n), q, qd, path, np.zeros((1, n)), 0.016, u) == 0
-    np.testing.assert_allclose(_count_step(n)[3], u, rtol=1e-10)
-
+    assert_counted_equals_compiled(pidc.pidc_step, 3, _consts(3), _state(3), 1)
 
 def test_the_design_places_every_pole_at_the_rule():
     consts = _consts(1)

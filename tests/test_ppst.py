@@ -17,23 +17,14 @@ from archsim.algorithms.ppst_graph import JOINT_STEPS, ppst_graph, ppst_joint_gr
 from archsim.algorithms.taskgraph import Ops
 from archsim.contract import Path
 from archsim.loop import registry
-from tests.test_graph_counts import TALLY, C, V, arm_inputs, counted, counting_arm, path_inputs
+from tests.self_tuner_counts import assert_counted_equals_compiled, count_step, joint_state
+from tests.test_graph_counts import arm_inputs
 
 NS = (1, 2, 3, 6)
 
 
 def _state(n: int, seed: int = 0) -> np.ndarray:
-    """A state after some samples: theta near the double integrator's, P symmetric positive definite, a history."""
-    rng = np.random.default_rng(seed)
-    st = np.zeros(n * ppst.STRIDE + ppst.SCRATCH)
-    for j in range(n):
-        o = j * ppst.STRIDE
-        st[o:o + 5] = [-2.0, 1.0, 1e-4, 1e-4, -1e-3] + 1e-3 * rng.normal(size=5)
-        a = rng.normal(size=(5, 5))
-        st[o + 5:o + 30] = (a @ a.T + 5.0 * np.eye(5)).reshape(-1)
-        st[o + 30:o + 34] = rng.normal(size=4)
-        st[o + 34:o + 39] = rng.normal(size=5)
-    return st
+    return joint_state(n, ppst.STRIDE, ppst.SCRATCH, [-2.0, 1.0, 1e-4, 1e-4, -1e-3], (4, 5), seed)
 
 
 def _consts(n: int) -> np.ndarray:
@@ -43,21 +34,13 @@ def _consts(n: int) -> np.ndarray:
 
 
 def _count_step(n: int):
-    arm, q, qd = arm_inputs(n)
-    path = path_inputs(n, 2)
-    u = np.empty(n, dtype=object)
-    TALLY.clear()
-    code = counted(ppst.ppst_step)(1, False, counting_arm(arm), C(_consts(n)), C(_state(n)), C(q), C(qd),
-                                   Path(*(C(x) for x in path)), C(np.zeros((1, n))), 0.016, u)
-    t = dict(TALLY)
-    assert t.get("sqrt", 0) == 0 and t.get("trig", 0) == 0
-    ops = Ops(t.get("mult", 0), t.get("add", 0) + t.get("neg", 0) + t.get("zero_sub", 0), t.get("div", 0))
-    return code, ops, V(u)
+    return count_step(ppst.ppst_step, n, _consts(n), _state(n), 2)
 
 
 @pytest.mark.parametrize("n", NS)
 def test_ppst_graph_is_ppst_step(n):
-    code, ops, u = _count_step(n)
+    code, ops, trig, u = _count_step(n)
+    assert trig == 0  # no trigonometry: the nominal gravity is held, not recomputed
     assert code == 0
     assert ops == ppst_graph(n).total
     # the n-joint total is n joint graphs, nothing shared; a joint's own: 93 mult, 71 add, 8 div
@@ -68,13 +51,7 @@ def test_ppst_graph_is_ppst_step(n):
 
 
 def test_counted_run_equals_the_compiled_step():
-    n = 3
-    arm, q, qd = arm_inputs(n)
-    path = Path(*path_inputs(n, 2))
-    u = np.zeros(n)
-    assert ppst.ppst_step(1, False, arm, _consts(n), _state(n), q, qd, path, np.zeros((1, n)), 0.016, u) == 0
-    np.testing.assert_allclose(_count_step(n)[2], u, rtol=1e-10)
-
+    assert_counted_equals_compiled(ppst.ppst_step, 3, _consts(3), _state(3), 2)
 
 def test_the_design_places_every_pole_at_the_rule_and_cancels_h():
     consts = _consts(1)
