@@ -25,6 +25,7 @@ BUILT_FOR = {  # what each file says it was built for (docs/architectures.md)
     "pipeline_thesis": "actc/thesis", "uniprocessor": "actc/thesis", "uniprocessor_separate": "actc/thesis",
     "array_shared": "actc/kalman-shared", "array_shared_law_on_pes": "actc/kalman-shared",
     "per_joint_pidc": "pidc", "per_joint_gstc": "gstc", "per_joint_ppst": "ppst", "per_joint_dapc": "dapc",
+    "array_capc": "capc", "array_alc": "alc",
 }
 
 

@@ -43,6 +43,7 @@ from archsim.arch.partition import block_split, triangle_assignment
 from archsim.arch.processor import OpTimes
 from archsim.errors import ConfigError
 from archsim.arch.array_law import LAW_ON, law_on_array, law_pe, output_tasks
+from archsim.arch.array_self_tuner import self_tuner_plan
 from archsim.arch.programs import THETA_CTL, cannot_host, control_program, identifier_graph, law_mode
 from archsim.schema import MAX_PROCESSORS, Key
 
@@ -237,7 +238,10 @@ def _share(total: Ops, outputs: int, n: int) -> Ops:
 
 def build(cfg: ArchConfig) -> Plan:
     """An identifier on the PEs (mapped by its covariance and ``bank_split``), the control law on
-    ``control.cpu`` or (``law_on = "pes"``) on the PEs too."""
+    ``control.cpu`` or (``law_on = "pes"``) on the PEs too; a centralized self-tuner without an identifier
+    (capc, alc) as its whole graph on the PEs (:mod:`archsim.arch.array_self_tuner`)."""
+    if cfg.algorithm.identifier_graph(cfg.n) is None:   # a self-tuner: its whole graph on the PEs
+        return self_tuner_plan(cfg)
     k = cfg.opts["pes"]
     mode = cfg.opts["controller_theta"]
     split, law_on = cfg.opts["bank_split"], cfg.opts["law_on"]
