@@ -122,7 +122,13 @@ def test_t17_actc_most_stable_and_most_accurate_agrees():
 def test_t17_a_rival_with_more_stable_runs_or_a_smaller_median_disagrees():
     by = {"actc/thesis": [FAIL] * 2 + [run("tracks", 0.03)] * 2, "capc": [run("degraded", 0.1)] * 4}
     _, agrees, why = c3.judge_t17(by, "actc/thesis")
-    assert not agrees and "capc has more stable runs (4 against 2)" in why and "capc's median" in why
+    assert not agrees and "capc has more stable runs (4 against 2)" in why and "median max |e| is infinite" in why
+    by["actc/thesis"] = [run("tracks", 0.03)] * 2 + [run("degraded", 0.08)] * 2
+    _, agrees, why = c3.judge_t17(by, "actc/thesis")
+    assert agrees, why
+    by["capc"] = [run("tracks", 0.02)] * 4
+    _, agrees, why = c3.judge_t17(by, "actc/thesis")
+    assert not agrees and why == "capc's median max |e| 0.020 rad is not larger than 0.055 rad"
 
 
 def test_robustness_counts_a_diverged_run_as_infinite():

@@ -233,8 +233,11 @@ def judge_t17(by_algorithm: dict[str, list[dict]], actc: str) -> tuple[str, bool
     own = scores[actc]
     rivals = {a: r for a, r in scores.items() if not a.startswith("actc")}
     reasons = [f"{a} has more stable runs ({r[0]} against {own[0]})" for a, r in rivals.items() if r[0] > own[0]]
-    reasons += [f"{a}'s median max |e| is not larger ({_robust_text(a, r, total)})" for a, r in rivals.items()
-                if r[2] <= own[2]]
+    if not math.isfinite(own[2]):
+        reasons.append(f"{actc} diverges in {total - own[0]} of {total} conditions, so its median max |e| is infinite")
+    else:
+        reasons += [f"{a}'s median max |e| {r[2]:.3f} rad is not larger than {own[2]:.3f} rad" for a, r in rivals.items()
+                    if r[2] <= own[2]]
     return measured, not reasons, "; ".join(reasons)
 
 
