@@ -12,7 +12,7 @@ import pytest
 from archsim.algorithms.dapc_graph import dapc_graph
 from archsim.experiments.space import candidates, load_space
 from archsim.experiments.tradeoff import (CANNOT_KEEP_UP, NONE_KEEPS_UP, Tradeoff, adaptive, build_table,
-                                          like_with_like, markdown, op_counts, per_joint_outcome, space_algorithms,
+                                          like_with_like, markdown, op_counts, own_periods_ms, per_joint_outcome, space_algorithms,
                                           structure, with_structure)
 from archsim.loop.algorithm import Algorithm
 
@@ -147,6 +147,10 @@ def test_the_space_is_at_one_unit_and_one_period():
     assert {c.options["unit_us"] for c in cands} == {25.0} and {c.options["period_s"] for c in cands} == {0.016}
     hierarchy = [c for c in cands if c.kind == "hierarchy"]
     assert hierarchy and all(c.options["master_period_s"] == pytest.approx(0.032) for c in hierarchy)
+    assert own_periods_ms(load_space("all"), 0.016) == {"dual-rate": [4.0], "hierarchy": [0.875]}
+    assert own_periods_ms(space, 0.016) == {}
+    line = Tradeoff(pd.DataFrame(), pd.DataFrame(), SPEEDS, {**CONDITIONS, "own_periods_ms": {"dual-rate": [4.0]}}).title()
+    assert "T = 16 ms (also where the space sets its own: dual-rate 4 ms)" in line
     names = space_algorithms(space)
     assert {"actc/thesis", "actc/kalman-shared", "ct", "pid", "pidc", "gstc", "ppst", "dapc", "capc",
             "alc"} <= set(names) and len(names) == len(set(names))
@@ -161,3 +165,21 @@ def test_the_plot_writes_a_png(tmp_path):
     table_only = tmp_path / "table.png"
     plot_cost_vs_error(_tradeoff(LOSES).table, str(table_only))
     assert table_only.stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_end_to_end_on_the_chapter3_space(tmp_path):
+    """One real search (the Chapter 3 space, one speed, in this process): every row is filled from it."""
+    from archsim.experiments.tradeoff import tradeoff
+    from archsim.runner.distributed import Executor
+    from archsim.runner.store import ResultStore
+
+    result = tradeoff(ResultStore(str(tmp_path / "store")), Executor(workers=0, progress=False), speeds=(1.25,),
+                      space="chapter3")
+    table = result.table.set_index("algorithm")
+    assert list(table.index) == ["pidc", "gstc", "ppst", "dapc", "capc", "alc"]
+    assert (table.loc[["pidc", "gstc", "ppst", "dapc"], "structure"] == "decentralized").all()
+    assert (table.loc[["pidc", "gstc", "ppst", "dapc"], "kind"] == "per-joint").all()
+    kept = table[table["machine"] != NONE_KEEPS_UP]
+    assert set(kept["machine"]) <= set(result.candidates["config"])
+    assert "Where one processor per joint wins and where it loses" in result.markdown()

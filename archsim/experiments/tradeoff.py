@@ -103,6 +103,17 @@ def like_with_like(space: Space, unit_us: float, period_s: float) -> Space:
     return Space(space.name, space.source, space.where, tuple(families), space.text)
 
 
+def own_periods_ms(space: Space, period_s: float) -> dict:
+    """``{kind: [ms, ...]}``: the sample periods the space's families set other than ``period_s`` (what
+    :func:`like_with_like` replaces; Craig's dual rate 4 ms, the PUMA 560 hierarchy 0.875 ms)."""
+    out: dict[str, list] = {}
+    for fam in space.families:
+        for p in fam.dims.get("period_s", []):
+            if not math.isclose(p, period_s) and 1e3 * p not in out.get(fam.kind, []):
+                out.setdefault(fam.kind, []).append(1e3 * p)
+    return out
+
+
 def space_algorithms(space: Space) -> list[str]:
     """Every algorithm name of the space (``actc/thesis``, ``dapc``; lag modes merged), in order of first appearance."""
     return list(dict.fromkeys(a.name for f in space.families for a in f.algorithms))
@@ -188,7 +199,7 @@ class Tradeoff:
         return markdown(self.table, self.candidates, self.speeds, self.conditions)
 
 
-def conditions_of(base: LoopConfig, unit_us: float, search_table: pd.DataFrame) -> dict:
+def conditions_of(base: LoopConfig, unit_us: float, search_table: pd.DataFrame, own: dict | None = None) -> dict:
     """What every row shares: robot, trajectory (the runs' own, else the loop's), period, unit, noise, payload."""
     def one(column: str, default):
         values = list(dict.fromkeys(search_table[column])) if len(search_table) and column in search_table else []
@@ -197,7 +208,7 @@ def conditions_of(base: LoopConfig, unit_us: float, search_table: pd.DataFrame) 
     return {"robot": one("robot", base.robot), "trajectory": one("trajectory", base.trajectory or "the robot's own"),
             "period_ms": 1e3 * float(base.timing.period_s), "unit_us": float(unit_us),
             "noise_rad": float(base.noise_rad), "payload_kg": float(base.get("plant.payload_kg")),
-            "model_scale": float(base.get("model.scale"))}
+            "model_scale": float(base.get("model.scale")), "own_periods_ms": dict(own or {})}
 
 
 def conditions_line(c: dict) -> str:
@@ -206,8 +217,11 @@ def conditions_line(c: dict) -> str:
     noise = "noise-free" if not c.get("noise_rad") else f"encoder noise {c['noise_rad']:g} rad"
     payload = "no payload" if not c.get("payload_kg") else f"payload {c['payload_kg']:g} kg"
     model = "exact nominal model" if c.get("model_scale", 1.0) == 1.0 else f"model scale {c['model_scale']:g}"
-    return (f"{robot}, trajectory {c.get('trajectory')}, T = {c.get('period_ms', math.nan):g} ms, "
-            f"unit {c.get('unit_us', math.nan):g} us, {noise}, {payload}, {model}")
+    own = "; ".join(f"{kind} {', '.join(f'{ms:g}' for ms in periods)} ms"
+                    for kind, periods in (c.get("own_periods_ms") or {}).items())
+    return (f"{robot}, trajectory {c.get('trajectory')}, T = {c.get('period_ms', math.nan):g} ms"
+            + (f" (also where the space sets its own: {own})" if own else "")
+            + f", unit {c.get('unit_us', math.nan):g} us, {noise}, {payload}, {model}")
 
 
 def tradeoff(store, executor: Executor = Executor(), speeds=SPEEDS_M_S, unit_us: float = UNIT_US,
@@ -221,13 +235,16 @@ def tradeoff(store, executor: Executor = Executor(), speeds=SPEEDS_M_S, unit_us:
     from archsim.dynamics.robot import load_robot
 
     base = base or LoopConfig()
-    sp = like_with_like(load_space(space), unit_us, base.timing.period_s)
+    raw = load_space(space)
+    sp = like_with_like(raw, unit_us, base.timing.period_s)
     cands = candidates(sp, base.robot, base.trajectory)
     found = search(cands, [float(v) for v in speeds], base, store, executor)
     n = load_robot(base.robot).n
     speeds = tuple(float(v) for v in speeds)
     table = build_table(found.table, space_algorithms(sp), speeds, n)
-    return Tradeoff(table, with_structure(found.table), speeds, conditions_of(base, unit_us, found.table), found)
+    return Tradeoff(table, with_structure(found.table), speeds, conditions_of(base, unit_us, found.table,
+                                                                        own_periods_ms(raw, base.timing.period_s)),
+                    found)
 
 
 # --- the text: where one processor per joint wins and where it loses ---------------------------------

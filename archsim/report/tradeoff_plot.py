@@ -26,7 +26,9 @@ MARKER_CYCLE = MARKERS + "dH8"
 #: The labelled ticks of the error axis (rad), those within its range.
 TICKS_RAD = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 #: The band of failed runs, as multiples of the fails threshold (log axis).
-BAND = (1.4, 3.2)
+BAND = (1.4, 4.5)
+#: The spread of a band's points about their cost (processors), so that two algorithms at one cost both show.
+BAND_SPREAD = 0.5
 
 
 def _group(row) -> str:
@@ -81,11 +83,12 @@ def plot_cost_vs_error(tradeoff_or_table, path: str) -> None:
     low = min(drawn, default=THRESHOLDS.tracks_rad) / 1.6
     band_lo, band_hi = THRESHOLDS.fails_rad * BAND[0], THRESHOLDS.fails_rad * BAND[1]
 
-    def y(algorithm: str, error: float, fails: bool) -> float:
+    def xy(algorithm: str, cost: float, error: float, fails: bool) -> tuple[float, float]:
         if not fails:
-            return error
+            return cost, error
         k = algorithms.index(algorithm) if algorithm in algorithms else 0   # one row of the band per algorithm
-        return band_lo * math.pow(band_hi / band_lo, (k + 0.5) / max(len(algorithms), 1))
+        share = (k + 0.5) / max(len(algorithms), 1)
+        return cost + BAND_SPREAD * (share - 0.5), band_lo * math.pow(band_hi / band_lo, share)
 
     fig, axes = plt.subplots(1, len(speeds), figsize=(4.2 * len(speeds) + 3.6, 5.2), sharey=True, squeeze=False)
     costs = [c for _, _, c, *_ in faint + chosen]
@@ -94,7 +97,8 @@ def plot_cost_vs_error(tradeoff_or_table, path: str) -> None:
             for a, g, c, e, f, s in points:
                 if s != v:
                     continue
-                ax.scatter([c], [y(a, e, f)], marker=marker.get(a, "o"), s=70 if bold else 26,
+                px, py = xy(a, c, e, f)
+                ax.scatter([px], [py], marker=marker.get(a, "o"), s=70 if bold else 26,
                            facecolor=GROUP_COLOUR[g] if bold else "none", edgecolor="black" if bold else GROUP_COLOUR[g],
                            linewidths=1.0 if bold else 0.7, alpha=1.0 if bold else 0.45, zorder=3 if bold else 2)
         ax.axhspan(band_lo, band_hi, color="#f2f2f2", zorder=0)
