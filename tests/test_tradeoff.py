@@ -19,11 +19,12 @@ from archsim.loop.algorithm import Algorithm
 SPEEDS = (1.25, 4.25)
 
 
-def _row(config, algorithm, cost, speed, error, diverged=False, kind="array", lag_mode=None, processors=None):
+def _row(config, algorithm, cost, speed, error, diverged=False, kind="array", lag_mode=None, processors=None,
+         delay_s=0.002):
     verdict = "fails" if diverged or error > 0.2 else "tracks" if error <= 0.05 else "degraded"
     return {"config": config, "kind": kind, "family": 0, "architecture": kind, "processors": processors or int(cost),
             "unit_us": 25.0, "cost": float(cost), "algorithm": algorithm, "lag_mode": lag_mode, "lag_samples": 0,
-            "control_delay_s": 0.002, "latency_s": 0.002, "period_s": 0.016, "speed_m_s": float(speed),
+            "control_delay_s": delay_s, "latency_s": delay_s, "period_s": 0.016, "speed_m_s": float(speed),
             "max_abs_error_rad": float(error), "verdict": verdict, "diverged": diverged,
             "diverged_at_s": 0.5 if diverged else None, "failure": None, "robot": "puma600", "trajectory": "thesis"}
 
@@ -42,7 +43,7 @@ def _search(rows) -> pd.DataFrame:
 #: Per joint wins: dapc tracks on 7 processors, the centralized adaptive machines track only from cost 8.
 WINS = _search([
     ("per-joint_25us_dapc", "dapc", 7, {1.25: 0.02, 4.25: 0.04}, {"kind": "per-joint"}),
-    ("per-joint_25us_gstc", "gstc", 6, {1.25: 0.3, 4.25: None}, {"kind": "per-joint"}),
+    ("per-joint_25us_gstc", "gstc", 6, {1.25: 0.3, 4.25: None}, {"kind": "per-joint", "delay_s": 0.001}),
     ("array_pes8_kalman-shared", "actc/kalman-shared", 8, {1.25: 0.03, 4.25: 0.045}, {"lag_mode": "compensated"}),
     ("array_pes4_kalman-shared", "actc/kalman-shared", 4, {1.25: 0.09, 4.25: 0.15}, {"lag_mode": "compensated"}),
     ("dual-rate_model_25us_ct", "ct", 2, {1.25: 0.03, 4.25: 0.06}, {"kind": "dual-rate"}),
@@ -183,3 +184,16 @@ def test_end_to_end_on_the_chapter3_space(tmp_path):
     kept = table[table["machine"] != NONE_KEEPS_UP]
     assert set(kept["machine"]) <= set(result.candidates["config"])
     assert "Where one processor per joint wins and where it loses" in result.markdown()
+
+
+def test_the_self_tuners_and_the_delay_say_where_per_joint_wins_and_loses():
+    text = _tradeoff(WINS).markdown()
+    assert ("Among the self-tuners alone (Chapter 3's controllers), 2 of 2 decentralized and 0 of 1 centralized keep "
+            "up on some machine of the space: on keeping up, one processor per joint wins.") in text
+    assert ("torque 2 ms after its sample; one processor per joint wins on delay with gstc and loses on it with "
+            "dapc.") in text
+    search = _search([("per-joint_25us_dapc", "dapc", 7, {1.25: 0.3}, {"kind": "per-joint"}),
+                      ("uniprocessor_25us_capc", "capc", 1, {1.25: 0.3}, {"kind": "uniprocessor"})])
+    lost = markdown(build_table(search, ["dapc", "gstc", "capc"], (1.25,)), with_structure(search), (1.25,),
+                    CONDITIONS)
+    assert "1 of 2 decentralized and 1 of 1 centralized keep up" in lost and "one processor per joint loses." in lost

@@ -345,6 +345,41 @@ def cost_sentences(table: pd.DataFrame, unit_us: float = UNIT_US) -> list[str]:
     return out
 
 
+def self_tuner_sentence(table: pd.DataFrame) -> list[str]:
+    """Chapter 3 alone (the self-tuners, which identify a model of their own): how many of each structure
+    keep up; one processor per joint wins where more of its self-tuners keep up (Sect. 3.5 against 3.6)."""
+    tuners = table[[registry.controller(a.partition("/")[0]).self_tuning for a in table["algorithm"]]]
+    counts = {}
+    for struct in (DECENTRALIZED, CENTRALIZED):
+        rows = tuners[tuners["structure"] == struct]
+        counts[struct] = (int((rows["machine"] != NONE_KEEPS_UP).sum()), len(rows))
+    (d_up, d_all), (c_up, c_all) = counts[DECENTRALIZED], counts[CENTRALIZED]
+    if not d_all or not c_all:
+        return []
+    d_share, c_share = d_up / d_all, c_up / c_all
+    verb = "wins" if d_share > c_share else "loses" if d_share < c_share else "ties"
+    return [f"Among the self-tuners alone (Chapter 3's controllers), {d_up} of {d_all} decentralized and {c_up} of "
+            f"{c_all} centralized keep up on some machine of the space: on keeping up, one processor per joint "
+            f"{verb}."]
+
+
+def delay_sentence(table: pd.DataFrame, cands: pd.DataFrame) -> list[str]:
+    """The per-joint machines' control delay against the shortest of any centralized adaptive machine that
+    keeps up: a decentralized algorithm whose torque comes out sooner wins on delay."""
+    dec = table[(table["structure"] == DECENTRALIZED) & (table["machine"] != NONE_KEEPS_UP)].to_dict("records")
+    cen = cands[(cands["structure"] == CENTRALIZED) & cands["adaptive"]].to_dict("records") if len(cands) else []
+    if not dec or not cen:
+        return []
+    fastest = min(cen, key=lambda r: (float(r["control_delay_s"]), float(r["cost"]), r["config"]))
+    delay_ms = 1e3 * float(fastest["control_delay_s"])
+    sooner = [r["algorithm"] for r in dec if r["control_delay_ms"] < delay_ms]
+    later = [r["algorithm"] for r in dec if r["control_delay_ms"] >= delay_ms]
+    parts = ([f"wins on delay with {_names(sooner)}"] if sooner else []) + (
+        [f"loses on it with {_names(later)}"] if later else [])
+    return [f"The centralized adaptive machine that keeps up with the shortest control delay is {_on(fastest)}, "
+            f"torque {delay_ms:.3g} ms after its sample; one processor per joint " + " and ".join(parts) + "."]
+
+
 def tracking_sentences(table: pd.DataFrame, speeds) -> list[str]:
     """Whether the decentralized algorithms track on their per-joint machines."""
     dec = table[(table["structure"] == DECENTRALIZED) & (table["machine"] != NONE_KEEPS_UP)].to_dict("records")
@@ -412,7 +447,7 @@ def markdown(table: pd.DataFrame, cands: pd.DataFrame, speeds: Sequence[float], 
             f"Every row: {conditions_line(conditions)}; cost = processors x 25 us / unit; the machine is the "
             f"cheapest candidate of the space that keeps up (ties: the smaller worst max |e|, then the name); "
             f"tracks: max |e| <= {requirement_rad:g} rad, fails: > {THRESHOLDS.fails_rad:g} rad or diverged.\n\n")
-    text = cost_sentences(table, unit) + tracking_sentences(table, speeds) + speed_sentences(cands, speeds,
-                                                                                          requirement_rad)
+    text = (cost_sentences(table, unit) + self_tuner_sentence(table) + delay_sentence(table, cands)
+            + tracking_sentences(table, speeds) + speed_sentences(cands, speeds, requirement_rad))
     return (head + table_markdown(table, speeds) + "\n### Where one processor per joint wins and where it loses\n\n"
             + "".join(f"- {s}\n" for s in text))
