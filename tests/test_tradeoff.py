@@ -123,7 +123,8 @@ def test_the_text_names_the_winner_where_one_processor_per_joint_loses():
     text = _tradeoff(LOSES).markdown()
     assert "On the cost of keeping up alone one processor per joint loses: its cheapest, dapc at cost 7, is 1.75 times" in text
     assert "In all, one processor per joint loses at 1.25 and 4.25 m/s." in text
-    assert "only actc/kalman-shared on array_pes4_kalman-shared (cost 4) tracks" in text   # at 4.25 m/s
+    assert "the cheapest that tracks is actc/kalman-shared on array_pes4_kalman-shared (cost 4), and no " \
+           "decentralized machine tracks" in text   # at 4.25 m/s
     assert "dapc on per-joint_25us_dapc tracks at 1.25 m/s" in text
 
 
@@ -133,7 +134,7 @@ def test_the_markdown_states_the_conditions_and_holds_every_row():
     for words in ("PUMA 600", "trajectory thesis", "T = 16 ms", "unit 25 us", "noise-free", "no payload"):
         assert words in head
     assert all(f"| {a} |" in text for a in ALGORITHMS)
-    assert "inf (diverged)" in text and f"**{CANNOT_KEEP_UP}**" in text
+    assert "inf **fails** (diverged)" in text and f"**{CANNOT_KEEP_UP}**" in text
     assert markdown(build_table(WINS, ALGORITHMS, SPEEDS), with_structure(WINS), SPEEDS, CONDITIONS) == text
 
 
@@ -151,7 +152,7 @@ def test_the_space_is_at_one_unit_and_one_period():
     assert own_periods_ms(load_space("all"), 0.016) == {"dual-rate": [4.0], "hierarchy": [0.875]}
     assert own_periods_ms(space, 0.016) == {}
     line = Tradeoff(pd.DataFrame(), pd.DataFrame(), SPEEDS, {**CONDITIONS, "own_periods_ms": {"dual-rate": [4.0]}}).title()
-    assert "T = 16 ms (also where the space sets its own: dual-rate 4 ms)" in line
+    assert "T = 16 ms for every machine (the space's own periods, dual-rate 4 ms, set to it: like with like)" in line
     names = space_algorithms(space)
     assert {"actc/thesis", "actc/kalman-shared", "ct", "pid", "pidc", "gstc", "ppst", "dapc", "capc",
             "alc"} <= set(names) and len(names) == len(set(names))

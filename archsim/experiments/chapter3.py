@@ -141,7 +141,6 @@ def report_markdown(doc: dict, trade=None) -> str:
     lines += ["", "## Where archsim disagrees, and why", ""]
     lines += [f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" for e in doc["claims"] if not e["agrees"]]
     if trade is not None:
-        lines += ["", "## The trade-off: each algorithm on the cheapest machine that keeps up at 25 us", "",
-                  trade.markdown()]
+        lines += ["", trade.markdown()]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in doc["figures"]]
     return "\n".join(lines) + "\n"

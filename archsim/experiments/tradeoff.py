@@ -220,7 +220,7 @@ def conditions_line(c: dict) -> str:
     own = "; ".join(f"{kind} {', '.join(f'{ms:g}' for ms in periods)} ms"
                     for kind, periods in (c.get("own_periods_ms") or {}).items())
     return (f"{robot}, trajectory {c.get('trajectory')}, T = {c.get('period_ms', math.nan):g} ms"
-            + (f" (also where the space sets its own: {own})" if own else "")
+            + (f" for every machine (the space's own periods, {own}, set to it: like with like)" if own else "")
             + f", unit {c.get('unit_us', math.nan):g} us, {noise}, {payload}, {model}")
 
 
@@ -416,7 +416,8 @@ def speed_sentences(cands: pd.DataFrame, speeds, requirement_rad: float = THRESH
         else:
             which = d if d is not None else c
             other = CENTRALIZED + " adaptive" if d is not None else DECENTRALIZED
-            verdict = f"only {_on(which)} tracks, no {other} machine does: one processor per joint {o['outcome']}"
+            verdict = (f"the cheapest that tracks is {_on(which)}, and no {other} machine tracks: one processor per "
+                       f"joint {o['outcome']}")
         out.append(f"At {v:g} m/s " + "; ".join(parts) + f"; {verdict}.")
     outcomes = {v: per_joint_outcome(cands, v, requirement_rad)["outcome"] for v in speeds}
     summary = [f"{word} at {_speeds([v for v in speeds if outcomes[v] == word])}"
@@ -428,14 +429,32 @@ def speed_sentences(cands: pd.DataFrame, speeds, requirement_rad: float = THRESH
     return out
 
 
+def _speed_cell(error, verdict, diverged) -> str:
+    """``0.0231 tracks``, ``0.358 **fails** (diverged)``, ``**cannot keep up**``: one run's error and verdict."""
+    if verdict == CANNOT_KEEP_UP:
+        return f"**{CANNOT_KEEP_UP}**"
+    shown = f"**{verdict}**" if verdict == "fails" else str(verdict)
+    return f"{cell(error)} {shown}" + (" (diverged)" if diverged else "")
+
+
 def table_markdown(table: pd.DataFrame, speeds) -> str:
-    """The table as Markdown: a diverged run's error marked, a verdict that fails in bold."""
-    cols = ["algorithm", "structure", "adaptive", "mult", "add", "div", *MACHINE_COLUMNS]
-    shown = pd.DataFrame({c: [cell(x, c) for x in table[c]] for c in cols if c in table})
+    """The table as Markdown, one cell per speed (max |e| in rad and the verdict; a diverged run's error is up to
+    where it stopped); the CSV (``Tradeoff.table``) holds every column apart."""
+    def opt(x) -> str:
+        return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else cell(x)
+
+    shown = pd.DataFrame({
+        "algorithm": table["algorithm"], "structure": table["structure"],
+        "adaptive": ["yes" if a else "no" for a in table["adaptive"]],
+        "ops a sample (mult / add / div)": [f"{m} / {a} / {d}" for m, a, d in zip(table["mult"], table["add"], table["div"])],
+        "cheapest machine that keeps up": table["machine"],
+        "processors": [opt(x) for x in table["processors"]],
+        "lag (samples)": [opt(x) for x in table["lag_samples"]],
+        "torque delay (ms)": [opt(x) for x in table["control_delay_ms"]],
+    })
     for v in speeds:
-        e, d, k = error_column(v), diverged_column(v), verdict_column(v)
-        shown[e] = [cell(x) + (" (diverged)" if flag else "") for x, flag in zip(table[e], table[d])]
-        shown[k] = [f"**{x}**" if x in ("fails", CANNOT_KEEP_UP) else str(x) for x in table[k]]
+        shown[f"{v:g} m/s"] = [_speed_cell(e, k, d) for e, k, d in
+                               zip(table[error_column(v)], table[verdict_column(v)], table[diverged_column(v)])]
     return markdown_table(shown, list(shown.columns))
 
 
