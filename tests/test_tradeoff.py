@@ -123,7 +123,7 @@ def test_the_text_names_the_winner_where_one_processor_per_joint_loses():
     text = _tradeoff(LOSES).markdown()
     assert "On the cost of keeping up alone one processor per joint loses: its cheapest, dapc at cost 7, is 1.75 times" in text
     assert "In all, one processor per joint loses at 1.25 and 4.25 m/s." in text
-    assert "the cheapest that tracks is actc/kalman-shared on array_pes4_kalman-shared (cost 4), and no " \
+    assert "the cheapest adaptive machine that tracks is actc/kalman-shared on array_pes4_kalman-shared (cost 4), and no " \
            "decentralized machine tracks" in text   # at 4.25 m/s
     assert "dapc on per-joint_25us_dapc tracks at 1.25 m/s" in text
 

@@ -411,13 +411,13 @@ def speed_sentences(cands: pd.DataFrame, speeds, requirement_rad: float = THRESH
             verdict = (f"no adaptive machine tracks (max |e| <= {requirement_rad:g} rad) of either structure, so "
                        "neither wins")
         elif d is not None and c is not None:
-            verdict = (f"the cheapest that track are {_on(d)} and {_on(c)}: one processor per joint "
+            verdict = (f"the cheapest adaptive machines that track are {_on(d)} and {_on(c)}: one processor per joint "
                        f"{o['outcome']}")
         else:
             which = d if d is not None else c
             other = CENTRALIZED + " adaptive" if d is not None else DECENTRALIZED
-            verdict = (f"the cheapest that tracks is {_on(which)}, and no {other} machine tracks: one processor per "
-                       f"joint {o['outcome']}")
+            verdict = (f"the cheapest adaptive machine that tracks is {_on(which)}, and no {other} machine tracks: "
+                       f"one processor per joint {o['outcome']}")
         out.append(f"At {v:g} m/s " + "; ".join(parts) + f"; {verdict}.")
     outcomes = {v: per_joint_outcome(cands, v, requirement_rad)["outcome"] for v in speeds}
     summary = [f"{word} at {_speeds([v for v in speeds if outcomes[v] == word])}"
