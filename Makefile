@@ -36,10 +36,11 @@ lock:
 demo: $(STAMP)
 	$(BIN)/archsim compare workloads/architectures/*.toml --speeds 1.25,1.5,2.5,3.5,4.25 --out results/demo
 
-# Regenerate the committed reference copy of the thesis reproduction.
+# Regenerate the committed reference copies of the reproductions (thesis: T1-T13; chapter3: T14-T18, the trade-off).
 reference: $(STAMP)
-	rm -rf results/reference/thesis
+	rm -rf results/reference/thesis results/reference/chapter3
 	$(BIN)/archsim reproduce thesis --out results/reference/thesis --store results/store/reference
+	$(BIN)/archsim reproduce chapter3 --out results/reference/chapter3 --store results/store/reference
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -131,6 +131,15 @@ def test_t17_a_rival_with_more_stable_runs_or_a_smaller_median_disagrees():
     assert not agrees and why == "capc's median max |e| 0.020 rad is not larger than 0.055 rad"
 
 
+def test_t17_spread_counts_the_seeds_where_the_reading_holds():
+    good = {"actc/kalman": [run("tracks", 0.03)] * 2, "capc": [FAIL] * 2}
+    bad = {"actc/kalman": [FAIL] * 2, "capc": [run("tracks", 0.03)] * 2}
+    text = c3.t17_spread({0: good, 1: bad, 2: good}, "actc/kalman")
+    assert text.endswith("the reading holds for 2 of 3") and "seeds 0-2" in text
+    seeded = c3.loop_runs(LoopConfig())[c3.seed_label("capc", 2.5, 5.0, 3)]
+    assert (seeded.seed, seeded.noise_rad, seeded.payload_kg) == (3, max(c3.NOISES_RAD), 5.0)
+
+
 def test_robustness_counts_a_diverged_run_as_infinite():
     stable, tracks, median = c3.robustness([FAIL, FAIL, run("tracks", 0.01)])
     assert (stable, tracks) == (1, 1) and median == math.inf
@@ -151,7 +160,7 @@ def test_t18_each_non_adaptive_controller_must_miss_somewhere():
 
 def test_the_runs_cover_every_condition_once():
     runs = c3.loop_runs(LoopConfig())
-    n17 = len(c3.DISCUSSED) * len(c3.SPEEDS_M_S) * len(c3.PAYLOADS_KG) * len(c3.NOISES_RAD)
+    n17 = len(c3.DISCUSSED) * len(c3.SPEEDS_M_S) * len(c3.PAYLOADS_KG) * (len(c3.NOISES_RAD) + len(c3.SPREAD_SEEDS))
     n18 = (len(c3.NON_ADAPTIVE) + 1) * len(c3.SPEEDS_M_S) * len(c3.PAYLOADS_KG)
     n16 = len(c3.SECT_3_10 + c3.BESIDE) * len(c3.GUESS_FACTORS)
     assert len(runs) == n16 + n17 + n18

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -55,3 +56,19 @@ def test_t15_gives_every_joints_zero(rep):
     t15 = next(e for e in doc["claims"] if e["claim"] == "T15")
     assert t15["agrees"] == any(z > 1.0 for z in doc["zeros_dapc"])
     assert ", ".join(f"{z:.3f}" for z in doc["zeros_dapc"]) in t15["archsim"]
+
+
+REFERENCE = Path(__file__).resolve().parents[1] / "results" / "reference" / "chapter3"
+
+
+@pytest.mark.slow  # the trade-off schedules every candidate of the space `all` afresh: ~2 min on 2 cores
+def test_the_committed_reference_with_the_tradeoff_is_regenerated_bit_for_bit(tmp_path):
+    # `make reference` writes results/reference/chapter3; on any x86-64 machine with the locked package
+    # versions the same files come out (docs/versions.md): the claims, the trade-off table and its plot.
+    out = tmp_path / "chapter3"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["reproduce", "chapter3", "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    made = sorted(p.name for p in out.iterdir() if p.is_file())
+    assert made == sorted(p.name for p in REFERENCE.iterdir() if p.is_file())
+    differ = [name for name in made if (out / name).read_bytes() != (REFERENCE / name).read_bytes()]
+    assert not differ, f"differ from results/reference/chapter3 (run `make reference`): {differ}"

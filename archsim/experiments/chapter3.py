@@ -67,10 +67,18 @@ def judge(state: dict[str, dict], runs: dict[str, dict], beside=None) -> list[tu
     for ctrl, ident in c3.DISCUSSED:
         name = c3.algorithm_name(ctrl, ident)
         by_alg[name] = [runs[c3.condition_label("T17", name, *c)] for c in conditions]
+    by_seed = {c3.NOISE_SEED: by_alg}
+    noisy = max(c3.NOISES_RAD)
+    for seed in c3.SPREAD_SEEDS:  # the noisy conditions with another seed, the noise-free ones as they are
+        by_seed[seed] = {name: [runs[c3.seed_label(name, v, m, seed)] if n == noisy else r
+                                for (v, m, n), r in zip(conditions, rs)] for name, rs in by_alg.items()}
     for ctrl, ident in c3.DISCUSSED:
         if ctrl == "actc":
-            rivals = {a: r for a, r in by_alg.items() if a == c3.algorithm_name(ctrl, ident) or not a.startswith("actc")}
-            out.append(("T17", c3.algorithm_name(ctrl, ident), c3.judge_t17(rivals, c3.algorithm_name(ctrl, ident))))
+            name = c3.algorithm_name(ctrl, ident)
+            keep = lambda d: {a: r for a, r in d.items() if a == name or not a.startswith("actc")}  # noqa: E731
+            measured, agrees, why = c3.judge_t17(keep(by_alg), name)
+            spread = c3.t17_spread({seed: keep(d) for seed, d in by_seed.items()}, name)
+            out.append(("T17", name, (f"{measured}; {spread}", agrees, why)))
     plain = [(v, m, 0.0) for v in c3.SPEEDS_M_S for m in c3.PAYLOADS_KG]
     non_adaptive = {c: [runs[c3.condition_label("T18", c, *p)] for p in plain] for c, _ in c3.NON_ADAPTIVE}
     actc = [runs[c3.condition_label("T18", "actc", *p)] for p in plain]

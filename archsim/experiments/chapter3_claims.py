@@ -34,6 +34,8 @@ SPEEDS_M_S = (1.25, 2.5, 4.25)
 PAYLOADS_KG = (0.0, 5.0)
 NOISES_RAD = (0.0, 0.001)
 NOISE_SEED = 0
+#: T17's spread, reported beside its verdict (not judged): the noisy conditions again with these seeds.
+SPREAD_SEEDS = tuple(range(1, 8))
 #: T17's "algorithms discussed": (controller, identifier or None); ACTC with the default identifier first.
 DISCUSSED = (("actc", "kalman"), ("actc", "thesis"), ("capc", None), ("alc", None), ("pidc", None), ("gstc", None),
              ("ppst", None), ("dapc", None))
@@ -92,6 +94,11 @@ def condition_label(prefix: str, algorithm: str, speed: float, payload: float, n
     return f"{prefix}.{algorithm}.v{speed:g}.m{payload:g}.s{noise:g}"
 
 
+def seed_label(algorithm: str, speed: float, payload: float, seed: int) -> str:
+    """A noisy T17 condition run again with another noise seed (:data:`SPREAD_SEEDS`)."""
+    return condition_label("T17", algorithm, speed, payload, max(NOISES_RAD)) + f".seed{seed}"
+
+
 def algorithm_name(controller: str, identifier: str | None) -> str:
     return controller if identifier is None else f"{controller}/{identifier}"
 
@@ -110,6 +117,11 @@ def loop_runs(base: LoopConfig) -> dict[str, LoopConfig]:
                 for s in NOISES_RAD:
                     runs[condition_label("T17", algorithm_name(ctrl, ident), v, m, s)] = replace(
                         cfg, speed_m_s=v, payload_kg=m, noise_rad=s, seed=NOISE_SEED)
+        for v in SPEEDS_M_S:
+            for m in PAYLOADS_KG:
+                for seed in SPREAD_SEEDS:
+                    runs[seed_label(algorithm_name(ctrl, ident), v, m, seed)] = replace(
+                        cfg, speed_m_s=v, payload_kg=m, noise_rad=max(NOISES_RAD), seed=seed)
     for ctrl, scale in NON_ADAPTIVE + (("actc", 1.0),):
         for v in SPEEDS_M_S:
             for m in PAYLOADS_KG:
@@ -239,6 +251,15 @@ def judge_t17(by_algorithm: dict[str, list[dict]], actc: str) -> tuple[str, bool
         reasons += [f"{a}'s median max |e| {r[2]:.3f} rad is not larger than {own[2]:.3f} rad" for a, r in rivals.items()
                     if r[2] <= own[2]]
     return measured, not reasons, "; ".join(reasons)
+
+
+def t17_spread(by_seed: dict[int, dict[str, list[dict]]], actc: str) -> str:
+    """T17's verdict over noise seeds: ``by_seed`` the condition set's summaries per seed (the noise-free
+    conditions are the same in each), per algorithm; the text reported beside the registered seed's verdict."""
+    held = [seed for seed, by_alg in by_seed.items() if judge_t17(by_alg, actc)[1]]
+    seeds = sorted(by_seed)
+    return (f"over noise seeds {seeds[0]}-{seeds[-1]} (the registered verdict is seed {NOISE_SEED}'s) the reading "
+            f"holds for {len(held)} of {len(seeds)}")
 
 
 def judge_t18(by_controller: dict[str, list[dict]], actc: list[dict] | None = None) -> tuple[str, bool, str]:
