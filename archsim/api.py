@@ -235,11 +235,19 @@ def recommend(speeds, *, space: str = "default", store: str | Path = DEFAULT_STO
 
 
 def reproduce(out_dir: str | Path, *, store: str | Path | None = None, workers: int | None = 0,
-              scheduler: str | None = None, robot: str = "puma600") -> dict:
-    """The thesis's claims T1-T13 (``archsim reproduce thesis``): writes its files into ``out_dir`` and returns
-    its JSON document (``claims``: one entry per claim, identifier and setting)."""
-    from archsim.experiments.reproduce import run_thesis
+              scheduler: str | None = None, robot: str = "puma600", target: str = "thesis") -> dict:
+    """``archsim reproduce TARGET``: writes its files into ``out_dir`` and returns its JSON document
+    (``claims``: one entry per claim).  ``target`` "thesis": claims T1-T13, per identifier and setting;
+    "chapter3": claims T14-T18 and the algorithm x architecture trade-off (``tradeoff``), docs/chapter3.md."""
     from archsim.loop.config import LoopConfig
+
+    if target == "chapter3":
+        from archsim.experiments.chapter3 import run_chapter3
+
+        return run_chapter3(out_dir, _executor(workers, scheduler), store, base=LoopConfig(robot=robot))
+    if target != "thesis":
+        raise ConfigError("target", target, "'thesis' or 'chapter3'")
+    from archsim.experiments.reproduce import run_thesis
 
     return run_thesis(out_dir, _executor(workers, scheduler), store, base=LoopConfig(lag_mode="literal", robot=robot))
 

@@ -81,6 +81,12 @@ def test_compare_and_sweep_are_the_commands_tables(tmp_path):
     np.testing.assert_array_equal(swept["max_abs_error_rad"].iloc[1], one["max_abs_error_rad"].iloc[0])
 
 
+def test_reproduce_names_its_targets(tmp_path):
+    with pytest.raises(ConfigError, match="target"):
+        archsim.reproduce(tmp_path / "out", target="chapter4")
+    assert not (tmp_path / "out").exists()
+
+
 def test_register_takes_plug_ins_only():
     with pytest.raises(ConfigError, match="Identifier or Controller"):
         archsim.register(object())

@@ -27,7 +27,8 @@ def add_arguments(p):
     p.add_argument("--no-gain-sweep", action="store_true", help="thesis: skip the gain-vs-lag sweep")
     p.add_argument("--no-tradeoff", action="store_true", help="chapter3: the claims only, not the trade-off")
     p.add_argument("--robot", default="puma600", metavar="NAME",
-                   help="the six-joint plant of the closed-loop claims T1-T5, T9 (default puma600, Appendix II; "
+                   help="the six-joint plant of the closed-loop claims (thesis: T1-T5, T9; chapter3: all) (default "
+                        "puma600, Appendix II; "
                         "puma600-printed-d: fitted to the D(q) of Sect. 3.11, docs/robots.md)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     add_output_arguments(p, ("table", "json"))  # json: the document claims.json holds
