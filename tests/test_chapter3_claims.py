@@ -108,6 +108,19 @@ def test_t16_ppst_is_reported_not_judged():
     assert agrees and "ppst: fails at every factor of 19" in measured
 
 
+def test_t16_spread_counts_the_members_that_work_at_each_factor():
+    from archsim.loop.ensemble import MEMBER_KEY
+
+    g = math.sqrt(2.0) / 8.0                      # 0.177, a factor of the grid
+    works, fails = _guesses({0.125: "tracks", g: "degraded"}), _guesses({0.125: "tracks"})
+    by_member = {0: {"dapc": works, "pidc": _guesses({})}, 1: {"dapc": fails, "pidc": _guesses({})}}
+    text = c3.t16_spread(by_member)
+    assert "over 2 ensemble members" in text and "dapc: 0.125 (2/2), 0.177 (1/2)" in text
+    assert "pidc: every member fails at every factor" in text
+    cfg = c3.loop_runs(LoopConfig())[c3.member_label("gstc", 2.0, 3)]
+    assert cfg.get(MEMBER_KEY) == 3 and cfg.get("controller.gstc.guess_factor") == 2.0
+
+
 # -- T17 ----------------------------------------------------------------------------------------------------------
 
 def test_t17_actc_most_stable_and_most_accurate_agrees():
@@ -162,7 +175,7 @@ def test_the_runs_cover_every_condition_once():
     runs = c3.loop_runs(LoopConfig())
     n17 = len(c3.DISCUSSED) * len(c3.SPEEDS_M_S) * len(c3.PAYLOADS_KG) * (len(c3.NOISES_RAD) + len(c3.SPREAD_SEEDS))
     n18 = (len(c3.NON_ADAPTIVE) + 1) * len(c3.SPEEDS_M_S) * len(c3.PAYLOADS_KG)
-    n16 = len(c3.SECT_3_10 + c3.BESIDE) * len(c3.GUESS_FACTORS)
+    n16 = len(c3.SECT_3_10 + c3.BESIDE) * len(c3.GUESS_FACTORS) * c3.GUESS_MEMBERS
     assert len(runs) == n16 + n17 + n18
     cfg = runs[c3.guess_label("dapc", 0.125)]
     assert cfg.controller == "dapc" and cfg.get("controller.dapc.guess_factor") == 0.125 and cfg.speed_m_s is None

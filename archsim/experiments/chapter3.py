@@ -61,7 +61,10 @@ def judge(state: dict[str, dict], runs: dict[str, dict], beside=None) -> list[tu
     out = [("T14", ", ".join(c3.SECT_3_10), c3.judge_t14(s, {c: e["change"] for c, e in state.items()})),
            ("T15", "dapc", c3.judge_t15(state["dapc"]["zeros"], s["dapc"], beside))]
     guesses = {c: {f: runs[c3.guess_label(c, f)] for f in c3.GUESS_FACTORS} for c in c3.SECT_3_10 + c3.BESIDE}
-    out.append(("T16", ", ".join(c3.SECT_3_10), c3.judge_t16(guesses)))
+    by_member = {0: guesses} | {m: {c: {f: runs[c3.member_label(c, f, m)] for f in c3.GUESS_FACTORS} for c in guesses}
+                                for m in range(1, c3.GUESS_MEMBERS)}
+    measured, agrees, why = c3.judge_t16(guesses)
+    out.append(("T16", ", ".join(c3.SECT_3_10), (f"{measured}; {c3.t16_spread(by_member)}", agrees, why)))
     conditions = [(v, m, n) for v in c3.SPEEDS_M_S for m in c3.PAYLOADS_KG for n in c3.NOISES_RAD]
     by_alg = {}
     for ctrl, ident in c3.DISCUSSED:

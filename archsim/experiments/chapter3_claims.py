@@ -16,6 +16,7 @@ import numpy as np
 
 from archsim.experiments.claims import Claim, _fmt
 from archsim.loop.config import LoopConfig
+from archsim.loop.ensemble import PERTURBATION, member_config
 from archsim.loop.metrics import THRESHOLDS
 
 #: The three controllers the thesis simulated in Sect. 3.10, and the other decentralized one, reported beside.
@@ -29,6 +30,10 @@ GUESS_FACTORS = tuple(sorted({0.01, 100.0, *(math.ldexp(1.0 if i % 2 == 0 else m
                                               for i in range(-8, 9))}))
 #: T16: "extremely sensitive" = the working guesses span at most this factor (two octaves).
 SENSITIVE_SPAN = 4.0
+#: T16's spread, reported beside its verdict (not judged): every guess run again as ensemble members 1..7
+#: (q(0) moved by a few ulps, docs/spread.md): the adaptive loop amplifies last bits, and a window of two
+#: guesses may be one draw.
+GUESS_MEMBERS = 8
 #: T17's and T18's conditions: speeds (m/s), payloads (kg), encoder noise (rad; T17 only) and its seed.
 SPEEDS_M_S = (1.25, 2.5, 4.25)
 PAYLOADS_KG = (0.0, 5.0)
@@ -90,6 +95,10 @@ def guess_label(controller: str, factor: float) -> str:
     return f"T16.{controller}.g{factor:.6g}"
 
 
+def member_label(controller: str, factor: float, member: int) -> str:
+    return f"{guess_label(controller, factor)}.m{member}"
+
+
 def condition_label(prefix: str, algorithm: str, speed: float, payload: float, noise: float) -> str:
     return f"{prefix}.{algorithm}.v{speed:g}.m{payload:g}.s{noise:g}"
 
@@ -110,6 +119,8 @@ def loop_runs(base: LoopConfig) -> dict[str, LoopConfig]:
         for f in GUESS_FACTORS:
             runs[guess_label(c, f)] = replace(base, controller=c, speed_m_s=None).with_values(
                 {f"controller.{c}.guess_factor": f})
+            for member in range(1, GUESS_MEMBERS):
+                runs[member_label(c, f, member)] = member_config(runs[guess_label(c, f)], member)
     for ctrl, ident in DISCUSSED:
         cfg = replace(base, controller=ctrl, **({"identifier": ident} if ident else {}))
         for v in SPEEDS_M_S:
@@ -217,6 +228,19 @@ def judge_t16(by_controller: dict[str, dict[float, dict]]) -> tuple[str, bool, s
         elif w[-1] > SENSITIVE_SPAN * w[0]:
             reasons.append(f"{c} works over a factor {w[-1] / w[0]:.3g} of the guess, more than {SENSITIVE_SPAN:g}")
     return "; ".join(parts), not reasons, "; ".join(reasons)
+
+
+def t16_spread(by_member: dict[int, dict[str, dict[float, dict]]]) -> str:
+    """T16 over ensemble members (``by_member``: member -> controller -> factor -> summary): per controller,
+    at each factor where some member does not fail, how many do; the text reported beside the verdict."""
+    members = sorted(by_member)
+    parts = []
+    for c in by_member[members[0]]:
+        counts = {f: sum(by_member[m][c][f]["verdict"] != "fails" for m in members) for f in by_member[members[0]][c]}
+        works = [f"{f:.3g} ({k}/{len(members)})" for f, k in sorted(counts.items()) if k]
+        parts.append(f"{c}: " + (", ".join(works) if works else "every member fails at every factor"))
+    return f"over {len(members)} ensemble members ({PERTURBATION}), the factors where members do not fail: " + \
+        "; ".join(parts)
 
 
 def _effective(s: dict) -> float:
