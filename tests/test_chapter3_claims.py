@@ -219,3 +219,23 @@ def test_every_per_joint_self_tuner_declares_how_its_model_is_read(name):
     rows = ctrl.parameters(state, 6)
     assert rows.shape == (6, mod.NPAR)
     np.testing.assert_array_equal(rows[2], state[2 * mod.STRIDE:2 * mod.STRIDE + mod.NPAR])
+
+
+# -- the controllers' declared windows ----------------------------------------------------------------------------
+
+def test_every_declared_window_value_is_run_once_and_tabulated():
+    from archsim.experiments import controller_windows as cw
+
+    grids = cw.grids()
+    assert {c for c, _ in grids} == {"capc", "alc", "pidc", "gstc", "ppst", "dapc"}
+    runs = cw.window_runs(LoopConfig())
+    assert len(runs) == sum(len([v for v in s.values if v is not None]) for _, s in grids)
+    capc_r = next(s for c, s in grids if c == "capc" and s.name == "R factor")
+    cfg = runs[cw._label("capc", capc_r.key, 10.0)]
+    assert cfg.controller == "capc" and cfg.get(capc_r.key) == 10.0 and cfg.speed_m_s is None
+    results = {k: run("fails") for k in runs} | {cw._label("capc", capc_r.key, 0.1): run("tracks", 0.01)}
+    rows = cw.windows(results)
+    row = next(r for r in rows if r["controller"] == "capc" and r["setting"] == "R factor")
+    assert row["works"] == [0.1] and row["verdicts"][row["values"].index(0.1)] == "tracks"
+    text = "\n".join(cw.markdown(rows))
+    assert "| capc | R factor | 0.1 |" in text and "| alc | P(0) | nowhere |" in text

@@ -50,6 +50,14 @@ def test_t14_names_what_each_run_gave(rep):
         assert f"{c}: " in t14["archsim"] and verdict in t14["archsim"].split(f"{c}: ", 1)[1].split(";")[0]
 
 
+def test_every_declared_window_is_in_the_document_and_the_report(rep):
+    from archsim.experiments.controller_windows import grids
+
+    doc, out = rep
+    assert [(r["controller"], r["setting"]) for r in doc["controller_windows"]] == [(c, s.name) for c, s in grids()]
+    assert "## The controllers' declared windows" in (out / "report.md").read_text()
+
+
 def test_t15_gives_every_joints_zero(rep):
     doc, _ = rep
     assert len(doc["zeros_dapc"]) == 6

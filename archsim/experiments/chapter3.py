@@ -17,6 +17,7 @@ from pathlib import Path
 import pandas as pd
 
 from archsim.experiments import chapter3_claims as c3
+from archsim.experiments import controller_windows
 from archsim.experiments.reproduce import package_versions, summaries
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
@@ -108,13 +109,14 @@ def run_chapter3(out_dir: str | Path, executor: Executor = Executor(), store: st
     store = Path(store) if store is not None else out / "store"
     base = base or LoopConfig()
     state = _state_results(base)
-    loops = c3.loop_runs(base)
+    loops = {**c3.loop_runs(base), **controller_windows.window_runs(base)}
     table = run_configs(list(loops.values()), store, executor, labels=[{"label": k} for k in loops], label="chapter3")
     runs = summaries(table)
     entries = [entry(cid, alg, base.robot, *judged) for cid, alg, judged in judge(state, runs, _dapc_beside(base, runs))]
     doc = {"archsim_version": __version__, "claims": entries, "figures": [],
            "zeros_dapc": [float(z) for z in state["dapc"]["zeros"]],
-           "simulations": int(len(table)) + len(state), "tradeoff": []}
+           "simulations": int(len(table)) + len(state), "tradeoff": [],
+           "controller_windows": controller_windows.windows(runs)}
     trade = None
     if with_tradeoff:
         from archsim.experiments.tradeoff import tradeoff  # noqa: PLC0415
@@ -151,6 +153,7 @@ def report_markdown(doc: dict, trade=None) -> str:
                                                            "archsim")) + f" | {'yes' if e['agrees'] else '**no**'} |")
     lines += ["", "## Where archsim disagrees, and why", ""]
     lines += [f"- **{e['claim']}, {e['identifier']}**: {e['explanation']}" for e in doc["claims"] if not e["agrees"]]
+    lines += [""] + controller_windows.markdown(doc["controller_windows"])
     if trade is not None:
         lines += ["", trade.markdown()]
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in doc["figures"]]
