@@ -391,8 +391,8 @@ class Controller:
         one that reads the master's result.
     windows : tuple of Setting
         As :attr:`Identifier.windows`: the grids of its own parameters over which its sensitivity is declared
-        (CAPC's Q and R factors, Sect. 3.12; PIDC's initial guess, Sect. 3.11); empty: none.  Declared only:
-        the reproduction's windows (:mod:`archsim.experiments.windows`) read the identifiers' alone so far.
+        (CAPC's Q and R factors, Sect. 3.12; PIDC's initial guess, Sect. 3.11); empty: none.  ``archsim
+        reproduce chapter3`` runs every value (:mod:`archsim.experiments.controller_windows`).
     parameters : callable, optional
         ``parameters(state, n) -> (..., n, p)``: a self-tuner's identified model, one row per joint, read from
         its state (``ControllerSetup.state_size`` long) or from a log of states (``RunResult.ctrl_state``),
