@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import joint_rows, exp_neg, joint_start, push_history, sum_fixed
+from archsim.algorithms.pidc import exp_neg, joint_rows, joint_start, push_history, regressor, rls_forget, sum_fixed
 from archsim.contract import FAIL_SINGULAR, OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import bias, mass_matrix
@@ -96,31 +96,9 @@ def joint_step(k, consts, st, scratch, j, y, yr, yr1):
     phi = scratch[17:22]
     kg = scratch[22:27]
     # Step 1: RLS on phi = [-y(k-1), -y(k-2), u(k-1), u(k-2), 1], forgetting factor lambda
-    phi[0] = -h[0]
-    phi[1] = -h[1]
-    phi[2] = h[2]
-    phi[3] = h[3]
+    regressor(h, phi)
     phi[4] = 1.0
-    for i in range(5):
-        acc = 0.0
-        for l in range(5):
-            acc += p[i * 5 + l] * phi[l]
-        pphi[i] = acc
-    den = consts[0]
-    pred = 0.0
-    for i in range(5):
-        den += phi[i] * pphi[i]
-        pred += th[i] * phi[i]
-    err = y - pred
-    inv = 1.0 / den
-    for i in range(5):
-        kg[i] = pphi[i] * inv
-        th[i] = th[i] + kg[i] * err
-    for i in range(5):  # P = (P - K (P phi)^T) / lambda, the upper triangle, mirrored: P stays symmetric
-        for l in range(i, 5):
-            v = (p[i * 5 + l] - kg[i] * pphi[l]) * consts[1]
-            p[i * 5 + l] = v
-            p[l * 5 + i] = v
+    rls_forget(th, p, phi, y, consts[0], consts[1], pphi, kg)
     # Step 2: B P + A Q = A_m (3.35), unknowns (p0, p1, q0); rows: the coefficients of z^0, z^-1, z^-2
     a1, a2, b0, b1, hh = th[0], th[1], th[2], th[3], th[4]
     m[0] = b0

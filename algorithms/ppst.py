@@ -29,7 +29,8 @@ import numpy as np
 from numba import njit
 
 from archsim.algorithms.actc import commanded_path
-from archsim.algorithms.pidc import joint_rows, dense_solve, exp_neg, joint_start, push_history, rls_forget
+from archsim.algorithms.pidc import (dense_solve, exp_neg, joint_rows, joint_start, push_history, regressor,
+                                    rls_forget)
 from archsim.contract import OK, ControllerSetup
 from archsim.dynamics import fastdyn
 from archsim.dynamics.fastdyn import mass_matrix
@@ -57,10 +58,7 @@ def joint_step(k, consts, st, scratch, j, y, yr):
     phi = scratch[17:22]
     kg = scratch[22:27]
     # 1. RLS on phi = [-y(k-1), -y(k-2), u(k-1), u(k-2), 1], forgetting factor lambda
-    phi[0] = -h[0]
-    phi[1] = -h[1]
-    phi[2] = h[2]
-    phi[3] = h[3]
+    regressor(h, phi)
     phi[4] = 1.0
     rls_forget(th, p, phi, y, consts[0], consts[1], pphi, kg)
     # 2. the characteristic equation (3.5): A (1 + g1 z^-1) + z^-1 B (f0 + f1 z^-1) = A_m, unknowns (g1, f0, f1);
