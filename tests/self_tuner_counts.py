@@ -54,3 +54,24 @@ def assert_counted_equals_compiled(step, n: int, consts, state, path_seed: int =
     u = np.zeros(n)
     assert step(1, False, arm, consts, state.copy(), q, qd, path, np.zeros((1, n)), 0.016, u) == 0
     np.testing.assert_allclose(count_step(step, n, consts, state.copy(), path_seed)[3], u, rtol=1e-10)
+
+
+def made_up_path(samples: int) -> Path:
+    """A two-joint commanded path of ``samples`` instants (q, and q again for its rates)."""
+    t = np.arange(samples) * 0.016
+    q_des = np.stack([0.3 * np.sin(t), 0.2 * np.cos(t)], axis=1)
+    return Path(q_des, q_des, q_des)
+
+
+def assert_reference_bitwise(step, ref, arm, consts, state, path: Path, samples: int) -> None:
+    """``samples`` samples of the compiled ``step`` and its NumPy reference ``ref`` on the made-up measured
+    path (the commanded one plus seeded noise): both succeed and give the same torque, bit for bit."""
+    n = path.q.shape[1]
+    u = np.zeros(n)
+    rng = np.random.default_rng(3)
+    for k in range(samples):
+        qm = path.q[k] + 0.01 * rng.normal(size=n)
+        code = step(k, False, arm, consts, state, qm, qm, path, np.zeros((1, n)), 0.016, u)
+        u_ref, code_ref = ref.torque(k, False, qm, qm, None)
+        assert code == code_ref == 0
+        assert np.array_equal(u, u_ref), k

@@ -16,9 +16,9 @@ from archsim.algorithms import gstc
 from archsim.algorithms.gstc_graph import JOINT_STEPS, gstc_graph, gstc_joint_graph
 from archsim.algorithms.taskgraph import Ops
 from archsim.arch import timing_for
-from archsim.contract import Path
 from archsim.loop import registry
-from tests.self_tuner_counts import assert_counted_equals_compiled, count_step, joint_state
+from tests.self_tuner_counts import (assert_counted_equals_compiled, assert_reference_bitwise, count_step,
+                                     joint_state, made_up_path)
 from tests.test_graph_counts import arm_inputs
 
 NS = (1, 2, 3, 6)
@@ -85,23 +85,14 @@ def test_the_initial_guess_holds_the_arm_at_rest():
 
 
 def test_the_reference_equals_the_kernel_bit_for_bit_on_its_own():
-    """Two hundred samples of both on a made-up measured path (the oracle loop runs them closed)."""
+    """200 samples of both on a made-up measured path (the oracle loop runs them closed)."""
     n = 2
     arm, _, _ = arm_inputs(n)
-    t = np.arange(202) * 0.016
-    q_des = np.stack([0.3 * np.sin(t), 0.2 * np.cos(t)], axis=1)
-    path = Path(q_des, q_des, q_des)
+    path = made_up_path(202)
     consts = _consts(n)
     ref = gstc.GstcReference(consts, arm, path)
     state = np.zeros(n * gstc.STRIDE + gstc.SCRATCH)
-    u = np.zeros(n)
-    rng = np.random.default_rng(3)
-    for k in range(200):
-        qm = q_des[k] + 0.01 * rng.normal(size=n)
-        code = gstc.gstc_step(k, False, arm, consts, state, qm, qm, path, np.zeros((1, n)), 0.016, u)
-        u_ref, code_ref = ref.torque(k, False, qm, qm, None)
-        assert code == code_ref == 0
-        assert np.array_equal(u, u_ref), k
+    assert_reference_bitwise(gstc.gstc_step, ref, arm, consts, state, path, 200)
 
 
 def test_gstc_is_declared_decentralized_and_last():

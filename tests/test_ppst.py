@@ -15,9 +15,9 @@ import pytest
 from archsim.algorithms import ppst
 from archsim.algorithms.ppst_graph import JOINT_STEPS, ppst_graph, ppst_joint_graph
 from archsim.algorithms.taskgraph import Ops
-from archsim.contract import Path
 from archsim.loop import registry
-from tests.self_tuner_counts import assert_counted_equals_compiled, count_step, joint_state
+from tests.self_tuner_counts import (assert_counted_equals_compiled, assert_reference_bitwise, count_step,
+                                     joint_state, made_up_path)
 from tests.test_graph_counts import arm_inputs
 
 NS = (1, 2, 3, 6)
@@ -82,23 +82,14 @@ def test_a_singular_design_keeps_the_last_one():
 
 
 def test_the_reference_equals_the_kernel_bit_for_bit_on_its_own():
-    """Two hundred samples of both on a made-up measured path (the oracle loop runs them closed)."""
+    """201 samples of both on a made-up measured path (the oracle loop runs them closed)."""
     n = 2
     arm, _, _ = arm_inputs(n)
-    t = np.arange(201) * 0.016
-    q_des = np.stack([0.3 * np.sin(t), 0.2 * np.cos(t)], axis=1)
-    path = Path(q_des, q_des, q_des)
+    path = made_up_path(201)
     consts = _consts(n)
     ref = ppst.PpstReference(consts, path)
     state = np.zeros(n * ppst.STRIDE + ppst.SCRATCH)
-    u = np.zeros(n)
-    rng = np.random.default_rng(3)
-    for k in range(201):
-        qm = q_des[k] + 0.01 * rng.normal(size=n)
-        ppst.ppst_step(k, False, arm, consts, state, qm, qm, path, np.zeros((1, n)), 0.016, u)
-        u_ref, code = ref.torque(k, False, qm, qm, None)
-        assert code == 0
-        assert np.array_equal(u, u_ref), k
+    assert_reference_bitwise(ppst.ppst_step, ref, arm, consts, state, path, 201)
     assert len(ref.g1_log) == 201 and ref.g1_log[-1] == [state[34], state[ppst.STRIDE + 34]]
 
 
