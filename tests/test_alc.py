@@ -21,7 +21,7 @@ from archsim.dynamics.robot import load_robot
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import FAILURES, failure_text
-from test_graph_counts import NS, C, E, V, Counting, arm_inputs, count, counting_arm, path_inputs, steps_total
+from test_graph_counts import NS, C, V, arm_inputs, run_controller, steps_total
 
 
 def _nominal_loop(beta: float) -> np.ndarray:
@@ -95,15 +95,8 @@ def _inputs(n: int, seed: int = 3):
 
 
 def _call(n: int, k: int, consts, state, counting: bool):
-    arm, q, qd = arm_inputs(n)
-    path = path_inputs(n, 3)
-    if not counting:
-        u = np.zeros(n)
-        return alc.alc_step(k, False, arm, consts, state, q, qd, Path(*path), np.zeros((1, 1)), 0.016, u), u
-    u = E(n)
-    c = count(alc.alc_step, k, False, counting_arm(arm), C(consts), state, C(q), C(qd),
-              Path(*(C(x) for x in path)), C(np.zeros((1, 1))), Counting(0.016), u)
-    return c, u
+    return run_controller(alc.alc_step, n, consts, state, False, np.zeros((1, 1)), counting=counting, k=k,
+                          path_seed=3)
 
 
 @pytest.mark.parametrize("n", NS)

@@ -16,14 +16,14 @@ from archsim.arch.config import ARCH_DIR
 from archsim.algorithms.capc_graph import RLS_STEPS, capc_graph, n_model_params
 from archsim.algorithms.dynamics_graph import rnea_ops, trig_evaluations
 from archsim.cli import main
-from archsim.contract import FAIL_SINGULAR, OK, Path
+from archsim.contract import FAIL_SINGULAR, OK
 from archsim.dynamics import fastdyn
 from archsim.dynamics.robot import load_robot
 from archsim.loop import registry
 from archsim.loop.config import LoopConfig
 from archsim.loop.run import FAILURES, failure_text
 from archsim.loop.metrics import THRESHOLDS
-from test_graph_counts import NS, C, E, V, Counting, arm_inputs, count, counting_arm, path_inputs, steps_total
+from test_graph_counts import NS, C, V, run_controller, steps_total
 
 
 @pytest.mark.parametrize("omega", (5.0, 10.0, 20.0))
@@ -87,15 +87,8 @@ def _inputs(n: int, seed: int = 3):
 
 
 def _call(n: int, k: int, consts, state, counting: bool):
-    arm, q, qd = arm_inputs(n)
-    path = path_inputs(n, 1)
-    if not counting:
-        u = np.zeros(n)
-        return capc.capc_step(k, False, arm, consts, state, q, qd, Path(*path), np.zeros((1, 1)), 0.016, u), u
-    u = E(n)
-    c = count(capc.capc_step, k, False, counting_arm(arm), C(consts), state, C(q), C(qd),
-              Path(*(C(x) for x in path)), C(np.zeros((1, 1))), Counting(0.016), u)
-    return c, u
+    return run_controller(capc.capc_step, n, consts, state, False, np.zeros((1, 1)), counting=counting, k=k,
+                          path_seed=1)
 
 
 @pytest.mark.parametrize("n", NS)

@@ -318,18 +318,20 @@ def path_inputs(n: int, seed: int = 0):
     return tuple(rng.normal(size=(4, n)) for _ in range(3))
 
 
-def run_controller(step, n: int, consts, state, refresh: bool, theta=None, seed: int = 0, counting: bool = True):
-    """One call of a controller kernel at sample k = 1 (counted, or compiled on floats); returns (Count or code, U)."""
+def run_controller(step, n: int, consts, state, refresh: bool, theta=None, seed: int = 0, counting: bool = True,
+                   k: int = 1, path_seed: int | None = None):
+    """One call of a controller kernel at sample ``k`` (counted, or compiled on floats); returns (Count or code, U).
+    The arm and measurement from ``seed``, the path from ``path_seed`` (default ``seed + 1``)."""
     arm, q, qd = arm_inputs(n, seed)
-    path = path_inputs(n, seed + 1)
+    path = path_inputs(n, seed + 1 if path_seed is None else path_seed)
     if theta is None:
         theta = np.zeros((n_params(n), n))
     if not counting:
         u = np.zeros(n)
-        code = step(1, refresh, arm, consts, state, q, qd, Path(*path), theta, 0.016, u)
+        code = step(k, refresh, arm, consts, state, q, qd, Path(*path), theta, 0.016, u)
         return code, u
     u = E(n)
-    c = count(step, 1, refresh, counting_arm(arm), C(consts), state, C(q), C(qd), Path(*(C(x) for x in path)),
+    c = count(step, k, refresh, counting_arm(arm), C(consts), state, C(q), C(qd), Path(*(C(x) for x in path)),
               C(theta), Counting(0.016), u)
     return c, u
 
