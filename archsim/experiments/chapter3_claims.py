@@ -15,6 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from archsim.experiments.claims import Claim, _fmt
+from archsim.experiments.openloop import TRACKS_REL
 from archsim.loop.config import LoopConfig
 from archsim.loop.ensemble import PERTURBATION, member_config
 from archsim.loop.metrics import THRESHOLDS
@@ -22,9 +23,9 @@ from archsim.loop.metrics import THRESHOLDS
 #: The three controllers the thesis simulated in Sect. 3.10, and the other decentralized one, reported beside.
 SECT_3_10 = ("pidc", "gstc", "dapc")
 BESIDE = ("ppst",)
-#: Largest relative change of a joint's parameters over the run's last quarter that still counts as converged
-#: (Chapter 4's tracking threshold for identified parameters, :data:`archsim.experiments.openloop.TRACKS_REL`).
-CONVERGED_REL = 0.1
+#: Largest relative change of a joint's parameters over the run's last quarter that still counts as converged:
+#: Chapter 4's tracking threshold for identified parameters, the one the Chapter 4 claims judge with.
+CONVERGED_REL = TRACKS_REL
 #: T16's grid of guess factors: 2^(i/2), i = -8 .. 8, and the declared windows' ends (0.01, 100).
 GUESS_FACTORS = tuple(sorted({0.01, 100.0, *(math.ldexp(1.0 if i % 2 == 0 else math.sqrt(2.0), (i - i % 2) // 2)
                                               for i in range(-8, 9))}))
